@@ -1,0 +1,5 @@
+//! The `swerve` command-line tool.
+
+fn main() {
+    println!("swerve");
+}

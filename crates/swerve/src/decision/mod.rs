@@ -1,0 +1,2 @@
+//! Decision level (Sec. IV-C, IV-D): the regressor chain predicting the coupling parameters
+//! and the cost-ring route selection.

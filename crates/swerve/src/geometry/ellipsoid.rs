@@ -1,0 +1,125 @@
+//! The ellipsoid with a pose: the unified system-obstacle descriptor of Sec. IV-B
+//! (eq. 10 with `lambda4 = lambda5 = 1`, plus a centre and a rotation that the paper omits).
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result, ensure_finite};
+
+/// An ellipsoid `{ c + R diag(a) u : |u| <= 1 }`.
+///
+/// `rotation` is a proper rotation whose columns are the ellipsoid's axes in the parent frame;
+/// `semi_axes[i]` is the half-length along column `i`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Ellipsoid {
+    /// Centre in the parent frame.
+    pub center: Vector3<f64>,
+    /// Semi-axis lengths `(lambda1, lambda2, lambda3)`, all positive.
+    pub semi_axes: Vector3<f64>,
+    /// Columns are the principal axes in the parent frame.
+    pub rotation: Matrix3<f64>,
+}
+
+impl Ellipsoid {
+    /// A validated ellipsoid: finite values, positive semi-axes, an orthonormal right-handed
+    /// rotation (to 1e-6).
+    pub fn new(center: Vector3<f64>, semi_axes: Vector3<f64>, rotation: Matrix3<f64>) -> Result<Self> {
+        ensure_finite("ellipsoid centre", center.as_slice())?;
+        ensure_finite("ellipsoid semi-axes", semi_axes.as_slice())?;
+        ensure_finite("ellipsoid rotation", rotation.as_slice())?;
+        if semi_axes.iter().any(|&a| a <= 0.0) {
+            return Err(Error::invalid(
+                "ellipsoid semi-axes",
+                format!("must be positive, got {semi_axes:?}"),
+            ));
+        }
+        let orthonormality = (rotation.transpose() * rotation - Matrix3::identity()).abs().max();
+        if orthonormality > 1e-6 || rotation.determinant() < 0.0 {
+            return Err(Error::invalid(
+                "ellipsoid rotation",
+                "must be a proper rotation (orthonormal columns, determinant +1)",
+            ));
+        }
+        Ok(Self {
+            center,
+            semi_axes,
+            rotation,
+        })
+    }
+
+    /// An ellipsoid whose axes are the parent frame's.
+    pub fn axis_aligned(center: Vector3<f64>, semi_axes: Vector3<f64>) -> Result<Self> {
+        Self::new(center, semi_axes, Matrix3::identity())
+    }
+
+    /// A sphere.
+    pub fn sphere(center: Vector3<f64>, radius: f64) -> Result<Self> {
+        Self::axis_aligned(center, Vector3::repeat(radius))
+    }
+
+    /// `p` expressed in the ellipsoid's own frame (centre at the origin, axes = coordinate axes).
+    #[inline]
+    pub fn to_local(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation.tr_mul(&(p - self.center))
+    }
+
+    /// The inside-outside function, eq. (10) with `lambda4 = lambda5 = 1`:
+    /// `F(p) = sum_i (q_i / lambda_i)^2` for `q` = `p` in the ellipsoid's frame.
+    /// `F < 1` inside, `= 1` on the surface, `> 1` outside.
+    #[inline]
+    pub fn inside_outside(&self, p: &Vector3<f64>) -> f64 {
+        self.to_local(p).component_div(&self.semi_axes).norm_squared()
+    }
+
+    /// The shape matrix `M = R diag(1 / lambda^2) R^T`, so that `F(p) = (p - c)^T M (p - c)`.
+    pub fn shape_matrix(&self) -> Matrix3<f64> {
+        let inv_sq = self.semi_axes.map(|a| 1.0 / (a * a));
+        self.rotation * Matrix3::from_diagonal(&inv_sq) * self.rotation.transpose()
+    }
+
+    /// The support point in direction `n` (any non-zero vector): the surface point maximising
+    /// `n . p`, i.e. `c + S n / sqrt(n^T S n)` with `S = R diag(lambda^2) R^T`.
+    /// Returns the centre for a zero direction.
+    pub fn support(&self, n: &Vector3<f64>) -> Vector3<f64> {
+        let local = self.rotation.tr_mul(n);
+        let scaled = local.component_mul(&self.semi_axes).component_mul(&self.semi_axes);
+        let h = local.dot(&scaled).sqrt();
+        if h > 0.0 && h.is_finite() {
+            self.center + self.rotation * scaled / h
+        } else {
+            self.center
+        }
+    }
+
+    /// The support value `h(n) = max_p n . (p - c) = sqrt(n^T S n)`: the half-width of the
+    /// ellipsoid along the unit vector `n`.
+    pub fn half_width(&self, n: &Vector3<f64>) -> f64 {
+        self.rotation
+            .tr_mul(n)
+            .component_mul(&self.semi_axes)
+            .norm()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn support_of_axis_aligned_is_the_pole() {
+        let e = Ellipsoid::axis_aligned(Vector3::new(1.0, 2.0, 3.0), Vector3::new(0.3, 0.2, 0.1))
+            .unwrap();
+        let s = e.support(&Vector3::new(0.0, 2.0, 0.0));
+        assert!((s - Vector3::new(1.0, 2.2, 3.0)).norm() < 1e-15);
+        assert!((e.half_width(&Vector3::z()) - 0.1).abs() < 1e-15);
+        assert!((e.inside_outside(&s) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rejects_bad_values() {
+        assert!(Ellipsoid::axis_aligned(Vector3::zeros(), Vector3::new(0.1, 0.0, 0.1)).is_err());
+        assert!(Ellipsoid::axis_aligned(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::repeat(0.1)).is_err());
+        let reflection = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+        assert!(Ellipsoid::new(Vector3::zeros(), Vector3::repeat(0.1), reflection).is_err());
+    }
+}

@@ -1,0 +1,23 @@
+//! # swerve
+//!
+//! Reactive obstacle avoidance for robots that follow Dynamic Movement Primitives (DMPs), after
+//! Pairet et al., "Learning Generalisable Coupling Terms for Obstacle Avoidance via
+//! Low-dimensional Geometric Descriptors" (RA-L 2019).
+//!
+//! The crate mirrors the paper's hierarchy (Fig. 1): data flows one way,
+//! [`perception`] -> [`decision`] -> [`action`], with [`geometry`] underneath the first two and
+//! [`planner`] joining them for a whole [`scene`].
+//!
+//! This is the runtime library a robot's control loop links: it depends on nalgebra, serde and
+//! a k-d tree only, never spawns threads, never panics on user input and never allocates in
+//! [`action::controller::Controller::step`].
+
+pub mod action;
+pub mod decision;
+pub mod error;
+pub mod geometry;
+pub mod perception;
+pub mod planner;
+pub mod scene;
+
+pub use error::{Error, Result};
