@@ -1,5 +1,52 @@
-//! The `swerve` command-line tool.
+//! The `swerve` command-line tool: a thin layer over the `swerve`, `swerve-learn` and
+//! `swerve-eval` crates.
+
+mod bench;
+mod cmd;
+
+use clap::{Parser, Subcommand};
+
+/// Errors at the command line are reported as their message chain.
+pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error + Send + Sync>>;
+
+/// Reactive obstacle avoidance for Dynamic Movement Primitives (Pairet et al., RA-L 2019).
+#[derive(Parser, Debug)]
+#[command(name = "swerve", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Roll out a DMP (from a demonstration CSV or a straight line) past point obstacles.
+    Rollout(cmd::rollout::Args),
+    /// Segment a point cloud: table plane and fitted obstacle ellipsoids, as JSON.
+    Perceive(cmd::perceive::Args),
+    /// Generate the parameter-sweep dataset of Sec. V-A.
+    Sweep(cmd::sweep::Args),
+    /// Train the regressor chain by Levenberg-Marquardt and print Table I.
+    Train(cmd::train::Args),
+    /// Print the speed figures, one `name value unit` line each.
+    Bench(bench::Args),
+}
 
 fn main() {
-    println!("swerve");
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Rollout(a) => cmd::rollout::run(a),
+        Command::Perceive(a) => cmd::perceive::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Train(a) => cmd::train::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e}");
+        let mut source = e.source();
+        while let Some(s) = source {
+            eprintln!("  caused by: {s}");
+            source = s.source();
+        }
+        std::process::exit(1);
+    }
 }

@@ -23,7 +23,11 @@ pub struct Ellipsoid {
 impl Ellipsoid {
     /// A validated ellipsoid: finite values, positive semi-axes, an orthonormal right-handed
     /// rotation (to 1e-6).
-    pub fn new(center: Vector3<f64>, semi_axes: Vector3<f64>, rotation: Matrix3<f64>) -> Result<Self> {
+    pub fn new(
+        center: Vector3<f64>,
+        semi_axes: Vector3<f64>,
+        rotation: Matrix3<f64>,
+    ) -> Result<Self> {
         ensure_finite("ellipsoid centre", center.as_slice())?;
         ensure_finite("ellipsoid semi-axes", semi_axes.as_slice())?;
         ensure_finite("ellipsoid rotation", rotation.as_slice())?;
@@ -33,7 +37,9 @@ impl Ellipsoid {
                 format!("must be positive, got {semi_axes:?}"),
             ));
         }
-        let orthonormality = (rotation.transpose() * rotation - Matrix3::identity()).abs().max();
+        let orthonormality = (rotation.transpose() * rotation - Matrix3::identity())
+            .abs()
+            .max();
         if orthonormality > 1e-6 || rotation.determinant() < 0.0 {
             return Err(Error::invalid(
                 "ellipsoid rotation",
@@ -68,7 +74,9 @@ impl Ellipsoid {
     /// `F < 1` inside, `= 1` on the surface, `> 1` outside.
     #[inline]
     pub fn inside_outside(&self, p: &Vector3<f64>) -> f64 {
-        self.to_local(p).component_div(&self.semi_axes).norm_squared()
+        self.to_local(p)
+            .component_div(&self.semi_axes)
+            .norm_squared()
     }
 
     /// The shape matrix `M = R diag(1 / lambda^2) R^T`, so that `F(p) = (p - c)^T M (p - c)`.
@@ -82,7 +90,9 @@ impl Ellipsoid {
     /// Returns the centre for a zero direction.
     pub fn support(&self, n: &Vector3<f64>) -> Vector3<f64> {
         let local = self.rotation.tr_mul(n);
-        let scaled = local.component_mul(&self.semi_axes).component_mul(&self.semi_axes);
+        let scaled = local
+            .component_mul(&self.semi_axes)
+            .component_mul(&self.semi_axes);
         let h = local.dot(&scaled).sqrt();
         if h > 0.0 && h.is_finite() {
             self.center + self.rotation * scaled / h
@@ -118,7 +128,10 @@ mod tests {
     #[test]
     fn rejects_bad_values() {
         assert!(Ellipsoid::axis_aligned(Vector3::zeros(), Vector3::new(0.1, 0.0, 0.1)).is_err());
-        assert!(Ellipsoid::axis_aligned(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::repeat(0.1)).is_err());
+        assert!(
+            Ellipsoid::axis_aligned(Vector3::new(f64::NAN, 0.0, 0.0), Vector3::repeat(0.1))
+                .is_err()
+        );
         let reflection = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
         assert!(Ellipsoid::new(Vector3::zeros(), Vector3::repeat(0.1), reflection).is_err());
     }

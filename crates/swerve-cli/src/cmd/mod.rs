@@ -1,0 +1,6 @@
+//! One module per subcommand: its clap arguments and its `run`.
+
+pub mod perceive;
+pub mod rollout;
+pub mod sweep;
+pub mod train;

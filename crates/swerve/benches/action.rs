@@ -1,0 +1,3 @@
+//! Criterion benchmarks of the action code.
+
+fn main() {}

@@ -1,0 +1,3 @@
+//! Criterion benchmarks of the geometry code.
+
+fn main() {}

@@ -1,0 +1,3 @@
+//! Criterion benchmarks of the perception code.
+
+fn main() {}
