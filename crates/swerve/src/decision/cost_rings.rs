@@ -1,0 +1,455 @@
+//! Route selection via heuristic cost rings (Sec. IV-D, eq. 12, Fig. 6).
+//!
+//! Each obstacle (the unified system-obstacle ellipsoid, in the local frame of the DMP) is
+//! projected orthographically onto the local YZ plane. For `M` directions
+//! `omega_j = 2 pi j / M` (`u_j = (0, cos omega_j, sin omega_j)`, `omega = 0` along local +y,
+//! `pi / 2` along local +z, "up"), the *detour point* is the projection's support point in
+//! direction `u_j` pushed out by the requested clearance `Delta`:
+//! `p_j = s(u_j) + Delta u_j`, where `s(u)` is the ellipsoid's 3-D support point (its YZ
+//! projection is the support point of the projected ellipse, and its x coordinate places the
+//! detour along the baseline). The cost of a direction is eq. (12):
+//!
+//! `eta(omega) = eta_table(omega) + eta_length(omega) + eta_limits(omega)`, with
+//! - `eta_table = 1` if the detour point lies below the table top (less than `margin` above
+//!   the table plane; the polyline through it then dips into the table, since the start and
+//!   the goal are above it), else 0;
+//! - `eta_length in [0, 1]`: the length of the polyline `previous -> p_j -> goal`, min-max
+//!   normalised over the ring (0 when all directions are equally long);
+//! - `eta_limits = 1` if the detour point lies outside the workspace, else 0.
+//!
+//! `omega_d = argmin eta`. Ties (e.g. a sphere on the baseline with nothing else around) are
+//! broken deterministically towards "up" (the direction closest to local +z), the same
+//! preference as the dead-zone-free term's fallback turn.
+//!
+//! Several obstacles are decided in order along the baseline (Fig. 4b): the polyline of the
+//! i-th decision starts at the (i-1)-th chosen detour point.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result, ensure_finite};
+use crate::geometry::ellipsoid::Ellipsoid;
+
+/// The default number of directions on a ring.
+pub const DEFAULT_DIRECTIONS: usize = 72;
+
+/// A table top: the half-space `normal . p >= offset + margin` is free (normal points up, away
+/// from the table).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TableConstraint {
+    /// Unit normal pointing away from the table, into free space.
+    pub normal: Vector3<f64>,
+    /// Plane offset: the table surface is `normal . p = offset`.
+    pub offset: f64,
+    /// The end-effector's reference point must stay at least this far above the surface
+    /// (its half-height along the normal; 0 for a point).
+    pub margin: f64,
+}
+
+impl TableConstraint {
+    /// A validated table constraint (the normal is normalised).
+    pub fn new(normal: Vector3<f64>, offset: f64, margin: f64) -> Result<Self> {
+        ensure_finite("table normal", normal.as_slice())?;
+        ensure_finite("table offset and margin", &[offset, margin])?;
+        let n = normal.norm();
+        if n < 1e-12 {
+            return Err(Error::invalid("table normal", "must be non-zero"));
+        }
+        if margin < 0.0 {
+            return Err(Error::invalid(
+                "table margin",
+                format!("must be >= 0, got {margin}"),
+            ));
+        }
+        Ok(Self {
+            normal: normal / n,
+            offset: offset / n,
+            margin,
+        })
+    }
+
+    /// Signed height of `p` above the table surface.
+    pub fn height(&self, p: &Vector3<f64>) -> f64 {
+        self.normal.dot(p) - self.offset
+    }
+
+    /// Whether `p` is too low: below the surface plus the margin.
+    pub fn violated_by(&self, p: &Vector3<f64>) -> bool {
+        self.height(p) < self.margin
+    }
+}
+
+/// The robot's reachable workspace.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Workspace {
+    /// An axis-aligned box `[min, max]`.
+    Box {
+        /// Lower corner.
+        min: Vector3<f64>,
+        /// Upper corner.
+        max: Vector3<f64>,
+    },
+    /// A reach sphere.
+    Sphere {
+        /// Centre (e.g. the robot's shoulder).
+        center: Vector3<f64>,
+        /// Reach.
+        radius: f64,
+    },
+}
+
+impl Workspace {
+    /// Checks the workspace's values.
+    pub fn validate(&self) -> Result<()> {
+        match self {
+            Workspace::Box { min, max } => {
+                ensure_finite("workspace min", min.as_slice())?;
+                ensure_finite("workspace max", max.as_slice())?;
+                if (0..3).any(|i| min[i] >= max[i]) {
+                    return Err(Error::invalid(
+                        "workspace",
+                        "box min must be below max on every axis",
+                    ));
+                }
+            }
+            Workspace::Sphere { center, radius } => {
+                ensure_finite("workspace center", center.as_slice())?;
+                if !(radius.is_finite() && *radius > 0.0) {
+                    return Err(Error::invalid(
+                        "workspace radius",
+                        format!("must be positive, got {radius}"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether `p` is inside.
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        match self {
+            Workspace::Box { min, max } => (0..3).all(|i| p[i] >= min[i] && p[i] <= max[i]),
+            Workspace::Sphere { center, radius } => (p - center).norm() <= *radius,
+        }
+    }
+}
+
+/// The cost of one direction of a ring.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RingCost {
+    /// `omega`, radians, from local +y towards local +z.
+    pub omega: f64,
+    /// The detour point (local frame).
+    pub detour: Vector3<f64>,
+    /// `eta_table` (0 or 1).
+    pub table: f64,
+    /// `eta_length` in [0, 1].
+    pub length: f64,
+    /// `eta_limits` (0 or 1).
+    pub limits: f64,
+}
+
+impl RingCost {
+    /// `eta(omega)`, eq. (12).
+    pub fn total(&self) -> f64 {
+        self.table + self.length + self.limits
+    }
+}
+
+/// The route chosen for one obstacle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RouteDecision {
+    /// `omega_d`.
+    pub omega: f64,
+    /// The unit direction `u(omega_d)` in the local frame (in the local YZ plane).
+    pub direction: Vector3<f64>,
+    /// The chosen detour point (support point + clearance, local frame).
+    pub detour: Vector3<f64>,
+    /// The obstacle's extreme point along the route (its support point, no clearance; the
+    /// point time scaling uses, Sec. IV-E).
+    pub extreme: Vector3<f64>,
+    /// The whole ring, for plots and reports.
+    pub ring: Vec<RingCost>,
+}
+
+impl RouteDecision {
+    /// Whether every direction of the ring violated a hard constraint (table or workspace):
+    /// the chosen route is then only the least bad.
+    pub fn constrained_everywhere(&self) -> bool {
+        self.ring.iter().all(|c| c.table + c.limits > 0.0)
+    }
+}
+
+/// Route selection by cost rings. The obstacles and the goal are given in the local frame of
+/// the DMP (start at the origin, goal on +x); the table and the workspace stay in the world
+/// frame, where the user gave them, and `local_to_world` maps detour points there.
+#[derive(Debug, Clone)]
+pub struct CostRings {
+    /// Number of directions `M`.
+    pub directions: usize,
+    /// The table (world frame).
+    pub table: Option<TableConstraint>,
+    /// The workspace (world frame).
+    pub workspace: Option<Workspace>,
+    /// The local frame's pose in the world.
+    pub local_to_world: Isometry3<f64>,
+}
+
+impl Default for CostRings {
+    fn default() -> Self {
+        Self {
+            directions: DEFAULT_DIRECTIONS,
+            table: None,
+            workspace: None,
+            local_to_world: Isometry3::identity(),
+        }
+    }
+}
+
+impl CostRings {
+    /// Decides the route round each obstacle, in order of their centres along local x
+    /// (Fig. 4b). Returns the decisions in the order of `obstacles` (not sorted).
+    ///
+    /// `goal` is the goal in the local frame, `clearance` the requested `Delta`.
+    pub fn decide(
+        &self,
+        obstacles: &[Ellipsoid],
+        goal: &Vector3<f64>,
+        clearance: f64,
+    ) -> Result<Vec<RouteDecision>> {
+        if self.directions < 3 {
+            return Err(Error::invalid(
+                "cost ring directions",
+                format!("need at least 3, got {}", self.directions),
+            ));
+        }
+        ensure_finite("goal", goal.as_slice())?;
+        if !(clearance.is_finite() && clearance >= 0.0) {
+            return Err(Error::invalid(
+                "clearance",
+                format!("must be >= 0, got {clearance}"),
+            ));
+        }
+        let mut order: Vec<usize> = (0..obstacles.len()).collect();
+        order.sort_by(|&a, &b| {
+            obstacles[a]
+                .center
+                .x
+                .total_cmp(&obstacles[b].center.x)
+                .then(a.cmp(&b))
+        });
+        let mut decisions: Vec<Option<RouteDecision>> = vec![None; obstacles.len()];
+        let mut previous = Vector3::zeros();
+        for i in order {
+            let d = self.decide_one(&obstacles[i], &previous, goal, clearance);
+            previous = d.detour;
+            decisions[i] = Some(d);
+        }
+        Ok(decisions
+            .into_iter()
+            .map(|d| d.expect("every obstacle decided"))
+            .collect())
+    }
+
+    /// One ring: the obstacle `e`, the polyline from `from` through the detour to `goal`.
+    fn decide_one(
+        &self,
+        e: &Ellipsoid,
+        from: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        clearance: f64,
+    ) -> RouteDecision {
+        let m = self.directions;
+        let mut ring: Vec<RingCost> = (0..m)
+            .map(|j| {
+                let omega = std::f64::consts::TAU * j as f64 / m as f64;
+                let u = Vector3::new(0.0, omega.cos(), omega.sin());
+                let detour = e.support(&u) + clearance * u;
+                let world = self.local_to_world * Point3::from(detour);
+                let table = match &self.table {
+                    Some(t) if t.violated_by(&world.coords) => 1.0,
+                    _ => 0.0,
+                };
+                let limits = match &self.workspace {
+                    Some(w) if !w.contains(&world.coords) => 1.0,
+                    _ => 0.0,
+                };
+                let length = (detour - from).norm() + (goal - detour).norm();
+                RingCost {
+                    omega,
+                    detour,
+                    table,
+                    length,
+                    limits,
+                }
+            })
+            .collect();
+        let (lo, hi) = ring
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), c| {
+                (lo.min(c.length), hi.max(c.length))
+            });
+        let span = hi - lo;
+        for c in &mut ring {
+            c.length = if span > 1e-12 {
+                (c.length - lo) / span
+            } else {
+                0.0
+            };
+        }
+        let up = std::f64::consts::FRAC_PI_2;
+        let angular_distance_to_up = |omega: f64| {
+            let d = (omega - up).rem_euclid(std::f64::consts::TAU);
+            d.min(std::f64::consts::TAU - d)
+        };
+        let best = (0..m)
+            .min_by(|&a, &b| {
+                let (ca, cb) = (ring[a].total(), ring[b].total());
+                if (ca - cb).abs() <= 1e-9 {
+                    angular_distance_to_up(ring[a].omega)
+                        .total_cmp(&angular_distance_to_up(ring[b].omega))
+                } else {
+                    ca.total_cmp(&cb)
+                }
+            })
+            .unwrap_or(0);
+        let omega = ring[best].omega;
+        let direction = Vector3::new(0.0, omega.cos(), omega.sin());
+        RouteDecision {
+            omega,
+            direction,
+            detour: ring[best].detour,
+            extreme: e.support(&direction),
+            ring,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector3;
+
+    fn sphere(c: [f64; 3], r: f64) -> Ellipsoid {
+        Ellipsoid::sphere(Vector3::from(c), r).unwrap()
+    }
+
+    #[test]
+    fn free_sphere_on_the_baseline_goes_over() {
+        let rings = CostRings::default();
+        let d = rings
+            .decide(
+                &[sphere([0.5, 0.0, 0.0], 0.1)],
+                &Vector3::new(1.0, 0.0, 0.0),
+                0.15,
+            )
+            .unwrap();
+        assert!((d[0].omega - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert!((d[0].detour - Vector3::new(0.5, 0.0, 0.25)).norm() < 1e-12);
+        assert!((d[0].extreme - Vector3::new(0.5, 0.0, 0.1)).norm() < 1e-12);
+        assert_eq!(d[0].ring.len(), DEFAULT_DIRECTIONS);
+    }
+
+    #[test]
+    fn off_axis_obstacle_is_passed_on_the_near_side() {
+        // Centre 0.2 m to +y: the shortest detour keeps to -y (omega = pi).
+        let rings = CostRings::default();
+        let d = rings
+            .decide(
+                &[sphere([0.5, 0.2, 0.0], 0.1)],
+                &Vector3::new(1.0, 0.0, 0.0),
+                0.15,
+            )
+            .unwrap();
+        assert!(
+            (d[0].omega - std::f64::consts::PI).abs() < 1e-12,
+            "omega = {}",
+            d[0].omega
+        );
+        assert!((d[0].detour.y - (0.1 - 0.15)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_table_above_rules_out_going_over_and_a_wall_rules_out_one_side() {
+        // The table under the obstacle: z >= -0.05 is free. A wide flat obstacle whose
+        // cheapest detour would be below (semi-axis along z small, but the table forbids it).
+        let table = TableConstraint::new(Vector3::z(), -0.05, 0.0).unwrap();
+        let wall = Workspace::Box {
+            min: Vector3::new(-1.0, -0.1, -1.0),
+            max: Vector3::new(2.0, 1.0, 1.0),
+        };
+        let rings = CostRings {
+            table: Some(table),
+            workspace: Some(wall),
+            ..CostRings::default()
+        };
+        let e = Ellipsoid::axis_aligned(Vector3::new(0.5, 0.0, 0.0), Vector3::new(0.1, 0.3, 0.05))
+            .unwrap();
+        let d = rings
+            .decide(&[e], &Vector3::new(1.0, 0.0, 0.0), 0.1)
+            .unwrap();
+        let chosen = &d[0];
+        assert!(
+            chosen.detour.z >= -0.05,
+            "detour below the table: {:?}",
+            chosen.detour
+        );
+        assert!(wall.contains(&chosen.detour));
+        // Over the top is shorter than round the +y side for this flat obstacle.
+        assert!(
+            (chosen.omega - std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+            "omega = {}",
+            chosen.omega
+        );
+        // Directions under the table cost at least 1.
+        assert!(
+            chosen
+                .ring
+                .iter()
+                .filter(|c| c.detour.z < -0.05)
+                .all(|c| c.total() >= 1.0)
+        );
+        assert!(!chosen.constrained_everywhere());
+    }
+
+    #[test]
+    fn obstacles_are_decided_in_order_along_the_baseline() {
+        let rings = CostRings::default();
+        let a = sphere([0.3, 0.0, 0.0], 0.05);
+        let b = sphere([0.7, 0.0, 0.0], 0.05);
+        let d = rings
+            .decide(&[b, a], &Vector3::new(1.0, 0.0, 0.0), 0.1)
+            .unwrap();
+        assert_eq!(d.len(), 2);
+        assert!((d[1].detour.x - 0.3).abs() < 1e-12 && (d[0].detour.x - 0.7).abs() < 1e-12);
+    }
+
+    #[test]
+    fn rejects_bad_inputs() {
+        let rings = CostRings::default();
+        let goal = Vector3::new(1.0, 0.0, 0.0);
+        let e = sphere([0.5, 0.0, 0.0], 0.1);
+        assert!(rings.decide(&[e], &goal, -0.1).is_err());
+        assert!(rings.decide(&[e], &goal, f64::NAN).is_err());
+        assert!(
+            rings
+                .decide(&[e], &Vector3::new(f64::NAN, 0.0, 0.0), 0.1)
+                .is_err()
+        );
+        let few = CostRings {
+            directions: 2,
+            ..CostRings::default()
+        };
+        assert!(few.decide(&[e], &goal, 0.1).is_err());
+        assert!(TableConstraint::new(Vector3::zeros(), 0.0, 0.0).is_err());
+        assert!(
+            Workspace::Sphere {
+                center: Vector3::zeros(),
+                radius: -1.0
+            }
+            .validate()
+            .is_err()
+        );
+    }
+}
