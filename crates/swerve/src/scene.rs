@@ -1,1 +1,494 @@
-//! TODO
+//! The scene file: what a user writes to ask for a plan (TOML or JSON, one schema).
+//!
+//! ```json
+//! {"start": [0,0,0], "goal": [1,0,0], "clearance": 0.15,
+//!  "obstacles": [{"type": "ellipsoid", "center": [0.5,0.05,0], "semi_axes": [0.1,0.08,0.06],
+//!                 "rotation": [[1,0,0],[0,1,0],[0,0,1]]}]}
+//! ```
+//!
+//! Keys (all lengths in metres, all coordinates in the world frame):
+//! - `start`, `goal`: `[x, y, z]`, required.
+//! - `clearance`: the requested clearance `Delta` (default 0.15).
+//! - `end_effector`: `{ "size": [x, y, z] }`, the edge lengths of the box approximating the
+//!   end-effector (Sec. IV-B). With it, obstacles are dilated by the box (clouds before the
+//!   fit; ellipsoids through dense samples of their surface, dilated and re-fitted the same way);
+//!   without it, ellipsoid obstacles are taken as already dilated.
+//! - `demonstration`: path of a CSV demonstration (`t,x,y,z[,...]`); default a minimum-jerk
+//!   straight line.
+//! - `obstacles`: a list of `{"type": "ellipsoid", "center", "semi_axes", "rotation"?}` or
+//!   `{"type": "cloud", "path", "format"?}`. `rotation` is a 3x3 matrix listed by rows whose
+//!   columns are the ellipsoid's axes in the world, or a unit quaternion
+//!   `{"w", "x", "y", "z"}`.
+//! - `depth`: `{"path", "intrinsics": {"fx", "fy", "cx", "cy"}, "camera_pose": {"position",
+//!   "rotation"}, "depth_scale"?}`: a 16-bit depth PNG (default scale 0.001 m per unit) seen
+//!   from a camera pose (camera frame: x right, y down, z forward).
+//! - `table`: `{"normal", "offset"}`, the plane `normal . p = offset` with the normal pointing
+//!   up into free space.
+//! - `workspace`: `{"type": "box", "min", "max"}` or `{"type": "sphere", "center", "radius"}`.
+//! - `dt`: the control period (default 0.005 s).
+//!
+//! Unknown keys and bad values are errors that name the key. Relative paths are resolved
+//! against the scene file's folder.
+
+use std::path::{Path, PathBuf};
+
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::decision::cost_rings::Workspace;
+use crate::error::{Error, Result, ensure_finite};
+
+fn default_clearance() -> f64 {
+    0.15
+}
+
+/// A scene: the task, the obstacles and the constraints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// Start position.
+    pub start: [f64; 3],
+    /// Goal position.
+    pub goal: [f64; 3],
+    /// Requested clearance `Delta`.
+    #[serde(default = "default_clearance")]
+    pub clearance: f64,
+    /// The end-effector's approximating box.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub end_effector: Option<EndEffector>,
+    /// A demonstration CSV.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub demonstration: Option<PathBuf>,
+    /// Obstacles.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleSpec>,
+    /// A depth frame to perceive obstacles (and the table) from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<DepthSpec>,
+    /// The table plane.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub table: Option<TableSpec>,
+    /// The workspace.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub workspace: Option<Workspace>,
+    /// Control period.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// The folder relative paths are resolved against (not part of the file).
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+}
+
+/// The end-effector's box.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EndEffector {
+    /// Edge lengths `[x, y, z]` of the box (world-aligned).
+    pub size: [f64; 3],
+}
+
+impl EndEffector {
+    /// Half the edge lengths.
+    pub fn half_extents(&self) -> Vector3<f64> {
+        Vector3::from(self.size) / 2.0
+    }
+}
+
+/// One obstacle as the user gives it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ObstacleSpec {
+    /// An ellipsoid.
+    Ellipsoid {
+        /// Centre.
+        center: [f64; 3],
+        /// Semi-axes.
+        semi_axes: [f64; 3],
+        /// Orientation (default: the world's axes).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rotation: Option<RotationSpec>,
+    },
+    /// A point cloud file (PCD, PLY, XYZ/CSV), already segmented to one or more objects;
+    /// the perception pipeline clusters and fits it.
+    Cloud {
+        /// The file.
+        path: PathBuf,
+        /// Format override (`pcd`, `ply`, `xyz`); default by extension.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        format: Option<String>,
+    },
+}
+
+/// A rotation: a 3x3 matrix by rows (columns = the body's axes in the world) or a unit
+/// quaternion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum RotationSpec {
+    /// Rows of the matrix.
+    Matrix([[f64; 3]; 3]),
+    /// `w + x i + y j + z k`.
+    Quaternion {
+        /// Scalar part.
+        w: f64,
+        /// i.
+        x: f64,
+        /// j.
+        y: f64,
+        /// k.
+        z: f64,
+    },
+}
+
+impl RotationSpec {
+    /// The rotation matrix; `what` names the key in errors.
+    pub fn matrix(&self, what: &str) -> Result<Matrix3<f64>> {
+        match *self {
+            RotationSpec::Matrix(rows) => {
+                let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+                ensure_finite(what, &flat)?;
+                let m = Matrix3::from_row_slice(&flat);
+                let err = (m.transpose() * m - Matrix3::identity()).abs().max();
+                if err > 1e-6 || m.determinant() < 0.0 {
+                    return Err(Error::invalid(
+                        what,
+                        "must be a rotation matrix (orthonormal, determinant +1)",
+                    ));
+                }
+                Ok(m)
+            }
+            RotationSpec::Quaternion { w, x, y, z } => {
+                ensure_finite(what, &[w, x, y, z])?;
+                let q = Quaternion::new(w, x, y, z);
+                if (q.norm() - 1.0).abs() > 1e-3 {
+                    return Err(Error::invalid(
+                        what,
+                        format!("quaternion must have unit norm, has {}", q.norm()),
+                    ));
+                }
+                Ok(UnitQuaternion::from_quaternion(q)
+                    .to_rotation_matrix()
+                    .into_inner())
+            }
+        }
+    }
+}
+
+/// A depth frame.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepthSpec {
+    /// A 16-bit PNG.
+    pub path: PathBuf,
+    /// Pinhole intrinsics.
+    pub intrinsics: Intrinsics,
+    /// The camera's pose in the world.
+    pub camera_pose: Pose,
+    /// Metres per depth unit (default 0.001).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth_scale: Option<f64>,
+}
+
+/// Pinhole intrinsics in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Intrinsics {
+    /// Focal length along x.
+    pub fx: f64,
+    /// Focal length along y.
+    pub fy: f64,
+    /// Principal point x.
+    pub cx: f64,
+    /// Principal point y.
+    pub cy: f64,
+}
+
+/// A rigid pose.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Pose {
+    /// Position.
+    pub position: [f64; 3],
+    /// Orientation (default identity).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation: Option<RotationSpec>,
+}
+
+/// A table plane `normal . p = offset`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TableSpec {
+    /// Normal pointing up into free space.
+    pub normal: [f64; 3],
+    /// Offset.
+    pub offset: f64,
+}
+
+impl Scene {
+    /// Reads a scene file (`.toml` or `.json`, by extension; otherwise by content).
+    pub fn from_path(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let origin = path.display().to_string();
+        let is_toml = match path.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("toml") => true,
+            Some(e) if e.eq_ignore_ascii_case("json") => false,
+            _ => !text.trim_start().starts_with('{'),
+        };
+        let mut scene = if is_toml {
+            Self::parse_toml(&text, &origin)?
+        } else {
+            Self::parse_json(&text, &origin)?
+        };
+        scene.base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Ok(scene)
+    }
+
+    /// Parses JSON text; `origin` names it in errors.
+    pub fn parse_json(text: &str, origin: &str) -> Result<Self> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            Error::format("scene", origin, format!("at `{}`: {}", e.path(), e.inner()))
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Parses TOML text; `origin` names it in errors.
+    pub fn parse_toml(text: &str, origin: &str) -> Result<Self> {
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| Error::format("scene", origin, e.to_string()))?;
+        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+            Error::format("scene", origin, format!("at `{}`: {}", e.path(), e.inner()))
+        })?;
+        scene.validate()?;
+        Ok(scene)
+    }
+
+    /// Resolves a path of the scene against its folder.
+    pub fn resolve(&self, p: &Path) -> PathBuf {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            self.base_dir.join(p)
+        }
+    }
+
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<()> {
+        ensure_finite("start", &self.start)?;
+        ensure_finite("goal", &self.goal)?;
+        let baseline = (Vector3::from(self.goal) - Vector3::from(self.start)).norm();
+        if baseline < 1e-9 {
+            return Err(Error::degenerate(
+                "start and goal",
+                "they coincide: there is no motion to modulate",
+            ));
+        }
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return Err(Error::invalid(
+                "clearance",
+                format!("must be a finite value >= 0 m, got {}", self.clearance),
+            ));
+        }
+        if let Some(ee) = &self.end_effector {
+            ensure_finite("end_effector.size", &ee.size)?;
+            if ee.size.iter().any(|&s| s < 0.0) {
+                return Err(Error::invalid(
+                    "end_effector.size",
+                    "edge lengths must be >= 0",
+                ));
+            }
+        }
+        for (i, o) in self.obstacles.iter().enumerate() {
+            match o {
+                ObstacleSpec::Ellipsoid {
+                    center,
+                    semi_axes,
+                    rotation,
+                } => {
+                    ensure_finite(&format!("obstacles[{i}].center"), center)?;
+                    ensure_finite(&format!("obstacles[{i}].semi_axes"), semi_axes)?;
+                    if semi_axes.iter().any(|&a| a <= 0.0) {
+                        return Err(Error::invalid(
+                            format!("obstacles[{i}].semi_axes"),
+                            "must all be positive",
+                        ));
+                    }
+                    if let Some(r) = rotation {
+                        r.matrix(&format!("obstacles[{i}].rotation"))?;
+                    }
+                }
+                ObstacleSpec::Cloud { path, format } => {
+                    if path.as_os_str().is_empty() {
+                        return Err(Error::invalid(format!("obstacles[{i}].path"), "is empty"));
+                    }
+                    if let Some(f) = format {
+                        if !matches!(
+                            f.to_ascii_lowercase().as_str(),
+                            "pcd" | "ply" | "xyz" | "csv"
+                        ) {
+                            return Err(Error::invalid(
+                                format!("obstacles[{i}].format"),
+                                format!("unknown format `{f}` (pcd, ply, xyz or csv)"),
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(d) = &self.depth {
+            let k = &d.intrinsics;
+            ensure_finite("depth.intrinsics", &[k.fx, k.fy, k.cx, k.cy])?;
+            if k.fx <= 0.0 || k.fy <= 0.0 {
+                return Err(Error::invalid(
+                    "depth.intrinsics",
+                    "fx and fy must be positive",
+                ));
+            }
+            ensure_finite("depth.camera_pose.position", &d.camera_pose.position)?;
+            if let Some(r) = &d.camera_pose.rotation {
+                r.matrix("depth.camera_pose.rotation")?;
+            }
+            if let Some(s) = d.depth_scale {
+                if !(s.is_finite() && s > 0.0) {
+                    return Err(Error::invalid("depth.depth_scale", "must be positive"));
+                }
+            }
+        }
+        if let Some(t) = &self.table {
+            ensure_finite("table.normal", &t.normal)?;
+            ensure_finite("table.offset", &[t.offset])?;
+            if Vector3::from(t.normal).norm() < 1e-12 {
+                return Err(Error::invalid("table.normal", "must be non-zero"));
+            }
+        }
+        if let Some(w) = &self.workspace {
+            w.validate()?;
+        }
+        if let Some(dt) = self.dt {
+            if !(dt.is_finite() && dt > 0.0 && dt <= 0.1) {
+                return Err(Error::invalid(
+                    "dt",
+                    format!("must be in (0, 0.1] s, got {dt}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": 0.15, "obstacles": [{"type": "ellipsoid",
+   "center": [0.5,0.05,0], "semi_axes": [0.1,0.08,0.06], "rotation": [[1,0,0],[0,1,0],[0,0,1]]}]}"#;
+
+    #[test]
+    fn the_minimal_json_scene_parses() {
+        let s = Scene::parse_json(MINIMAL, "minimal").unwrap();
+        assert_eq!(s.goal, [1.0, 0.0, 0.0]);
+        assert_eq!(s.obstacles.len(), 1);
+        match &s.obstacles[0] {
+            ObstacleSpec::Ellipsoid {
+                rotation: Some(r), ..
+            } => {
+                assert_eq!(r.matrix("r").unwrap(), Matrix3::identity())
+            }
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+
+    #[test]
+    fn toml_and_json_are_one_schema() {
+        let toml_text = r#"
+start = [0, 0, 0]
+goal = [1, 0, 0]
+clearance = 0.15
+[[obstacles]]
+type = "ellipsoid"
+center = [0.5, 0.05, 0]
+semi_axes = [0.1, 0.08, 0.06]
+rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
+"#;
+        assert_eq!(
+            Scene::parse_toml(toml_text, "t").unwrap(),
+            Scene::parse_json(MINIMAL, "j").unwrap()
+        );
+    }
+
+    #[test]
+    fn quaternions_are_accepted() {
+        let text = r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid",
+            "center": [0.5,0,0], "semi_axes": [0.1,0.1,0.1], "rotation": {"w": 0.7071067811865476, "x": 0, "y": 0, "z": 0.7071067811865476}}]}"#;
+        let s = Scene::parse_json(text, "q").unwrap();
+        let ObstacleSpec::Ellipsoid {
+            rotation: Some(r), ..
+        } = &s.obstacles[0]
+        else {
+            panic!()
+        };
+        let m = r.matrix("r").unwrap();
+        assert!((m * Vector3::x() - Vector3::y()).norm() < 1e-12);
+        assert_eq!(s.clearance, 0.15);
+    }
+
+    fn error_of(text: &str) -> String {
+        Scene::parse_json(text, "s").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_name_the_key() {
+        let e = error_of(r#"{"start": [0,0,0], "goal": [1,0,0], "clearence": 0.1}"#);
+        assert!(e.contains("clearence"), "{e}");
+        let e = error_of(r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": "big"}"#);
+        assert!(e.contains("clearance"), "{e}");
+        let e = error_of(
+            r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid", "center": [0,0,0], "semi_axes": [0.1, 0.1], "rotation": null}]}"#,
+        );
+        assert!(
+            e.contains("obstacles[0]") || e.contains("obstacles.0"),
+            "{e}"
+        );
+        let e = error_of(
+            r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid", "center": [0,0,0], "semi_axes": [0.1, 0.1, 0.1], "colour": "red"}]}"#,
+        );
+        assert!(e.contains("colour"), "{e}");
+    }
+
+    #[test]
+    fn bad_scenes_are_errors() {
+        for (text, key) in [
+            (r#"{"start": [0,0,0], "goal": [0,0,0]}"#, "start and goal"),
+            (
+                r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": -0.1}"#,
+                "clearance",
+            ),
+            (
+                r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid", "center": [0.5,0,0], "semi_axes": [0.1,0,0.1]}]}"#,
+                "obstacles[0].semi_axes",
+            ),
+            (
+                r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid", "center": [0.5,0,0], "semi_axes": [0.1,0.1,0.1], "rotation": [[1,0,0],[0,1,0],[0,0,2]]}]}"#,
+                "obstacles[0].rotation",
+            ),
+            (r#"{"start": [0,0,0], "goal": [1,0,0], "dt": 0}"#, "dt"),
+            (
+                r#"{"start": [0,0,0], "goal": [1,0,0], "table": {"normal": [0,0,0], "offset": 0}}"#,
+                "table.normal",
+            ),
+            (
+                r#"{"start": [0,0,0], "goal": [1,0,0], "workspace": {"type": "sphere", "center": [0,0,0], "radius": 0}}"#,
+                "workspace",
+            ),
+        ] {
+            let e = error_of(text);
+            assert!(e.contains(key), "expected `{key}` in: {e}");
+        }
+        let nan = "start = [0, 0, 0]\ngoal = [1, nan, 0]\n";
+        let e = Scene::parse_toml(nan, "t").unwrap_err().to_string();
+        assert!(e.contains("goal"), "{e}");
+        assert!(Scene::parse_json("{\"start\": [0,0", "s").is_err());
+        assert!(Scene::from_path("does/not/exist.json").is_err());
+    }
+}
