@@ -322,16 +322,16 @@ impl Scene {
                     if path.as_os_str().is_empty() {
                         return Err(Error::invalid(format!("obstacles[{i}].path"), "is empty"));
                     }
-                    if let Some(f) = format {
-                        if !matches!(
+                    if let Some(f) = format
+                        && !matches!(
                             f.to_ascii_lowercase().as_str(),
                             "pcd" | "ply" | "xyz" | "csv"
-                        ) {
-                            return Err(Error::invalid(
-                                format!("obstacles[{i}].format"),
-                                format!("unknown format `{f}` (pcd, ply, xyz or csv)"),
-                            ));
-                        }
+                        )
+                    {
+                        return Err(Error::invalid(
+                            format!("obstacles[{i}].format"),
+                            format!("unknown format `{f}` (pcd, ply, xyz or csv)"),
+                        ));
                     }
                 }
             }
@@ -349,10 +349,10 @@ impl Scene {
             if let Some(r) = &d.camera_pose.rotation {
                 r.matrix("depth.camera_pose.rotation")?;
             }
-            if let Some(s) = d.depth_scale {
-                if !(s.is_finite() && s > 0.0) {
-                    return Err(Error::invalid("depth.depth_scale", "must be positive"));
-                }
+            if let Some(s) = d.depth_scale
+                && !(s.is_finite() && s > 0.0)
+            {
+                return Err(Error::invalid("depth.depth_scale", "must be positive"));
             }
         }
         if let Some(t) = &self.table {
@@ -365,13 +365,13 @@ impl Scene {
         if let Some(w) = &self.workspace {
             w.validate()?;
         }
-        if let Some(dt) = self.dt {
-            if !(dt.is_finite() && dt > 0.0 && dt <= 0.1) {
-                return Err(Error::invalid(
-                    "dt",
-                    format!("must be in (0, 0.1] s, got {dt}"),
-                ));
-            }
+        if let Some(dt) = self.dt
+            && !(dt.is_finite() && dt > 0.0 && dt <= 0.1)
+        {
+            return Err(Error::invalid(
+                "dt",
+                format!("must be in (0, 0.1] s, got {dt}"),
+            ));
         }
         Ok(())
     }
