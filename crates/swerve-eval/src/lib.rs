@@ -3,4 +3,8 @@
 //! Offline evaluation: scenario generators, metrics, the paper's experiments (Sec. V), reports
 //! and figures.
 
+pub mod error;
 pub mod plot;
+pub mod report;
+
+pub use error::{Error, Result};

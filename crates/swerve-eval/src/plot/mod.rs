@@ -5,6 +5,8 @@ use std::sync::Once;
 
 use plotters::style::{FontStyle, register_font};
 
+pub mod scene;
+
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 static INIT: Once = Once::new();
 
