@@ -211,10 +211,13 @@ impl CostRings {
     /// Decides the route round each obstacle, in order of their centres along local x
     /// (Fig. 4b). Returns the decisions in the order of `obstacles` (not sorted).
     ///
-    /// `goal` is the goal in the local frame, `clearance` the requested `Delta`.
+    /// `from` is where the system is (the start, the origin of the local frame, when
+    /// planning; the current position when re-deciding online), `goal` the goal, both in the
+    /// local frame, and `clearance` the requested `Delta`.
     pub fn decide(
         &self,
         obstacles: &[Ellipsoid],
+        from: &Vector3<f64>,
         goal: &Vector3<f64>,
         clearance: f64,
     ) -> Result<Vec<RouteDecision>> {
@@ -225,6 +228,7 @@ impl CostRings {
             ));
         }
         ensure_finite("goal", goal.as_slice())?;
+        ensure_finite("from", from.as_slice())?;
         if !(clearance.is_finite() && clearance >= 0.0) {
             return Err(Error::invalid(
                 "clearance",
@@ -240,7 +244,7 @@ impl CostRings {
                 .then(a.cmp(&b))
         });
         let mut decisions: Vec<Option<RouteDecision>> = vec![None; obstacles.len()];
-        let mut previous = Vector3::zeros();
+        let mut previous = *from;
         for i in order {
             let d = self.decide_one(&obstacles[i], &previous, goal, clearance);
             previous = d.detour;
@@ -341,6 +345,7 @@ mod tests {
         let d = rings
             .decide(
                 &[sphere([0.5, 0.0, 0.0], 0.1)],
+                &Vector3::zeros(),
                 &Vector3::new(1.0, 0.0, 0.0),
                 0.15,
             )
@@ -358,6 +363,7 @@ mod tests {
         let d = rings
             .decide(
                 &[sphere([0.5, 0.2, 0.0], 0.1)],
+                &Vector3::zeros(),
                 &Vector3::new(1.0, 0.0, 0.0),
                 0.15,
             )
@@ -387,7 +393,7 @@ mod tests {
         let e = Ellipsoid::axis_aligned(Vector3::new(0.5, 0.0, 0.0), Vector3::new(0.1, 0.3, 0.05))
             .unwrap();
         let d = rings
-            .decide(&[e], &Vector3::new(1.0, 0.0, 0.0), 0.1)
+            .decide(&[e], &Vector3::zeros(), &Vector3::new(1.0, 0.0, 0.0), 0.1)
             .unwrap();
         let chosen = &d[0];
         assert!(
@@ -419,7 +425,12 @@ mod tests {
         let a = sphere([0.3, 0.0, 0.0], 0.05);
         let b = sphere([0.7, 0.0, 0.0], 0.05);
         let d = rings
-            .decide(&[b, a], &Vector3::new(1.0, 0.0, 0.0), 0.1)
+            .decide(
+                &[b, a],
+                &Vector3::zeros(),
+                &Vector3::new(1.0, 0.0, 0.0),
+                0.1,
+            )
             .unwrap();
         assert_eq!(d.len(), 2);
         assert!((d[1].detour.x - 0.3).abs() < 1e-12 && (d[0].detour.x - 0.7).abs() < 1e-12);
@@ -430,18 +441,27 @@ mod tests {
         let rings = CostRings::default();
         let goal = Vector3::new(1.0, 0.0, 0.0);
         let e = sphere([0.5, 0.0, 0.0], 0.1);
-        assert!(rings.decide(&[e], &goal, -0.1).is_err());
-        assert!(rings.decide(&[e], &goal, f64::NAN).is_err());
+        assert!(rings.decide(&[e], &Vector3::zeros(), &goal, -0.1).is_err());
         assert!(
             rings
-                .decide(&[e], &Vector3::new(f64::NAN, 0.0, 0.0), 0.1)
+                .decide(&[e], &Vector3::zeros(), &goal, f64::NAN)
+                .is_err()
+        );
+        assert!(
+            rings
+                .decide(
+                    &[e],
+                    &Vector3::zeros(),
+                    &Vector3::new(f64::NAN, 0.0, 0.0),
+                    0.1
+                )
                 .is_err()
         );
         let few = CostRings {
             directions: 2,
             ..CostRings::default()
         };
-        assert!(few.decide(&[e], &goal, 0.1).is_err());
+        assert!(few.decide(&[e], &Vector3::zeros(), &goal, 0.1).is_err());
         assert!(TableConstraint::new(Vector3::zeros(), 0.0, 0.0).is_err());
         assert!(
             Workspace::Sphere {
