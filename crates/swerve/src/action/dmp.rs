@@ -1,1 +1,486 @@
-//! TODO
+//! The Dynamic Movement Primitive (eqs 1-5) in its local frame (Sec. II-A).
+//!
+//! The formulation, fixed for the whole project (the training sweep re-implements it):
+//!
+//! - **Transformation systems**, one per DoF of the local frame, one shared canonical system:
+//!   `tau zdot = alpha_z (beta_z (g - y) - z) + s f(k) + C(y, ydot)` (eq 1), `tau ydot = z`
+//!   (eq 2), `tau kdot = -alpha_k k` (eq 5), the phase taken analytically as
+//!   `k(t) = exp(-alpha_k t / tau)`.
+//! - **Forcing term** `f` (eqs 3-4): see [`ForcingTerm`]; learned from the demonstration in
+//!   the demonstration's own local frame with `tau = 1`:
+//!   `f_target = yddot_d - alpha_z (beta_z (g_d - y_d) - ydot_d)`.
+//! - **Spatial generalisation**: the DMP runs in the local frame of the new start and goal, so
+//!   the start is `0` and the goal `g = (|goal - start|, 0, 0)`; the forcing term is scaled by
+//!   `s = |g - y0| / |g_d - y0_d|`, the ratio of the new baseline length to the demonstrated
+//!   one, which scales the demonstrated shape uniformly. (The classic per-DoF factor
+//!   `(g - y0)` would cancel the lateral DoFs, which are 0 in the local frame.)
+//! - **Coupling term** `C` (see [`crate::action::coupling`]) is evaluated on the local
+//!   position and the physical velocity `ydot = z / tau`, and added to eq (1) as printed.
+//! - **Integration**: semi-implicit Euler with step `dt`: `z += dt zdot`, then
+//!   `y += dt z / tau` with the new `z`. A rollout starts at rest on the start.
+//! - **Duration**: the demonstration's `T = t_last - t_first` (500 samples at `dt`:
+//!   `T = 499 dt`); a rollout lasts `tau T`, i.e. `round(tau T / dt)` steps, and its
+//!   convergence is `|y(end) - g|`.
+//!
+//! Defaults ([`DmpParams::default`], the authors' public code): `N = 35` RBFs,
+//! `alpha_k = 0.5`, `alpha_z = 10`, `beta_z = alpha_z / 4` (critically damped),
+//! `dt = 0.005` s; the default demonstration ([`Dmp::straight_line`]) is a minimum-jerk
+//! straight line of 500 samples over `T = 499 dt`.
+
+use nalgebra::Vector3;
+
+use crate::action::coupling::CouplingTerm;
+use crate::action::demonstration::{DEFAULT_SAMPLES, Demonstration};
+use crate::action::forcing::ForcingTerm;
+use crate::action::frame::LocalFrame;
+use crate::action::trajectory::Trajectory;
+use crate::error::{Error, Result, ensure_finite};
+
+/// The most integration steps one rollout may ask for (its trajectory is allocated up front).
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// Most RBFs a DMP may have.
+pub const MAX_BASIS: usize = 10_000;
+
+/// The DMP's constants.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DmpParams {
+    /// Number of RBFs `N` of the forcing term.
+    pub n_basis: usize,
+    /// Canonical-system decay `alpha_k` (eq 5).
+    pub alpha_k: f64,
+    /// Damping `alpha_z` (eq 1).
+    pub alpha_z: f64,
+    /// Stiffness ratio `beta_z` (eq 1).
+    pub beta_z: f64,
+    /// Integration step (s).
+    pub dt: f64,
+}
+
+impl Default for DmpParams {
+    fn default() -> Self {
+        Self {
+            n_basis: 35,
+            alpha_k: 0.5,
+            alpha_z: 10.0,
+            beta_z: 10.0 / 4.0,
+            dt: 0.005,
+        }
+    }
+}
+
+impl DmpParams {
+    /// Checks every constant: `2 <= n_basis <= MAX_BASIS`, the others finite and positive.
+    pub fn validate(&self) -> Result<()> {
+        if !(2..=MAX_BASIS).contains(&self.n_basis) {
+            return Err(Error::invalid(
+                "DMP n_basis",
+                format!("must be in [2, {MAX_BASIS}], got {}", self.n_basis),
+            ));
+        }
+        for (what, value) in [
+            ("DMP alpha_k", self.alpha_k),
+            ("DMP alpha_z", self.alpha_z),
+            ("DMP beta_z", self.beta_z),
+            ("DMP dt", self.dt),
+        ] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(Error::invalid(
+                    what,
+                    format!("must be finite and > 0, got {value}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The state of the transformation systems in the local frame: position `y` and scaled
+/// velocity `z = tau ydot`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct LocalState {
+    /// Position `y` (m, local frame).
+    pub y: Vector3<f64>,
+    /// Scaled velocity `z = tau ydot` (m/s, local frame).
+    pub z: Vector3<f64>,
+}
+
+/// What does not depend on the state over one rollout: the local frame, the local goal,
+/// `tau`, the forcing-term scale `s`, the number of steps of the nominal duration `tau T`, and
+/// the scaled forcing term `s f(k(t_n))` at every step `t_n = n dt` of that duration (it
+/// depends on time only; tabulating it once lets many rollouts of one movement, and every
+/// control tick, skip eqs 3-4).
+///
+/// A movement belongs to the [`Dmp`] that made it ([`Dmp::movement`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Movement {
+    frame: LocalFrame,
+    goal: Vector3<f64>,
+    tau: f64,
+    inv_tau: f64,
+    phase_rate: f64,
+    scale: f64,
+    steps: usize,
+    forcing: Vec<Vector3<f64>>,
+}
+
+impl Movement {
+    /// The local frame of the start and goal.
+    pub fn frame(&self) -> &LocalFrame {
+        &self.frame
+    }
+
+    /// The goal in the local frame, `(|goal - start|, 0, 0)`.
+    pub fn goal(&self) -> &Vector3<f64> {
+        &self.goal
+    }
+
+    /// The temporal scaling `tau`.
+    pub fn tau(&self) -> f64 {
+        self.tau
+    }
+
+    /// The forcing-term scale `s = |g - y0| / |g_d - y0_d|`.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// Steps of the nominal duration, `round(tau T / dt)`.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The physical velocity `ydot = z / tau` of a state (eq 2).
+    #[inline]
+    pub fn velocity(&self, state: &LocalState) -> Vector3<f64> {
+        state.z * self.inv_tau
+    }
+
+    /// The phase `k(t) = exp(-alpha_k t / tau)` (eq 5, solved).
+    #[inline]
+    pub fn phase(&self, t: f64) -> f64 {
+        (-self.phase_rate * t).exp()
+    }
+
+    /// The scaled forcing term `s f(k(t_n))` tabulated for the steps of the nominal duration.
+    pub fn forcing(&self) -> &[Vector3<f64>] {
+        &self.forcing
+    }
+}
+
+/// A DMP learned from a demonstration (see the module docs for the formulation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dmp {
+    params: DmpParams,
+    forcing: ForcingTerm,
+    duration: f64,
+    demo_length: f64,
+}
+
+impl Dmp {
+    /// Learns the forcing term from `demo` in its own local frame (first to last sample).
+    ///
+    /// Errors: invalid `params`, a demonstration whose first and last positions coincide (no
+    /// local frame).
+    pub fn learn(demo: &Demonstration, params: DmpParams) -> Result<Self> {
+        params.validate()?;
+        let positions = demo.positions();
+        let (first, last) = (&positions[0], &positions[positions.len() - 1]);
+        let frame = LocalFrame::new(first, last).map_err(|e| {
+            Error::degenerate(
+                "demonstration",
+                format!("its first and last positions define no local frame: {e}"),
+            )
+        })?;
+        let goal = frame.to_local_point(last);
+        let t0 = demo.t()[0];
+        let times: Vec<f64> = demo.t().iter().map(|t| t - t0).collect();
+        let (a, b) = (params.alpha_z, params.beta_z);
+        let targets: Vec<Vector3<f64>> = positions
+            .iter()
+            .zip(demo.velocities())
+            .zip(demo.accelerations())
+            .map(|((p, v), acc)| {
+                let (y, ydot, yddot) = (
+                    frame.to_local_point(p),
+                    frame.to_local_vector(v),
+                    frame.to_local_vector(acc),
+                );
+                yddot - a * (b * (goal - y) - ydot)
+            })
+            .collect();
+        let forcing = ForcingTerm::learn(&times, &targets, params.n_basis, params.alpha_k)?;
+        Ok(Self {
+            params,
+            forcing,
+            duration: demo.duration(),
+            demo_length: goal.x,
+        })
+    }
+
+    /// The DMP of the default demonstration: a minimum-jerk straight line of
+    /// [`DEFAULT_SAMPLES`] samples over `T = (DEFAULT_SAMPLES - 1) dt`.
+    pub fn straight_line(params: DmpParams) -> Result<Self> {
+        params.validate()?;
+        let duration = (DEFAULT_SAMPLES - 1) as f64 * params.dt;
+        let demo = Demonstration::minimum_jerk(
+            &Vector3::zeros(),
+            &Vector3::x(),
+            duration,
+            DEFAULT_SAMPLES,
+        )?;
+        Self::learn(&demo, params)
+    }
+
+    /// The constants.
+    pub fn params(&self) -> &DmpParams {
+        &self.params
+    }
+
+    /// The learned forcing term.
+    pub fn forcing(&self) -> &ForcingTerm {
+        &self.forcing
+    }
+
+    /// The demonstration's duration `T` (s).
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// The constants of a rollout from `start` to `goal` (world frame) with temporal scaling
+    /// `tau > 0`, including the table of the forcing term over `tau T`.
+    ///
+    /// Errors: non-finite input, `start == goal`, `tau` not finite and positive, or a
+    /// duration of more than [`MAX_STEPS`] steps.
+    pub fn movement(
+        &self,
+        start: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        tau: f64,
+    ) -> Result<Movement> {
+        let frame = LocalFrame::new(start, goal)?;
+        if !(tau.is_finite() && tau > 0.0) {
+            return Err(Error::invalid(
+                "tau",
+                format!("must be finite and > 0, got {tau}"),
+            ));
+        }
+        let local_goal = frame.to_local_point(goal);
+        let steps = self.steps_for(tau * self.duration)?;
+        let mut movement = Movement {
+            frame,
+            goal: local_goal,
+            tau,
+            inv_tau: 1.0 / tau,
+            phase_rate: self.params.alpha_k / tau,
+            scale: local_goal.x / self.demo_length,
+            steps,
+            forcing: Vec::with_capacity(steps),
+        };
+        movement.forcing = (0..steps)
+            .map(|n| self.scaled_forcing(&movement, n))
+            .collect();
+        Ok(movement)
+    }
+
+    /// `s f(k(t_n))` (eqs 3-5) at step `n`, `t_n = n dt`.
+    #[inline]
+    fn scaled_forcing(&self, movement: &Movement, n: usize) -> Vector3<f64> {
+        let k = movement.phase(n as f64 * self.params.dt); // eq 5
+        self.forcing.evaluate(k) * movement.scale // eqs 3-4
+    }
+
+    /// The number of steps of `duration` seconds, `round(duration / dt)`.
+    fn steps_for(&self, duration: f64) -> Result<usize> {
+        let steps = (duration / self.params.dt).round();
+        if !(steps.is_finite() && (0.0..=MAX_STEPS as f64).contains(&steps)) {
+            return Err(Error::invalid(
+                "rollout duration",
+                format!(
+                    "{duration} s at dt = {} s is not between 0 and {MAX_STEPS} steps",
+                    self.params.dt
+                ),
+            ));
+        }
+        Ok(steps as usize)
+    }
+
+    /// Step `n` of the DMP, from `t_n = n dt` to `t_{n+1}`: eqs (1)-(5) integrated by
+    /// semi-implicit Euler (`z += dt zdot`, then `y += dt z / tau`), with the forcing and
+    /// coupling terms evaluated at `t_n` (the forcing term from the movement's table within
+    /// the nominal duration, evaluated past it). Returns the physical acceleration
+    /// `yddot = zdot / tau` of the step.
+    ///
+    /// The one integrator of the crate: rollouts and the step-wise controller both call it.
+    /// Does not allocate.
+    #[inline]
+    pub fn step<C: CouplingTerm + ?Sized>(
+        &self,
+        movement: &Movement,
+        state: &mut LocalState,
+        n: usize,
+        coupling: &C,
+    ) -> Vector3<f64> {
+        let DmpParams {
+            alpha_z,
+            beta_z,
+            dt,
+            ..
+        } = self.params;
+        let f = match movement.forcing.get(n) {
+            Some(f) => *f,
+            None => self.scaled_forcing(movement, n),
+        };
+        let ydot = movement.velocity(state);
+        let c = coupling.acceleration(&state.y, &ydot);
+        let zdot =
+            (alpha_z * (beta_z * (movement.goal - state.y) - state.z) + f + c) * movement.inv_tau; // eq 1
+        state.z += zdot * dt;
+        state.y += state.z * (dt * movement.inv_tau); // eq 2
+        zdot * movement.inv_tau
+    }
+
+    /// A whole rollout from `start` to `goal` (world frame in and out) lasting `tau T`, with
+    /// `coupling` expressed in the local frame of `start -> goal` (see [`LocalFrame`]).
+    pub fn rollout<C: CouplingTerm + ?Sized>(
+        &self,
+        start: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        tau: f64,
+        coupling: &C,
+    ) -> Result<Trajectory> {
+        let movement = self.movement(start, goal, tau)?;
+        self.integrate(&movement, movement.steps, coupling, Some(&movement.frame))
+    }
+
+    /// As [`Dmp::rollout`], but lasting `duration` seconds (e.g. `tau T` plus settling time).
+    pub fn rollout_for<C: CouplingTerm + ?Sized>(
+        &self,
+        start: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        tau: f64,
+        duration: f64,
+        coupling: &C,
+    ) -> Result<Trajectory> {
+        let movement = self.movement(start, goal, tau)?;
+        let steps = self.steps_for(duration)?;
+        self.integrate(&movement, steps, coupling, Some(&movement.frame))
+    }
+
+    /// A rollout of a prepared `movement` (world frame out) lasting `duration` seconds: for
+    /// many rollouts of one start, goal and `tau` with different coupling terms.
+    pub fn rollout_movement<C: CouplingTerm + ?Sized>(
+        &self,
+        movement: &Movement,
+        duration: f64,
+        coupling: &C,
+    ) -> Result<Trajectory> {
+        let steps = self.steps_for(duration)?;
+        self.integrate(movement, steps, coupling, Some(&movement.frame))
+    }
+
+    /// A rollout of a prepared `movement` lasting `duration` seconds, in the local frame
+    /// (positions and velocities are local), for callers that already work in it.
+    pub fn rollout_local<C: CouplingTerm + ?Sized>(
+        &self,
+        movement: &Movement,
+        duration: f64,
+        coupling: &C,
+    ) -> Result<Trajectory> {
+        let steps = self.steps_for(duration)?;
+        self.integrate(movement, steps, coupling, None)
+    }
+
+    /// Runs `steps` steps from rest at the start; `world` converts the samples out of the
+    /// local frame.
+    fn integrate<C: CouplingTerm + ?Sized>(
+        &self,
+        movement: &Movement,
+        steps: usize,
+        coupling: &C,
+        world: Option<&LocalFrame>,
+    ) -> Result<Trajectory> {
+        let mut trajectory = Trajectory::with_capacity(steps + 1);
+        let mut state = LocalState::default();
+        let record = |trajectory: &mut Trajectory, t: f64, state: &LocalState| {
+            let ydot = movement.velocity(state);
+            match world {
+                Some(frame) => trajectory.push(
+                    t,
+                    frame.to_world_point(&state.y),
+                    frame.to_world_vector(&ydot),
+                ),
+                None => trajectory.push(t, state.y, ydot),
+            }
+        };
+        record(&mut trajectory, 0.0, &state);
+        let dt = self.params.dt;
+        for n in 0..steps {
+            self.step(movement, &mut state, n, coupling);
+            record(&mut trajectory, (n + 1) as f64 * dt, &state);
+        }
+        ensure_finite("rollout state", state.y.as_slice())
+            .and_then(|()| ensure_finite("rollout state", state.z.as_slice()))
+            .map_err(|_| {
+                Error::invalid(
+                    "coupling term",
+                    "the rollout became non-finite (check the coupling terms' parameters)",
+                )
+            })?;
+        Ok(trajectory)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::action::coupling::NoCoupling;
+
+    #[test]
+    fn params_are_validated() {
+        let bad = [
+            DmpParams {
+                n_basis: 1,
+                ..DmpParams::default()
+            },
+            DmpParams {
+                dt: 0.0,
+                ..DmpParams::default()
+            },
+            DmpParams {
+                alpha_z: f64::NAN,
+                ..DmpParams::default()
+            },
+        ];
+        for p in bad {
+            assert!(p.validate().is_err(), "{p:?}");
+            assert!(Dmp::straight_line(p).is_err());
+        }
+    }
+
+    #[test]
+    fn default_rollout_has_499_steps() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        assert!((dmp.duration() - 2.495).abs() < 1e-12);
+        let tr = dmp
+            .rollout(&Vector3::zeros(), &Vector3::x(), 1.0, &NoCoupling)
+            .unwrap();
+        assert_eq!(tr.len(), 500);
+        assert!((tr.t[499] - 2.495).abs() < 1e-12);
+        let slow = dmp
+            .rollout(&Vector3::zeros(), &Vector3::x(), 2.0, &NoCoupling)
+            .unwrap();
+        assert_eq!(slow.len(), 999);
+    }
+
+    #[test]
+    fn movement_errors() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let (s, g) = (Vector3::zeros(), Vector3::x());
+        assert!(dmp.movement(&s, &s, 1.0).is_err());
+        assert!(dmp.movement(&s, &g, 0.0).is_err());
+        assert!(dmp.movement(&s, &g, f64::NAN).is_err());
+        assert!(dmp.movement(&s, &g, 1e12).is_err());
+        assert!(dmp.rollout_for(&s, &g, 1.0, -1.0, &NoCoupling).is_err());
+    }
+}

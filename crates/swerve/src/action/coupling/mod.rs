@@ -1,1 +1,213 @@
-//! Coupling terms (eq. 1's `C`): accelerations added to the transformation system.
+//! Coupling terms (eq 1's `C`): accelerations added to the transformation system.
+//!
+//! Every term is evaluated on the state of the frame the DMP runs in (the local frame of
+//! Sec. II-A): the position `y` and the physical velocity `ydot = z / tau`. Every term of this
+//! module returns a vector orthogonal to `ydot` (the condition of the Lyapunov argument of
+//! Sec. III-D) and zero when `|ydot| < 1e-12` (and when it is below [`MIN_FORCE`], too small
+//! to carry a direction).
+//!
+//! All the terms steer with "`R ydot`, the rotation of `ydot` by `pi/2` about an axis `r`
+//! orthogonal to it", computed as `unit(r) x ydot` (same length as `ydot`, orthogonal to it,
+//! and orthogonal to `r`).
+//!
+//! - [`Hoffmann`] (eqs 6-7): the baseline, with its dead zone.
+//! - [`DeadZoneFree`] (eq 8): obstacle avoidance that reacts most for a heading straight at
+//!   the obstacle.
+//! - [`HeadingGuidance`] (eq 9): a temporary pull towards a desired heading.
+//! - [`ObstacleCoupling`] and [`Composition`] (Sec. III-C): `sum_i C_OA^i + C_HG^i`.
+//! - [`NoCoupling`]: the unperturbed DMP.
+//!
+//! References (`&T`), slices (`[T]`) and `Vec<T>` of terms are terms too (their sum).
+
+mod composition;
+mod dead_zone_free;
+mod heading_guidance;
+mod hoffmann;
+
+pub use composition::{Composition, ObstacleCoupling};
+pub use dead_zone_free::DeadZoneFree;
+pub use heading_guidance::HeadingGuidance;
+pub use hoffmann::Hoffmann;
+
+use nalgebra::Vector3;
+
+use crate::error::{Error, Result, ensure_finite};
+
+/// An acceleration added to eq (1), a function of the position and the physical velocity in
+/// the frame the DMP runs in.
+pub trait CouplingTerm {
+    /// The coupling acceleration `C(y, ydot)`.
+    fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64>;
+}
+
+/// The zero coupling term: the unperturbed DMP.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct NoCoupling;
+
+impl CouplingTerm for NoCoupling {
+    fn acceleration(&self, _y: &Vector3<f64>, _ydot: &Vector3<f64>) -> Vector3<f64> {
+        Vector3::zeros()
+    }
+}
+
+impl<T: CouplingTerm + ?Sized> CouplingTerm for &T {
+    #[inline]
+    fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        (**self).acceleration(y, ydot)
+    }
+}
+
+impl<T: CouplingTerm> CouplingTerm for [T] {
+    #[inline]
+    fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        self.iter().fold(Vector3::zeros(), |sum, term| {
+            sum + term.acceleration(y, ydot)
+        })
+    }
+}
+
+impl<T: CouplingTerm> CouplingTerm for Vec<T> {
+    #[inline]
+    fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        self.as_slice().acceleration(y, ydot)
+    }
+}
+
+/// Speeds below this (m/s) give a zero coupling term.
+pub const MIN_SPEED: f64 = 1e-12;
+
+/// Two vectors `a`, `b` count as parallel when `|a x b| <= PARALLEL_TOLERANCE |a| |b|`: the
+/// rotation axis of the steering is then undefined.
+pub const PARALLEL_TOLERANCE: f64 = 1e-12;
+
+/// The angle between `a` and `b` in `[0, pi]` as `atan2(|a x b|, a . b)` (exact near `0` and
+/// `pi`, unlike `acos`), with the cross product `a x b` and its norm.
+#[inline]
+fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> (f64, Vector3<f64>, f64) {
+    let cross = a.cross(b);
+    let norm = cross.norm();
+    (norm.atan2(a.dot(b)), cross, norm)
+}
+
+/// `R ydot` for `R` the rotation by `pi/2` about `axis` (orthogonal to `ydot`, of norm
+/// `axis_norm > 0`): `unit(axis) x ydot`.
+#[inline]
+fn rotate_quarter_turn(axis: &Vector3<f64>, axis_norm: f64, ydot: &Vector3<f64>) -> Vector3<f64> {
+    axis.cross(ydot) / axis_norm
+}
+
+/// The deterministic turn used when the rotation axis is undefined: `ydot` rotated by `pi/2`
+/// towards the first of `preferred`, local `+z`, local `+y` that is not parallel to `ydot`
+/// (local `+z` and `+y` are never both parallel to it). The result, `(ydot x c) x ydot /
+/// |ydot x c|`, has the length of `ydot`, points along the part of `c` orthogonal to `ydot`
+/// and, being a cross product with `ydot`, is orthogonal to it to rounding.
+#[inline]
+fn fallback_turn(ydot: &Vector3<f64>, preferred: Option<&Vector3<f64>>) -> Vector3<f64> {
+    let speed = ydot.norm();
+    let candidates = [preferred.copied(), Some(Vector3::z()), Some(Vector3::y())];
+    for c in candidates.into_iter().flatten() {
+        let axis = ydot.cross(&c);
+        let axis_norm = axis.norm();
+        if axis_norm > PARALLEL_TOLERANCE * speed * c.norm() {
+            return rotate_quarter_turn(&axis, axis_norm, ydot);
+        }
+    }
+    Vector3::zeros()
+}
+
+/// Forces whose largest component is below this (m/s^2) are returned as zero: a vector this
+/// close to the subnormal range keeps too few significant bits to stay orthogonal to `ydot`.
+pub const MIN_FORCE: f64 = 1e-290;
+
+/// `c`, or zero if it is below [`MIN_FORCE`].
+#[inline]
+fn flush_tiny(c: Vector3<f64>) -> Vector3<f64> {
+    if c.amax() < MIN_FORCE {
+        Vector3::zeros()
+    } else {
+        c
+    }
+}
+
+/// Checks an obstacle position or a direction: three finite components.
+fn check_vector(what: &str, v: &Vector3<f64>) -> Result<()> {
+    ensure_finite(what, v.as_slice())
+}
+
+/// Checks a parameter: finite and `>= 0` (or `> 0` when `positive`).
+fn check_parameter(what: &str, value: f64, positive: bool) -> Result<()> {
+    let ok = value.is_finite() && if positive { value > 0.0 } else { value >= 0.0 };
+    if ok {
+        Ok(())
+    } else {
+        let domain = if positive { "> 0" } else { ">= 0" };
+        Err(Error::invalid(
+            what,
+            format!("must be finite and {domain}, got {value}"),
+        ))
+    }
+}
+
+/// Checks a direction: finite and not zero; returns it normalised.
+fn check_direction(what: &str, v: &Vector3<f64>) -> Result<Vector3<f64>> {
+    check_vector(what, v)?;
+    let norm = v.norm();
+    if norm > 0.0 {
+        Ok(v / norm)
+    } else {
+        Err(Error::invalid(what, "must not be the zero vector"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quarter_turn_keeps_the_length_and_is_orthogonal() {
+        let v = Vector3::new(0.3, -1.2, 0.7);
+        let axis = v.cross(&Vector3::new(1.0, 1.0, 0.0));
+        let turned = rotate_quarter_turn(&axis, axis.norm(), &v);
+        assert!((turned.norm() - v.norm()).abs() < 1e-14);
+        assert!(turned.dot(&v).abs() < 1e-14);
+        assert!(turned.dot(&axis).abs() < 1e-14);
+    }
+
+    #[test]
+    fn fallback_prefers_the_given_direction_then_up_then_y() {
+        let v = Vector3::new(2.0, 0.0, 0.0);
+        let side = Vector3::new(0.0, -1.0, 0.0);
+        assert!((fallback_turn(&v, Some(&side)) - Vector3::new(0.0, -2.0, 0.0)).norm() < 1e-15);
+        assert!((fallback_turn(&v, None) - Vector3::new(0.0, 0.0, 2.0)).norm() < 1e-15);
+        // Preferred direction parallel to ydot: fall through to +z.
+        assert!((fallback_turn(&v, Some(&-v)) - Vector3::new(0.0, 0.0, 2.0)).norm() < 1e-15);
+        // Moving vertically: +z is parallel, so +y.
+        let up = Vector3::new(0.0, 0.0, -0.5);
+        assert!((fallback_turn(&up, None) - Vector3::new(0.0, 0.5, 0.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn angle_is_accurate_near_zero() {
+        let a = Vector3::new(1.0, 0.0, 0.0);
+        let b = Vector3::new(1.0, 1e-10, 0.0);
+        let (theta, _, _) = angle_between(&a, &b);
+        assert!((theta - 1e-10).abs() < 1e-24);
+        let (pi, _, _) = angle_between(&a, &-b);
+        assert!((pi - (std::f64::consts::PI - 1e-10)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn slices_and_vectors_sum_their_terms() {
+        struct Constant(Vector3<f64>);
+        impl CouplingTerm for Constant {
+            fn acceleration(&self, _: &Vector3<f64>, _: &Vector3<f64>) -> Vector3<f64> {
+                self.0
+            }
+        }
+        let terms = vec![Constant(Vector3::x()), Constant(Vector3::y() * 2.0)];
+        let (y, v) = (Vector3::zeros(), Vector3::z());
+        assert_eq!(terms.acceleration(&y, &v), Vector3::new(1.0, 2.0, 0.0));
+        assert_eq!(terms[..1].acceleration(&y, &v), Vector3::x());
+        assert_eq!(NoCoupling.acceleration(&y, &v), Vector3::zeros());
+    }
+}

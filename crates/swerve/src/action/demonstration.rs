@@ -1,0 +1,378 @@
+//! A demonstrated motion: time-stamped positions with their velocities and accelerations, the
+//! input of imitation learning (Sec. II-A).
+//!
+//! Velocities and accelerations are taken from the file when given; otherwise they are
+//! estimated by second-order finite differences on the (possibly non-uniform) time grid:
+//! central three-point differences inside, one-sided three-point differences at both ends.
+//!
+//! CSV format: one sample per line, `t,x,y,z` or `t,x,y,z,vx,vy,vz` or
+//! `t,x,y,z,vx,vy,vz,ax,ay,az` (seconds, metres). A first line that is not numeric is a
+//! header; blank lines and lines starting with `#` are skipped. Every error names its line.
+
+use std::path::Path;
+
+use nalgebra::Vector3;
+
+use crate::error::{Error, Result, ensure_finite};
+
+/// Fewest samples a demonstration may have (three-point finite differences need three).
+pub const MIN_SAMPLES: usize = 3;
+
+/// Samples in the default demonstration (the authors' public code).
+pub const DEFAULT_SAMPLES: usize = 500;
+
+/// Time-stamped positions, velocities and accelerations, in world coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Demonstration {
+    t: Vec<f64>,
+    positions: Vec<Vector3<f64>>,
+    velocities: Vec<Vector3<f64>>,
+    accelerations: Vec<Vector3<f64>>,
+}
+
+impl Demonstration {
+    /// A validated demonstration. Missing velocities or accelerations are estimated by finite
+    /// differences (see the module docs).
+    ///
+    /// Errors: fewer than [`MIN_SAMPLES`] samples, lengths that differ, non-finite values,
+    /// time stamps that do not strictly increase.
+    pub fn new(
+        t: Vec<f64>,
+        positions: Vec<Vector3<f64>>,
+        velocities: Option<Vec<Vector3<f64>>>,
+        accelerations: Option<Vec<Vector3<f64>>>,
+    ) -> Result<Self> {
+        let n = t.len();
+        if n < MIN_SAMPLES {
+            return Err(Error::invalid(
+                "demonstration",
+                format!("has {n} samples, needs at least {MIN_SAMPLES}"),
+            ));
+        }
+        let check_len = |what: &str, len: usize| {
+            if len == n {
+                Ok(())
+            } else {
+                Err(Error::invalid(
+                    what,
+                    format!("has {len} samples but there are {n} time stamps"),
+                ))
+            }
+        };
+        check_len("demonstration positions", positions.len())?;
+        ensure_finite("demonstration time stamps", &t)?;
+        for (i, w) in t.windows(2).enumerate() {
+            if w[1] <= w[0] {
+                return Err(Error::invalid(
+                    "demonstration time stamps",
+                    format!(
+                        "must strictly increase, but sample {} has t = {} after t = {}",
+                        i + 1,
+                        w[1],
+                        w[0]
+                    ),
+                ));
+            }
+        }
+        let check_finite = |what: &str, values: &[Vector3<f64>]| {
+            values
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, v)| ensure_finite(&format!("{what}[{i}]"), v.as_slice()))
+        };
+        check_finite("demonstration position", &positions)?;
+        let velocities = match velocities {
+            Some(v) => {
+                check_len("demonstration velocities", v.len())?;
+                check_finite("demonstration velocity", &v)?;
+                v
+            }
+            None => finite_difference(&t, &positions),
+        };
+        let accelerations = match accelerations {
+            Some(a) => {
+                check_len("demonstration accelerations", a.len())?;
+                check_finite("demonstration acceleration", &a)?;
+                a
+            }
+            None => finite_difference(&t, &velocities),
+        };
+        Ok(Self {
+            t,
+            positions,
+            velocities,
+            accelerations,
+        })
+    }
+
+    /// A minimum-jerk straight line from `start` to `goal` over `duration` seconds, sampled
+    /// `samples` times including both ends, with its exact velocities and accelerations:
+    /// `y(u) = start + (goal - start)(10u^3 - 15u^4 + 6u^5)`, `u = t / duration`.
+    pub fn minimum_jerk(
+        start: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        duration: f64,
+        samples: usize,
+    ) -> Result<Self> {
+        ensure_finite("minimum-jerk start", start.as_slice())?;
+        ensure_finite("minimum-jerk goal", goal.as_slice())?;
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(Error::invalid(
+                "minimum-jerk duration",
+                format!("must be positive and finite, got {duration}"),
+            ));
+        }
+        if samples < MIN_SAMPLES {
+            return Err(Error::invalid(
+                "minimum-jerk samples",
+                format!("got {samples}, needs at least {MIN_SAMPLES}"),
+            ));
+        }
+        let delta = goal - start;
+        let last = (samples - 1) as f64;
+        let mut t = Vec::with_capacity(samples);
+        let mut positions = Vec::with_capacity(samples);
+        let mut velocities = Vec::with_capacity(samples);
+        let mut accelerations = Vec::with_capacity(samples);
+        for i in 0..samples {
+            let u = i as f64 / last;
+            let (u2, u3) = (u * u, u * u * u);
+            t.push(u * duration);
+            positions.push(start + delta * (10.0 * u3 - 15.0 * u3 * u + 6.0 * u3 * u2));
+            velocities.push(delta * ((30.0 * u2 - 60.0 * u3 + 30.0 * u2 * u2) / duration));
+            accelerations
+                .push(delta * ((60.0 * u - 180.0 * u2 + 120.0 * u3) / (duration * duration)));
+        }
+        Self::new(t, positions, Some(velocities), Some(accelerations))
+    }
+
+    /// Parses a demonstration CSV (see the module docs); `origin` names the source in errors.
+    pub fn from_csv_str(text: &str, origin: &str) -> Result<Self> {
+        let mut columns = None;
+        let mut t = Vec::new();
+        let mut positions = Vec::new();
+        let mut velocities = Vec::new();
+        let mut accelerations = Vec::new();
+        let mut seen_content = false;
+        for (index, raw) in text.lines().enumerate() {
+            let line = raw.trim();
+            if line.is_empty() || line.starts_with('#') {
+                continue;
+            }
+            let at = || format!("{origin}:{}", index + 1);
+            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+            let values: std::result::Result<Vec<f64>, _> =
+                fields.iter().map(|f| f.parse::<f64>()).collect();
+            let first_content = !seen_content;
+            seen_content = true;
+            let values = match values {
+                Ok(v) => v,
+                Err(_) if first_content => continue, // the header
+                Err(e) => {
+                    return Err(Error::format(
+                        "demonstration CSV",
+                        at(),
+                        format!("not a number in `{line}`: {e}"),
+                    ));
+                }
+            };
+            if let Some(bad) = values.iter().position(|v| !v.is_finite()) {
+                return Err(Error::format(
+                    "demonstration CSV",
+                    at(),
+                    format!("column {} is {} (must be finite)", bad + 1, values[bad]),
+                ));
+            }
+            let expected = *columns.get_or_insert(values.len());
+            if values.len() != expected || ![4, 7, 10].contains(&values.len()) {
+                return Err(Error::format(
+                    "demonstration CSV",
+                    at(),
+                    format!(
+                        "has {} columns; every row needs the same 4 (t,x,y,z), 7 (+vx,vy,vz) \
+                         or 10 (+ax,ay,az) columns (first data row had {expected})",
+                        values.len()
+                    ),
+                ));
+            }
+            if let Some(&previous) = t.last()
+                && values[0] <= previous
+            {
+                return Err(Error::format(
+                    "demonstration CSV",
+                    at(),
+                    format!(
+                        "time {} does not increase (previous row has {previous})",
+                        values[0]
+                    ),
+                ));
+            }
+            let v3 = |i: usize| Vector3::new(values[i], values[i + 1], values[i + 2]);
+            t.push(values[0]);
+            positions.push(v3(1));
+            if values.len() >= 7 {
+                velocities.push(v3(4));
+            }
+            if values.len() == 10 {
+                accelerations.push(v3(7));
+            }
+        }
+        if t.len() < MIN_SAMPLES {
+            return Err(Error::format(
+                "demonstration CSV",
+                origin.to_string(),
+                format!("has {} samples, needs at least {MIN_SAMPLES}", t.len()),
+            ));
+        }
+        let velocities = (!velocities.is_empty()).then_some(velocities);
+        let accelerations = (!accelerations.is_empty()).then_some(accelerations);
+        Self::new(t, positions, velocities, accelerations)
+    }
+
+    /// Reads a demonstration CSV file (see the module docs).
+    pub fn read_csv(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        Self::from_csv_str(&text, &path.display().to_string())
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Always false: a demonstration has at least [`MIN_SAMPLES`] samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// Time stamps (s).
+    pub fn t(&self) -> &[f64] {
+        &self.t
+    }
+
+    /// Positions (m).
+    pub fn positions(&self) -> &[Vector3<f64>] {
+        &self.positions
+    }
+
+    /// Velocities (m/s).
+    pub fn velocities(&self) -> &[Vector3<f64>] {
+        &self.velocities
+    }
+
+    /// Accelerations (m/s^2).
+    pub fn accelerations(&self) -> &[Vector3<f64>] {
+        &self.accelerations
+    }
+
+    /// The duration `T = t_last - t_first` (s).
+    pub fn duration(&self) -> f64 {
+        self.t[self.t.len() - 1] - self.t[0]
+    }
+}
+
+/// Second-order finite-difference derivative of `values` sampled at strictly increasing `t`
+/// (at least three samples): three-point central differences on the non-uniform grid inside,
+/// three-point one-sided differences at the ends.
+fn finite_difference(t: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+    let n = t.len();
+    // Derivative at t[at] of the parabola through the samples i, j, k.
+    let parabola = |at: usize, i: usize, j: usize, k: usize| {
+        let (x, a, b, c) = (t[at], t[i], t[j], t[k]);
+        values[i] * ((2.0 * x - b - c) / ((a - b) * (a - c)))
+            + values[j] * ((2.0 * x - a - c) / ((b - a) * (b - c)))
+            + values[k] * ((2.0 * x - a - b) / ((c - a) * (c - b)))
+    };
+    (0..n)
+        .map(|i| match i {
+            0 => parabola(0, 0, 1, 2),
+            _ if i == n - 1 => parabola(i, n - 3, n - 2, n - 1),
+            _ => parabola(i, i - 1, i, i + 1),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn finite_differences_are_exact_on_a_parabola_with_uneven_steps() {
+        let t = vec![0.0, 0.1, 0.25, 0.3, 0.7];
+        let p: Vec<_> = t
+            .iter()
+            .map(|&s| Vector3::new(3.0 * s * s - s + 2.0, -s * s, 0.5 * s))
+            .collect();
+        let demo = Demonstration::new(t.clone(), p, None, None).unwrap();
+        for (i, &s) in t.iter().enumerate() {
+            let v = Vector3::new(6.0 * s - 1.0, -2.0 * s, 0.5);
+            assert!((demo.velocities()[i] - v).norm() < 1e-12, "velocity at {s}");
+            let a = Vector3::new(6.0, -2.0, 0.0);
+            assert!(
+                (demo.accelerations()[i] - a).norm() < 1e-9,
+                "acceleration at {s}"
+            );
+        }
+    }
+
+    #[test]
+    fn minimum_jerk_ends_at_rest_on_the_goal() {
+        let g = Vector3::new(1.0, 2.0, -1.0);
+        let d = Demonstration::minimum_jerk(&Vector3::zeros(), &g, 2.0, 101).unwrap();
+        assert_eq!(d.len(), 101);
+        assert!((d.duration() - 2.0).abs() < 1e-15);
+        assert!((d.positions()[100] - g).norm() < 1e-15);
+        assert!(d.velocities()[100].norm() < 1e-12);
+        assert!(d.accelerations()[0].norm() < 1e-12);
+        // Peak speed of a minimum-jerk profile: 1.875 |g - s| / T at the middle.
+        let peak = d.velocities()[50].norm();
+        assert!((peak - 1.875 * g.norm() / 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn csv_with_header_and_velocities() {
+        let text = "t,x,y,z,vx,vy,vz\n0,0,0,0,0,0,0\n0.5,1,0,0,2,0,0\n1,2,0,0,2,0,0\n";
+        let d = Demonstration::from_csv_str(text, "demo.csv").unwrap();
+        assert_eq!(d.len(), 3);
+        assert_eq!(d.velocities()[1], Vector3::new(2.0, 0.0, 0.0));
+        // Accelerations by finite differences of the given velocities.
+        assert!((d.accelerations()[1] - Vector3::new(2.0, 0.0, 0.0)).norm() < 1e-12);
+        assert!((d.accelerations()[0] - Vector3::new(6.0, 0.0, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn csv_errors_name_the_line() {
+        let cases = [
+            (
+                "0,0,0,0\n1,1,0,0\n0.5,2,0,0\n",
+                "demo.csv:3",
+                "does not increase",
+            ),
+            ("0,0,0,0\n1,1,x,0\n2,2,0,0\n", "demo.csv:2", "not a number"),
+            ("0,0,0,0\n1,1,NaN,0\n2,2,0,0\n", "demo.csv:2", "finite"),
+            ("0,0,0,0\n1,1,0\n2,2,0,0\n", "demo.csv:2", "columns"),
+            ("0,0,0,0,1\n", "demo.csv:1", "columns"),
+            ("t,x,y,z\n0,0,0,0\n1,1,0,0\n", "demo.csv", "at least 3"),
+        ];
+        for (text, origin, why) in cases {
+            let msg = Demonstration::from_csv_str(text, "demo.csv")
+                .unwrap_err()
+                .to_string();
+            assert!(msg.contains(origin) && msg.contains(why), "{msg}");
+        }
+    }
+
+    #[test]
+    fn constructor_rejects_bad_input() {
+        let p = vec![Vector3::zeros(), Vector3::x(), Vector3::x() * 2.0];
+        assert!(Demonstration::new(vec![0.0, 1.0], p[..2].to_vec(), None, None).is_err());
+        assert!(Demonstration::new(vec![0.0, 1.0, 1.0], p.clone(), None, None).is_err());
+        assert!(Demonstration::new(vec![0.0, 1.0, 2.0], p[..2].to_vec(), None, None).is_err());
+        let mut nan = p.clone();
+        nan[1].y = f64::NAN;
+        assert!(Demonstration::new(vec![0.0, 1.0, 2.0], nan, None, None).is_err());
+        assert!(Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::x(), 0.0, 10).is_err());
+        assert!(Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::x(), 1.0, 2).is_err());
+    }
+}
