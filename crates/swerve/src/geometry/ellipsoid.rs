@@ -4,6 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::distance::{closest_on_ellipsoid, euclidean_distance};
 use crate::error::{Error, Result, ensure_finite};
 
 /// An ellipsoid `{ c + R diag(a) u : |u| <= 1 }`.
@@ -77,6 +78,49 @@ impl Ellipsoid {
         self.to_local(p)
             .component_div(&self.semi_axes)
             .norm_squared()
+    }
+
+    /// The exact closest surface point to `p` and the signed distance to it (negative inside),
+    /// by Eberly's root finding on the Lagrange multiplier (safeguarded Newton on a shifted
+    /// multiplier, see the `distance` module). Robust on the axes and principal planes, at the
+    /// centre, inside, and for flat or elongated ellipsoids. No allocation.
+    pub fn closest_point_and_signed_distance(&self, p: &Vector3<f64>) -> (Vector3<f64>, f64) {
+        let q = self.to_local(p);
+        // Sort the axes by decreasing length: order[k] is the local axis of sorted slot k.
+        let a = self.semi_axes;
+        let mut order = [0usize, 1, 2];
+        if a[order[0]] < a[order[1]] {
+            order.swap(0, 1);
+        }
+        if a[order[1]] < a[order[2]] {
+            order.swap(1, 2);
+        }
+        if a[order[0]] < a[order[1]] {
+            order.swap(0, 1);
+        }
+        let e = order.map(|i| a[i]);
+        let y = order.map(|i| q[i].abs());
+        let (x, g) = closest_on_ellipsoid(e, y);
+        let distance = euclidean_distance(&x, &y);
+        let mut local = Vector3::zeros();
+        for k in 0..3 {
+            local[order[k]] = x[k].copysign(q[order[k]]);
+        }
+        let closest = self.center + self.rotation * local;
+        (closest, if g < 0.0 { -distance } else { distance })
+    }
+
+    /// The exact signed distance from `p` to the surface: positive outside, negative inside.
+    /// This is the clearance of every metric (DESIGN.md §3).
+    #[inline]
+    pub fn signed_distance(&self, p: &Vector3<f64>) -> f64 {
+        self.closest_point_and_signed_distance(p).1
+    }
+
+    /// The exact closest surface point to `p`.
+    #[inline]
+    pub fn closest_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.closest_point_and_signed_distance(p).0
     }
 
     /// The shape matrix `M = R diag(1 / lambda^2) R^T`, so that `F(p) = (p - c)^T M (p - c)`.

@@ -1,0 +1,174 @@
+//! The exact closest point of an axis-aligned ellipse or ellipsoid to a query point: the robust
+//! root finding on the Lagrange multiplier of D. Eberly, "Distance from a point to an ellipse,
+//! an ellipsoid, or a hyperellipsoid" (DESIGN.md §3).
+//!
+//! Everything here works in the shape's own frame, in the first quadrant / octant: semi-axes
+//! `e` sorted in decreasing order, query `y` with non-negative components (the callers reflect
+//! the query into that orthant and the result back; the closest point of a point in an orthant
+//! lies in the same orthant).
+//!
+//! The closest point `x` satisfies `x_i = e_i^2 y_i / (t + e_i^2)` for the multiplier `t` of the
+//! constraint `sum (x_i / e_i)^2 = 1`. With `z_i = y_i / e_i`, `r_i = (e_i / e_last)^2` and the
+//! shifted, scaled multiplier `w = t / e_last^2 + 1`, `t` is the unique root with `w > 0` of
+//!
+//! `G(w) = sum_i (r_i z_i / (w + r_i - 1))^2 - 1`,
+//!
+//! which is convex and strictly decreasing for `w > 0` when `z_last > 0`. Eberly bisects on
+//! `t + e_last^2`; the shifted variable `w` keeps full relative precision when the root is
+//! tiny (queries near the longest axis, inside), and the root is found by Newton's method
+//! safeguarded by bisection on the bracket `[z_last, 1]` (inside) or `[z_last, |r z|]`
+//! (outside), which is a few iterations instead of Eberly's ~60 bisections.
+
+/// Newton/bisection steps at most; Newton converges in well under 10 for any query, the cap
+/// only bounds the loop for non-finite inputs.
+const MAX_ITERATIONS: usize = 128;
+
+/// Relative step below which the root is taken as converged (a few ulps: Newton converges
+/// quadratically, so the step is then far below the root's rounding error).
+const RELATIVE_TOLERANCE: f64 = 4.0 * f64::EPSILON;
+
+/// `|v|` without overflow or underflow for huge or tiny components.
+#[inline]
+fn robust_norm<const N: usize>(v: &[f64; N]) -> f64 {
+    let scale = v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    if scale == 0.0 || !scale.is_finite() {
+        return scale;
+    }
+    v.iter()
+        .map(|x| (x / scale) * (x / scale))
+        .sum::<f64>()
+        .sqrt()
+        * scale
+}
+
+/// The closest point to `y` on the axis-aligned ellipse/ellipsoid with semi-axes `e`
+/// (decreasing) when `y_last > 0` and `y >= 0`, given `g = sum (y_i / e_i)^2 - 1`.
+#[inline]
+fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64; N] {
+    let el = e[N - 1];
+    let mut z = [0.0; N];
+    let mut r = [0.0; N];
+    let mut r_minus_1 = [0.0; N];
+    let mut rz = [0.0; N];
+    for i in 0..N {
+        z[i] = y[i] / e[i];
+        r[i] = (e[i] / el) * (e[i] / el);
+        // (e_i^2 - e_last^2) / e_last^2 without the cancellation of r_i - 1.
+        r_minus_1[i] = (e[i] - el) * (e[i] + el) / (el * el);
+        rz[i] = r[i] * z[i];
+    }
+    let mut lo = z[N - 1];
+    let mut hi = if g < 0.0 { 1.0 } else { robust_norm(&rz) };
+    let mut w = hi;
+    let mut last_step = hi - lo;
+    for _ in 0..MAX_ITERATIONS {
+        let mut value = -1.0;
+        let mut slope = 0.0;
+        for i in 0..N {
+            let d = w + r_minus_1[i];
+            let ratio = rz[i] / d;
+            let sq = ratio * ratio;
+            value += sq;
+            slope -= 2.0 * sq / d;
+        }
+        if value > 0.0 {
+            lo = w;
+        } else if value < 0.0 {
+            hi = w;
+        } else {
+            break;
+        }
+        let newton = w - value / slope;
+        let next = if newton > lo && newton < hi && (2.0 * value).abs() <= (last_step * slope).abs()
+        {
+            newton
+        } else {
+            0.5 * (lo + hi)
+        };
+        last_step = (next - w).abs();
+        w = next;
+        if last_step <= RELATIVE_TOLERANCE * w || hi - lo <= RELATIVE_TOLERANCE * hi {
+            break;
+        }
+    }
+    let mut x = [0.0; N];
+    for i in 0..N {
+        x[i] = e[i] * rz[i] / (w + r_minus_1[i]);
+    }
+    x
+}
+
+/// `|x - y|`, falling back to the overflow-free norm only when the plain sum of squares
+/// overflows (NaN stays NaN).
+#[inline]
+pub(crate) fn euclidean_distance<const N: usize>(x: &[f64; N], y: &[f64; N]) -> f64 {
+    let mut d = [0.0; N];
+    let mut sum = 0.0;
+    for i in 0..N {
+        d[i] = x[i] - y[i];
+        sum += d[i] * d[i];
+    }
+    if sum != f64::INFINITY {
+        sum.sqrt()
+    } else {
+        robust_norm(&d)
+    }
+}
+
+/// The closest point to `y >= 0` on the ellipse with semi-axes `e[0] >= e[1] > 0`, and
+/// `g = F(y) - 1` (negative inside).
+#[inline]
+pub(crate) fn closest_on_ellipse(e: [f64; 2], y: [f64; 2]) -> ([f64; 2], f64) {
+    let g = (y[0] / e[0]) * (y[0] / e[0]) + (y[1] / e[1]) * (y[1] / e[1]) - 1.0;
+    if g == 0.0 {
+        return (y, 0.0);
+    }
+    if y[1] > 0.0 {
+        return (lagrange_closest(&e, &y, g), g);
+    }
+    // On the major axis: inside and close to the centre the closest point leaves the axis
+    // (the evolute's cusp is at (e0^2 - e1^2) / e0); elsewhere it is the vertex.
+    let numerator = e[0] * y[0];
+    let denominator = (e[0] - e[1]) * (e[0] + e[1]);
+    if numerator < denominator {
+        let x0_over_e0 = numerator / denominator;
+        (
+            [
+                e[0] * x0_over_e0,
+                e[1] * (1.0 - x0_over_e0 * x0_over_e0).sqrt(),
+            ],
+            g,
+        )
+    } else {
+        ([e[0], 0.0], g)
+    }
+}
+
+/// The closest point to `y >= 0` on the ellipsoid with semi-axes `e[0] >= e[1] >= e[2] > 0`,
+/// and `g = F(y) - 1` (negative inside).
+#[inline]
+pub(crate) fn closest_on_ellipsoid(e: [f64; 3], y: [f64; 3]) -> ([f64; 3], f64) {
+    let g = (0..3).map(|i| (y[i] / e[i]) * (y[i] / e[i])).sum::<f64>() - 1.0;
+    if g == 0.0 {
+        return (y, 0.0);
+    }
+    if y[2] > 0.0 {
+        return (lagrange_closest(&e, &y, g), g);
+    }
+    // In the plane of the two longest axes: the closest point leaves that plane only for
+    // inside queries within the region bounded by the evolute (Eberly's case y2 = 0).
+    let numerators = [e[0] * y[0], e[1] * y[1]];
+    let denominators = [(e[0] - e[2]) * (e[0] + e[2]), (e[1] - e[2]) * (e[1] + e[2])];
+    if numerators[0] < denominators[0] && numerators[1] < denominators[1] {
+        let q = [
+            numerators[0] / denominators[0],
+            numerators[1] / denominators[1],
+        ];
+        let discriminant = 1.0 - q[0] * q[0] - q[1] * q[1];
+        if discriminant > 0.0 {
+            return ([e[0] * q[0], e[1] * q[1], e[2] * discriminant.sqrt()], g);
+        }
+    }
+    let (x, _) = closest_on_ellipse([e[0], e[1]], [y[0], y[1]]);
+    ([x[0], x[1], 0.0], g)
+}
