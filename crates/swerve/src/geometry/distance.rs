@@ -15,9 +15,10 @@
 //!
 //! which is convex and strictly decreasing for `w > 0` when `z_last > 0`. Eberly bisects on
 //! `t + e_last^2`; the shifted variable `w` keeps full relative precision when the root is
-//! tiny (queries near the longest axis, inside), and the root is found by Newton's method
-//! safeguarded by bisection on the bracket `[z_last, 1]` (inside) or `[z_last, |r z|]`
-//! (outside), which is a few iterations instead of Eberly's ~60 bisections.
+//! tiny (queries near the longest axis, inside). The root is found by Newton's method on
+//! `(G + 1)^(-1/2) = 1` (linear in `w` for a single term) safeguarded by bisection on the
+//! bracket `[max(z_last, max_i r_i z_i - r_i + 1), 1]` (inside) or `[.., |r z|]` (outside):
+//! about 4 iterations instead of Eberly's ~60 bisections.
 
 /// Newton/bisection steps at most; Newton converges in well under 10 for any query, the cap
 /// only bounds the loop for non-finite inputs.
@@ -57,37 +58,44 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64;
         r_minus_1[i] = (e[i] - el) * (e[i] + el) / (el * el);
         rz[i] = r[i] * z[i];
     }
+    // G(w) >= 0 where any one term reaches 1, i.e. at w = r_i z_i - (r_i - 1) (and at
+    // w = z_last): the largest such w is the tightest cheap lower end of the bracket.
     let mut lo = z[N - 1];
+    for i in 0..N {
+        lo = lo.max(rz[i] - r_minus_1[i]);
+    }
     let mut hi = if g < 0.0 { 1.0 } else { robust_norm(&rz) };
-    let mut w = hi;
-    let mut last_step = hi - lo;
+    let mut w = lo;
     for _ in 0..MAX_ITERATIONS {
-        let mut value = -1.0;
+        let mut sum = 0.0;
         let mut slope = 0.0;
         for i in 0..N {
             let d = w + r_minus_1[i];
             let ratio = rz[i] / d;
             let sq = ratio * ratio;
-            value += sq;
+            sum += sq;
             slope -= 2.0 * sq / d;
         }
-        if value > 0.0 {
+        if sum > 1.0 {
             lo = w;
-        } else if value < 0.0 {
+        } else if sum < 1.0 {
             hi = w;
         } else {
             break;
         }
-        let newton = w - value / slope;
-        let next = if newton > lo && newton < hi && (2.0 * value).abs() <= (last_step * slope).abs()
-        {
+        // Newton on S(w)^(-1/2) = 1 with S = G + 1, which is exactly linear in w when one
+        // term dominates (far queries), instead of on G itself.
+        let newton = w + 2.0 * sum * (1.0 - sum.sqrt()) / slope;
+        if (newton - w).abs() <= RELATIVE_TOLERANCE * w {
+            w = newton.clamp(lo, hi);
+            break;
+        }
+        w = if newton > lo && newton < hi {
             newton
         } else {
             0.5 * (lo + hi)
         };
-        last_step = (next - w).abs();
-        w = next;
-        if last_step <= RELATIVE_TOLERANCE * w || hi - lo <= RELATIVE_TOLERANCE * hi {
+        if hi - lo <= RELATIVE_TOLERANCE * hi {
             break;
         }
     }
