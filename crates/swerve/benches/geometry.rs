@@ -8,6 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use swerve::geometry::ellipse::Ellipse;
 use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::geometry::fit::{FitOptions, fit_ellipsoid};
 
 /// 1,024 queries around a unit-sized shape: inside, near and far.
 fn queries<const N: usize>(seed: u64) -> Vec<[f64; N]> {
@@ -50,5 +51,39 @@ fn distances(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, distances);
+/// 5,000 points of one side of an ellipsoid (normals facing +z), 2 mm noise.
+fn partial_view_cloud() -> Vec<Vector3<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let axes = Vector3::new(0.12, 0.08, 0.05);
+    let rotation = *Rotation3::from_euler_angles(0.4, 0.3, -0.8).matrix();
+    let mut points = Vec::with_capacity(5000);
+    while points.len() < 5000 {
+        let u = Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        if u.norm() > 1.0 || u.norm() < 1e-3 {
+            continue;
+        }
+        let local = u.normalize().component_mul(&axes);
+        let normal = rotation * local.component_div(&axes.component_mul(&axes));
+        if normal.z <= 0.0 {
+            continue;
+        }
+        let noise = Vector3::from_fn(|_, _| rng.random_range(-0.0035..0.0035));
+        points.push(Vector3::new(0.5, 0.1, 0.3) + rotation * local + noise);
+    }
+    points
+}
+
+fn fits(c: &mut Criterion) {
+    let points = partial_view_cloud();
+    let options = FitOptions::default();
+    c.bench_function("fit_ellipsoid_5k_partial_noisy", |b| {
+        b.iter(|| fit_ellipsoid(black_box(&points), &options).unwrap())
+    });
+}
+
+criterion_group!(benches, distances, fits);
 criterion_main!(benches);

@@ -24,9 +24,13 @@
 /// only bounds the loop for non-finite inputs.
 const MAX_ITERATIONS: usize = 128;
 
-/// Relative step below which the root is taken as converged (a few ulps: Newton converges
-/// quadratically, so the step is then far below the root's rounding error).
-const RELATIVE_TOLERANCE: f64 = 4.0 * f64::EPSILON;
+/// Relative Newton step below which the iterate after that step is taken as the root: Newton
+/// converges quadratically, so its error is then of the order of the square of the step,
+/// far below the root's rounding error.
+const NEWTON_TOLERANCE: f64 = 1e-8;
+
+/// Relative bracket width at which the bisection stops (a few ulps).
+const BRACKET_TOLERANCE: f64 = 4.0 * f64::EPSILON;
 
 /// `|v|` without overflow or underflow for huge or tiny components.
 #[inline]
@@ -70,11 +74,11 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64;
         let mut sum = 0.0;
         let mut slope = 0.0;
         for i in 0..N {
-            let d = w + r_minus_1[i];
-            let ratio = rz[i] / d;
+            let inverse = 1.0 / (w + r_minus_1[i]);
+            let ratio = rz[i] * inverse;
             let sq = ratio * ratio;
             sum += sq;
-            slope -= 2.0 * sq / d;
+            slope -= 2.0 * sq * inverse;
         }
         if sum > 1.0 {
             lo = w;
@@ -86,7 +90,7 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64;
         // Newton on S(w)^(-1/2) = 1 with S = G + 1, which is exactly linear in w when one
         // term dominates (far queries), instead of on G itself.
         let newton = w + 2.0 * sum * (1.0 - sum.sqrt()) / slope;
-        if (newton - w).abs() <= RELATIVE_TOLERANCE * w {
+        if (newton - w).abs() <= NEWTON_TOLERANCE * w {
             w = newton.clamp(lo, hi);
             break;
         }
@@ -95,7 +99,7 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64;
         } else {
             0.5 * (lo + hi)
         };
-        if hi - lo <= RELATIVE_TOLERANCE * hi {
+        if hi - lo <= BRACKET_TOLERANCE * hi {
             break;
         }
     }

@@ -4,3 +4,5 @@
 mod distance;
 pub mod ellipse;
 pub mod ellipsoid;
+pub mod fit;
+pub mod superquadric;

@@ -1,0 +1,810 @@
+//! Fitting an ellipsoid or a superquadric to a point cloud (Sec. IV-B, eq. 11; DESIGN.md §3).
+//!
+//! Levenberg-Marquardt from a PCA initialisation (centroid, covariance eigenvectors, extents)
+//! over the pose (centre, a rotation increment folded into the rotation after every step) and
+//! the shape, reparametrised so that the bounds hold by construction: `lambda_i = exp(s_i)`,
+//! `eps = eps_min + (eps_max - eps_min) sigmoid(t)` within
+//! [`EXPONENT_RANGE`](super::superquadric::EXPONENT_RANGE).
+//!
+//! Two residuals ([`FitCost`]):
+//! - [`FitCost::SolinaBajcsy`], eq. (11) as DESIGN.md reads it:
+//!   `sqrt(l1 l2 l3) (F(x_i)^eps1 - 1)`. Algebraic: its magnitude is not a distance (it
+//!   grows with `F` far from the surface), so a robust scale in metres does not apply to it.
+//! - [`FitCost::Radial`] (default): the radial distance `|q| (1 - F(q)^(-eps1/2))`, the signed
+//!   distance to the surface along the ray from the centre, a close proxy of the geometric
+//!   distance that costs the same as the algebraic one.
+//!
+//! Robustness to outliers (`robust`, default on): the loss is robust at the scale
+//! `1.4826 MAD` of the residuals. A soft Cauchy stage (scale re-estimated after every step)
+//! brings the PCA start into the right basin, then a redescending Tukey biweight stage (scale
+//! fixed per stage) removes the outliers' pull, which a soft loss keeps: on a partial view
+//! the Cauchy fit grows its hidden side into the outliers. Both run first on at most
+//! `COARSE_POINTS` evenly strided points, then Tukey on every point. Inliers are the points
+//! with `|r| <= inlier_threshold * scale` at the end.
+//!
+//! The normal equations weigh each point by the curvature `rho''` of the loss (clamped at
+//! zero), not by the re-weighting `rho' / r`, which overestimates it and slows the iteration
+//! to a linear rate.
+//!
+//! Measured on synthetic ellipsoids (0.12 / 0.08 / 0.05 m, 5,000 points; see
+//! `tests/geometry_fit.rs`): the radial cost is within 0.1 mm of the truth at 2 mm noise, and
+//! within 1.3 mm on noisy partial views; the eq. (11) cost, without the robust loss, is
+//! better on noisy partial views without outliers (0.9 mm) but has no defence against them.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SymmetricEigen, Vector3};
+use serde::{Deserialize, Serialize};
+
+use super::ellipsoid::Ellipsoid;
+use super::superquadric::{EXPONENT_RANGE, Superquadric};
+use crate::error::{Error, Result, ensure_finite};
+
+/// Which residual the least squares minimises (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FitCost {
+    /// Eq. (11) in the Solina-Bajcsy form `sqrt(l1 l2 l3) (F^eps1 - 1)`.
+    SolinaBajcsy,
+    /// The radial distance `|q| (1 - F^(-eps1/2))`, metres.
+    Radial,
+}
+
+/// Options of [`fit_ellipsoid`] and [`fit_superquadric`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FitOptions {
+    /// The residual.
+    pub cost: FitCost,
+    /// Down-weight and then reject outliers (Cauchy IRLS, then an inlier polish).
+    pub robust: bool,
+    /// Levenberg-Marquardt iterations at most, per stage.
+    pub max_iterations: usize,
+    /// Inliers are the points with `|residual| <= inlier_threshold * scale`, the scale being
+    /// `1.4826 MAD` of the residuals of the robust stage. Ignored when `robust` is off.
+    pub inlier_threshold: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            cost: FitCost::Radial,
+            robust: true,
+            max_iterations: 100,
+            inlier_threshold: 3.0,
+        }
+    }
+}
+
+/// A fitted ellipsoid.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EllipsoidFit {
+    /// The ellipsoid.
+    pub ellipsoid: Ellipsoid,
+    /// RMS exact distance of the inliers to the surface, metres.
+    pub residual: f64,
+    /// Number of inliers.
+    pub inliers: usize,
+}
+
+/// A fitted superquadric.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SuperquadricFit {
+    /// The superquadric.
+    pub superquadric: Superquadric,
+    /// RMS radial distance (see [`Superquadric::radial_distance`]) of the inliers to the
+    /// surface, metres.
+    pub residual: f64,
+    /// Number of inliers.
+    pub inliers: usize,
+}
+
+/// The fewest points a fit accepts: the superquadric has 11 parameters, the ellipsoid 9.
+pub const MIN_POINTS: usize = 9;
+
+/// The shape part of a model, in its own frame: residual and gradients in the reparametrised
+/// shape parameters.
+trait LocalShape: Copy {
+    /// Number of shape parameters.
+    const PARAMETERS: usize;
+    /// The residual of the local point `q`.
+    fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64;
+    /// The residual, its gradient in `q`, and its gradient in the shape parameters written to
+    /// `shape_gradient[..PARAMETERS]`.
+    fn gradient(
+        &self,
+        q: &Vector3<f64>,
+        cost: FitCost,
+        shape_gradient: &mut [f64],
+    ) -> (f64, Vector3<f64>);
+    /// The shape moved by `delta` (length `PARAMETERS`) in the reparametrised coordinates.
+    fn stepped(&self, delta: &[f64]) -> Self;
+    /// The semi-axes `exp(s)`.
+    fn semi_axes(&self) -> Vector3<f64>;
+}
+
+/// Ellipsoid shape: `lambda_i = exp(s_i)`; analytic gradients.
+#[derive(Debug, Clone, Copy)]
+struct EllipsoidShape {
+    log_axes: Vector3<f64>,
+    /// `exp(log_axes)`, cached.
+    axes: Vector3<f64>,
+    /// `1 / axes^2`, cached.
+    inv_sq: Vector3<f64>,
+    /// `sqrt(l1 l2 l3)`, cached.
+    volume_factor: f64,
+}
+
+impl EllipsoidShape {
+    fn new(log_axes: Vector3<f64>) -> Self {
+        let axes = log_axes.map(f64::exp);
+        Self {
+            log_axes,
+            axes,
+            inv_sq: axes.map(|x| (x * x).recip()),
+            volume_factor: (axes.x * axes.y * axes.z).sqrt(),
+        }
+    }
+}
+
+impl LocalShape for EllipsoidShape {
+    const PARAMETERS: usize = 3;
+
+    fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64 {
+        let f = q.component_mul(q).dot(&self.inv_sq);
+        match cost {
+            FitCost::SolinaBajcsy => self.volume_factor * (f - 1.0),
+            FitCost::Radial => {
+                if f > 0.0 {
+                    q.norm() * (1.0 - f.sqrt().recip())
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    fn gradient(
+        &self,
+        q: &Vector3<f64>,
+        cost: FitCost,
+        shape_gradient: &mut [f64],
+    ) -> (f64, Vector3<f64>) {
+        let scaled = q.component_mul(&self.inv_sq); // grad F / 2
+        let f = q.dot(&scaled);
+        match cost {
+            FitCost::SolinaBajcsy => {
+                let k = self.volume_factor;
+                let r = k * (f - 1.0);
+                for i in 0..3 {
+                    shape_gradient[i] = 0.5 * r - 2.0 * k * q[i] * scaled[i];
+                }
+                (r, 2.0 * k * scaled)
+            }
+            FitCost::Radial => {
+                let n = q.norm();
+                if f <= 0.0 || n == 0.0 {
+                    shape_gradient[..3].fill(0.0);
+                    return (0.0, Vector3::zeros());
+                }
+                let g = f.sqrt();
+                let r = n * (1.0 - 1.0 / g);
+                let c = n / (g * g * g); // n / g^2 * (1 / g) from grad g = grad(F) / (2 g)
+                for i in 0..3 {
+                    shape_gradient[i] = -c * q[i] * scaled[i];
+                }
+                (r, q * ((1.0 - 1.0 / g) / n) + scaled * c)
+            }
+        }
+    }
+
+    fn stepped(&self, delta: &[f64]) -> Self {
+        Self::new(self.log_axes + Vector3::new(delta[0], delta[1], delta[2]))
+    }
+
+    fn semi_axes(&self) -> Vector3<f64> {
+        self.axes
+    }
+}
+
+/// Superquadric shape: `lambda_i = exp(s_i)`, `eps_j` a sigmoid of `t_j` into
+/// [`EXPONENT_RANGE`]; gradients by central differences (relative accuracy ~1e-8).
+#[derive(Debug, Clone, Copy)]
+struct SuperquadricShape {
+    log_axes: Vector3<f64>,
+    logits: [f64; 2],
+    /// The superquadric at the origin, cached.
+    local: Superquadric,
+}
+
+impl SuperquadricShape {
+    fn new(log_axes: Vector3<f64>, logits: [f64; 2]) -> Self {
+        let [lo, hi] = EXPONENT_RANGE;
+        let [eps1, eps2] = logits.map(|t| lo + (hi - lo) / (1.0 + (-t).exp()));
+        Self {
+            log_axes,
+            logits,
+            local: Superquadric {
+                center: Vector3::zeros(),
+                semi_axes: log_axes.map(f64::exp),
+                eps1,
+                eps2,
+                rotation: Matrix3::identity(),
+            },
+        }
+    }
+
+    fn superquadric(&self, center: Vector3<f64>, rotation: Matrix3<f64>) -> Superquadric {
+        Superquadric {
+            center,
+            rotation,
+            ..self.local
+        }
+    }
+}
+
+impl LocalShape for SuperquadricShape {
+    const PARAMETERS: usize = 5;
+
+    fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64 {
+        let s = &self.local;
+        let f = s.inside_outside_local(q);
+        match cost {
+            FitCost::SolinaBajcsy => {
+                (s.semi_axes.x * s.semi_axes.y * s.semi_axes.z).sqrt() * (f.powf(s.eps1) - 1.0)
+            }
+            FitCost::Radial => {
+                if f > 0.0 {
+                    q.norm() * (1.0 - f.powf(-0.5 * s.eps1))
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    fn gradient(
+        &self,
+        q: &Vector3<f64>,
+        cost: FitCost,
+        shape_gradient: &mut [f64],
+    ) -> (f64, Vector3<f64>) {
+        let r = self.residual(q, cost);
+        let h = 1e-6 * (q.norm() + 1e-3);
+        let mut dq = Vector3::zeros();
+        for i in 0..3 {
+            let mut plus = *q;
+            let mut minus = *q;
+            plus[i] += h;
+            minus[i] -= h;
+            dq[i] = (self.residual(&plus, cost) - self.residual(&minus, cost)) / (2.0 * h);
+        }
+        let step = 1e-6;
+        for (j, g) in shape_gradient[..5].iter_mut().enumerate() {
+            let mut delta = [0.0; 5];
+            delta[j] = step;
+            let plus = self.stepped(&delta).residual(q, cost);
+            delta[j] = -step;
+            let minus = self.stepped(&delta).residual(q, cost);
+            *g = (plus - minus) / (2.0 * step);
+        }
+        (r, dq)
+    }
+
+    fn stepped(&self, delta: &[f64]) -> Self {
+        Self::new(
+            self.log_axes + Vector3::new(delta[0], delta[1], delta[2]),
+            [self.logits[0] + delta[3], self.logits[1] + delta[4]],
+        )
+    }
+
+    fn semi_axes(&self) -> Vector3<f64> {
+        self.local.semi_axes
+    }
+}
+
+/// A shape with a pose.
+#[derive(Debug, Clone, Copy)]
+struct Model<S> {
+    center: Vector3<f64>,
+    rotation: Matrix3<f64>,
+    shape: S,
+}
+
+impl<S: LocalShape> Model<S> {
+    const PARAMETERS: usize = 6 + S::PARAMETERS;
+
+    fn residual(&self, p: &Vector3<f64>, cost: FitCost) -> f64 {
+        self.shape
+            .residual(&self.rotation.tr_mul(&(p - self.center)), cost)
+    }
+
+    /// The residual and its Jacobian row `[d/dc, d/domega, d/dshape]`, where the rotation is
+    /// perturbed as `R exp([omega]x)` (so `dq/domega = [q]x`).
+    fn jacobian_row(&self, p: &Vector3<f64>, cost: FitCost, row: &mut [f64]) -> f64 {
+        let q = self.rotation.tr_mul(&(p - self.center));
+        let (r, dq) = self.shape.gradient(&q, cost, &mut row[6..]);
+        let dc = -(self.rotation * dq);
+        let domega = dq.cross(&q);
+        row[..3].copy_from_slice(dc.as_slice());
+        row[3..6].copy_from_slice(domega.as_slice());
+        r
+    }
+
+    fn stepped(&self, delta: &[f64]) -> Self {
+        let omega = Vector3::new(delta[3], delta[4], delta[5]);
+        Self {
+            center: self.center + Vector3::new(delta[0], delta[1], delta[2]),
+            rotation: self.rotation * Rotation3::new(omega).matrix(),
+            shape: self.shape.stepped(&delta[6..]),
+        }
+    }
+}
+
+/// How the least squares weights the points.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Weighting {
+    /// All points, weight one.
+    Uniform,
+    /// Cauchy IRLS at the scale re-estimated from the residuals after every step (the scale
+    /// shrinks as the start improves).
+    Cauchy,
+    /// Tukey biweight IRLS (redescending: no pull from far points) at the scale of the
+    /// starting residuals, fixed for the stage.
+    Tukey,
+}
+
+/// Cauchy loss constant (95 % efficiency under Gaussian noise).
+const CAUCHY_C: f64 = 2.3849;
+
+/// Tukey biweight constant (95 % efficiency under Gaussian noise).
+const TUKEY_C: f64 = 4.6851;
+
+/// The robust scale `1.4826 MAD` of the residuals (about zero), floored at `floor`; the
+/// median is taken over at most `COARSE_POINTS` evenly strided residuals.
+fn robust_scale(residuals: &[f64], buffer: &mut Vec<f64>, floor: f64) -> f64 {
+    buffer.clear();
+    let stride = residuals.len().div_ceil(COARSE_POINTS).max(1);
+    buffer.extend(residuals.iter().step_by(stride).map(|r| r.abs()));
+    let mid = buffer.len() / 2;
+    let (_, median, _) = buffer.select_nth_unstable_by(mid, f64::total_cmp);
+    (1.4826 * *median).max(floor)
+}
+
+/// The loss `rho(r)`, the gradient weight `rho'(r) / r` and the curvature weight
+/// `max(rho''(r), 0)` of residual `r` at scale `sigma`. The normal equations use the
+/// curvature (not the iteratively re-weighted `rho' / r`, which overestimates it and makes
+/// the iteration converge only linearly); clamping at zero keeps them positive semi-definite.
+#[inline]
+fn robust_loss(weighting: Weighting, r: f64, sigma: f64) -> (f64, f64, f64) {
+    match weighting {
+        Weighting::Uniform => (0.5 * r * r, 1.0, 1.0),
+        Weighting::Cauchy => {
+            let c = CAUCHY_C * sigma;
+            let u = (r / c) * (r / c);
+            let w = 1.0 / (1.0 + u);
+            (0.5 * c * c * u.ln_1p(), w, ((1.0 - u) * w * w).max(0.0))
+        }
+        Weighting::Tukey => {
+            let c = TUKEY_C * sigma;
+            let u = (r / c) * (r / c);
+            if u < 1.0 {
+                let v = 1.0 - u;
+                (
+                    c * c / 6.0 * (1.0 - v * v * v),
+                    v * v,
+                    (v * (1.0 - 5.0 * u)).max(0.0),
+                )
+            } else {
+                (c * c / 6.0, 0.0, 0.0)
+            }
+        }
+    }
+}
+
+/// State of one least-squares stage.
+struct Stage<'a> {
+    points: &'a [Vector3<f64>],
+    cost: FitCost,
+    weighting: Weighting,
+    scale_floor: f64,
+    residuals: Vec<f64>,
+    buffer: Vec<f64>,
+}
+
+/// The weighted normal equations `J^T W J` and `J^T W r` at one model, with its residuals in
+/// `Stage::residuals`.
+struct Linearisation {
+    normal: [[f64; MAX_PARAMETERS]; MAX_PARAMETERS],
+    rhs: [f64; MAX_PARAMETERS],
+}
+
+impl Stage<'_> {
+    /// One pass over the points: the residuals (stored), the loss at scale `sigma` and the
+    /// normal equations.
+    fn linearise<S: LocalShape>(&mut self, model: &Model<S>, sigma: f64) -> (f64, Linearisation) {
+        let n = Model::<S>::PARAMETERS;
+        let mut row = [0.0; MAX_PARAMETERS];
+        let mut lin = Linearisation {
+            normal: [[0.0; MAX_PARAMETERS]; MAX_PARAMETERS],
+            rhs: [0.0; MAX_PARAMETERS],
+        };
+        let mut loss = 0.0;
+        self.residuals.clear();
+        for p in self.points {
+            let r = model.jacobian_row(p, self.cost, &mut row[..n]);
+            self.residuals.push(r);
+            let (l, w, curvature) = robust_loss(self.weighting, r, sigma);
+            loss += l;
+            if w == 0.0 {
+                continue;
+            }
+            for a in 0..n {
+                lin.rhs[a] += w * r * row[a];
+                let ca = curvature * row[a];
+                // The full row (not the triangle): contiguous, so it vectorises.
+                for (entry, jb) in lin.normal[a].iter_mut().zip(&row) {
+                    *entry += ca * jb;
+                }
+            }
+        }
+        (loss, lin)
+    }
+
+    /// The scale of the current residuals (1 for the plain least squares).
+    fn scale(&mut self) -> f64 {
+        match self.weighting {
+            Weighting::Cauchy | Weighting::Tukey => {
+                robust_scale(&self.residuals, &mut self.buffer, self.scale_floor)
+            }
+            Weighting::Uniform => 1.0,
+        }
+    }
+
+    fn total_loss(&self, sigma: f64) -> f64 {
+        self.residuals
+            .iter()
+            .map(|&r| robust_loss(self.weighting, r, sigma).0)
+            .sum()
+    }
+
+    /// Levenberg-Marquardt with Marquardt's diagonal scaling from `model`. Each trial step's
+    /// pass also linearises at the trial model, which is the next linearisation point when
+    /// the step is accepted (most steps): one pass over the points per iteration.
+    fn run<S: LocalShape>(&mut self, mut model: Model<S>, max_iterations: usize) -> Model<S> {
+        let n = Model::<S>::PARAMETERS;
+        self.residuals.clear();
+        self.residuals
+            .extend(self.points.iter().map(|p| model.residual(p, self.cost)));
+        let mut sigma = self.scale();
+        let (mut loss, mut lin) = self.linearise(&model, sigma);
+        let mut damping = 1e-6;
+        let mut previous = Vec::with_capacity(self.points.len());
+        for _ in 0..max_iterations {
+            let normal = DMatrix::from_fn(n, n, |a, b| lin.normal[a][b]);
+            let gradient = DVector::from_column_slice(&lin.rhs[..n]);
+            let diagonal_floor = 1e-12 * normal.diagonal().max();
+            let mut accepted = None;
+            while damping < 1e12 {
+                let mut damped = normal.clone();
+                for a in 0..n {
+                    damped[(a, a)] += damping * normal[(a, a)].max(diagonal_floor);
+                }
+                let Some(cholesky) = damped.cholesky() else {
+                    damping *= 4.0;
+                    continue;
+                };
+                let step = -cholesky.solve(&gradient);
+                let candidate = model.stepped(step.as_slice());
+                std::mem::swap(&mut previous, &mut self.residuals);
+                let (candidate_loss, candidate_lin) = self.linearise(&candidate, sigma);
+                if candidate_loss.is_finite() && candidate_loss < loss {
+                    damping = (damping / 10.0).max(1e-15);
+                    accepted = Some((candidate, candidate_loss, candidate_lin, step.norm()));
+                    break;
+                }
+                std::mem::swap(&mut previous, &mut self.residuals);
+                damping *= 4.0;
+            }
+            let Some((candidate, candidate_loss, candidate_lin, step_norm)) = accepted else {
+                break;
+            };
+            let decrease = (loss - candidate_loss) / loss.max(f64::MIN_POSITIVE);
+            model = candidate;
+            lin = candidate_lin;
+            loss = candidate_loss;
+            if self.weighting == Weighting::Cauchy {
+                // The scale follows the residuals; the next normal equations keep the
+                // weights of the previous scale (iteratively re-weighted, lagged by a step).
+                sigma = self.scale();
+                loss = self.total_loss(sigma);
+            }
+
+            if decrease < STOP_DECREASE || step_norm < STOP_STEP {
+                break;
+            }
+        }
+
+        model
+    }
+}
+
+/// Stop when an accepted step lowers the loss by less than this fraction...
+const STOP_DECREASE: f64 = 1e-8;
+
+/// ... or moves the parameters (metres, radians, log semi-axes) by less than this.
+const STOP_STEP: f64 = 1e-4;
+
+/// Checks the cloud and returns the PCA initial pose and extents: centroid, covariance
+/// eigenvectors (a proper rotation), semi-axes `sqrt(3 sigma_i^2)` (exact for points spread
+/// uniformly over an ellipsoid's surface) floored at 1 % of the largest.
+fn pca_initialisation(
+    points: &[Vector3<f64>],
+) -> Result<(Vector3<f64>, Matrix3<f64>, Vector3<f64>)> {
+    if points.len() < MIN_POINTS {
+        return Err(Error::degenerate(
+            "point cloud",
+            format!(
+                "{} points, a shape fit needs at least {MIN_POINTS}",
+                points.len()
+            ),
+        ));
+    }
+    if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        ensure_finite(&format!("point {i}"), points[i].as_slice())?;
+    }
+    let n = points.len() as f64;
+    let centroid = points.iter().sum::<Vector3<f64>>() / n;
+    let covariance = points
+        .iter()
+        .map(|p| (p - centroid) * (p - centroid).transpose())
+        .sum::<Matrix3<f64>>()
+        / n;
+    let eigen = SymmetricEigen::new(covariance);
+    let mut order = [0usize, 1, 2];
+    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+    let values = order.map(|i| eigen.eigenvalues[i].max(0.0));
+    let size = centroid.abs().max() + values[0].sqrt();
+    if values[0].sqrt() <= 1e-12 * size {
+        return Err(Error::degenerate(
+            "point cloud",
+            "all points coincide: no shape to fit",
+        ));
+    }
+    if values[1].sqrt() <= 1e-9 * values[0].sqrt() {
+        return Err(Error::degenerate(
+            "point cloud",
+            "the points are collinear: no shape to fit",
+        ));
+    }
+    let mut rotation =
+        Matrix3::from_columns(&order.map(|i| eigen.eigenvectors.column(i).into_owned()));
+    if rotation.determinant() < 0.0 {
+        rotation.set_column(2, &-rotation.column(2));
+    }
+    let largest = (3.0 * values[0]).sqrt();
+    let axes = Vector3::from(values.map(|v| (3.0 * v).sqrt().max(0.01 * largest)));
+    Ok((centroid, rotation, axes))
+}
+
+/// Runs the stages of the fit (see the module documentation) and returns the model and the
+/// inlier flags.
+fn fit_model<S: LocalShape>(
+    points: &[Vector3<f64>],
+    initial: Model<S>,
+    options: &FitOptions,
+) -> Result<(Model<S>, Vec<bool>)> {
+    if options.inlier_threshold.is_nan()
+        || options.inlier_threshold <= 0.0
+        || options.max_iterations == 0
+    {
+        return Err(Error::invalid(
+            "fit options",
+            "inlier_threshold must be positive and max_iterations at least 1",
+        ));
+    }
+    let extent = initial.shape_extent();
+    let scale_floor = 1e-9 * extent;
+    let mut stage = Stage {
+        points,
+        cost: options.cost,
+        weighting: Weighting::Uniform,
+        scale_floor,
+        residuals: Vec::with_capacity(points.len()),
+        buffer: Vec::new(),
+    };
+    if !options.robust {
+        let model = stage.run(initial, options.max_iterations);
+        return finite_model(model).map(|m| (m, vec![true; points.len()]));
+    }
+    // The soft Cauchy stage brings the PCA start into the basin, the redescending Tukey stage
+    // drops the outliers' pull; both first on a strided subset, then Tukey on every point.
+    let stride = points.len().div_ceil(COARSE_POINTS);
+    let coarse: Vec<Vector3<f64>> = points.iter().step_by(stride).copied().collect();
+    let mut coarse_stage = Stage {
+        points: &coarse,
+        weighting: Weighting::Cauchy,
+        residuals: Vec::with_capacity(coarse.len()),
+        buffer: Vec::new(),
+        ..stage
+    };
+    let model = coarse_stage.run(initial, options.max_iterations);
+    coarse_stage.weighting = Weighting::Tukey;
+    let model = coarse_stage.run(model, options.max_iterations);
+    stage.weighting = Weighting::Tukey;
+    let model = finite_model(stage.run(model, options.max_iterations))?;
+    let sigma = robust_scale(&stage.residuals, &mut stage.buffer, scale_floor);
+    let threshold = options.inlier_threshold * sigma;
+    let inliers = stage
+        .residuals
+        .iter()
+        .map(|r| r.abs() <= threshold)
+        .collect();
+    Ok((model, inliers))
+}
+
+/// Parameters of the largest model (the superquadric: 3 + 3 + 3 + 2).
+const MAX_PARAMETERS: usize = 11;
+
+/// Points of the coarse (Cauchy) stage at most.
+const COARSE_POINTS: usize = 1000;
+
+/// The model, or an error if the iteration diverged.
+fn finite_model<S: LocalShape>(model: Model<S>) -> Result<Model<S>> {
+    let finite = model.center.iter().all(|v| v.is_finite())
+        && model.rotation.iter().all(|v| v.is_finite())
+        && model.shape_extent().is_finite();
+    if !finite {
+        return Err(Error::NoConvergence {
+            what: "shape fit".into(),
+            why: "the parameters became non-finite".into(),
+        });
+    }
+    Ok(model)
+}
+
+/// Fits an ellipsoid (eq. 10 with unit exponents) to `points` by minimising the residual of
+/// `options.cost` (eq. 11 or the radial distance) with Levenberg-Marquardt from a PCA
+/// initialisation; robust to noise, partial views and outliers when `options.robust`.
+///
+/// Errors: fewer than [`MIN_POINTS`] points, a non-finite coordinate, coincident or collinear
+/// points, invalid options, a diverged fit.
+pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<EllipsoidFit> {
+    let (center, rotation, axes) = pca_initialisation(points)?;
+    let initial = Model {
+        center,
+        rotation,
+        shape: EllipsoidShape::new(axes.map(f64::ln)),
+    };
+    let (model, inliers) = fit_model(points, initial, options)?;
+    let ellipsoid = Ellipsoid::new(
+        model.center,
+        model.shape.semi_axes(),
+        model.orthonormal_rotation(),
+    )?;
+    let (sum, count) = points
+        .iter()
+        .zip(&inliers)
+        .filter(|(_, inlier)| **inlier)
+        .fold((0.0, 0usize), |(s, c), (p, _)| {
+            (s + ellipsoid.signed_distance(p).powi(2), c + 1)
+        });
+    Ok(EllipsoidFit {
+        ellipsoid,
+        residual: (sum / count.max(1) as f64).sqrt(),
+        inliers: count,
+    })
+}
+
+/// Fits a superquadric (eq. 10) to `points`: first the ellipsoid of [`fit_ellipsoid`], then
+/// the superquadric's 11 parameters from it (exponents starting at 1), same cost and
+/// robustness. Same errors as [`fit_ellipsoid`].
+pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
+    let start = fit_ellipsoid(points, options)?.ellipsoid;
+    let [lo, hi] = EXPONENT_RANGE;
+    let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();
+    let initial = Model {
+        center: start.center,
+        rotation: start.rotation,
+        shape: SuperquadricShape::new(start.semi_axes.map(f64::ln), [unit_logit; 2]),
+    };
+    let (model, inliers) = fit_model(points, initial, options)?;
+    let fitted = model
+        .shape
+        .superquadric(model.center, model.orthonormal_rotation());
+    let superquadric = Superquadric::new(
+        fitted.center,
+        fitted.semi_axes,
+        fitted.eps1.clamp(lo, hi),
+        fitted.eps2.clamp(lo, hi),
+        fitted.rotation,
+    )?;
+    let (sum, count) = points
+        .iter()
+        .zip(&inliers)
+        .filter(|(_, inlier)| **inlier)
+        .fold((0.0, 0usize), |(s, c), (p, _)| {
+            (s + superquadric.radial_distance(p).powi(2), c + 1)
+        });
+    Ok(SuperquadricFit {
+        superquadric,
+        residual: (sum / count.max(1) as f64).sqrt(),
+        inliers: count,
+    })
+}
+
+impl<S: LocalShape> Model<S> {
+    /// Rotation re-orthonormalised (products of many small rotations drift by ulps).
+    fn orthonormal_rotation(&self) -> Matrix3<f64> {
+        Rotation3::from_matrix(&self.rotation).into_inner()
+    }
+
+    /// The largest semi-axis.
+    fn shape_extent(&self) -> f64 {
+        self.shape.semi_axes().max()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The analytic (ellipsoid) and the difference (superquadric) Jacobian rows agree with
+    /// central differences of the residual through `stepped`.
+    fn check_jacobian<S: LocalShape>(model: Model<S>, cost: FitCost, tolerance: f64) {
+        let n = Model::<S>::PARAMETERS;
+        for p in [
+            Vector3::new(0.31, -0.12, 0.45),
+            Vector3::new(0.05, 0.2, 0.1),
+            Vector3::new(0.2, 0.02, 0.33),
+        ] {
+            let mut row = [0.0; MAX_PARAMETERS];
+            let r = model.jacobian_row(&p, cost, &mut row[..n]);
+            assert!((r - model.residual(&p, cost)).abs() < 1e-15);
+            for k in 0..n {
+                let h = 1e-6;
+                let mut delta = [0.0; MAX_PARAMETERS];
+                delta[k] = h;
+                let plus = model.stepped(&delta[..n]).residual(&p, cost);
+                delta[k] = -h;
+                let minus = model.stepped(&delta[..n]).residual(&p, cost);
+                let numeric = (plus - minus) / (2.0 * h);
+                assert!(
+                    (numeric - row[k]).abs() <= tolerance * (1.0 + numeric.abs()),
+                    "{cost:?} parameter {k}: analytic {} numeric {numeric}",
+                    row[k]
+                );
+            }
+        }
+    }
+
+    fn pose() -> (Vector3<f64>, Matrix3<f64>) {
+        (
+            Vector3::new(0.2, 0.05, 0.3),
+            *Rotation3::from_euler_angles(0.3, -0.5, 0.9).matrix(),
+        )
+    }
+
+    #[test]
+    fn ellipsoid_jacobian_matches_differences() {
+        let (center, rotation) = pose();
+        let model = Model {
+            center,
+            rotation,
+            shape: EllipsoidShape::new(Vector3::new(0.12f64, 0.08, 0.05).map(f64::ln)),
+        };
+        check_jacobian(model, FitCost::Radial, 1e-6);
+        check_jacobian(model, FitCost::SolinaBajcsy, 1e-6);
+    }
+
+    #[test]
+    fn superquadric_jacobian_matches_differences() {
+        let (center, rotation) = pose();
+        let model = Model {
+            center,
+            rotation,
+            shape: SuperquadricShape::new(
+                Vector3::new(0.12f64, 0.08, 0.05).map(f64::ln),
+                [0.3, -0.4],
+            ),
+        };
+        check_jacobian(model, FitCost::Radial, 1e-5);
+        check_jacobian(model, FitCost::SolinaBajcsy, 1e-5);
+    }
+}

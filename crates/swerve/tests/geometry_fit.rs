@@ -1,0 +1,270 @@
+//! Ellipsoid and superquadric fits (eq. 11) on synthetic clouds: semi-axes 0.12 / 0.08 /
+//! 0.05 m, 20 random poses, 5,000 points; clean, 2 mm noise, partial views (the points whose
+//! normal faces a camera) and 20 % uniform outliers. Metric: mean distance from the TRUE
+//! surface (dense samples) to the FITTED one, median over the poses.
+
+use nalgebra::{UnitQuaternion, Vector3, Vector4};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::geometry::fit::{FitCost, FitOptions, fit_ellipsoid, fit_superquadric};
+use swerve::geometry::superquadric::Superquadric;
+
+const SEMI_AXES: [f64; 3] = [0.12, 0.08, 0.05];
+const POSES: u64 = 20;
+const POINTS: usize = 5000;
+const NOISE: f64 = 0.002;
+
+fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let u: f64 = rng.random_range(f64::EPSILON..1.0);
+    let v: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+    (-2.0 * u.ln()).sqrt() * v.cos()
+}
+
+fn unit_vector(rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)).normalize()
+}
+
+fn random_pose(rng: &mut ChaCha8Rng) -> Ellipsoid {
+    let q = Vector4::new(gaussian(rng), gaussian(rng), gaussian(rng), gaussian(rng));
+    let rotation = UnitQuaternion::from_quaternion(nalgebra::Quaternion::from(q));
+    Ellipsoid::new(
+        Vector3::new(
+            rng.random_range(-0.5..0.5),
+            rng.random_range(-0.5..0.5),
+            rng.random_range(0.0..1.0),
+        ),
+        Vector3::from(SEMI_AXES),
+        *rotation.to_rotation_matrix().matrix(),
+    )
+    .unwrap()
+}
+
+/// A surface point uniform in area (rejection on the area element) and its outward normal.
+fn surface_sample(rng: &mut ChaCha8Rng, e: &Ellipsoid) -> (Vector3<f64>, Vector3<f64>) {
+    let a = e.semi_axes;
+    let max_density = a.map(|x| 1.0 / x).max();
+    loop {
+        let u = unit_vector(rng);
+        let density = u.component_div(&a).norm();
+        if rng.random_range(0.0..max_density) < density {
+            let local = u.component_mul(&a);
+            let normal = local.component_div(&a.component_mul(&a)).normalize();
+            return (e.center + e.rotation * local, e.rotation * normal);
+        }
+    }
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum View {
+    Full,
+    Partial,
+}
+
+/// The cloud: `POINTS` points, of which `outliers` uniform in the inliers' bounding box
+/// enlarged by half its size on each side.
+fn cloud(
+    rng: &mut ChaCha8Rng,
+    e: &Ellipsoid,
+    view: View,
+    noise: f64,
+    outliers: f64,
+) -> Vec<Vector3<f64>> {
+    let camera = unit_vector(rng);
+    let n_outliers = (outliers * POINTS as f64).round() as usize;
+    let mut points = Vec::with_capacity(POINTS);
+    while points.len() < POINTS - n_outliers {
+        let (p, n) = surface_sample(rng, e);
+        if view == View::Partial && n.dot(&camera) <= 0.0 {
+            continue;
+        }
+        let jitter = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * noise;
+        points.push(p + jitter);
+    }
+    let lo = points
+        .iter()
+        .fold(Vector3::repeat(f64::INFINITY), |m, p| m.inf(p));
+    let hi = points
+        .iter()
+        .fold(Vector3::repeat(f64::NEG_INFINITY), |m, p| m.sup(p));
+    let (lo, hi) = (lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo));
+    for _ in 0..n_outliers {
+        points.push(Vector3::from_fn(|i, _| rng.random_range(lo[i]..hi[i])));
+    }
+    points
+}
+
+/// Mean |distance| from 20,000 samples of the true surface to the fitted surface.
+fn surface_error(
+    rng: &mut ChaCha8Rng,
+    truth: &Ellipsoid,
+    distance: impl Fn(&Vector3<f64>) -> f64,
+) -> f64 {
+    let n = 20_000;
+    (0..n)
+        .map(|_| distance(&surface_sample(rng, truth).0).abs())
+        .sum::<f64>()
+        / n as f64
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    0.5 * (v[(v.len() - 1) / 2] + v[v.len() / 2])
+}
+
+/// Median over the poses of the ellipsoid fit's surface error, metres.
+fn ellipsoid_case(seed: u64, view: View, noise: f64, outliers: f64, options: &FitOptions) -> f64 {
+    let errors = (0..POSES)
+        .map(|k| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed * 1000 + k);
+            let truth = random_pose(&mut rng);
+            let points = cloud(&mut rng, &truth, view, noise, outliers);
+            let fit = fit_ellipsoid(&points, options).unwrap();
+            assert!(fit.inliers <= points.len());
+            surface_error(&mut rng, &truth, |p| fit.ellipsoid.signed_distance(p))
+        })
+        .collect();
+    median(errors)
+}
+
+#[test]
+fn ellipsoid_clean_full_view() {
+    let e = ellipsoid_case(1, View::Full, 0.0, 0.0, &FitOptions::default());
+    eprintln!("fit_ellipsoid clean: {:.5} mm", e * 1e3);
+    assert!(e <= 1e-5, "{e}");
+}
+
+#[test]
+fn ellipsoid_noise_full_view() {
+    let e = ellipsoid_case(2, View::Full, NOISE, 0.0, &FitOptions::default());
+    eprintln!("fit_ellipsoid 2 mm noise: {:.4} mm", e * 1e3);
+    assert!(e <= 0.2e-3, "{e}");
+}
+
+#[test]
+fn ellipsoid_noise_partial_view() {
+    let e = ellipsoid_case(3, View::Partial, NOISE, 0.0, &FitOptions::default());
+    eprintln!("fit_ellipsoid partial view + 2 mm noise: {:.4} mm", e * 1e3);
+    assert!(e <= 1.5e-3, "{e}");
+}
+
+#[test]
+fn ellipsoid_outliers_full_view() {
+    let e = ellipsoid_case(4, View::Full, NOISE, 0.2, &FitOptions::default());
+    eprintln!(
+        "fit_ellipsoid 20 % outliers + 2 mm noise: {:.4} mm",
+        e * 1e3
+    );
+    assert!(e <= 0.5e-3, "{e}");
+}
+
+#[test]
+fn ellipsoid_outliers_partial_view() {
+    let e = ellipsoid_case(5, View::Partial, NOISE, 0.2, &FitOptions::default());
+    eprintln!(
+        "fit_ellipsoid partial view + 20 % outliers + 2 mm noise: {:.4} mm",
+        e * 1e3
+    );
+    assert!(e <= 2e-3, "{e}");
+}
+
+#[test]
+fn eq11_cost_fits_clean_and_partial_views() {
+    let options = FitOptions {
+        cost: FitCost::SolinaBajcsy,
+        robust: false,
+        ..FitOptions::default()
+    };
+    let clean = ellipsoid_case(6, View::Full, 0.0, 0.0, &options);
+    let partial = ellipsoid_case(7, View::Partial, NOISE, 0.0, &options);
+    let radial = ellipsoid_case(7, View::Partial, NOISE, 0.0, &FitOptions::default());
+    eprintln!(
+        "fit_ellipsoid eq. (11) cost: clean {:.5} mm, partial + noise {:.4} mm (radial {:.4} mm)",
+        clean * 1e3,
+        partial * 1e3,
+        radial * 1e3
+    );
+    assert!(clean <= 1e-5, "{clean}");
+    assert!(partial <= 1.5e-3, "{partial}");
+}
+
+#[test]
+fn superquadric_recovers_a_box_like_shape() {
+    let mut errors = Vec::new();
+    let mut exponents = Vec::new();
+    for k in 0..5 {
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + k);
+        let pose = random_pose(&mut rng);
+        let truth =
+            Superquadric::new(pose.center, pose.semi_axes, 0.4, 0.6, pose.rotation).unwrap();
+        // Points on the true surface: rays from the centre scaled onto F = 1, plus noise.
+        let points: Vec<Vector3<f64>> = (0..POINTS)
+            .map(|_| {
+                let u = unit_vector(&mut rng).component_mul(&truth.semi_axes);
+                let f = truth.inside_outside_local(&u);
+                let local = u / f.powf(0.5 * truth.eps1);
+                truth.center
+                    + truth.rotation * local
+                    + Vector3::new(gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng))
+                        * 5e-4
+            })
+            .collect();
+        let fit = fit_superquadric(&points, &FitOptions::default()).unwrap();
+        let s = fit.superquadric;
+        exponents.push((s.eps1, s.eps2));
+        let probe: f64 = (0..2000)
+            .map(|_| {
+                let u = unit_vector(&mut rng).component_mul(&truth.semi_axes);
+                let local = u / truth.inside_outside_local(&u).powf(0.5 * truth.eps1);
+                s.radial_distance(&(truth.center + truth.rotation * local))
+                    .abs()
+            })
+            .sum::<f64>()
+            / 2000.0;
+        errors.push(probe);
+        assert!(
+            (s.eps1 - 0.4).abs() < 0.05 && (s.eps2 - 0.6).abs() < 0.05,
+            "{exponents:?}"
+        );
+        assert!(fit.residual < 1e-3);
+    }
+    eprintln!(
+        "fit_superquadric (eps 0.4 / 0.6, 0.5 mm noise): median surface error {:.4} mm, exponents {exponents:?}",
+        median(errors.clone()) * 1e3
+    );
+    assert!(median(errors) < 2e-4);
+}
+
+#[test]
+fn rejects_degenerate_clouds() {
+    let options = FitOptions::default();
+    let few: Vec<Vector3<f64>> = (0..8)
+        .map(|i| Vector3::new(i as f64, 0.0, (i * i) as f64))
+        .collect();
+    assert!(fit_ellipsoid(&few, &options).is_err());
+    let same = vec![Vector3::new(0.1, 0.2, 0.3); 50];
+    assert!(fit_ellipsoid(&same, &options).is_err());
+    let line: Vec<Vector3<f64>> = (0..50)
+        .map(|i| Vector3::new(1.0, 2.0, 3.0) * i as f64)
+        .collect();
+    assert!(fit_ellipsoid(&line, &options).is_err());
+    let mut nan: Vec<Vector3<f64>> = (0..50)
+        .map(|i| Vector3::new((i as f64).cos(), (i as f64).sin(), (i % 7) as f64))
+        .collect();
+    nan[17].y = f64::NAN;
+    assert!(fit_ellipsoid(&nan, &options).is_err());
+    assert!(fit_superquadric(&nan, &options).is_err());
+    let bad = FitOptions {
+        inlier_threshold: f64::NAN,
+        ..options
+    };
+    let sphere: Vec<Vector3<f64>> = {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        (0..100).map(|_| unit_vector(&mut rng)).collect()
+    };
+    assert!(fit_ellipsoid(&sphere, &bad).is_err());
+    let fit = fit_ellipsoid(&sphere, &options).unwrap();
+    assert!((fit.ellipsoid.semi_axes - Vector3::repeat(1.0)).abs().max() < 1e-9);
+    assert_eq!(fit.inliers, 100);
+    assert!(fit.ellipsoid.rotation.determinant() > 0.0);
+}
