@@ -1,2 +1,25 @@
 //! Perception (Sec. V-D): point clouds from a depth camera, the table plane, object clusters,
 //! dilation by the end-effector's geometry and the unified system-obstacle ellipsoids.
+//!
+//! The pipeline ([`pipeline::perceive`]) is: voxel-grid down-sampling ([`voxel`]) -> RANSAC
+//! plane of the table with a least-squares refinement ([`plane`]) -> Euclidean clustering of
+//! what lies above it with a k-d tree ([`cluster`]) -> per cluster: Minkowski-sum dilation
+//! with the end-effector's box ([`dilation`], Sec. IV-B, Fig. 5) and the ellipsoid fit
+//! (eq. 11, [`crate::geometry::fit`]). Clouds come from files ([`io`]) or from the
+//! [`synthetic`] depth camera, which renders partial views with a known ground truth.
+
+pub mod camera;
+pub mod cloud;
+pub mod cluster;
+
+pub mod io;
+
+pub mod plane;
+pub mod rng;
+
+pub mod voxel;
+
+pub use camera::PinholeIntrinsics;
+pub use cloud::PointCloud;
+
+pub use plane::TablePlane;

@@ -1,0 +1,131 @@
+//! Reading and writing point clouds: PCD ([`pcd`], with LZF for `binary_compressed`,
+//! [`lzf`]), PLY ([`ply`]), XYZ/CSV text ([`xyz`]) and 16-bit depth images ([`depth`]).
+//!
+//! Every reader takes the whole file as bytes and checks each size a header claims against the
+//! bytes it actually has before allocating, so a corrupted or hostile file is an
+//! [`Error::Format`], never a panic or a huge allocation.
+
+pub mod depth;
+pub mod lzf;
+pub mod pcd;
+pub mod ply;
+pub mod xyz;
+
+use std::path::Path;
+
+use crate::error::{Error, Result};
+use crate::perception::camera::PinholeIntrinsics;
+use crate::perception::cloud::PointCloud;
+
+/// The file formats a cloud can be read from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CloudFormat {
+    /// Point Cloud Library's PCD (ascii, binary, binary_compressed).
+    Pcd,
+    /// Stanford PLY (ascii, binary little / big endian).
+    Ply,
+    /// Whitespace-, comma- or semicolon-separated text, one point per line.
+    Xyz,
+    /// A 16-bit PNG depth image in millimetres.
+    DepthPng,
+}
+
+impl CloudFormat {
+    /// The format named by a file extension (`pcd`, `ply`, `xyz`/`txt`/`csv`/`pts`, `png`),
+    /// case-insensitive.
+    pub fn from_extension(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "pcd" => Some(Self::Pcd),
+            "ply" => Some(Self::Ply),
+            "xyz" | "txt" | "csv" | "pts" => Some(Self::Xyz),
+            "png" => Some(Self::DepthPng),
+            _ => None,
+        }
+    }
+
+    /// The format recognised from the first bytes of a file: `ply` magic, PNG signature, a
+    /// PCD header line, else text that starts like a number is XYZ.
+    pub fn from_magic(bytes: &[u8]) -> Option<Self> {
+        let head = &bytes[..bytes.len().min(64)];
+        if head.starts_with(b"ply\n") || head.starts_with(b"ply\r\n") {
+            Some(Self::Ply)
+        } else if head.starts_with(b"\x89PNG\r\n\x1a\n") {
+            Some(Self::DepthPng)
+        } else if head.starts_with(b"# .PCD")
+            || head.starts_with(b"VERSION")
+            || head.starts_with(b"FIELDS")
+        {
+            Some(Self::Pcd)
+        } else if head
+            .iter()
+            .find(|b| !b.is_ascii_whitespace())
+            .is_some_and(|b| b.is_ascii_digit() || b"-+.#".contains(b))
+        {
+            Some(Self::Xyz)
+        } else {
+            None
+        }
+    }
+}
+
+/// Reads a cloud from bytes in the given format. Depth images use `intrinsics`.
+pub fn read_bytes(
+    bytes: &[u8],
+    format: CloudFormat,
+    intrinsics: &PinholeIntrinsics,
+) -> Result<PointCloud> {
+    match format {
+        CloudFormat::Pcd => pcd::read(bytes),
+        CloudFormat::Ply => ply::read(bytes),
+        CloudFormat::Xyz => xyz::read(bytes),
+        CloudFormat::DepthPng => depth::read_png(bytes, intrinsics),
+    }
+}
+
+/// Reads a cloud file, its format taken from the first bytes (magic) or, failing that, the
+/// extension. Depth images use `intrinsics` (e.g. [`PinholeIntrinsics::default`], a Kinect).
+pub fn read_path(path: impl AsRef<Path>, intrinsics: &PinholeIntrinsics) -> Result<PointCloud> {
+    let path = path.as_ref();
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let format = CloudFormat::from_magic(&bytes)
+        .or_else(|| CloudFormat::from_extension(path))
+        .ok_or_else(|| {
+            Error::format(
+                "point cloud",
+                path.display().to_string(),
+                "neither its first bytes nor its extension name a known format \
+                 (PCD, PLY, XYZ/CSV, 16-bit PNG depth)",
+            )
+        })?;
+    read_bytes(&bytes, format, intrinsics).map_err(|e| match e {
+        Error::Format {
+            format,
+            origin,
+            why,
+        } => Error::Format {
+            format,
+            origin: format!("{} ({origin})", path.display()),
+            why,
+        },
+        other => other,
+    })
+}
+
+/// A header value (count, size) checked against an upper bound derived from the bytes present.
+pub(crate) fn checked_size(
+    format: &'static str,
+    what: &str,
+    value: usize,
+    available: usize,
+) -> Result<usize> {
+    if value > available {
+        Err(Error::format(
+            format,
+            what.to_string(),
+            format!("header claims {value} but the file holds at most {available}"),
+        ))
+    } else {
+        Ok(value)
+    }
+}
