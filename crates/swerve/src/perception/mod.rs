@@ -11,11 +11,14 @@
 pub mod camera;
 pub mod cloud;
 pub mod cluster;
+pub mod dilation;
 
 pub mod io;
 
 pub mod plane;
 pub mod rng;
+pub mod segmentation;
+pub mod synthetic;
 
 pub mod voxel;
 

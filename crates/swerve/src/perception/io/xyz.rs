@@ -131,7 +131,7 @@ pub fn write(cloud: &PointCloud) -> String {
     }
     out.push('\n');
     for i in 0..cloud.len() {
-        let p = cloud.points()[i].map(|c| c as f32);
+        let p = cloud.points()[i];
         out.push_str(&format!("{} {} {}", p.x, p.y, p.z));
         if let Some([r, g, b]) = cloud.colors().map(|c| c[i]) {
             out.push_str(&format!(" {r} {g} {b}"));

@@ -1,0 +1,150 @@
+//! Dilation (Sec. IV-B, Fig. 5): the Minkowski sum of an obstacle's points with the
+//! end-effector's approximating box, `P (+) B = { p + b : p in P, b in B }`, as a point set
+//! whose fitted ellipsoid is the unified system-obstacle descriptor.
+//!
+//! Construction: every point is translated by each of the box's 8 corners, and the copies are
+//! de-duplicated on a voxel grid (one centroid per voxel). For a convex box the convex hull of
+//! these copies is exactly the convex hull of `P (+) B` (the hull of a Minkowski sum is the sum
+//! of the hulls, and a box is the hull of its corners), so the outline an ellipsoid fit sees
+//! is the dilated object's; the de-duplication bounds the cost (the copies of neighbouring
+//! points overlap) without moving the outline by more than a voxel.
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result, ensure_finite};
+use crate::perception::voxel::VoxelGrid;
+
+/// The end-effector's approximating box: half-extents along its axes, and the axes (columns
+/// of `rotation`) in the cloud's frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EndEffectorBox {
+    /// Half-extents (m), each >= 0 (0 along an axis: no dilation along it).
+    pub half_extents: Vector3<f64>,
+    /// Columns are the box's axes in the cloud's frame (a proper rotation).
+    pub rotation: Matrix3<f64>,
+}
+
+impl EndEffectorBox {
+    /// A box aligned with the cloud's axes.
+    pub fn axis_aligned(half_extents: Vector3<f64>) -> Self {
+        Self {
+            half_extents,
+            rotation: Matrix3::identity(),
+        }
+    }
+
+    /// Checks finite, non-negative half-extents and a proper rotation (to 1e-6).
+    pub fn validate(&self) -> Result<()> {
+        ensure_finite(
+            "end-effector box half-extents",
+            self.half_extents.as_slice(),
+        )?;
+        ensure_finite("end-effector box rotation", self.rotation.as_slice())?;
+        if self.half_extents.iter().any(|&h| h < 0.0) {
+            return Err(Error::invalid(
+                "end-effector box half-extents",
+                format!("must be >= 0, got {:?}", self.half_extents.as_slice()),
+            ));
+        }
+        let orthonormality = (self.rotation.transpose() * self.rotation - Matrix3::identity())
+            .abs()
+            .max();
+        if orthonormality > 1e-6 || self.rotation.determinant() < 0.0 {
+            return Err(Error::invalid(
+                "end-effector box rotation",
+                "must be a proper rotation (orthonormal columns, determinant +1)",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The 8 corners relative to the box centre, in the cloud's frame.
+    pub fn corners(&self) -> [Vector3<f64>; 8] {
+        std::array::from_fn(|k| {
+            let sign = |bit: usize| if k >> bit & 1 == 0 { -1.0 } else { 1.0 };
+            self.rotation
+                * Vector3::new(
+                    sign(0) * self.half_extents.x,
+                    sign(1) * self.half_extents.y,
+                    sign(2) * self.half_extents.z,
+                )
+        })
+    }
+
+    /// The same box expressed in another frame whose rotation from this one is `r`.
+    pub fn rotated(&self, r: &Matrix3<f64>) -> Self {
+        Self {
+            half_extents: self.half_extents,
+            rotation: r * self.rotation,
+        }
+    }
+}
+
+/// The dilated point set `P (+) B` of `points` (finite) by `ee`, de-duplicated on voxels of
+/// side `voxel_size` (see the module documentation).
+pub fn dilate(
+    points: &[Vector3<f64>],
+    ee: &EndEffectorBox,
+    voxel_size: f64,
+) -> Result<Vec<Vector3<f64>>> {
+    ee.validate()?;
+    if points.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(Error::invalid(
+            "dilated points",
+            "contain non-finite coordinates",
+        ));
+    }
+    let corners = ee.corners();
+    let copies: Vec<Vector3<f64>> = points
+        .iter()
+        .flat_map(|p| corners.iter().map(move |c| p + c))
+        .collect();
+    Ok(VoxelGrid::new(&copies, voxel_size)?.centroids)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dilated_extent_grows_by_the_box() {
+        // A 10 x 10 grid of points 1 cm apart on z = 0, dilated by a (2, 3, 4) cm box.
+        let pts: Vec<_> = (0..100)
+            .map(|k| Vector3::new((k % 10) as f64 * 0.01, (k / 10) as f64 * 0.01, 0.0))
+            .collect();
+        let ee = EndEffectorBox::axis_aligned(Vector3::new(0.02, 0.03, 0.04));
+        let d = dilate(&pts, &ee, 0.002).unwrap();
+        let (lo, hi) = d.iter().fold(
+            (
+                Vector3::repeat(f64::INFINITY),
+                Vector3::repeat(f64::NEG_INFINITY),
+            ),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        // Voxel centroids of exact copies sit on the copies themselves.
+        assert!(
+            (lo - Vector3::new(-0.02, -0.03, -0.04)).norm() < 1e-12,
+            "{lo:?}"
+        );
+        assert!(
+            (hi - Vector3::new(0.11, 0.12, 0.04)).norm() < 1e-12,
+            "{hi:?}"
+        );
+        // Overlapping copies are merged: fewer than 8 x 100 points remain.
+        assert!(d.len() < 800 && d.len() > 100, "{}", d.len());
+
+        // A rotated box: 90 degrees about z swaps the x and y half-extents.
+        let r = Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let turned = EndEffectorBox { rotation: r, ..ee };
+        let d = dilate(&pts[..1], &turned, 0.001).unwrap();
+        let max_x = d.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+        assert!((max_x - 0.03).abs() < 1e-12);
+
+        let zero = EndEffectorBox::axis_aligned(Vector3::zeros());
+        assert_eq!(dilate(&pts, &zero, 0.001).unwrap().len(), 100);
+        let negative = EndEffectorBox::axis_aligned(Vector3::new(-0.1, 0.0, 0.0));
+        assert!(dilate(&pts, &negative, 0.001).is_err());
+        assert!(dilate(&[Vector3::repeat(f64::NAN)], &zero, 0.001).is_err());
+    }
+}
