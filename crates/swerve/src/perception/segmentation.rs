@@ -6,10 +6,19 @@
 //!    viewpoint (the camera).
 //! 3. Voxels higher than `table_margin` above the plane are object candidates, clustered by
 //!    Euclidean distance ([`euclidean_clusters`]).
-//! 4. Footprint closing: a voxel near the plane whose projection on it falls inside the convex
-//!    hull of a cluster's projection joins that cluster. A depth camera cannot see the table
-//!    under an object, so such voxels are the object's lowest band or the inside of an open
-//!    container (a bowl's bottom lies within millimetres of the table).
+//! 4. Footprints: the convex hull of a cluster's projection on the plane. An open container
+//!    (a cup, a bowl) seen from above breaks at its rim into the outer front wall and the
+//!    inner far wall, centimetres apart in space; both reach up to the rim. So clusters whose
+//!    footprints are less than `footprint_gap` apart and whose tops (99th percentile of the
+//!    heights) are within `rim_tolerance` are merged into one object. Two distinct objects
+//!    of the same height closer than the gap are merged too: the gap must stay below the
+//!    spacing of the objects in the scene.
+//! 5. Footprint closing: a table voxel inside an object's footprint joins the object when it
+//!    is higher than `footprint_min_height` (the object's lowest band) or when the table
+//!    voxels connected to it all lie inside the footprint (the inside of a container: a
+//!    bowl's bottom lies within millimetres of the table, but the walls cut it off from the
+//!    table around). Table seen under an overhang stays the table's: it is low and connected
+//!    to the table outside.
 //!
 //! Every input point then takes the label of its voxel.
 
@@ -39,6 +48,38 @@ pub struct SegmentationOptions {
     pub table_margin: f64,
     /// Euclidean clustering of the voxels above the table.
     pub clusters: ClusterOptions,
+    /// Clusters whose footprints on the table are closer than this and whose tops are at the
+    /// same height (within `rim_tolerance`) are the parts of one container (m).
+    pub footprint_gap: f64,
+    /// See `footprint_gap` (m).
+    pub rim_tolerance: f64,
+    /// Table voxels inside an object's footprint and higher than this join the object (m).
+    pub footprint_min_height: f64,
+}
+
+impl Default for SegmentationOptions {
+    /// Tuned on Kinect table-top scenes at 0.6-1.7 m: 5 mm voxels, a 1 cm RANSAC threshold, a
+    /// 6 mm table margin (about 3 sigma of the depth noise at 1.5 m), 1 cm clustering
+    /// tolerance, clusters of 20 to 200,000 voxels, container parts within 3.5 cm and rims
+    /// within 1 cm, closing above 3 mm.
+    fn default() -> Self {
+        Self {
+            voxel_size: 0.005,
+            plane: RansacOptions {
+                threshold: 0.01,
+                ..RansacOptions::default()
+            },
+            table_margin: 0.006,
+            clusters: ClusterOptions {
+                tolerance: 0.01,
+                min_size: 20,
+                max_size: 200_000,
+            },
+            footprint_gap: 0.035,
+            rim_tolerance: 0.01,
+            footprint_min_height: 0.003,
+        }
+    }
 }
 
 /// The table and the object clusters of a cloud.
@@ -91,40 +132,47 @@ pub fn segment(
         }
     }
     let frame = PlaneFrame::new(&table);
+    let hulls: Vec<Vec<Vector2<f64>>> = voxel_clusters
+        .iter()
+        .map(|members| {
+            convex_hull(
+                members
+                    .iter()
+                    .map(|&m| frame.project(&above_points[m as usize]))
+                    .collect(),
+            )
+        })
+        .collect();
+    // The height of each cluster's top: the 99th percentile of its voxels' heights.
+    let tops: Vec<f64> = voxel_clusters
+        .iter()
+        .map(|members| {
+            let mut h: Vec<f64> = members
+                .iter()
+                .map(|&m| heights[above[m as usize] as usize])
+                .collect();
+            h.sort_by(f64::total_cmp);
+            h[(h.len() - 1) * 99 / 100]
+        })
+        .collect();
+    let merged = merge_container_parts(&hulls, &tops, options);
     for (k, members) in voxel_clusters.iter().enumerate() {
-        let label = FIRST_OBJECT + k as u32;
-        let footprint: Vec<Vector2<f64>> = members
-            .iter()
-            .map(|&m| frame.project(&above_points[m as usize]))
-            .collect();
         for &m in members {
-            voxel_label[above[m as usize] as usize] = label;
-        }
-        let hull = convex_hull(footprint);
-        if hull.len() < 3 {
-            continue;
-        }
-        let (lo, hi) = hull.iter().fold(
-            (
-                Vector2::repeat(f64::INFINITY),
-                Vector2::repeat(f64::NEG_INFINITY),
-            ),
-            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
-        );
-        for (v, c) in grid.centroids.iter().enumerate() {
-            if voxel_label[v] == TABLE {
-                let q = frame.project(c);
-                if q.x >= lo.x
-                    && q.y >= lo.y
-                    && q.x <= hi.x
-                    && q.y <= hi.y
-                    && inside_convex(&hull, &q)
-                {
-                    voxel_label[v] = label;
-                }
-            }
+            voxel_label[above[m as usize] as usize] = FIRST_OBJECT + merged.of[k] as u32;
         }
     }
+    for (k, hull) in merged.hulls.iter().enumerate() {
+        close_footprint(
+            &grid.centroids,
+            &heights,
+            &frame,
+            hull,
+            options,
+            FIRST_OBJECT + k as u32,
+            &mut voxel_label,
+        )?;
+    }
+    let object_count = merged.hulls.len();
 
     let labels: Vec<u32> = grid
         .point_voxel
@@ -137,7 +185,7 @@ pub fn segment(
             }
         })
         .collect();
-    let mut clusters = vec![Vec::new(); voxel_clusters.len()];
+    let mut clusters = vec![Vec::new(); object_count];
     let mut inliers = 0;
     for (i, &l) in labels.iter().enumerate() {
         if l == TABLE {
@@ -146,11 +194,155 @@ pub fn segment(
             clusters[(l - FIRST_OBJECT) as usize].push(i as u32);
         }
     }
+    // Largest first; relabel the points accordingly.
+    let mut order: Vec<usize> = (0..clusters.len()).collect();
+    order.sort_by(|&a, &b| clusters[b].len().cmp(&clusters[a].len()).then(a.cmp(&b)));
+    let mut rank = vec![0u32; clusters.len()];
+    for (r, &k) in order.iter().enumerate() {
+        rank[k] = r as u32;
+    }
+    let mut labels = labels;
+    for l in labels.iter_mut().filter(|l| **l >= FIRST_OBJECT) {
+        *l = FIRST_OBJECT + rank[(*l - FIRST_OBJECT) as usize];
+    }
+    let clusters = order
+        .into_iter()
+        .map(|k| std::mem::take(&mut clusters[k]))
+        .collect();
     Ok(Segmentation {
         table: TablePlane { inliers, ..table },
         clusters,
         labels,
     })
+}
+
+/// Clusters grouped into objects: `of[k]` is cluster `k`'s object, `hulls[g]` the hull of
+/// object `g`'s footprint.
+struct Merged {
+    of: Vec<usize>,
+    hulls: Vec<Vec<Vector2<f64>>>,
+}
+
+/// Groups the clusters whose footprints are less than `footprint_gap` apart and whose tops
+/// differ by less than `rim_tolerance` (step 4 of the module documentation).
+fn merge_container_parts(
+    hulls: &[Vec<Vector2<f64>>],
+    tops: &[f64],
+    options: &SegmentationOptions,
+) -> Merged {
+    fn root(parent: &mut [usize], mut k: usize) -> usize {
+        while parent[k] != k {
+            parent[k] = parent[parent[k]];
+            k = parent[k];
+        }
+        k
+    }
+    let mut parent: Vec<usize> = (0..hulls.len()).collect();
+    for a in 0..hulls.len() {
+        for b in a + 1..hulls.len() {
+            if (tops[a] - tops[b]).abs() < options.rim_tolerance
+                && !convex_separated(&hulls[a], &hulls[b], options.footprint_gap)
+            {
+                let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
+                parent[ra.max(rb)] = ra.min(rb);
+            }
+        }
+    }
+    let mut group_of_root = vec![usize::MAX; hulls.len()];
+    let mut of = Vec::with_capacity(hulls.len());
+    let mut members: Vec<Vec<Vector2<f64>>> = Vec::new();
+    for (k, hull) in hulls.iter().enumerate() {
+        let r = root(&mut parent, k);
+        if group_of_root[r] == usize::MAX {
+            group_of_root[r] = members.len();
+            members.push(Vec::new());
+        }
+        of.push(group_of_root[r]);
+        members[group_of_root[r]].extend_from_slice(hull);
+    }
+    Merged {
+        of,
+        hulls: members.into_iter().map(convex_hull).collect(),
+    }
+}
+
+/// Footprint closing of one object (see the module documentation): a table voxel inside
+/// `hull` takes `label` if it is higher than `options.footprint_min_height` or if its
+/// connected component (within the cluster tolerance) of table voxels lies inside the hull.
+fn close_footprint(
+    centroids: &[Vector3<f64>],
+    heights: &[f64],
+    frame: &PlaneFrame,
+    hull: &[Vector2<f64>],
+    options: &SegmentationOptions,
+    label: u32,
+    voxel_label: &mut [u32],
+) -> Result<()> {
+    if hull.len() < 3 {
+        return Ok(());
+    }
+    let tolerance = options.clusters.tolerance;
+    let margin = 2.0 * tolerance;
+    let (lo, hi) = hull.iter().fold(
+        (
+            Vector2::repeat(f64::INFINITY),
+            Vector2::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+    );
+    let (lo, hi) = (lo.add_scalar(-margin), hi.add_scalar(margin));
+    let mut nearby = Vec::new();
+    let mut inside = Vec::new();
+    for (v, c) in centroids.iter().enumerate() {
+        if voxel_label[v] != TABLE {
+            continue;
+        }
+        let q = frame.project(c);
+        if q.x >= lo.x && q.y >= lo.y && q.x <= hi.x && q.y <= hi.y {
+            nearby.push(v);
+            inside.push(inside_convex(hull, &q));
+        }
+    }
+    if !inside.iter().any(|&i| i) {
+        return Ok(());
+    }
+    let points: Vec<Vector3<f64>> = nearby.iter().map(|&v| centroids[v]).collect();
+    let components = euclidean_clusters(
+        &points,
+        &ClusterOptions {
+            tolerance,
+            min_size: 1,
+            max_size: usize::MAX,
+        },
+    )?;
+    for component in components {
+        let enclosed = component.iter().all(|&m| inside[m as usize]);
+        for m in component {
+            let v = nearby[m as usize];
+            if inside[m as usize] && (enclosed || heights[v] > options.footprint_min_height) {
+                voxel_label[v] = label;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Whether two convex polygons (counter-clockwise) are more than `gap` apart along the normal
+/// of one of their edges (the separating axis theorem, with a margin).
+fn convex_separated(a: &[Vector2<f64>], b: &[Vector2<f64>], gap: f64) -> bool {
+    let separated_by_edge_of = |p: &[Vector2<f64>], q: &[Vector2<f64>]| {
+        if p.len() < 2 {
+            return false;
+        }
+        (0..p.len()).any(|i| {
+            let (s, e) = (p[i], p[(i + 1) % p.len()]);
+            // Outward normal of a counter-clockwise edge.
+            let normal = Vector2::new(e.y - s.y, s.x - e.x);
+            let length = normal.norm();
+            length > 0.0 && q.iter().all(|x| normal.dot(&(x - s)) > gap * length)
+        })
+    };
+    separated_by_edge_of(a, b) || separated_by_edge_of(b, a)
 }
 
 /// Orthonormal in-plane axes, to project points onto the plane.
