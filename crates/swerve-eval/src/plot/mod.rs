@@ -1,6 +1,8 @@
 //! Figures (PNG/SVG) with plotters. Text is drawn with the bundled DejaVu Sans, so no system
 //! fonts are needed; call [`init_fonts`] (idempotent) before drawing.
 
+pub mod cloud;
+
 use std::sync::Once;
 
 use plotters::style::{FontStyle, register_font};
