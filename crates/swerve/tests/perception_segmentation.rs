@@ -68,20 +68,21 @@ fn mosd_table_and_objects() {
         let reference = TablePlane::least_squares(&table)
             .unwrap()
             .facing(&Vector3::zeros());
+        let found = seg.table.unwrap();
         let angle = reference
             .normal
-            .dot(&seg.table.normal)
+            .dot(&found.normal)
             .clamp(-1.0, 1.0)
             .acos()
             .to_degrees();
         let centroid = table.iter().sum::<Vector3<f64>>() / table.len() as f64;
-        let offset = seg.table.signed_distance(&centroid);
+        let offset = found.signed_distance(&centroid);
         assert!(angle < 1.0, "{scene}: table normal off by {angle} degrees");
         assert!(offset.abs() < 0.005, "{scene}: table off by {offset} m");
         assert!(
-            seg.table.inliers > table.len() * 9 / 10,
+            found.inliers > table.len() * 9 / 10,
             "{scene}: {} table points",
-            seg.table.inliers
+            found.inliers
         );
 
         let mut objects: BTreeMap<u32, Vec<usize>> = BTreeMap::new();

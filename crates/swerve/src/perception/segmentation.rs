@@ -42,6 +42,9 @@ pub const FIRST_OBJECT: u32 = 2;
 pub struct SegmentationOptions {
     /// Side of the down-sampling voxels (m).
     pub voxel_size: f64,
+    /// Whether to look for a table; without one, every voxel is clustered (a cloud that
+    /// holds segmented objects only).
+    pub detect_table: bool,
     /// RANSAC options of the table plane (threshold in m).
     pub plane: RansacOptions,
     /// Voxels at most this high above the plane are the table's (m).
@@ -65,6 +68,7 @@ impl Default for SegmentationOptions {
     fn default() -> Self {
         Self {
             voxel_size: 0.005,
+            detect_table: true,
             plane: RansacOptions {
                 threshold: 0.01,
                 ..RansacOptions::default()
@@ -85,8 +89,9 @@ impl Default for SegmentationOptions {
 /// The table and the object clusters of a cloud.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Segmentation {
-    /// The table plane, its normal towards the viewpoint, `inliers` counted in input points.
-    pub table: TablePlane,
+    /// The table plane, its normal towards the viewpoint, `inliers` counted in input points
+    /// (`None` when not asked for).
+    pub table: Option<TablePlane>,
     /// The input points of each cluster, largest cluster first.
     pub clusters: Vec<Vec<u32>>,
     /// One label per input point: [`UNLABELLED`], [`TABLE`], or `FIRST_OBJECT + k`.
@@ -111,6 +116,9 @@ pub fn segment(
             "point cloud",
             format!("{} occupied voxels, a table needs at least 3", grid.len()),
         ));
+    }
+    if !options.detect_table {
+        return without_table(&grid, &options.clusters);
     }
     let table = ransac(&grid.centroids, &options.plane)?.facing(viewpoint);
     let heights: Vec<f64> = grid
@@ -174,8 +182,37 @@ pub fn segment(
     }
     let object_count = merged.hulls.len();
 
-    let labels: Vec<u32> = grid
-        .point_voxel
+    let labels = point_labels(&grid, &voxel_label);
+    let (labels, clusters) = by_size(labels, object_count);
+    let inliers = labels.iter().filter(|&&l| l == TABLE).count();
+    Ok(Segmentation {
+        table: Some(TablePlane { inliers, ..table }),
+        clusters,
+        labels,
+    })
+}
+
+/// Segmentation without a table: the clusters of all voxels.
+fn without_table(grid: &VoxelGrid, options: &ClusterOptions) -> Result<Segmentation> {
+    let voxel_clusters = euclidean_clusters(&grid.centroids, options)?;
+    let mut voxel_label = vec![UNLABELLED; grid.len()];
+    for (k, members) in voxel_clusters.iter().enumerate() {
+        for &m in members {
+            voxel_label[m as usize] = FIRST_OBJECT + k as u32;
+        }
+    }
+    let labels = point_labels(grid, &voxel_label);
+    let (labels, clusters) = by_size(labels, voxel_clusters.len());
+    Ok(Segmentation {
+        table: None,
+        clusters,
+        labels,
+    })
+}
+
+/// Every input point takes the label of its voxel.
+fn point_labels(grid: &VoxelGrid, voxel_label: &[u32]) -> Vec<u32> {
+    grid.point_voxel
         .iter()
         .map(|&v| {
             if v == NO_VOXEL {
@@ -184,24 +221,24 @@ pub fn segment(
                 voxel_label[v as usize]
             }
         })
-        .collect();
-    let mut clusters = vec![Vec::new(); object_count];
-    let mut inliers = 0;
+        .collect()
+}
+
+/// The input points of each of `count` objects, largest first, and the labels renumbered
+/// in that order.
+fn by_size(mut labels: Vec<u32>, count: usize) -> (Vec<u32>, Vec<Vec<u32>>) {
+    let mut clusters = vec![Vec::new(); count];
     for (i, &l) in labels.iter().enumerate() {
-        if l == TABLE {
-            inliers += 1;
-        } else if l >= FIRST_OBJECT {
+        if l >= FIRST_OBJECT {
             clusters[(l - FIRST_OBJECT) as usize].push(i as u32);
         }
     }
-    // Largest first; relabel the points accordingly.
-    let mut order: Vec<usize> = (0..clusters.len()).collect();
+    let mut order: Vec<usize> = (0..count).collect();
     order.sort_by(|&a, &b| clusters[b].len().cmp(&clusters[a].len()).then(a.cmp(&b)));
-    let mut rank = vec![0u32; clusters.len()];
+    let mut rank = vec![0u32; count];
     for (r, &k) in order.iter().enumerate() {
         rank[k] = r as u32;
     }
-    let mut labels = labels;
     for l in labels.iter_mut().filter(|l| **l >= FIRST_OBJECT) {
         *l = FIRST_OBJECT + rank[(*l - FIRST_OBJECT) as usize];
     }
@@ -209,11 +246,7 @@ pub fn segment(
         .into_iter()
         .map(|k| std::mem::take(&mut clusters[k]))
         .collect();
-    Ok(Segmentation {
-        table: TablePlane { inliers, ..table },
-        clusters,
-        labels,
-    })
+    (labels, clusters)
 }
 
 /// Clusters grouped into objects: `of[k]` is cluster `k`'s object, `hulls[g]` the hull of

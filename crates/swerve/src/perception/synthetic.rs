@@ -70,6 +70,49 @@ pub struct SyntheticScene {
     pub objects: Vec<Solid>,
 }
 
+impl SyntheticScene {
+    /// A table top (1.2 x 0.8 m, top at z = 0) with a box, an ellipsoid and a cylinder
+    /// standing on it: the demo's and the benchmarks' scene, seen well from
+    /// [`tabletop_view`].
+    pub fn tabletop() -> Self {
+        Self {
+            table: Some(TableTop {
+                center: Vector3::zeros(),
+                half_extents: Vector2::new(0.6, 0.4),
+                rotation: Matrix3::identity(),
+            }),
+            objects: vec![
+                Solid::Cuboid {
+                    center: Vector3::new(-0.2, 0.05, 0.06),
+                    half_extents: Vector3::new(0.05, 0.08, 0.06),
+                    rotation: Matrix3::identity(),
+                },
+                Solid::Ellipsoid(Ellipsoid {
+                    center: Vector3::new(0.05, -0.05, 0.05),
+                    semi_axes: Vector3::new(0.06, 0.04, 0.05),
+                    rotation: Matrix3::identity(),
+                }),
+                Solid::Cylinder {
+                    center: Vector3::new(0.25, 0.1, 0.08),
+                    radius: 0.04,
+                    half_height: 0.08,
+                    rotation: Matrix3::identity(),
+                },
+            ],
+        }
+    }
+}
+
+/// A camera 0.8 m in front of and 0.7 m above the table's centre, looking at it: the view of
+/// [`SyntheticScene::tabletop`].
+pub fn tabletop_view() -> Result<Isometry3<f64>> {
+    look_at(
+        &Vector3::new(0.0, 0.8, 0.7),
+        &Vector3::new(0.0, 0.0, 0.05),
+        &Vector3::z(),
+    )
+}
+
 /// The camera: intrinsics, pose and noise.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SyntheticCamera {
