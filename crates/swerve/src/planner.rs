@@ -1,1 +1,926 @@
-//! TODO
+//! The whole framework (Fig. 1): obstacles -> decisions -> a modulated DMP.
+//!
+//! A [`Planner`] turns a [`PlanRequest`] (start, goal, requested clearance `Delta`, the
+//! unified system-obstacle ellipsoids, an optional table and workspace) into a [`Plan`]: the
+//! pre-planned and the modulated trajectories, and per obstacle its decisions (route,
+//! P-plane section `lambda'`, predicted `(alpha, psi, kappa)`) and metrics. [`OnlineAvoidance`]
+//! does the same one control tick at a time for obstacles that appear or move.
+//!
+//! The decisions, in order, for the obstacles the pre-planned path passes closer than
+//! `Delta` ("engaged"; the others need no modulation and get none):
+//! 1. **Route** (Sec. IV-D): cost rings in the local frame ([`CostRings`]) choose the side
+//!    `u` of each obstacle, in order along the baseline.
+//! 2. **Descriptor** (Sec. IV-B): the section of the obstacle's ellipsoid by the plane through
+//!    its centre spanned by the baseline direction and `u` (the plane the avoidance then acts
+//!    in: with the obstacle ahead and the heading deflected towards `u`, it is the P-plane of
+//!    eq. 8) gives `lambda' = (lambda'_1, lambda'_2)`, the half-extents along the motion and
+//!    across it.
+//! 3. **Parameters** (Sec. IV-C): the regressor chain predicts `(alpha, psi, kappa)` from
+//!    `lambda'` and `Delta`.
+//! 4. **Coupling** (Sec. III-C): per obstacle the dead-zone-free term (eq. 8) with `u` as its
+//!    turn for a heading straight at the centre, plus heading guidance (eq. 9) towards the
+//!    detour point when the route is not the side the reactive term would take by itself
+//!    (the obstacle's centre lies off the baseline on the other side: Fig. 6b), active until
+//!    the system passes the obstacle's centre along the baseline.
+//! 5. **Time scaling** (Sec. IV-E): `tau` from the polyline through the obstacles' extreme
+//!    points along their routes.
+//!
+//! Beyond the paper, [`PlannerOptions::refinement`] closes the loop at plan time: the rollout
+//! is cheap (tens of microseconds), so after it each engaged obstacle whose clearance missed
+//! `Delta` gets its requested clearance corrected by the miss and its parameters predicted
+//! again, a few times; the plan that best keeps every clearance is kept. With
+//! `refinement = 0` the planner is the paper's open-loop method.
+
+use nalgebra::{Isometry3, Matrix2, Matrix3x2, Translation3, UnitQuaternion, Vector3};
+
+use crate::action::controller::{Controller, State};
+use crate::action::coupling::{
+    Composition, DeadZoneFree, HeadingGuidance, NoCoupling, ObstacleCoupling,
+};
+use crate::action::dmp::Dmp;
+use crate::action::frame::LocalFrame;
+use crate::action::time_scaling::time_scaling;
+use crate::action::trajectory::Trajectory;
+use crate::decision::cost_rings::{
+    CostRings, DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace,
+};
+use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
+use crate::error::{Error, Result, ensure_finite};
+use crate::geometry::ellipsoid::Ellipsoid;
+
+/// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
+/// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
+pub trait ParameterPredictor {
+    /// `(alpha, psi, kappa)` for the section half-extents `(lambda'_1, lambda'_2)` and the
+    /// requested clearance.
+    fn predict(&self, section: (f64, f64), clearance: f64) -> Result<CouplingParameters>;
+}
+
+/// `RC(lambda', Delta)`.
+impl ParameterPredictor for RegressorChain {
+    fn predict(&self, section: (f64, f64), clearance: f64) -> Result<CouplingParameters> {
+        RegressorChain::predict(self, section, Some(clearance))
+    }
+}
+
+/// `RC(lambda')`: the chain that ignores the requested clearance.
+pub struct SectionOnly<'a>(pub &'a RegressorChain);
+
+impl ParameterPredictor for SectionOnly<'_> {
+    fn predict(&self, section: (f64, f64), _clearance: f64) -> Result<CouplingParameters> {
+        self.0.predict(section, None)
+    }
+}
+
+/// A request for a plan (world frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanRequest {
+    /// Start position.
+    pub start: Vector3<f64>,
+    /// Goal position.
+    pub goal: Vector3<f64>,
+    /// Requested clearance `Delta` (m) between the end-effector and every obstacle.
+    pub clearance: f64,
+    /// The unified system-obstacle ellipsoids (already dilated by the end-effector).
+    pub obstacles: Vec<Ellipsoid>,
+    /// The table, if any.
+    pub table: Option<TableConstraint>,
+    /// The workspace, if any.
+    pub workspace: Option<Workspace>,
+}
+
+/// Options of the planner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerOptions {
+    /// Directions of each cost ring (default 72).
+    pub directions: usize,
+    /// Scale the duration by the detour length (Sec. IV-E; default on).
+    pub time_scaling: bool,
+    /// Plan-time corrections of the requested clearance (0 = the paper's open loop).
+    pub refinement: usize,
+    /// Engage only obstacles the pre-planned path passes closer than `Delta` (default on);
+    /// off engages every obstacle, as the paper's experiments do.
+    pub engage_only_needed: bool,
+    /// Add heading guidance only where the route differs from the reactive side (default on);
+    /// off guides every engaged obstacle towards its route.
+    pub guide_only_needed: bool,
+}
+
+impl Default for PlannerOptions {
+    fn default() -> Self {
+        Self {
+            directions: DEFAULT_DIRECTIONS,
+            time_scaling: true,
+            refinement: 4,
+            engage_only_needed: true,
+            guide_only_needed: true,
+        }
+    }
+}
+
+impl PlannerOptions {
+    /// The paper's method as published: every obstacle engaged, no plan-time refinement.
+    pub fn paper() -> Self {
+        Self {
+            refinement: 0,
+            engage_only_needed: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// The decisions for one obstacle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleDecision {
+    /// The obstacle (world frame).
+    pub ellipsoid: Ellipsoid,
+    /// Whether the action level modulates the motion for it.
+    pub engaged: bool,
+    /// The route (local frame), for engaged obstacles.
+    pub route: Option<RouteDecision>,
+    /// `lambda' = (lambda'_1, lambda'_2)`, for engaged obstacles.
+    pub section: Option<(f64, f64)>,
+    /// The clearance asked of the predictor (`Delta`, or its refined value).
+    pub requested_clearance: f64,
+    /// The predicted parameters, for engaged obstacles.
+    pub parameters: Option<CouplingParameters>,
+    /// Whether heading guidance was added.
+    pub guided: bool,
+    /// Minimum signed distance of the modulated path to the obstacle (m).
+    pub clearance: f64,
+    /// Minimum signed distance of the pre-planned path to the obstacle (m).
+    pub preplanned_clearance: f64,
+}
+
+/// Metrics of one path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PathMetrics {
+    /// Minimum signed distance to any obstacle (m; +inf without obstacles).
+    pub clearance: f64,
+    /// Distance from the final position to the goal (m).
+    pub convergence: f64,
+    /// Number of obstacles the path enters (clearance <= 0).
+    pub collisions: usize,
+    /// Number of obstacles passed closer than the requested clearance.
+    pub below_clearance: usize,
+    /// Path length (m).
+    pub length: f64,
+}
+
+/// A plan: both paths, the decisions and the metrics.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The local frame of start and goal.
+    pub frame: LocalFrame,
+    /// The temporal scaling used.
+    pub tau: f64,
+    /// The requested clearance.
+    pub clearance: f64,
+    /// The unmodulated DMP (world frame).
+    pub preplanned: Trajectory,
+    /// The modulated DMP (world frame).
+    pub modulated: Trajectory,
+    /// Per obstacle, in the order of the request.
+    pub obstacles: Vec<ObstacleDecision>,
+    /// Metrics of the pre-planned path.
+    pub preplanned_metrics: PathMetrics,
+    /// Metrics of the modulated path.
+    pub metrics: PathMetrics,
+    /// Rollouts made (1 + refinements).
+    pub rollouts: usize,
+}
+
+/// The planner: a DMP and a parameter predictor.
+pub struct Planner<'a, P: ParameterPredictor + ?Sized> {
+    /// The movement primitive.
+    pub dmp: &'a Dmp,
+    /// The decision level's predictor.
+    pub predictor: &'a P,
+    /// Options.
+    pub options: PlannerOptions,
+}
+
+/// `e` expressed in `frame`.
+pub fn ellipsoid_to_local(frame: &LocalFrame, e: &Ellipsoid) -> Ellipsoid {
+    Ellipsoid {
+        center: frame.to_local_point(&e.center),
+        semi_axes: e.semi_axes,
+        rotation: frame.rotation().transpose() * e.rotation,
+    }
+}
+
+/// The half-extents, along `u1` and along `u2` (orthonormal), of the section of `e` by the
+/// plane through its centre spanned by them: the quadric restricted to the plane,
+/// `q^T (B^T M B) q = 1` with `B = [u1 u2]`, has bounding half-extents
+/// `sqrt(((B^T M B)^-1)_ii)` (Sec. IV-B's `lambda'`).
+pub fn section_half_extents(e: &Ellipsoid, u1: &Vector3<f64>, u2: &Vector3<f64>) -> (f64, f64) {
+    let b = Matrix3x2::from_columns(&[*u1, *u2]);
+    let m2: Matrix2<f64> = b.transpose() * e.shape_matrix() * b;
+    match m2.try_inverse() {
+        Some(inv) => (inv[(0, 0)].max(0.0).sqrt(), inv[(1, 1)].max(0.0).sqrt()),
+        None => (e.semi_axes.max(), e.semi_axes.max()),
+    }
+}
+
+/// Metrics of `traj` against `obstacles` (world frame).
+pub fn path_metrics(
+    traj: &Trajectory,
+    obstacles: &[Ellipsoid],
+    goal: &Vector3<f64>,
+    clearance: f64,
+) -> (PathMetrics, Vec<f64>) {
+    let per: Vec<f64> = obstacles
+        .iter()
+        .map(|e| {
+            traj.positions
+                .iter()
+                .map(|p| e.signed_distance(p))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    let length = traj
+        .positions
+        .windows(2)
+        .map(|w| (w[1] - w[0]).norm())
+        .sum();
+    let metrics = PathMetrics {
+        clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
+        convergence: traj
+            .final_position()
+            .map_or(f64::INFINITY, |p| (p - goal).norm()),
+        collisions: per.iter().filter(|&&c| c <= 0.0).count(),
+        below_clearance: per.iter().filter(|&&c| c < clearance).count(),
+        length,
+    };
+    (metrics, per)
+}
+
+/// One engaged obstacle's decisions, in the local frame.
+#[derive(Debug, Clone)]
+struct Engaged {
+    index: usize,
+    local: Ellipsoid,
+    route: RouteDecision,
+    section: (f64, f64),
+    guided: bool,
+    guide_from: Vector3<f64>,
+    requested: f64,
+    parameters: CouplingParameters,
+}
+
+impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
+    /// Plans the request.
+    ///
+    /// Errors: invalid values, start = goal, the start or the goal inside an obstacle.
+    pub fn plan(&self, request: &PlanRequest) -> Result<Plan> {
+        let PlanRequest {
+            start,
+            goal,
+            clearance,
+            ..
+        } = *request;
+        ensure_finite("start", start.as_slice())?;
+        ensure_finite("goal", goal.as_slice())?;
+        if !(clearance.is_finite() && clearance >= 0.0) {
+            return Err(Error::invalid(
+                "clearance",
+                format!("must be finite and >= 0, got {clearance}"),
+            ));
+        }
+        let frame = LocalFrame::new(&start, &goal)?;
+        for (i, e) in request.obstacles.iter().enumerate() {
+            if e.signed_distance(&start) <= 0.0 {
+                return Err(Error::degenerate(
+                    format!("obstacle {i}"),
+                    "its unified ellipsoid encloses the start: the end-effector is already in collision",
+                ));
+            }
+            if e.signed_distance(&goal) <= 0.0 {
+                return Err(Error::degenerate(
+                    format!("obstacle {i}"),
+                    "its unified ellipsoid encloses the goal",
+                ));
+            }
+        }
+        let local: Vec<Ellipsoid> = request
+            .obstacles
+            .iter()
+            .map(|e| ellipsoid_to_local(&frame, e))
+            .collect();
+        let preplanned = self.dmp.rollout(&start, &goal, 1.0, &NoCoupling)?;
+        let (preplanned_metrics, pre_per) =
+            path_metrics(&preplanned, &request.obstacles, &goal, clearance);
+
+        let mut engaged_set: Vec<bool> = pre_per
+            .iter()
+            .map(|&c| !self.options.engage_only_needed || c < clearance)
+            .collect();
+        let mut best: Option<(Plan, f64)> = None;
+        let mut rollouts = 0;
+        let mut requested: Vec<f64> = vec![clearance; local.len()];
+        // Outer loop: obstacles the modulated path passes too close join the engaged set;
+        // inner loop: refinement of the requested clearances.
+        for _ in 0..=local.len() {
+            let mut newly_engaged = false;
+            for _ in 0..=self.options.refinement {
+                let engaged = self.decide(
+                    &frame,
+                    request,
+                    &local,
+                    &engaged_set,
+                    &requested,
+                    &Vector3::zeros(),
+                )?;
+                let (tau, coupling) = self.couple(&frame, &goal, &engaged)?;
+                let modulated = self.dmp.rollout(&start, &goal, tau, &coupling)?;
+                rollouts += 1;
+                let (metrics, per) = path_metrics(&modulated, &request.obstacles, &goal, clearance);
+                let plan = self.assemble(
+                    &frame,
+                    request,
+                    tau,
+                    &preplanned,
+                    preplanned_metrics,
+                    &pre_per,
+                    modulated,
+                    metrics,
+                    &per,
+                    &engaged,
+                    &requested,
+                );
+                let score = score(&per, clearance);
+                let better = best.as_ref().is_none_or(|(_, s)| score > *s);
+                let satisfied = per.iter().all(|&c| c >= clearance * 0.98);
+                for (i, &c) in per.iter().enumerate() {
+                    if !engaged_set[i] && c < clearance {
+                        engaged_set[i] = true;
+                        newly_engaged = true;
+                    }
+                }
+                if better {
+                    best = Some((plan, score));
+                }
+                if satisfied || newly_engaged {
+                    break;
+                }
+                // Correct each engaged obstacle's request by its miss.
+                for e in &engaged {
+                    let miss = clearance - per[e.index];
+                    requested[e.index] =
+                        (requested[e.index] + miss).clamp(0.0, 4.0 * clearance.max(0.05));
+                }
+            }
+            if !newly_engaged {
+                break;
+            }
+        }
+        let (mut plan, _) = best.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
+        plan.rollouts = rollouts;
+        Ok(plan)
+    }
+
+    /// Steps 1-3 of the module docs for the engaged obstacles.
+    fn decide(
+        &self,
+        frame: &LocalFrame,
+        request: &PlanRequest,
+        local: &[Ellipsoid],
+        engaged_set: &[bool],
+        requested: &[f64],
+        from: &Vector3<f64>,
+    ) -> Result<Vec<Engaged>> {
+        let indices: Vec<usize> = (0..local.len()).filter(|&i| engaged_set[i]).collect();
+        let chosen: Vec<Ellipsoid> = indices.iter().map(|&i| local[i]).collect();
+        let rings = CostRings {
+            directions: self.options.directions,
+            table: request.table,
+            workspace: request.workspace,
+            local_to_world: local_to_world(frame),
+        };
+        let goal_local = frame.to_local_point(&request.goal);
+        let routes = rings.decide(&chosen, from, &goal_local, request.clearance)?;
+        // The polyline of guidance runs through the detours in order along the baseline.
+        let mut order: Vec<usize> = (0..chosen.len()).collect();
+        order.sort_by(|&a, &b| {
+            chosen[a]
+                .center
+                .x
+                .total_cmp(&chosen[b].center.x)
+                .then(a.cmp(&b))
+        });
+        let mut guide_from = vec![Vector3::zeros(); chosen.len()];
+        let mut previous = *from;
+        for &k in &order {
+            guide_from[k] = previous;
+            previous = routes[k].detour;
+        }
+        indices
+            .iter()
+            .zip(routes)
+            .enumerate()
+            .map(|(k, (&index, route))| {
+                let e = local[index];
+                let section = section_half_extents(&e, &Vector3::x(), &route.direction);
+                let parameters = self.predictor.predict(section, requested[index])?;
+                let across = Vector3::new(0.0, e.center.y, e.center.z);
+                // The side the reactive term takes by itself: away from the centre.
+                let reactive = if across.norm() > 1e-9 {
+                    -across.normalize()
+                } else {
+                    route.direction
+                };
+                let guided = !self.options.guide_only_needed
+                    || reactive.dot(&route.direction) < std::f64::consts::FRAC_1_SQRT_2;
+                Ok(Engaged {
+                    index,
+                    local: e,
+                    route,
+                    section,
+                    guided,
+                    guide_from: guide_from[k],
+                    requested: requested[index],
+                    parameters,
+                })
+            })
+            .collect()
+    }
+
+    /// Steps 4-5: the composition of coupling terms (local frame) and `tau`.
+    fn couple(
+        &self,
+        frame: &LocalFrame,
+        goal: &Vector3<f64>,
+        engaged: &[Engaged],
+    ) -> Result<(f64, Composition)> {
+        let mut coupling = Composition::with_capacity(engaged.len());
+        for e in engaged {
+            let CouplingParameters { alpha, psi, kappa } = e.parameters;
+            let mut avoidance = DeadZoneFree::new(e.local.center, alpha, psi, kappa)?;
+            avoidance.set_guidance_direction(Some(e.route.direction))?;
+            let guidance = if e.guided {
+                let heading = e.route.detour - e.guide_from;
+                let mut g = HeadingGuidance::new(e.local.center, heading, alpha, kappa)?;
+                g.set_active_until_x(Some(e.local.center.x))?;
+                Some(g)
+            } else {
+                None
+            };
+            coupling.push(ObstacleCoupling {
+                avoidance,
+                guidance,
+            })?;
+        }
+        let tau = if self.options.time_scaling && !engaged.is_empty() {
+            let mut extremes: Vec<Vector3<f64>> = engaged.iter().map(|e| e.route.extreme).collect();
+            extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
+            let world: Vec<Vector3<f64>> =
+                extremes.iter().map(|p| frame.to_world_point(p)).collect();
+            time_scaling(frame.origin(), goal, &world)?
+        } else {
+            1.0
+        };
+        Ok((tau, coupling))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        &self,
+        frame: &LocalFrame,
+        request: &PlanRequest,
+        tau: f64,
+        preplanned: &Trajectory,
+        preplanned_metrics: PathMetrics,
+        pre_per: &[f64],
+        modulated: Trajectory,
+        metrics: PathMetrics,
+        per: &[f64],
+        engaged: &[Engaged],
+        requested: &[f64],
+    ) -> Plan {
+        let obstacles = request
+            .obstacles
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let d = engaged.iter().find(|x| x.index == i);
+                ObstacleDecision {
+                    ellipsoid: *e,
+                    engaged: d.is_some(),
+                    route: d.map(|d| d.route.clone()),
+                    section: d.map(|d| d.section),
+                    requested_clearance: d.map_or(requested[i], |d| d.requested),
+                    parameters: d.map(|d| d.parameters),
+                    guided: d.is_some_and(|d| d.guided),
+                    clearance: per[i],
+                    preplanned_clearance: pre_per[i],
+                }
+            })
+            .collect();
+        Plan {
+            frame: *frame,
+            tau,
+            clearance: request.clearance,
+            preplanned: preplanned.clone(),
+            modulated,
+            obstacles,
+            preplanned_metrics,
+            metrics,
+            rollouts: 0,
+        }
+    }
+}
+
+/// The local frame's pose as an isometry.
+fn local_to_world(frame: &LocalFrame) -> Isometry3<f64> {
+    let rotation = UnitQuaternion::from_matrix(frame.rotation());
+    Isometry3::from_parts(Translation3::from(*frame.origin()), rotation)
+}
+
+/// How well a set of clearances keeps `Delta`: a collision is worst, then the largest
+/// shortfall; among plans that keep `Delta` everywhere, the one closest to it (shortest
+/// detour) wins.
+fn score(per: &[f64], clearance: f64) -> f64 {
+    let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
+    if !worst.is_finite() {
+        return 0.0;
+    }
+    if worst >= clearance {
+        let excess: f64 = per
+            .iter()
+            .map(|&c| (c - clearance).min(clearance))
+            .sum::<f64>()
+            / per.len() as f64;
+        1.0 - excess / clearance.max(1e-9)
+    } else {
+        (worst - clearance) / clearance.max(1e-9)
+    }
+}
+
+/// The planner's decisions fed to the step-wise [`Controller`], for obstacles that appear,
+/// move or vanish during the motion.
+///
+/// [`OnlineAvoidance::update_obstacles`] is called whenever perception has a new estimate; it
+/// re-decides (route, section, parameters: steps 1-4 of the module docs, from the current
+/// position) only when the obstacle set changed by more than a tolerance, never on every tick.
+/// [`OnlineAvoidance::step`] is one control tick and never allocates. The temporal scaling
+/// `tau` is decided once, at the start, for the obstacles known then: changing it mid-motion
+/// would jump the phase of the forcing term.
+pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
+    planner: Planner<'a, P>,
+    request: PlanRequest,
+    controller: Controller,
+    coupling: Composition,
+    capacity: usize,
+    tolerance: f64,
+    decisions: usize,
+}
+
+impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
+    /// Starts a motion for `request` with room for `capacity` obstacles (updates beyond it are
+    /// an error, so that no tick ever allocates). `tolerance` (m) is how far an obstacle's
+    /// centre or semi-axes must move before its decisions are made again.
+    pub fn new(
+        planner: Planner<'a, P>,
+        request: PlanRequest,
+        capacity: usize,
+        tolerance: f64,
+    ) -> Result<Self> {
+        if !(tolerance.is_finite() && tolerance > 0.0) {
+            return Err(Error::invalid(
+                "tolerance",
+                format!("must be positive, got {tolerance}"),
+            ));
+        }
+        if request.obstacles.len() > capacity {
+            return Err(Error::invalid(
+                "obstacles",
+                format!(
+                    "{} obstacles exceed the capacity of {capacity}",
+                    request.obstacles.len()
+                ),
+            ));
+        }
+        let frame = LocalFrame::new(&request.start, &request.goal)?;
+        let controller_probe =
+            Controller::new(planner.dmp.clone(), &request.start, &request.goal, 1.0)?;
+        let mut online = Self {
+            planner,
+            request,
+            controller: controller_probe,
+            coupling: Composition::with_capacity(capacity),
+            capacity,
+            tolerance,
+            decisions: 0,
+        };
+        let engaged = online.redecide(&frame, &Vector3::zeros())?;
+        let (tau, _) = online
+            .planner
+            .couple(&frame, &online.request.goal, &engaged)?;
+        online.controller = Controller::new(
+            online.planner.dmp.clone(),
+            &online.request.start,
+            &online.request.goal,
+            tau,
+        )?;
+        Ok(online)
+    }
+
+    /// The controller (time, state, movement).
+    pub fn controller(&self) -> &Controller {
+        &self.controller
+    }
+
+    /// The coupling terms in force (local frame).
+    pub fn coupling(&self) -> &Composition {
+        &self.coupling
+    }
+
+    /// How many times the decisions were made (1 at the start, +1 per accepted change).
+    pub fn decisions(&self) -> usize {
+        self.decisions
+    }
+
+    /// Gives the current obstacles (world frame). Re-decides, from the current position, if
+    /// they differ from the last decided ones by more than the tolerance; returns whether it
+    /// did. Errors for more obstacles than the capacity, or an obstacle enclosing the
+    /// current position (the end-effector is in collision: nothing to avoid any more).
+    pub fn update_obstacles(&mut self, obstacles: &[Ellipsoid]) -> Result<bool> {
+        if obstacles.len() > self.capacity {
+            return Err(Error::invalid(
+                "obstacles",
+                format!(
+                    "{} obstacles exceed the capacity of {}",
+                    obstacles.len(),
+                    self.capacity
+                ),
+            ));
+        }
+        let same = obstacles.len() == self.request.obstacles.len()
+            && obstacles.iter().zip(&self.request.obstacles).all(|(a, b)| {
+                (a.center - b.center).norm() <= self.tolerance
+                    && (a.semi_axes - b.semi_axes).abs().max() <= self.tolerance
+                    && (a.rotation - b.rotation).abs().max() <= self.tolerance
+            });
+        if same {
+            return Ok(false);
+        }
+        let frame = *self.controller.frame();
+        let here = self.controller.local_state().y;
+        let world_here = frame.to_world_point(&here);
+        for (i, e) in obstacles.iter().enumerate() {
+            if e.signed_distance(&world_here) <= 0.0 {
+                return Err(Error::degenerate(
+                    format!("obstacle {i}"),
+                    "its unified ellipsoid encloses the current position",
+                ));
+            }
+        }
+        self.request.obstacles.clear();
+        self.request.obstacles.extend_from_slice(obstacles);
+        self.redecide(&frame, &here)?;
+        Ok(true)
+    }
+
+    /// One control tick (see [`Controller::step`]); never allocates.
+    pub fn step(&mut self, measured: Option<(Vector3<f64>, Vector3<f64>)>) -> Result<State> {
+        self.controller.step(measured, &self.coupling)
+    }
+
+    /// Decides for the current obstacles from `here` (local frame) and installs the coupling.
+    /// Obstacles engaged: those within the clearance of the straight remainder `here -> goal`.
+    fn redecide(&mut self, frame: &LocalFrame, here: &Vector3<f64>) -> Result<Vec<Engaged>> {
+        let local: Vec<Ellipsoid> = self
+            .request
+            .obstacles
+            .iter()
+            .map(|e| ellipsoid_to_local(frame, e))
+            .collect();
+        let goal = frame.to_local_point(&self.request.goal);
+        let engaged_set: Vec<bool> = local
+            .iter()
+            .map(|e| {
+                let ahead = (0..=64).map(|i| here + (goal - here) * (i as f64 / 64.0));
+                ahead
+                    .map(|p| e.signed_distance(&p))
+                    .fold(f64::INFINITY, f64::min)
+                    < self.request.clearance
+            })
+            .collect();
+        let requested = vec![self.request.clearance; local.len()];
+        let engaged =
+            self.planner
+                .decide(frame, &self.request, &local, &engaged_set, &requested, here)?;
+        let (_, coupling) = self.planner.couple(frame, &self.request.goal, &engaged)?;
+        self.coupling.replace(coupling.terms().iter().copied())?;
+        self.decisions += 1;
+        Ok(engaged)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::action::dmp::DmpParams;
+    use nalgebra::{Matrix3, Rotation3};
+
+    /// A hand-set parameter table: strong enough for clearances of ~0.1-0.2 m round
+    /// obstacles of ~0.1 m on a 1 m baseline.
+    struct Fixed;
+    impl ParameterPredictor for Fixed {
+        fn predict(&self, _section: (f64, f64), _clearance: f64) -> Result<CouplingParameters> {
+            Ok(CouplingParameters {
+                alpha: 1000.0,
+                psi: 1.0,
+                kappa: 30.0,
+            })
+        }
+    }
+
+    fn sphere(c: [f64; 3], r: f64) -> Ellipsoid {
+        Ellipsoid::sphere(Vector3::from(c), r).unwrap()
+    }
+
+    fn request(obstacles: Vec<Ellipsoid>) -> PlanRequest {
+        PlanRequest {
+            start: Vector3::zeros(),
+            goal: Vector3::new(1.0, 0.0, 0.0),
+            clearance: 0.15,
+            obstacles,
+            table: None,
+            workspace: None,
+        }
+    }
+
+    #[test]
+    fn section_of_a_sphere_and_of_a_rotated_ellipsoid() {
+        let s = sphere([0.5, 0.0, 0.0], 0.1);
+        let (a, b) = section_half_extents(&s, &Vector3::x(), &Vector3::z());
+        assert!((a - 0.1).abs() < 1e-12 && (b - 0.1).abs() < 1e-12);
+        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2)
+            .into_inner();
+        let e = Ellipsoid::new(Vector3::zeros(), Vector3::new(0.3, 0.1, 0.05), r).unwrap();
+        // The long axis now lies along y: the x-z section is 0.1 x 0.05.
+        let (a, b) = section_half_extents(&e, &Vector3::x(), &Vector3::z());
+        assert!(
+            (a - 0.1).abs() < 1e-12 && (b - 0.05).abs() < 1e-12,
+            "{a} {b}"
+        );
+    }
+
+    #[test]
+    fn plan_avoids_an_obstacle_on_the_baseline() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let planner = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions {
+                refinement: 0,
+                ..Default::default()
+            },
+        };
+        let plan = planner
+            .plan(&request(vec![sphere([0.5, 0.0, 0.0], 0.1)]))
+            .unwrap();
+        assert_eq!(plan.preplanned_metrics.collisions, 1);
+        assert_eq!(plan.metrics.collisions, 0);
+        assert!(plan.metrics.clearance > 0.1, "{}", plan.metrics.clearance);
+        assert!(
+            plan.metrics.convergence < 0.03,
+            "{}",
+            plan.metrics.convergence
+        );
+        assert!(plan.tau > 1.0);
+        let o = &plan.obstacles[0];
+        assert!(o.engaged && !o.guided);
+        // Nothing around: it goes over (the tie-break of the cost rings).
+        let highest = plan
+            .modulated
+            .positions
+            .iter()
+            .map(|p| p.z)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(highest > 0.2, "{highest}");
+    }
+
+    #[test]
+    fn an_obstacle_the_path_already_clears_is_not_engaged() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let planner = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions::default(),
+        };
+        let plan = planner
+            .plan(&request(vec![sphere([0.5, 0.4, 0.0], 0.1)]))
+            .unwrap();
+        assert!(!plan.obstacles[0].engaged);
+        assert_eq!(plan.tau, 1.0);
+        let pre = &plan.preplanned.positions;
+        assert!(
+            plan.modulated
+                .positions
+                .iter()
+                .zip(pre)
+                .all(|(a, b)| (a - b).norm() < 1e-12)
+        );
+        // The paper's method engages it anyway.
+        let paper = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions::paper(),
+        };
+        assert!(
+            paper
+                .plan(&request(vec![sphere([0.5, 0.4, 0.0], 0.1)]))
+                .unwrap()
+                .obstacles[0]
+                .engaged
+        );
+    }
+
+    #[test]
+    fn turned_and_translated_scenes_give_turned_and_translated_plans() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let planner = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions::default(),
+        };
+        let base = request(vec![
+            Ellipsoid::new(
+                Vector3::new(0.4, 0.03, 0.02),
+                Vector3::new(0.1, 0.07, 0.05),
+                Rotation3::from_euler_angles(0.3, 0.2, 0.1).into_inner(),
+            )
+            .unwrap(),
+        ]);
+        let a = planner.plan(&base).unwrap();
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), 1.1).into_inner();
+        let shift = Vector3::new(0.3, -0.7, 0.25);
+        let map = |p: &Vector3<f64>| turn * p + shift;
+        let moved = PlanRequest {
+            start: map(&base.start),
+            goal: map(&base.goal),
+            obstacles: base
+                .obstacles
+                .iter()
+                .map(|e| Ellipsoid {
+                    center: map(&e.center),
+                    rotation: turn * e.rotation,
+                    ..*e
+                })
+                .collect(),
+            ..base.clone()
+        };
+        let b = planner.plan(&moved).unwrap();
+        assert_eq!(a.modulated.len(), b.modulated.len());
+        let worst = a
+            .modulated
+            .positions
+            .iter()
+            .zip(&b.modulated.positions)
+            .map(|(p, q)| (map(p) - q).norm())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-9, "worst deviation {worst}");
+        assert!((a.metrics.clearance - b.metrics.clearance).abs() < 1e-9);
+        // A start-goal line that is not horizontal.
+        let tilted = PlanRequest {
+            goal: Vector3::new(0.8, 0.2, 0.55),
+            obstacles: vec![sphere([0.4, 0.1, 0.27], 0.08)],
+            ..base.clone()
+        };
+        let c = planner.plan(&tilted).unwrap();
+        assert_eq!(c.metrics.collisions, 0);
+        assert!(c.metrics.convergence < 0.03);
+        let _ = Matrix3::<f64>::identity();
+    }
+
+    #[test]
+    fn bad_requests_are_errors() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let planner = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions::default(),
+        };
+        let mut r = request(vec![sphere([0.0, 0.0, 0.0], 0.1)]);
+        assert!(
+            planner
+                .plan(&r)
+                .unwrap_err()
+                .to_string()
+                .contains("encloses the start")
+        );
+        r.obstacles = vec![sphere([1.0, 0.0, 0.0], 0.1)];
+        assert!(planner.plan(&r).unwrap_err().to_string().contains("goal"));
+        r.obstacles.clear();
+        r.goal = r.start;
+        assert!(planner.plan(&r).is_err());
+        let mut r = request(vec![]);
+        r.clearance = f64::NAN;
+        assert!(planner.plan(&r).is_err());
+        r.clearance = 0.1;
+        r.start.x = f64::INFINITY;
+        assert!(planner.plan(&r).is_err());
+    }
+}

@@ -2,3 +2,6 @@
 //! and the cost-ring route selection.
 
 pub mod cost_rings;
+
+pub mod model;
+pub mod regressor_chain;
