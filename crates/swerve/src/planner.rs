@@ -896,6 +896,56 @@ mod tests {
     }
 
     #[test]
+    fn online_avoidance_reacts_to_an_obstacle_that_moves_into_the_path() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let planner = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions::default(),
+        };
+        // At first the obstacle is well off the path: nothing to avoid.
+        let off = sphere([0.6, 0.6, 0.0], 0.1);
+        let on = sphere([0.6, 0.02, 0.0], 0.1);
+        let mut online = OnlineAvoidance::new(planner, request(vec![off]), 4, 0.005).unwrap();
+        assert_eq!(online.coupling().len(), 0);
+        let mut positions = Vec::new();
+        let mut redecisions = 0;
+        loop {
+            let t = online.controller().time();
+            // It slides into the path between t = 0.3 s and 0.5 s; perception reports it
+            // every tick, with sub-tolerance jitter once it stopped.
+            let s = ((t - 0.3) / 0.2).clamp(0.0, 1.0);
+            let jitter = 0.001 * (t * 40.0).sin();
+            let e = Ellipsoid {
+                center: off.center + (on.center - off.center) * s + Vector3::new(0.0, jitter, 0.0),
+                ..off
+            };
+            if online.update_obstacles(&[e]).unwrap() {
+                redecisions += 1;
+            }
+            let state = online.step(None).unwrap();
+            positions.push(state.position);
+            if state.done {
+                break;
+            }
+        }
+        // Re-decided while it moved, not on every tick.
+        assert!(
+            redecisions > 0 && redecisions < 60,
+            "{redecisions} re-decisions"
+        );
+        assert_eq!(online.decisions(), redecisions + 1);
+        let clearance = positions
+            .iter()
+            .map(|p| on.signed_distance(p))
+            .fold(f64::INFINITY, f64::min);
+        assert!(clearance > 0.1, "clearance {clearance}");
+        assert!((positions.last().unwrap() - Vector3::new(1.0, 0.0, 0.0)).norm() < 0.05);
+        // Capacity is a hard limit, so that no tick allocates.
+        assert!(online.update_obstacles(&[on; 5]).is_err());
+    }
+
+    #[test]
     fn bad_requests_are_errors() {
         let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
         let planner = Planner {
