@@ -149,4 +149,82 @@ mod tests {
         assert!(parse_vector("1,2,x").is_err());
         assert!(parse_vector("1,NaN,0").unwrap_err().contains("non-finite"));
     }
+
+    fn args(out: PathBuf) -> Args {
+        Args {
+            demo: None,
+            start: Vector3::zeros(),
+            goal: Vector3::x(),
+            obstacles: Vec::new(),
+            alpha: 20.0,
+            psi: 1.0,
+            kappa: 5.0,
+            guide: None,
+            guide_alpha: None,
+            tau: 1.0,
+            out,
+            example: false,
+        }
+    }
+
+    #[test]
+    fn example_writes_a_trajectory_that_avoids_the_obstacle() {
+        let dir = std::env::temp_dir().join(format!("swerve-cli-rollout-{}", std::process::id()));
+        let out = dir.join("nested/rollout.csv");
+        run(Args {
+            example: true,
+            ..args(out.clone())
+        })
+        .unwrap();
+        let demo = Demonstration::read_csv(&out).unwrap();
+        assert_eq!(demo.len(), 500);
+        let obstacle = Vector3::from(EXAMPLE_OBSTACLE);
+        let closest = demo
+            .positions()
+            .iter()
+            .map(|p| (p - obstacle).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest > 0.1, "{closest}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn guided_rollout_from_a_demonstration_file() {
+        let dir = std::env::temp_dir().join(format!("swerve-cli-guided-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let demo_path = dir.join("demo.csv");
+        let line = Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::x(), 2.0, 400).unwrap();
+        let text: String = line
+            .t()
+            .iter()
+            .zip(line.positions())
+            .map(|(t, p)| format!("{t},{},{},{}\n", p.x, p.y, p.z))
+            .collect();
+        std::fs::write(&demo_path, text).unwrap();
+        let out = dir.join("guided.csv");
+        let (start, goal) = (Vector3::new(0.0, 0.0, 0.5), Vector3::new(0.0, 1.0, 0.5));
+        let obstacle = Vector3::new(0.0, 0.5, 0.5);
+        run(Args {
+            demo: Some(demo_path),
+            start,
+            goal,
+            obstacles: vec![obstacle],
+            guide: Some(Vector3::new(1.0, 0.0, 0.0)),
+            guide_alpha: Some(5.0),
+            ..args(out.clone())
+        })
+        .unwrap();
+        let tr = Demonstration::read_csv(&out).unwrap();
+        // Guided towards world +x: passes the obstacle on that side.
+        let passing = tr.positions().iter().find(|p| p.y >= obstacle.y).unwrap();
+        assert!(passing.x > 0.1, "{passing:?}");
+        assert!((tr.positions().last().unwrap() - goal).norm() < 0.02);
+        // Bad input is an error, not a panic.
+        let bad = run(Args {
+            tau: -1.0,
+            ..args(dir.join("bad.csv"))
+        });
+        assert!(bad.unwrap_err().to_string().contains("tau"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

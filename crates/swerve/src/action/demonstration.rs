@@ -18,6 +18,9 @@ use crate::error::{Error, Result, ensure_finite};
 /// Fewest samples a demonstration may have (three-point finite differences need three).
 pub const MIN_SAMPLES: usize = 3;
 
+/// Most samples a generated demonstration may have.
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 /// Samples in the default demonstration (the authors' public code).
 pub const DEFAULT_SAMPLES: usize = 500;
 
@@ -122,10 +125,10 @@ impl Demonstration {
                 format!("must be positive and finite, got {duration}"),
             ));
         }
-        if samples < MIN_SAMPLES {
+        if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&samples) {
             return Err(Error::invalid(
                 "minimum-jerk samples",
-                format!("got {samples}, needs at least {MIN_SAMPLES}"),
+                format!("got {samples}, must be in [{MIN_SAMPLES}, {MAX_SAMPLES}]"),
             ));
         }
         let delta = goal - start;
@@ -374,5 +377,8 @@ mod tests {
         assert!(Demonstration::new(vec![0.0, 1.0, 2.0], nan, None, None).is_err());
         assert!(Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::x(), 0.0, 10).is_err());
         assert!(Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::x(), 1.0, 2).is_err());
+        assert!(
+            Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::x(), 1.0, usize::MAX).is_err()
+        );
     }
 }

@@ -31,16 +31,13 @@ use nalgebra::Vector3;
 
 use crate::action::coupling::CouplingTerm;
 use crate::action::demonstration::{DEFAULT_SAMPLES, Demonstration};
-use crate::action::forcing::ForcingTerm;
+use crate::action::forcing::{ForcingTerm, MAX_BASIS};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
 use crate::error::{Error, Result, ensure_finite};
 
 /// The most integration steps one rollout may ask for (its trajectory is allocated up front).
 pub const MAX_STEPS: usize = 10_000_000;
-
-/// Most RBFs a DMP may have.
-pub const MAX_BASIS: usize = 10_000;
 
 /// The DMP's constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,6 +115,8 @@ pub struct Movement {
     goal: Vector3<f64>,
     tau: f64,
     inv_tau: f64,
+    /// `dt / tau`, the factor of eq (2)'s update.
+    position_rate: f64,
     phase_rate: f64,
     scale: f64,
     steps: usize,
@@ -272,6 +271,7 @@ impl Dmp {
             goal: local_goal,
             tau,
             inv_tau: 1.0 / tau,
+            position_rate: self.params.dt / tau,
             phase_rate: self.params.alpha_k / tau,
             scale: local_goal.x / self.demo_length,
             steps,
@@ -336,7 +336,7 @@ impl Dmp {
         let zdot =
             (alpha_z * (beta_z * (movement.goal - state.y) - state.z) + f + c) * movement.inv_tau; // eq 1
         state.z += zdot * dt;
-        state.y += state.z * (dt * movement.inv_tau); // eq 2
+        state.y += state.z * movement.position_rate; // eq 2
         zdot * movement.inv_tau
     }
 

@@ -30,6 +30,9 @@ use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
 
+/// Most RBFs a forcing term may have.
+pub const MAX_BASIS: usize = 10_000;
+
 /// Activations below `exp(-ACTIVATION_CUTOFF)` of the largest are left out of eq (3).
 const ACTIVATION_CUTOFF: f64 = 41.0;
 
@@ -63,10 +66,10 @@ impl ForcingTerm {
                 ),
             ));
         }
-        if n_basis < 2 {
+        if !(2..=MAX_BASIS).contains(&n_basis) {
             return Err(Error::invalid(
                 "number of basis functions",
-                format!("got {n_basis}, needs at least 2"),
+                format!("got {n_basis}, must be in [2, {MAX_BASIS}]"),
             ));
         }
         if !(alpha_k.is_finite() && alpha_k > 0.0) {
@@ -271,6 +274,7 @@ mod tests {
         let v = [Vector3::zeros(); 2];
         assert!(ForcingTerm::learn(&t, &v[..1], 10, 0.5).is_err());
         assert!(ForcingTerm::learn(&t, &v, 1, 0.5).is_err());
+        assert!(ForcingTerm::learn(&t, &v, usize::MAX, 0.5).is_err());
         assert!(ForcingTerm::learn(&t, &v, 10, 0.0).is_err());
         // 1000 centres over 1 s at a tiny decay are too close to have finite widths.
         assert!(ForcingTerm::learn(&t, &v, 1000, 1e-300).is_err());

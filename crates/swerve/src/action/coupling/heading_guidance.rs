@@ -6,7 +6,7 @@ use super::{
     CouplingTerm, MIN_SPEED, PARALLEL_TOLERANCE, angle_between, check_direction, check_parameter,
     check_vector, fallback_turn, flush_tiny, rotate_quarter_turn,
 };
-use crate::error::Result;
+use crate::error::{Result, ensure_finite};
 
 /// `C_HG = R' ydot alpha thetahat w(d)` (eq 9), a temporary pull of the heading towards a
 /// desired direction `ydot_d`, for one obstacle.
@@ -80,10 +80,7 @@ impl HeadingGuidance {
     /// obstacle's `x`).
     pub fn set_active_until_x(&mut self, x: Option<f64>) -> Result<()> {
         if let Some(x) = x {
-            check_vector(
-                "heading-guidance active_until_x",
-                &Vector3::new(x, 0.0, 0.0),
-            )?;
+            ensure_finite("heading-guidance active_until_x", &[x])?;
         }
         self.active_until_x = x;
         Ok(())

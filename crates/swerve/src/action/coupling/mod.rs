@@ -93,7 +93,7 @@ fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> (f64, Vector3<f64>, f64)
 /// `axis_norm > 0`): `unit(axis) x ydot`.
 #[inline]
 fn rotate_quarter_turn(axis: &Vector3<f64>, axis_norm: f64, ydot: &Vector3<f64>) -> Vector3<f64> {
-    axis.cross(ydot) / axis_norm
+    axis.cross(ydot) * axis_norm.recip()
 }
 
 /// The deterministic turn used when the rotation axis is undefined: `ydot` rotated by `pi/2`
