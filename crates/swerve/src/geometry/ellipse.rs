@@ -1,7 +1,7 @@
 //! The ellipse in a plane: the P-plane section `lambda'` of Sec. IV-B and the obstacles of the
 //! 2-D training sweep (Sec. V-A), with its exact signed distance.
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use super::distance::{closest_on_ellipse, euclidean_distance};
@@ -53,6 +53,65 @@ impl Ellipse {
             semi_axes,
             angle,
         })
+    }
+
+    /// The ellipse `{ y : (y - c)^T M (y - c) <= 1 }` of a symmetric positive definite `M`
+    /// (the 2-D quadric form): semi-axes `1 / sqrt(eigenvalues)`, the first along the
+    /// eigenvector of the larger eigenvalue (so the first semi-axis is the shorter one).
+    pub fn from_shape_matrix(center: Vector2<f64>, m: &Matrix2<f64>) -> Result<Self> {
+        let (large, small, angle) = symmetric_eigen(m, "ellipse shape matrix")?;
+        Self::new(
+            center,
+            Vector2::new(1.0 / large.sqrt(), 1.0 / small.sqrt()),
+            angle,
+        )
+    }
+
+    /// The ellipse `{ c + L u : |u| <= 1 }` with `S = L L^T` symmetric positive definite (the
+    /// support form: `h(n) = sqrt(n^T S n)`): semi-axes `sqrt(eigenvalues)`, the first along
+    /// the eigenvector of the larger eigenvalue (the longer one).
+    pub fn from_support_matrix(center: Vector2<f64>, s: &Matrix2<f64>) -> Result<Self> {
+        let (large, small, angle) = symmetric_eigen(s, "ellipse support matrix")?;
+        Self::new(center, Vector2::new(large.sqrt(), small.sqrt()), angle)
+    }
+
+    /// The shape matrix `M = Q diag(1 / lambda^2) Q^T` (`Q` the rotation by the angle), so that
+    /// `F(p) = (p - c)^T M (p - c)`.
+    pub fn shape_matrix(&self) -> Matrix2<f64> {
+        let q = self.rotation();
+        q * Matrix2::from_diagonal(&self.semi_axes.map(|a| 1.0 / (a * a))) * q.transpose()
+    }
+
+    /// The rotation whose columns are the ellipse's axes.
+    pub fn rotation(&self) -> Matrix2<f64> {
+        let (c, s) = self.cos_sin();
+        Matrix2::new(c, -s, s, c)
+    }
+
+    /// The support point in direction `n` (any non-zero vector): the boundary point
+    /// maximising `n . p`, `c + S n / sqrt(n^T S n)` with `S = Q diag(lambda^2) Q^T`. The
+    /// centre for a zero direction.
+    pub fn support(&self, n: &Vector2<f64>) -> Vector2<f64> {
+        let q = self.rotation();
+        let local = q.tr_mul(n);
+        let scaled = local
+            .component_mul(&self.semi_axes)
+            .component_mul(&self.semi_axes);
+        let h = local.dot(&scaled).sqrt();
+        if h > 0.0 && h.is_finite() {
+            self.center + q * scaled / h
+        } else {
+            self.center
+        }
+    }
+
+    /// The support value `h(n) = max_p n . (p - c) = sqrt(n^T S n)`: the half-width along the
+    /// unit vector `n`.
+    pub fn half_width(&self, n: &Vector2<f64>) -> f64 {
+        self.rotation()
+            .tr_mul(n)
+            .component_mul(&self.semi_axes)
+            .norm()
     }
 
     /// `(cos, sin)` of the angle, exact and free for the common axis-aligned case.
@@ -185,6 +244,28 @@ impl Ellipse {
     }
 }
 
+/// The eigenvalues `(larger, smaller)` of a symmetric positive definite 2x2 matrix and the
+/// angle of the larger one's eigenvector; an error naming `what` if it is not.
+fn symmetric_eigen(m: &Matrix2<f64>, what: &str) -> Result<(f64, f64, f64)> {
+    ensure_finite(what, m.as_slice())?;
+    let (a, b, c) = (m[(0, 0)], 0.5 * (m[(0, 1)] + m[(1, 0)]), m[(1, 1)]);
+    let radius = (0.5 * (a - c)).hypot(b);
+    let large = 0.5 * (a + c) + radius;
+    // The smaller one from the determinant: no cancellation for very flat ellipses.
+    let small = if large > 0.0 {
+        (a * c - b * b) / large
+    } else {
+        0.0
+    };
+    if small <= 0.0 || !small.is_finite() {
+        return Err(Error::degenerate(
+            what,
+            format!("must be positive definite, eigenvalues {large:e} and {small:e}"),
+        ));
+    }
+    Ok((large, small, 0.5 * (2.0 * b).atan2(a - c)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -196,6 +277,30 @@ mod tests {
         assert!(Ellipse::new(Vector2::new(f64::NAN, 0.0), Vector2::repeat(0.1), 0.0).is_err());
         assert!(Ellipse::new(Vector2::zeros(), Vector2::repeat(0.1), f64::INFINITY).is_err());
         assert!(Ellipse::new(Vector2::zeros(), Vector2::new(0.2, 0.1), 0.3).is_ok());
+    }
+
+    #[test]
+    fn quadratic_forms_round_trip() {
+        let e = Ellipse::new(Vector2::new(0.3, -0.2), Vector2::new(0.2, 0.01), 0.7).unwrap();
+        let back = Ellipse::from_shape_matrix(e.center, &e.shape_matrix()).unwrap();
+        // The shape form lists the short axis first.
+        assert!((back.semi_axes - Vector2::new(0.01, 0.2)).norm() < 1e-12);
+        let p = Vector2::new(0.25, -0.1);
+        assert!((back.inside_outside(&p) - e.inside_outside(&p)).abs() < 1e-9);
+        let q = e.rotation();
+        let s = q * Matrix2::from_diagonal(&Vector2::new(0.04, 0.0001)) * q.transpose();
+        let again = Ellipse::from_support_matrix(e.center, &s).unwrap();
+        assert!((again.semi_axes - e.semi_axes).norm() < 1e-12);
+        assert!((again.angle - e.angle).abs() < 1e-12);
+        assert!(Ellipse::from_shape_matrix(e.center, &Matrix2::new(1.0, 1.0, 1.0, 1.0)).is_err());
+        assert!(
+            Ellipse::from_support_matrix(e.center, &Matrix2::new(1.0, 0.0, 0.0, -1.0)).is_err()
+        );
+        // Support: the boundary point extreme along n.
+        let n = Vector2::new(0.3, 0.8);
+        let s = e.support(&n);
+        assert!((e.inside_outside(&s) - 1.0).abs() < 1e-12);
+        assert!(((s - e.center).dot(&n.normalize()) - e.half_width(&n.normalize())).abs() < 1e-15);
     }
 
     #[test]

@@ -5,4 +5,7 @@ mod distance;
 pub mod ellipse;
 pub mod ellipsoid;
 pub mod fit;
+pub mod plane;
+mod projection;
+pub mod section;
 pub mod superquadric;
