@@ -31,7 +31,7 @@
 //! again, a few times; the plan that best keeps every clearance is kept. With
 //! `refinement = 0` the planner is the paper's open-loop method.
 
-use nalgebra::{Isometry3, Matrix2, Matrix3x2, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use crate::action::controller::{Controller, State};
 use crate::action::coupling::{
@@ -47,6 +47,7 @@ use crate::decision::cost_rings::{
 use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::section::PPlaneSection;
 
 /// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
 /// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
@@ -209,19 +210,6 @@ pub fn ellipsoid_to_local(frame: &LocalFrame, e: &Ellipsoid) -> Ellipsoid {
     }
 }
 
-/// The half-extents, along `u1` and along `u2` (orthonormal), of the section of `e` by the
-/// plane through its centre spanned by them: the quadric restricted to the plane,
-/// `q^T (B^T M B) q = 1` with `B = [u1 u2]`, has bounding half-extents
-/// `sqrt(((B^T M B)^-1)_ii)` (Sec. IV-B's `lambda'`).
-pub fn section_half_extents(e: &Ellipsoid, u1: &Vector3<f64>, u2: &Vector3<f64>) -> (f64, f64) {
-    let b = Matrix3x2::from_columns(&[*u1, *u2]);
-    let m2: Matrix2<f64> = b.transpose() * e.shape_matrix() * b;
-    match m2.try_inverse() {
-        Some(inv) => (inv[(0, 0)].max(0.0).sqrt(), inv[(1, 1)].max(0.0).sqrt()),
-        None => (e.semi_axes.max(), e.semi_axes.max()),
-    }
-}
-
 /// Metrics of `traj` against `obstacles` (world frame).
 pub fn path_metrics(
     traj: &Trajectory,
@@ -262,6 +250,7 @@ struct Engaged {
     local: Ellipsoid,
     route: RouteDecision,
     section: (f64, f64),
+    extreme: Vector3<f64>,
     guided: bool,
     guide_from: Vector3<f64>,
     requested: f64,
@@ -420,7 +409,11 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .enumerate()
             .map(|(k, (&index, route))| {
                 let e = local[index];
-                let section = section_half_extents(&e, &Vector3::x(), &route.direction);
+                // Seen from a point on the line through the centre along the baseline, heading
+                // along it: the plane is spanned by the baseline direction and the route.
+                let x = Vector3::x();
+                let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &route.direction)?;
+                let section = (cut.lambda.x, cut.lambda.y);
                 let parameters = self.predictor.predict(section, requested[index])?;
                 let across = Vector3::new(0.0, e.center.y, e.center.z);
                 // The side the reactive term takes by itself: away from the centre.
@@ -436,6 +429,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     local: e,
                     route,
                     section,
+                    extreme: cut.extreme_point,
                     guided,
                     guide_from: guide_from[k],
                     requested: requested[index],
@@ -471,7 +465,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             })?;
         }
         let tau = if self.options.time_scaling && !engaged.is_empty() {
-            let mut extremes: Vec<Vector3<f64>> = engaged.iter().map(|e| e.route.extreme).collect();
+            let mut extremes: Vec<Vector3<f64>> = engaged.iter().map(|e| e.extreme).collect();
             extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
             let world: Vec<Vector3<f64>> =
                 extremes.iter().map(|p| frame.to_world_point(p)).collect();
@@ -752,22 +746,6 @@ mod tests {
     }
 
     #[test]
-    fn section_of_a_sphere_and_of_a_rotated_ellipsoid() {
-        let s = sphere([0.5, 0.0, 0.0], 0.1);
-        let (a, b) = section_half_extents(&s, &Vector3::x(), &Vector3::z());
-        assert!((a - 0.1).abs() < 1e-12 && (b - 0.1).abs() < 1e-12);
-        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2)
-            .into_inner();
-        let e = Ellipsoid::new(Vector3::zeros(), Vector3::new(0.3, 0.1, 0.05), r).unwrap();
-        // The long axis now lies along y: the x-z section is 0.1 x 0.05.
-        let (a, b) = section_half_extents(&e, &Vector3::x(), &Vector3::z());
-        assert!(
-            (a - 0.1).abs() < 1e-12 && (b - 0.05).abs() < 1e-12,
-            "{a} {b}"
-        );
-    }
-
-    #[test]
     fn plan_avoids_an_obstacle_on_the_baseline() {
         let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
         let planner = Planner {
@@ -792,6 +770,14 @@ mod tests {
         assert!(plan.tau > 1.0);
         let o = &plan.obstacles[0];
         assert!(o.engaged && !o.guided);
+        let (l1, l2) = o.section.unwrap();
+        assert!((l1 - 0.1).abs() < 1e-12 && (l2 - 0.1).abs() < 1e-12);
+        // tau from the section's top, (0.5, 0, 0.1): 2 sqrt(0.25 + 0.01).
+        assert!(
+            (plan.tau - 2.0 * 0.26f64.sqrt()).abs() < 1e-12,
+            "{}",
+            plan.tau
+        );
         // Nothing around: it goes over (the tie-break of the cost rings).
         let highest = plan
             .modulated

@@ -166,9 +166,6 @@ pub struct RouteDecision {
     pub direction: Vector3<f64>,
     /// The chosen detour point (support point + clearance, local frame).
     pub detour: Vector3<f64>,
-    /// The obstacle's extreme point along the route (its support point, no clearance; the
-    /// point time scaling uses, Sec. IV-E).
-    pub extreme: Vector3<f64>,
     /// The whole ring, for plots and reports.
     pub ring: Vec<RingCost>,
 }
@@ -324,7 +321,6 @@ impl CostRings {
             omega,
             direction,
             detour: ring[best].detour,
-            extreme: e.support(&direction),
             ring,
         }
     }
@@ -352,7 +348,6 @@ mod tests {
             .unwrap();
         assert!((d[0].omega - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((d[0].detour - Vector3::new(0.5, 0.0, 0.25)).norm() < 1e-12);
-        assert!((d[0].extreme - Vector3::new(0.5, 0.0, 0.1)).norm() < 1e-12);
         assert_eq!(d[0].ring.len(), DEFAULT_DIRECTIONS);
     }
 
