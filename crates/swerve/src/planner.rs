@@ -932,6 +932,49 @@ mod tests {
     }
 
     #[test]
+    fn fig6b_cost_rings_keep_the_route_off_the_table() {
+        // An obstacle resting just above the line, the table 6 cm below it: reacting alone,
+        // the term turns away from the centre, i.e. down, into the table.
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let obstacle =
+            Ellipsoid::axis_aligned(Vector3::new(0.5, 0.0, 0.04), Vector3::new(0.1, 0.12, 0.08))
+                .unwrap();
+        let table_top = -0.06;
+        let mut r = request(vec![obstacle]);
+        let reactive = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions {
+                refinement: 0,
+                ..Default::default()
+            },
+        };
+        let lowest = |plan: &Plan| {
+            plan.modulated
+                .positions
+                .iter()
+                .map(|p| p.z)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let unguided = reactive.plan(&r).unwrap();
+        assert!(
+            lowest(&unguided) < table_top,
+            "the reactive route should dive: lowest z {}",
+            lowest(&unguided)
+        );
+        r.table = Some(TableConstraint::new(Vector3::z(), table_top, 0.0).unwrap());
+        let guided = reactive.plan(&r).unwrap();
+        let o = &guided.obstacles[0];
+        assert!(
+            o.guided,
+            "the route differs from the reactive side, so it is guided"
+        );
+        assert!(o.route.as_ref().unwrap().detour.z >= table_top, "over or round, never under");
+        assert!(lowest(&guided) >= table_top, "lowest z {}", lowest(&guided));
+        assert_eq!(guided.metrics.collisions, 0);
+    }
+
+    #[test]
     fn bad_requests_are_errors() {
         let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
         let planner = Planner {
