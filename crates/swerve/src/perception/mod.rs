@@ -3,7 +3,7 @@
 //!
 //! The pipeline ([`pipeline::perceive`]) is: voxel-grid down-sampling ([`voxel`]) -> RANSAC
 //! plane of the table with a least-squares refinement ([`plane`]) -> Euclidean clustering of
-//! what lies above it with a k-d tree ([`cluster`]) -> per cluster: Minkowski-sum dilation
+//! what lies above it with a k-d tree ([`cluster`]), all in [`segmentation`] -> per cluster: Minkowski-sum dilation
 //! with the end-effector's box ([`dilation`], Sec. IV-B, Fig. 5) and the ellipsoid fit
 //! (eq. 11, [`crate::geometry::fit`]). Clouds come from files ([`io`]) or from the
 //! [`synthetic`] depth camera, which renders partial views with a known ground truth.
@@ -12,17 +12,15 @@ pub mod camera;
 pub mod cloud;
 pub mod cluster;
 pub mod dilation;
-
 pub mod io;
-
+pub mod pipeline;
 pub mod plane;
 pub mod rng;
 pub mod segmentation;
 pub mod synthetic;
-
 pub mod voxel;
 
 pub use camera::PinholeIntrinsics;
 pub use cloud::PointCloud;
-
+pub use pipeline::{PerceivedObstacle, Perception, PerceptionOptions, perceive};
 pub use plane::TablePlane;

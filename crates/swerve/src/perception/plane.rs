@@ -136,23 +136,33 @@ pub fn ransac(points: &[Vector3<f64>], options: &RansacOptions) -> Result<TableP
             }
         }
     }
-    let (mut normal, mut offset, _) = best
+    let (normal, offset, _) = best
         .filter(|b| b.2 >= 3)
         .ok_or_else(|| Error::degenerate("plane fit", "no plane hypothesis has 3 inliers"))?;
-    let mut plane = None;
+    refine(
+        points,
+        &TablePlane {
+            normal,
+            offset,
+            inliers: 0,
+        },
+        options.threshold,
+    )
+}
+
+/// Two rounds of least-squares refinement of `plane` on the `points` within `threshold` of
+/// it; `inliers` counts the points within `threshold` of the result.
+pub fn refine(points: &[Vector3<f64>], plane: &TablePlane, threshold: f64) -> Result<TablePlane> {
+    let mut plane = *plane;
     for _ in 0..2 {
         let inliers = points
             .iter()
-            .filter(|p| (normal.dot(p) + offset).abs() <= options.threshold);
-        let refined = least_squares(inliers)?;
-        normal = refined.normal;
-        offset = refined.offset;
-        plane = Some(refined);
+            .filter(|p| plane.signed_distance(p).abs() <= threshold);
+        plane = least_squares(inliers)?;
     }
-    let plane = plane.ok_or_else(|| Error::degenerate("plane fit", "no refinement ran"))?;
     let inliers = points
         .iter()
-        .filter(|p| plane.signed_distance(p).abs() <= options.threshold)
+        .filter(|p| plane.signed_distance(p).abs() <= threshold)
         .count();
     Ok(TablePlane { inliers, ..plane })
 }

@@ -2,8 +2,8 @@
 //! every input point.
 //!
 //! 1. Voxel-grid down-sampling ([`VoxelGrid`]); everything below runs on the voxel centroids.
-//! 2. RANSAC plane with least-squares refinement ([`ransac`]), its normal turned towards the
-//!    viewpoint (the camera).
+//! 2. RANSAC plane on input points drawn uniformly ([`ransac`]), refined by least squares on
+//!    the voxels ([`refine`]), its normal turned towards the viewpoint (the camera).
 //! 3. Voxels higher than `table_margin` above the plane are object candidates, clustered by
 //!    Euclidean distance ([`euclidean_clusters`]).
 //! 4. Footprints: the convex hull of a cluster's projection on the plane. An open container
@@ -26,7 +26,8 @@ use nalgebra::{Vector2, Vector3};
 
 use crate::error::{Error, Result};
 use crate::perception::cluster::{ClusterOptions, euclidean_clusters};
-use crate::perception::plane::{RansacOptions, TablePlane, ransac};
+use crate::perception::plane::{RansacOptions, TablePlane, ransac, refine};
+use crate::perception::rng::SplitMix64;
 use crate::perception::voxel::{NO_VOXEL, VoxelGrid};
 
 /// Label of a point in no cluster and not on the table (invalid, below the table, or in a
@@ -120,7 +121,7 @@ pub fn segment(
     if !options.detect_table {
         return without_table(&grid, &options.clusters);
     }
-    let table = ransac(&grid.centroids, &options.plane)?.facing(viewpoint);
+    let table = table_plane(points, &grid, &options.plane)?.facing(viewpoint);
     let heights: Vec<f64> = grid
         .centroids
         .iter()
@@ -190,6 +191,42 @@ pub fn segment(
         clusters,
         labels,
     })
+}
+
+/// The table: RANSAC on input points drawn uniformly (the table is the surface that fills
+/// most of the image, while on voxels a larger but farther surface, a floor, would win),
+/// then a least-squares refinement on the voxel centroids.
+fn table_plane(
+    points: &[Vector3<f64>],
+    grid: &VoxelGrid,
+    options: &RansacOptions,
+) -> Result<TablePlane> {
+    let valid = grid.point_voxel.iter().filter(|&&v| v != NO_VOXEL).count();
+    let wanted = options.max_scored_points.clamp(3, valid.max(3));
+    let mut rng = SplitMix64::new(options.seed ^ 0x5EED_7AB1E);
+    let mut sample = Vec::with_capacity(wanted);
+    // Rejection of invalid points: at most 64 draws per sample on average, even for a cloud
+    // that is 98 % NaN, and a deterministic fallback (the valid points in order) otherwise.
+    for _ in 0..wanted.saturating_mul(64) {
+        if sample.len() == wanted {
+            break;
+        }
+        let i = rng.below(points.len());
+        if grid.point_voxel[i] != NO_VOXEL {
+            sample.push(points[i]);
+        }
+    }
+    if sample.len() < wanted {
+        sample = points
+            .iter()
+            .zip(&grid.point_voxel)
+            .filter(|(_, v)| **v != NO_VOXEL)
+            .map(|(p, _)| *p)
+            .take(wanted)
+            .collect();
+    }
+    let coarse = ransac(&sample, options)?;
+    refine(&grid.centroids, &coarse, options.threshold)
 }
 
 /// Segmentation without a table: the clusters of all voxels.

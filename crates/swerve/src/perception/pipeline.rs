@@ -1,0 +1,128 @@
+//! The perception pipeline (Sec. V-D): a depth-camera cloud -> the table plane and one
+//! unified system-obstacle ellipsoid per object (Sec. IV-B), in the world frame when the
+//! camera pose is known.
+//!
+//! Per object: its points are down-sampled on the segmentation's voxel grid, the ellipsoid of
+//! eq. (11) is fitted to them (`raw`, the object alone), and again to their dilation by the
+//! end-effector's box ([`dilate`], Fig. 5): that second ellipsoid is the descriptor every
+//! later step (P-plane section, regressor chain, cost rings) uses.
+
+use nalgebra::{Isometry3, Vector3};
+
+use crate::error::{Error, Result};
+use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::fit::{EllipsoidFit, FitOptions, fit_ellipsoid};
+use crate::perception::cloud::PointCloud;
+use crate::perception::dilation::{EndEffectorBox, dilate};
+use crate::perception::plane::TablePlane;
+use crate::perception::segmentation::{SegmentationOptions, segment};
+use crate::perception::voxel::VoxelGrid;
+
+/// Options of [`perceive`].
+#[derive(Debug, Clone)]
+pub struct PerceptionOptions {
+    /// Voxel size, table detection, plane threshold and RANSAC seed, cluster tolerance and
+    /// min/max cluster sizes (in voxels), footprint rules.
+    pub segmentation: SegmentationOptions,
+    /// The end-effector's approximating box, its axes in the world frame (the cloud's frame
+    /// without a camera pose).
+    pub end_effector: EndEffectorBox,
+    /// Camera frame -> world frame; `None` keeps the results in the cloud's frame.
+    pub camera_pose: Option<Isometry3<f64>>,
+    /// Options of the ellipsoid fits (eq. 11).
+    pub fit: FitOptions,
+}
+
+impl Default for PerceptionOptions {
+    /// [`SegmentationOptions::default`], a 5 cm cube as the end-effector's box (half-extents
+    /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`].
+    fn default() -> Self {
+        Self {
+            segmentation: SegmentationOptions::default(),
+            end_effector: EndEffectorBox::axis_aligned(Vector3::repeat(0.05)),
+            camera_pose: None,
+            fit: FitOptions::default(),
+        }
+    }
+}
+
+/// One perceived object.
+#[derive(Debug, Clone)]
+pub struct PerceivedObstacle {
+    /// The unified system-obstacle ellipsoid: fitted to the object dilated by the
+    /// end-effector's box (Sec. IV-B).
+    pub ellipsoid: Ellipsoid,
+    /// The fit to the object's own points (undilated).
+    pub raw: EllipsoidFit,
+    /// Input points of the object.
+    pub points: usize,
+    /// Residual of the dilated fit (eq. 11's cost).
+    pub residual: f64,
+}
+
+/// What the camera saw.
+#[derive(Debug, Clone)]
+pub struct Perception {
+    /// The table plane (normal towards the camera), if one was looked for.
+    pub table: Option<TablePlane>,
+    /// The objects, largest first.
+    pub obstacles: Vec<PerceivedObstacle>,
+    /// One label per input point: 0 none, 1 table, `2 + k` for `obstacles[k]`.
+    pub labels: Vec<u32>,
+}
+
+/// Perceives the table and the obstacles in `cloud` (in the camera frame; NaN allowed).
+/// Results are in the world frame when `options.camera_pose` is set.
+pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perception> {
+    options.end_effector.validate()?;
+    let segmentation = segment(cloud.points(), &Vector3::zeros(), &options.segmentation)?;
+    let pose = options.camera_pose.unwrap_or_else(Isometry3::identity);
+    let rotation = pose.rotation.to_rotation_matrix().into_inner();
+    // The box's axes are given in the world frame; the dilation runs in the camera frame.
+    let ee = options.end_effector.rotated(&rotation.transpose());
+    let voxel = options.segmentation.voxel_size;
+    let mut obstacles = Vec::with_capacity(segmentation.clusters.len());
+    for (k, members) in segmentation.clusters.iter().enumerate() {
+        let points: Vec<Vector3<f64>> = members
+            .iter()
+            .map(|&i| cloud.points()[i as usize])
+            .collect();
+        let sampled = VoxelGrid::new(&points, voxel)?.centroids;
+        let raw = fit_ellipsoid(&sampled, &options.fit)
+            .map_err(|e| Error::degenerate(format!("obstacle {k} fit"), e.to_string()))?;
+        let dilated = dilate(&sampled, &ee, voxel)?;
+        let unified = fit_ellipsoid(&dilated, &options.fit)
+            .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
+        obstacles.push(PerceivedObstacle {
+            ellipsoid: to_world(&unified.ellipsoid, &pose)?,
+            raw: EllipsoidFit {
+                ellipsoid: to_world(&raw.ellipsoid, &pose)?,
+                ..raw
+            },
+            points: members.len(),
+            residual: unified.residual,
+        });
+    }
+    let table = segmentation.table.map(|t| {
+        let normal = pose.rotation * t.normal;
+        TablePlane {
+            normal,
+            offset: t.offset - normal.dot(&pose.translation.vector),
+            inliers: t.inliers,
+        }
+    });
+    Ok(Perception {
+        table,
+        obstacles,
+        labels: segmentation.labels,
+    })
+}
+
+/// An ellipsoid moved by `pose`.
+fn to_world(e: &Ellipsoid, pose: &Isometry3<f64>) -> Result<Ellipsoid> {
+    Ellipsoid::new(
+        pose.transform_point(&e.center.into()).coords,
+        e.semi_axes,
+        pose.rotation.to_rotation_matrix().into_inner() * e.rotation,
+    )
+}
