@@ -2,12 +2,16 @@
 //! end-effector's approximating box, `P (+) B = { p + b : p in P, b in B }`, as a point set
 //! whose fitted ellipsoid is the unified system-obstacle descriptor.
 //!
-//! Construction: every point is translated by each of the box's 8 corners, and the copies are
-//! de-duplicated on a voxel grid (one centroid per voxel). For a convex box the convex hull of
-//! these copies is exactly the convex hull of `P (+) B` (the hull of a Minkowski sum is the sum
-//! of the hulls, and a box is the hull of its corners), so the outline an ellipsoid fit sees
-//! is the dilated object's; the de-duplication bounds the cost (the copies of neighbouring
-//! points overlap) without moving the outline by more than a voxel.
+//! Construction: the points of `P (+) B` on its outer boundary. For a convex `P` the boundary
+//! point with outward normal `n` is `p(n) + b(n)`, the sum of the two support points, and the
+//! support point `b(n)` of a box is the corner whose signs are those of `n` in the box's
+//! frame. Each point `p` of the object is taken as the support point of its outward direction
+//! `n ~ p - c` from the object's centroid `c` (exact for a sphere, the right corner near a
+//! box's edges and vertices), and translated by the corner `b(n)`; along an axis the
+//! direction is nearly tangent to (`|n_k| < 0.25 |n|`), both corners are taken, so the faces
+//! of the sum are covered rather than split. The copies are de-duplicated on a voxel grid
+//! (one centroid per voxel). The result is a surface, as the ellipsoid fit of eq. (11)
+//! expects, not the filled sum.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -81,8 +85,11 @@ impl EndEffectorBox {
     }
 }
 
-/// The dilated point set `P (+) B` of `points` (finite) by `ee`, de-duplicated on voxels of
-/// side `voxel_size` (see the module documentation).
+/// Below this ratio of `|n_k| / |n|`, both corners along box axis `k` are taken.
+const TANGENT_RATIO: f64 = 0.25;
+
+/// The outer boundary of the dilated point set `P (+) B` of `points` (finite) by `ee`,
+/// de-duplicated on voxels of side `voxel_size` (see the module documentation).
 pub fn dilate(
     points: &[Vector3<f64>],
     ee: &EndEffectorBox,
@@ -95,17 +102,80 @@ pub fn dilate(
             "contain non-finite coordinates",
         ));
     }
-    let corners = ee.corners();
-    let copies: Vec<Vector3<f64>> = points
-        .iter()
-        .flat_map(|p| corners.iter().map(move |c| p + c))
-        .collect();
+    if points.is_empty() {
+        return Ok(Vec::new());
+    }
+    let centroid = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
+    let mut copies = Vec::with_capacity(points.len() * 2);
+    for p in points {
+        let n = ee.rotation.tr_mul(&(p - centroid));
+        let tangent = TANGENT_RATIO * n.norm();
+        // Per axis: the corner signs to take (one, or both when the axis is tangent).
+        let signs: [&[f64]; 3] = std::array::from_fn(|k| {
+            if n[k].abs() <= tangent {
+                &[-1.0, 1.0][..]
+            } else if n[k] > 0.0 {
+                &[1.0][..]
+            } else {
+                &[-1.0][..]
+            }
+        });
+        for &sx in signs[0] {
+            for &sy in signs[1] {
+                for &sz in signs[2] {
+                    let corner = Vector3::new(sx, sy, sz).component_mul(&ee.half_extents);
+                    copies.push(p + ee.rotation * corner);
+                }
+            }
+        }
+    }
     Ok(VoxelGrid::new(&copies, voxel_size)?.centroids)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sphere_grows_by_the_box_support() {
+        // Points on a sphere of radius 0.1: the dilated surface point in direction n lies at
+        // 0.1 n + b(n), so its distance from the centre along n is 0.1 + h_B(n).
+        let mut pts = Vec::new();
+        for i in 0..40 {
+            for j in 0..20 {
+                let (t, f) = (
+                    i as f64 / 40.0 * std::f64::consts::TAU,
+                    (j as f64 + 0.5) / 20.0 * std::f64::consts::PI,
+                );
+                pts.push(Vector3::new(f.sin() * t.cos(), f.sin() * t.sin(), f.cos()) * 0.1);
+            }
+        }
+        let ee = EndEffectorBox::axis_aligned(Vector3::new(0.02, 0.03, 0.04));
+        let d = dilate(&pts, &ee, 0.001).unwrap();
+        let (lo, hi) = d.iter().fold(
+            (
+                Vector3::repeat(f64::INFINITY),
+                Vector3::repeat(f64::NEG_INFINITY),
+            ),
+            |(lo, hi), p| (lo.inf(p), hi.sup(p)),
+        );
+        // The extents grow by the half-extents (the sphere's samples reach 0.1 within 1.3 %).
+        for k in 0..3 {
+            let h = ee.half_extents[k];
+            assert!((hi[k] - (0.1 + h)).abs() < 2e-3, "axis {k}: {}", hi[k]);
+            assert!((lo[k] + (0.1 + h)).abs() < 2e-3, "axis {k}: {}", lo[k]);
+        }
+        // Every dilated point is outside the sphere and inside the sum's bounding box.
+        for p in &d {
+            assert!(p.norm() > 0.1);
+            assert!(
+                p.abs()
+                    .iter()
+                    .zip(ee.half_extents.iter())
+                    .all(|(c, h)| *c <= 0.1 + h + 1e-9)
+            );
+        }
+    }
 
     #[test]
     fn dilated_extent_grows_by_the_box() {

@@ -31,17 +31,23 @@ pub struct PerceptionOptions {
     pub camera_pose: Option<Isometry3<f64>>,
     /// Options of the ellipsoid fits (eq. 11).
     pub fit: FitOptions,
+    /// Each fit sees at most this many points (every k-th of the object's voxels, resp. of
+    /// its dilation): the fit's cost grows with the points, its accuracy barely beyond a few
+    /// hundred.
+    pub max_fit_points: usize,
 }
 
 impl Default for PerceptionOptions {
     /// [`SegmentationOptions::default`], a 5 cm cube as the end-effector's box (half-extents
-    /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`].
+    /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`], fits on at
+    /// most 400 points.
     fn default() -> Self {
         Self {
             segmentation: SegmentationOptions::default(),
             end_effector: EndEffectorBox::axis_aligned(Vector3::repeat(0.05)),
             camera_pose: None,
             fit: FitOptions::default(),
+            max_fit_points: 400,
         }
     }
 }
@@ -88,10 +94,10 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
             .map(|&i| cloud.points()[i as usize])
             .collect();
         let sampled = VoxelGrid::new(&points, voxel)?.centroids;
-        let raw = fit_ellipsoid(&sampled, &options.fit)
+        let raw = fit_ellipsoid(&strided(&sampled, options.max_fit_points), &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} fit"), e.to_string()))?;
         let dilated = dilate(&sampled, &ee, voxel)?;
-        let unified = fit_ellipsoid(&dilated, &options.fit)
+        let unified = fit_ellipsoid(&strided(&dilated, options.max_fit_points), &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
         obstacles.push(PerceivedObstacle {
             ellipsoid: to_world(&unified.ellipsoid, &pose)?,
@@ -116,6 +122,16 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         obstacles,
         labels: segmentation.labels,
     })
+}
+
+/// Every k-th point, the smallest k leaving at most `max` (all points when `max` is 0).
+fn strided(points: &[Vector3<f64>], max: usize) -> Vec<Vector3<f64>> {
+    let step = if max == 0 {
+        1
+    } else {
+        points.len().div_ceil(max).max(1)
+    };
+    points.iter().step_by(step).copied().collect()
 }
 
 /// An ellipsoid moved by `pose`.

@@ -5,8 +5,11 @@
 //! 2. RANSAC plane on input points drawn uniformly ([`ransac`]), refined by least squares on
 //!    the voxels ([`refine`]), its normal turned towards the viewpoint (the camera).
 //! 3. Voxels higher than `table_margin` above the plane are object candidates, clustered by
-//!    Euclidean distance ([`euclidean_clusters`]).
-//! 4. Footprints: the convex hull of a cluster's projection on the plane. An open container
+//!    Euclidean distance ([`euclidean_clusters`]); clusters lower than `min_object_height`
+//!    (noise of the far table, flat things) are dropped.
+//! 4. Footprints: the convex hull of a cluster's projection on the plane. Clusters whose
+//!    footprints overlap or are closer than the cluster tolerance are one object (a face seen
+//!    at a grazing angle breaks off its object; stacked objects are one obstacle). An open container
 //!    (a cup, a bowl) seen from above breaks at its rim into the outer front wall and the
 //!    inner far wall, centimetres apart in space; both reach up to the rim. So clusters whose
 //!    footprints are less than `footprint_gap` apart and whose tops (99th percentile of the
@@ -57,6 +60,8 @@ pub struct SegmentationOptions {
     pub footprint_gap: f64,
     /// See `footprint_gap` (m).
     pub rim_tolerance: f64,
+    /// Clusters whose top (99th percentile of the heights) is lower are dropped (m).
+    pub min_object_height: f64,
     /// Table voxels inside an object's footprint and higher than this join the object (m).
     pub footprint_min_height: f64,
 }
@@ -64,8 +69,8 @@ pub struct SegmentationOptions {
 impl Default for SegmentationOptions {
     /// Tuned on Kinect table-top scenes at 0.6-1.7 m: 5 mm voxels, a 1 cm RANSAC threshold, a
     /// 6 mm table margin (about 3 sigma of the depth noise at 1.5 m), 1 cm clustering
-    /// tolerance, clusters of 20 to 200,000 voxels, container parts within 3.5 cm and rims
-    /// within 1 cm, closing above 3 mm.
+    /// tolerance, clusters of 20 to 200,000 voxels at least 1.5 cm high, container parts
+    /// within 3.5 cm and rims within 1 cm, closing above 3 mm.
     fn default() -> Self {
         Self {
             voxel_size: 0.005,
@@ -82,6 +87,7 @@ impl Default for SegmentationOptions {
             },
             footprint_gap: 0.035,
             rim_tolerance: 0.01,
+            min_object_height: 0.015,
             footprint_min_height: 0.003,
         }
     }
@@ -133,6 +139,24 @@ pub fn segment(
     let above_points: Vec<Vector3<f64>> =
         above.iter().map(|&v| grid.centroids[v as usize]).collect();
     let voxel_clusters = euclidean_clusters(&above_points, &options.clusters)?;
+    // The height of each cluster's top: the 99th percentile of its voxels' heights.
+    let tops: Vec<f64> = voxel_clusters
+        .iter()
+        .map(|members| {
+            let mut h: Vec<f64> = members
+                .iter()
+                .map(|&m| heights[above[m as usize] as usize])
+                .collect();
+            h.sort_by(f64::total_cmp);
+            h[(h.len() - 1) * 99 / 100]
+        })
+        .collect();
+    // Flat clusters are noise on the table (or sheets on it), not obstacles.
+    let (voxel_clusters, tops): (Vec<Vec<u32>>, Vec<f64>) = voxel_clusters
+        .into_iter()
+        .zip(tops)
+        .filter(|(_, top)| *top >= options.min_object_height)
+        .unzip();
 
     let mut voxel_label = vec![UNLABELLED; grid.len()];
     for (v, h) in heights.iter().enumerate() {
@@ -150,18 +174,6 @@ pub fn segment(
                     .map(|&m| frame.project(&above_points[m as usize]))
                     .collect(),
             )
-        })
-        .collect();
-    // The height of each cluster's top: the 99th percentile of its voxels' heights.
-    let tops: Vec<f64> = voxel_clusters
-        .iter()
-        .map(|members| {
-            let mut h: Vec<f64> = members
-                .iter()
-                .map(|&m| heights[above[m as usize] as usize])
-                .collect();
-            h.sort_by(f64::total_cmp);
-            h[(h.len() - 1) * 99 / 100]
         })
         .collect();
     let merged = merge_container_parts(&hulls, &tops, options);
@@ -293,8 +305,9 @@ struct Merged {
     hulls: Vec<Vec<Vector2<f64>>>,
 }
 
-/// Groups the clusters whose footprints are less than `footprint_gap` apart and whose tops
-/// differ by less than `rim_tolerance` (step 4 of the module documentation).
+/// Groups the clusters whose footprints are closer than the cluster tolerance, or less than
+/// `footprint_gap` apart with tops within `rim_tolerance` (step 4 of the module
+/// documentation).
 fn merge_container_parts(
     hulls: &[Vec<Vector2<f64>>],
     tops: &[f64],
@@ -310,9 +323,10 @@ fn merge_container_parts(
     let mut parent: Vec<usize> = (0..hulls.len()).collect();
     for a in 0..hulls.len() {
         for b in a + 1..hulls.len() {
-            if (tops[a] - tops[b]).abs() < options.rim_tolerance
-                && !convex_separated(&hulls[a], &hulls[b], options.footprint_gap)
-            {
+            let touching = !convex_separated(&hulls[a], &hulls[b], options.clusters.tolerance);
+            let container = (tops[a] - tops[b]).abs() < options.rim_tolerance
+                && !convex_separated(&hulls[a], &hulls[b], options.footprint_gap);
+            if touching || container {
                 let (ra, rb) = (root(&mut parent, a), root(&mut parent, b));
                 parent[ra.max(rb)] = ra.min(rb);
             }
