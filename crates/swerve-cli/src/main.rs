@@ -23,6 +23,8 @@ enum Command {
     Rollout(cmd::rollout::Args),
     /// Segment a point cloud: table plane and fitted obstacle ellipsoids, as JSON.
     Perceive(cmd::perceive::Args),
+    /// Plan a scene file: perception, decisions, the modulated trajectory and its metrics.
+    Plan(cmd::plan::Args),
     /// Generate the parameter-sweep dataset of Sec. V-A.
     Sweep(cmd::sweep::Args),
     /// Train the regressor chain by Levenberg-Marquardt and print Table I.
@@ -36,6 +38,7 @@ fn main() {
     let result = match cli.command {
         Command::Rollout(a) => cmd::rollout::run(a),
         Command::Perceive(a) => cmd::perceive::run(a),
+        Command::Plan(a) => cmd::plan::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Bench(a) => bench::run(a),

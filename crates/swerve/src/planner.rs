@@ -37,7 +37,8 @@ use crate::action::controller::{Controller, State};
 use crate::action::coupling::{
     Composition, DeadZoneFree, HeadingGuidance, NoCoupling, ObstacleCoupling,
 };
-use crate::action::dmp::Dmp;
+use crate::action::demonstration::Demonstration;
+use crate::action::dmp::{Dmp, DmpParams};
 use crate::action::frame::LocalFrame;
 use crate::action::time_scaling::time_scaling;
 use crate::action::trajectory::Trajectory;
@@ -47,7 +48,13 @@ use crate::decision::cost_rings::{
 use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::fit::{FitOptions, fit_ellipsoid};
 use crate::geometry::section::PPlaneSection;
+use crate::perception::PinholeIntrinsics;
+use crate::perception::dilation::{EndEffectorBox, dilate};
+use crate::perception::io::{self, CloudFormat};
+use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
+use crate::scene::{ObstacleSpec, Scene};
 
 /// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
 /// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
@@ -139,8 +146,9 @@ pub struct ObstacleDecision {
     pub engaged: bool,
     /// The route (local frame), for engaged obstacles.
     pub route: Option<RouteDecision>,
-    /// `lambda' = (lambda'_1, lambda'_2)`, for engaged obstacles.
-    pub section: Option<(f64, f64)>,
+    /// The P-plane section (local frame) whose half-extents are `lambda'`, for engaged
+    /// obstacles.
+    pub section: Option<PPlaneSection>,
     /// The clearance asked of the predictor (`Delta`, or its refined value).
     pub requested_clearance: f64,
     /// The predicted parameters, for engaged obstacles.
@@ -189,6 +197,19 @@ pub struct Plan {
     pub metrics: PathMetrics,
     /// Rollouts made (1 + refinements).
     pub rollouts: usize,
+    /// The table the plan kept off, if any.
+    pub table: Option<TableConstraint>,
+}
+
+impl Plan {
+    /// The local-frame height of the table's surface under the start (for side views), if
+    /// there is a table and it is not steeper than ~84 degrees in the local frame.
+    pub fn table_height_under_start(&self) -> Option<f64> {
+        let t = self.table.as_ref()?;
+        let normal = self.frame.to_local_vector(&t.normal);
+        let offset = t.normal.dot(self.frame.origin()) + t.offset;
+        (normal.z.abs() > 0.1).then(|| -offset / normal.z)
+    }
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -249,8 +270,7 @@ struct Engaged {
     index: usize,
     local: Ellipsoid,
     route: RouteDecision,
-    section: (f64, f64),
-    extreme: Vector3<f64>,
+    section: PPlaneSection,
     guided: bool,
     guide_from: Vector3<f64>,
     requested: f64,
@@ -413,8 +433,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 // along it: the plane is spanned by the baseline direction and the route.
                 let x = Vector3::x();
                 let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &route.direction)?;
-                let section = (cut.lambda.x, cut.lambda.y);
-                let parameters = self.predictor.predict(section, requested[index])?;
+                let parameters = self
+                    .predictor
+                    .predict((cut.lambda.x, cut.lambda.y), requested[index])?;
                 let across = Vector3::new(0.0, e.center.y, e.center.z);
                 // The side the reactive term takes by itself: away from the centre.
                 let reactive = if across.norm() > 1e-9 {
@@ -428,8 +449,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     index,
                     local: e,
                     route,
-                    section,
-                    extreme: cut.extreme_point,
+                    section: cut,
                     guided,
                     guide_from: guide_from[k],
                     requested: requested[index],
@@ -465,7 +485,8 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             })?;
         }
         let tau = if self.options.time_scaling && !engaged.is_empty() {
-            let mut extremes: Vec<Vector3<f64>> = engaged.iter().map(|e| e.extreme).collect();
+            let mut extremes: Vec<Vector3<f64>> =
+                engaged.iter().map(|e| e.section.extreme_point).collect();
             extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
             let world: Vec<Vector3<f64>> =
                 extremes.iter().map(|p| frame.to_world_point(p)).collect();
@@ -520,6 +541,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             preplanned_metrics,
             metrics,
             rollouts: 0,
+            table: request.table,
         }
     }
 }
@@ -711,10 +733,163 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     }
 }
 
+/// A scene file made concrete: its DMP, the request with every obstacle as a unified
+/// system-obstacle ellipsoid, and what perception saw on the way.
+#[derive(Debug, Clone)]
+pub struct SceneWorld {
+    /// The movement primitive (the demonstration's, or a straight line).
+    pub dmp: Dmp,
+    /// The request.
+    pub request: PlanRequest,
+    /// One perception per cloud obstacle and per depth frame, in the scene's order.
+    pub perceptions: Vec<Perception>,
+}
+
+/// Points on the surface of an ellipsoid (a Fibonacci lattice on the unit sphere, mapped).
+fn surface_samples(e: &Ellipsoid, n: usize) -> Vec<Vector3<f64>> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    (0..n)
+        .map(|i| {
+            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+            let r = (1.0 - z * z).sqrt();
+            let phi = golden * i as f64;
+            let unit = Vector3::new(r * phi.cos(), r * phi.sin(), z);
+            e.center + e.rotation * unit.component_mul(&e.semi_axes)
+        })
+        .collect()
+}
+
+/// The unified system-obstacle ellipsoid of an ellipsoidal obstacle (Sec. IV-B): its surface,
+/// dilated by the end-effector's box, fitted again, exactly as a perceived cloud is.
+pub fn dilate_ellipsoid(e: &Ellipsoid, end_effector: &EndEffectorBox) -> Result<Ellipsoid> {
+    let voxel = (e.semi_axes.min() / 10.0).clamp(1e-3, 5e-3);
+    let dilated = dilate(&surface_samples(e, 2000), end_effector, voxel)?;
+    Ok(fit_ellipsoid(&dilated, &FitOptions::default())?.ellipsoid)
+}
+
+impl SceneWorld {
+    /// Loads the scene's demonstration, perceives its clouds and depth frame, dilates its
+    /// ellipsoids by the end-effector's box (when it gives one) and assembles the request.
+    ///
+    /// The table is the scene's, else the depth frame's; the end-effector's half-height is
+    /// its margin.
+    pub fn from_scene(scene: &Scene) -> Result<Self> {
+        scene.validate()?;
+        let mut params = DmpParams::default();
+        if let Some(dt) = scene.dt {
+            params.dt = dt;
+        }
+        let dmp = match &scene.demonstration {
+            Some(p) => Dmp::learn(&Demonstration::read_csv(scene.resolve(p))?, params)?,
+            None => Dmp::straight_line(params)?,
+        };
+        let end_effector = scene
+            .end_effector
+            .map(|e| EndEffectorBox::axis_aligned(e.half_extents()));
+        let margin = end_effector.map_or(0.0, |b| b.half_extents.z);
+        let mut obstacles = Vec::new();
+        let mut perceptions = Vec::new();
+        let options = |camera_pose, detect_table| {
+            let mut o = PerceptionOptions {
+                camera_pose,
+                ..PerceptionOptions::default()
+            };
+            o.end_effector =
+                end_effector.unwrap_or_else(|| EndEffectorBox::axis_aligned(Vector3::zeros()));
+            o.segmentation.detect_table = detect_table;
+            o
+        };
+        for (i, spec) in scene.obstacles.iter().enumerate() {
+            match spec {
+                ObstacleSpec::Ellipsoid {
+                    center,
+                    semi_axes,
+                    rotation,
+                } => {
+                    let r = match rotation {
+                        Some(r) => r.matrix(&format!("obstacles[{i}].rotation"))?,
+                        None => nalgebra::Matrix3::identity(),
+                    };
+                    let e = Ellipsoid::new(Vector3::from(*center), Vector3::from(*semi_axes), r)?;
+                    obstacles.push(match &end_effector {
+                        Some(b) => dilate_ellipsoid(&e, b)?,
+                        None => e,
+                    });
+                }
+                ObstacleSpec::Cloud { path, format } => {
+                    let path = scene.resolve(path);
+                    let cloud = match format.as_deref().map(str::to_ascii_lowercase).as_deref() {
+                        None => io::read_path(&path, &PinholeIntrinsics::default())?,
+                        Some(f) => {
+                            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+                            let format = match f {
+                                "pcd" => CloudFormat::Pcd,
+                                "ply" => CloudFormat::Ply,
+                                _ => CloudFormat::Xyz,
+                            };
+                            io::read_bytes(&bytes, format, &PinholeIntrinsics::default())?
+                        }
+                    };
+                    let seen = perceive(&cloud, &options(None, false))?;
+                    if seen.obstacles.is_empty() {
+                        return Err(Error::degenerate(
+                            format!("obstacles[{i}]"),
+                            format!("no object found in the cloud {}", path.display()),
+                        ));
+                    }
+                    obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
+                    perceptions.push(seen);
+                }
+            }
+        }
+        let mut table = match &scene.table {
+            Some(t) => Some(TableConstraint::new(
+                Vector3::from(t.normal),
+                t.offset,
+                margin,
+            )?),
+            None => None,
+        };
+        if let Some(d) = &scene.depth {
+            let path = scene.resolve(&d.path);
+            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+            let cloud = io::depth::read_png(&bytes, &d.intrinsics)?;
+            let rotation = match &d.camera_pose.rotation {
+                Some(r) => r.matrix("depth.camera_pose.rotation")?,
+                None => nalgebra::Matrix3::identity(),
+            };
+            let pose = Isometry3::from_parts(
+                Translation3::from(Vector3::from(d.camera_pose.position)),
+                UnitQuaternion::from_matrix(&rotation),
+            );
+            let seen = perceive(&cloud, &options(Some(pose), true))?;
+            obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
+            if table.is_none()
+                && let Some(t) = &seen.table
+            {
+                table = Some(TableConstraint::new(t.normal, t.offset, margin)?);
+            }
+            perceptions.push(seen);
+        }
+        let request = PlanRequest {
+            start: Vector3::from(scene.start),
+            goal: Vector3::from(scene.goal),
+            clearance: scene.clearance,
+            obstacles,
+            table,
+            workspace: scene.workspace,
+        };
+        Ok(Self {
+            dmp,
+            request,
+            perceptions,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::action::dmp::DmpParams;
     use nalgebra::{Matrix3, Rotation3};
 
     /// A hand-set parameter table: strong enough for clearances of ~0.1-0.2 m round
@@ -770,7 +945,8 @@ mod tests {
         assert!(plan.tau > 1.0);
         let o = &plan.obstacles[0];
         assert!(o.engaged && !o.guided);
-        let (l1, l2) = o.section.unwrap();
+        let l = o.section.unwrap().lambda;
+        let (l1, l2) = (l.x, l.y);
         assert!((l1 - 0.1).abs() < 1e-12 && (l2 - 0.1).abs() < 1e-12);
         // tau from the section's top, (0.5, 0, 0.1): 2 sqrt(0.25 + 0.01).
         assert!(
@@ -962,16 +1138,84 @@ mod tests {
             "the reactive route should dive: lowest z {}",
             lowest(&unguided)
         );
-        r.table = Some(TableConstraint::new(Vector3::z(), table_top, 0.0).unwrap());
+        r.table = Some(TableConstraint::new(Vector3::z(), -table_top, 0.0).unwrap());
         let guided = reactive.plan(&r).unwrap();
         let o = &guided.obstacles[0];
         assert!(
             o.guided,
             "the route differs from the reactive side, so it is guided"
         );
-        assert!(o.route.as_ref().unwrap().detour.z >= table_top, "over or round, never under");
+        assert!(
+            o.route.as_ref().unwrap().detour.z >= table_top,
+            "over or round, never under"
+        );
         assert!(lowest(&guided) >= table_top, "lowest z {}", lowest(&guided));
         assert_eq!(guided.metrics.collisions, 0);
+    }
+
+    fn temp_dir(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("swerve-planner-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn scene_files_become_requests() {
+        // An ellipsoid dilated by a 4 cm cube grows by about 2 cm on every side.
+        let text = r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": 0.1,
+            "end_effector": {"size": [0.04, 0.04, 0.04]},
+            "obstacles": [{"type": "ellipsoid", "center": [0.5,0,0], "semi_axes": [0.1,0.08,0.06]}],
+            "table": {"normal": [0,0,1], "offset": 0.2}}"#;
+        let scene = Scene::parse_json(text, "t").unwrap();
+        let world = SceneWorld::from_scene(&scene).unwrap();
+        let e = &world.request.obstacles[0];
+        let mut axes: Vec<f64> = e.semi_axes.iter().copied().collect();
+        axes.sort_by(f64::total_cmp);
+        for (got, want) in axes.iter().zip([0.06, 0.08, 0.1]) {
+            assert!(
+                got - want > 0.015 && got - want < 0.035,
+                "semi-axes {axes:?}"
+            );
+        }
+        let t = world.request.table.unwrap();
+        assert!(
+            (t.height(&Vector3::zeros()) - 0.2).abs() < 1e-12 && (t.margin - 0.02).abs() < 1e-12
+        );
+
+        // A cloud obstacle: a sampled sphere written as PLY, perceived and fitted.
+        let dir = temp_dir("cloud");
+        let sphere_points = surface_samples(&sphere([0.5, 0.0, 0.0], 0.08), 3000);
+        let ply = io::ply::write(
+            &crate::perception::PointCloud::new(sphere_points),
+            io::ply::PlyEncoding::BinaryLittleEndian,
+        );
+        std::fs::write(dir.join("ball.ply"), ply).unwrap();
+        std::fs::write(dir.join("empty.xyz"), "").unwrap();
+        let scene_path = dir.join("scene.toml");
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"ball.ply\"\n").unwrap();
+        let world = SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).unwrap();
+        assert_eq!(world.request.obstacles.len(), 1);
+        let ball = world.request.obstacles[0];
+        assert!(
+            (ball.center - Vector3::new(0.5, 0.0, 0.0)).norm() < 0.005,
+            "{:?}",
+            ball.center
+        );
+        assert!(
+            ball.semi_axes.iter().all(|a| (a - 0.08).abs() < 0.005),
+            "{:?}",
+            ball.semi_axes
+        );
+
+        // A missing file and an empty cloud are errors that say which.
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"nope.pcd\"\n").unwrap();
+        let e = SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nope.pcd"), "{e}");
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"empty.xyz\"\n").unwrap();
+        assert!(SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).is_err());
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

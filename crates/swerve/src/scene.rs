@@ -19,11 +19,11 @@
 //!   `{"type": "cloud", "path", "format"?}`. `rotation` is a 3x3 matrix listed by rows whose
 //!   columns are the ellipsoid's axes in the world, or a unit quaternion
 //!   `{"w", "x", "y", "z"}`.
-//! - `depth`: `{"path", "intrinsics": {"fx", "fy", "cx", "cy"}, "camera_pose": {"position",
-//!   "rotation"}, "depth_scale"?}`: a 16-bit depth PNG (default scale 0.001 m per unit) seen
-//!   from a camera pose (camera frame: x right, y down, z forward).
-//! - `table`: `{"normal", "offset"}`, the plane `normal . p = offset` with the normal pointing
-//!   up into free space.
+//! - `depth`: `{"path", "intrinsics": {"width", "height", "fx", "fy", "cx", "cy"},
+//!   "camera_pose": {"position", "rotation"}}`: a 16-bit depth PNG in millimetres seen from a
+//!   camera pose (camera frame: x right, y down, z forward).
+//! - `table`: `{"normal", "offset"}`, the plane `normal . p + offset = 0` (Hessian normal
+//!   form, as `swerve perceive` prints it) with the normal pointing up into free space.
 //! - `workspace`: `{"type": "box", "min", "max"}` or `{"type": "sphere", "center", "radius"}`.
 //! - `dt`: the control period (default 0.005 s).
 //!
@@ -37,6 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::decision::cost_rings::Workspace;
 use crate::error::{Error, Result, ensure_finite};
+use crate::perception::PinholeIntrinsics;
 
 fn default_clearance() -> f64 {
     0.15
@@ -179,27 +180,10 @@ impl RotationSpec {
 pub struct DepthSpec {
     /// A 16-bit PNG.
     pub path: PathBuf,
-    /// Pinhole intrinsics.
-    pub intrinsics: Intrinsics,
+    /// Image size and pinhole intrinsics.
+    pub intrinsics: PinholeIntrinsics,
     /// The camera's pose in the world.
     pub camera_pose: Pose,
-    /// Metres per depth unit (default 0.001).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub depth_scale: Option<f64>,
-}
-
-/// Pinhole intrinsics in pixels.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Intrinsics {
-    /// Focal length along x.
-    pub fx: f64,
-    /// Focal length along y.
-    pub fy: f64,
-    /// Principal point x.
-    pub cx: f64,
-    /// Principal point y.
-    pub cy: f64,
 }
 
 /// A rigid pose.
@@ -213,7 +197,7 @@ pub struct Pose {
     pub rotation: Option<RotationSpec>,
 }
 
-/// A table plane `normal . p = offset`.
+/// A table plane `normal . p + offset = 0`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TableSpec {
@@ -348,11 +332,6 @@ impl Scene {
             ensure_finite("depth.camera_pose.position", &d.camera_pose.position)?;
             if let Some(r) = &d.camera_pose.rotation {
                 r.matrix("depth.camera_pose.rotation")?;
-            }
-            if let Some(s) = d.depth_scale
-                && !(s.is_finite() && s > 0.0)
-            {
-                return Err(Error::invalid("depth.depth_scale", "must be positive"));
             }
         }
         if let Some(t) = &self.table {

@@ -1,6 +1,8 @@
 //! One module per subcommand: its clap arguments and its `run`.
 
+pub mod common;
 pub mod perceive;
+pub mod plan;
 pub mod rollout;
 pub mod sweep;
 pub mod train;

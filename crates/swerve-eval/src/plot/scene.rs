@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::planner::{Plan, ellipsoid_to_local};
 
 use crate::error::{Error, Result};
 use crate::plot::init_fonts;
@@ -58,6 +59,74 @@ struct View {
 }
 
 impl SceneFigure {
+    /// A plan in its local frame (x along the baseline, z up): the pre-planned and the
+    /// modulated paths, the obstacles, the P-plane sections of the engaged ones and their
+    /// detour points, and the table's height under the start.
+    pub fn from_plan(plan: &Plan, title: &str) -> Self {
+        let frame = &plan.frame;
+        let local = |t: &swerve::action::trajectory::Trajectory| -> Vec<Vector3<f64>> {
+            t.positions
+                .iter()
+                .map(|p| frame.to_local_point(p))
+                .collect()
+        };
+        let sections = plan
+            .obstacles
+            .iter()
+            .filter_map(|o| o.section.as_ref())
+            .map(|s| {
+                (0..=64)
+                    .map(|i| {
+                        let a = std::f64::consts::TAU * i as f64 / 64.0;
+                        let e = &s.ellipse;
+                        let q = nalgebra::Vector2::new(
+                            e.semi_axes.x * a.cos(),
+                            e.semi_axes.y * a.sin(),
+                        );
+                        let (c, sn) = (e.angle.cos(), e.angle.sin());
+                        let p = e.center
+                            + nalgebra::Vector2::new(c * q.x - sn * q.y, sn * q.x + c * q.y);
+                        s.frame.to_space(&p)
+                    })
+                    .collect()
+            })
+            .collect();
+        let table_z = plan.table_height_under_start();
+        Self {
+            title: format!(
+                "{title}: clearance {:.3} m (pre-planned {:.3}), convergence {:.1} mm, tau {:.2}",
+                plan.metrics.clearance,
+                plan.preplanned_metrics.clearance,
+                plan.metrics.convergence * 1e3,
+                plan.tau
+            ),
+            paths: vec![
+                PathLayer {
+                    label: "pre-planned".into(),
+                    points: local(&plan.preplanned),
+                    color: PREPLANNED,
+                },
+                PathLayer {
+                    label: "modulated".into(),
+                    points: local(&plan.modulated),
+                    color: MODULATED,
+                },
+            ],
+            ellipsoids: plan
+                .obstacles
+                .iter()
+                .map(|o| ellipsoid_to_local(frame, &o.ellipsoid))
+                .collect(),
+            sections,
+            markers: plan
+                .obstacles
+                .iter()
+                .filter_map(|o| o.route.as_ref().map(|r| r.detour))
+                .collect(),
+            table_z,
+        }
+    }
+
     /// Draws the figure as PNG (or SVG if the path ends in `.svg`), 1400 x 650 px.
     pub fn draw(&self, path: &Path) -> Result<()> {
         init_fonts();

@@ -33,13 +33,14 @@ use crate::geometry::ellipsoid::Ellipsoid;
 /// The default number of directions on a ring.
 pub const DEFAULT_DIRECTIONS: usize = 72;
 
-/// A table top: the half-space `normal . p >= offset + margin` is free (normal points up, away
-/// from the table).
+/// A table top, in Hessian normal form like the perception's table plane (`normal . p +
+/// offset = 0` on the surface, the normal pointing up, away from the table): the half-space
+/// `normal . p + offset >= margin` is free.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct TableConstraint {
     /// Unit normal pointing away from the table, into free space.
     pub normal: Vector3<f64>,
-    /// Plane offset: the table surface is `normal . p = offset`.
+    /// Plane offset: the table surface is `normal . p + offset = 0`.
     pub offset: f64,
     /// The end-effector's reference point must stay at least this far above the surface
     /// (its half-height along the normal; 0 for a point).
@@ -70,7 +71,7 @@ impl TableConstraint {
 
     /// Signed height of `p` above the table surface.
     pub fn height(&self, p: &Vector3<f64>) -> f64 {
-        self.normal.dot(p) - self.offset
+        self.normal.dot(p) + self.offset
     }
 
     /// Whether `p` is too low: below the surface plus the margin.
@@ -373,9 +374,9 @@ mod tests {
 
     #[test]
     fn a_table_above_rules_out_going_over_and_a_wall_rules_out_one_side() {
-        // The table under the obstacle: z >= -0.05 is free. A wide flat obstacle whose
+        // The table under the obstacle: z >= -0.05 is free (z + 0.05 >= 0). A wide flat obstacle whose
         // cheapest detour would be below (semi-axis along z small, but the table forbids it).
-        let table = TableConstraint::new(Vector3::z(), -0.05, 0.0).unwrap();
+        let table = TableConstraint::new(Vector3::z(), 0.05, 0.0).unwrap();
         let wall = Workspace::Box {
             min: Vector3::new(-1.0, -0.1, -1.0),
             max: Vector3::new(2.0, 1.0, 1.0),

@@ -1,0 +1,161 @@
+//! What several subcommands share: the model and planner options, and the presentation of a
+//! plan (table, JSON).
+
+use std::path::PathBuf;
+
+use serde_json::{Value, json};
+use swerve::decision::regressor_chain::RegressorChain;
+use swerve::planner::{Plan, Planner, PlannerOptions, SceneWorld};
+use swerve::scene::Scene;
+
+use crate::CliResult;
+
+/// Which regressor chain to use.
+#[derive(clap::Args, Debug, Clone)]
+pub struct ModelArgs {
+    /// A model file written by `swerve train` (default: the shipped model).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+}
+
+impl ModelArgs {
+    /// Loads the model.
+    pub fn load(&self) -> CliResult<RegressorChain> {
+        Ok(match &self.model {
+            Some(p) => RegressorChain::load(p)?,
+            None => RegressorChain::embedded_default()?,
+        })
+    }
+}
+
+/// Planner options.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlannerArgs {
+    /// The paper's open-loop method: every obstacle engaged, no plan-time refinement.
+    #[arg(long)]
+    pub paper: bool,
+    /// Do not scale the duration by the detour length (Sec. IV-E).
+    #[arg(long)]
+    pub no_time_scaling: bool,
+    /// Plan-time corrections of the requested clearance (default 4; 0 = open loop).
+    #[arg(long)]
+    pub refinement: Option<usize>,
+    /// Directions of each cost ring (default 72).
+    #[arg(long)]
+    pub directions: Option<usize>,
+}
+
+impl PlannerArgs {
+    /// The options they select.
+    pub fn options(&self) -> PlannerOptions {
+        let mut o = if self.paper {
+            PlannerOptions::paper()
+        } else {
+            PlannerOptions::default()
+        };
+        o.time_scaling = !self.no_time_scaling;
+        if let Some(r) = self.refinement {
+            o.refinement = r;
+        }
+        if let Some(d) = self.directions {
+            o.directions = d;
+        }
+        o
+    }
+}
+
+/// Plans a scene file: perception of its clouds and depth frame, decisions, rollout.
+pub fn plan_scene(
+    scene: &Scene,
+    chain: &RegressorChain,
+    args: &PlannerArgs,
+) -> swerve::Result<Plan> {
+    let world = SceneWorld::from_scene(scene)?;
+    let planner = Planner {
+        dmp: &world.dmp,
+        predictor: chain,
+        options: args.options(),
+    };
+    planner.plan(&world.request)
+}
+
+/// Prints the decisions and metrics of a plan as a short report.
+pub fn print_plan(name: &str, plan: &Plan) {
+    println!(
+        "{name}: {} obstacle(s), tau = {:.3}, {} rollout(s)",
+        plan.obstacles.len(),
+        plan.tau,
+        plan.rollouts
+    );
+    println!(
+        "  obstacle  engaged  route[deg]  lambda'1  lambda'2   alpha      psi    kappa   clearance  (pre-planned)"
+    );
+    for (i, o) in plan.obstacles.iter().enumerate() {
+        let route = o
+            .route
+            .as_ref()
+            .map_or("-".into(), |r| format!("{:.0}", r.omega.to_degrees()));
+        let (l1, l2) = o.section.map_or(("-".into(), "-".into()), |c| {
+            (format!("{:.3}", c.lambda.x), format!("{:.3}", c.lambda.y))
+        });
+        let (a, p, k) = o
+            .parameters
+            .map_or(("-".into(), "-".into(), "-".into()), |c| {
+                (
+                    format!("{:.0}", c.alpha),
+                    format!("{:.3}", c.psi),
+                    format!("{:.1}", c.kappa),
+                )
+            });
+        println!(
+            "  {i:>8}  {:>7}  {route:>10}  {l1:>8}  {l2:>8}  {a:>6}  {p:>7}  {k:>7}  {:>9.3}  ({:.3})",
+            if o.engaged { "yes" } else { "no" },
+            o.clearance,
+            o.preplanned_clearance
+        );
+    }
+    let m = &plan.metrics;
+    let p = &plan.preplanned_metrics;
+    println!("                 clearance [m]  convergence [m]  collisions  below clearance");
+    println!(
+        "  pre-planned   {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
+        p.clearance, p.convergence, p.collisions, p.below_clearance
+    );
+    println!(
+        "  modulated     {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
+        m.clearance, m.convergence, m.collisions, m.below_clearance
+    );
+}
+
+/// The plan's decisions and metrics as JSON.
+pub fn plan_json(plan: &Plan) -> Value {
+    let v3 = |v: &nalgebra::Vector3<f64>| json!([v.x, v.y, v.z]);
+    let metrics = |m: &swerve::planner::PathMetrics| {
+        json!({"clearance": m.clearance, "convergence": m.convergence, "collisions": m.collisions,
+               "below_clearance": m.below_clearance, "length": m.length})
+    };
+    json!({
+        "tau": plan.tau,
+        "clearance_requested": plan.clearance,
+        "rollouts": plan.rollouts,
+        "obstacles": plan.obstacles.iter().map(|o| {
+            let rows: Vec<Value> = (0..3).map(|r| json!([o.ellipsoid.rotation[(r, 0)], o.ellipsoid.rotation[(r, 1)], o.ellipsoid.rotation[(r, 2)]])).collect();
+            json!({
+                "center": v3(&o.ellipsoid.center),
+                "semi_axes": v3(&o.ellipsoid.semi_axes),
+                "rotation": rows,
+                "engaged": o.engaged,
+                "route_deg": o.route.as_ref().map(|r| r.omega.to_degrees()),
+                "detour_local": o.route.as_ref().map(|r| v3(&r.detour)),
+                "section": o.section.map(|c| json!([c.lambda.x, c.lambda.y])),
+                "requested_clearance": o.requested_clearance,
+                "parameters": o.parameters.map(|c| json!({"alpha": c.alpha, "psi": c.psi, "kappa": c.kappa})),
+                "guided": o.guided,
+                "clearance": o.clearance,
+                "preplanned_clearance": o.preplanned_clearance,
+            })
+        }).collect::<Vec<_>>(),
+        "preplanned": metrics(&plan.preplanned_metrics),
+        "modulated": metrics(&plan.metrics),
+    })
+}
