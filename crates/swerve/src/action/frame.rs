@@ -7,7 +7,7 @@
 //!
 //! Degenerate cases, both deterministic:
 //! - `|g - s| < 1e-9`: there is no direction to move in, [`LocalFrame::new`] returns
-//!   [`Error::Degenerate`](crate::Error::Degenerate);
+//!   [`Error::Degenerate`];
 //! - a vertical baseline (`|up - (up . x) x| < 1e-9`): "up and orthogonal to x" does not
 //!   exist, so world `+y` is used as the reference instead of world `+z`.
 //!

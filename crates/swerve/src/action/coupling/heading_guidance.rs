@@ -115,12 +115,13 @@ impl HeadingGuidance {
 impl CouplingTerm for HeadingGuidance {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
-        let speed = ydot.norm();
-        if y.x >= self.active_until_x() || speed < MIN_SPEED {
+        let speed_sq = ydot.norm_squared();
+        if y.x >= self.active_until_x() || speed_sq < MIN_SPEED * MIN_SPEED {
             return Vector3::zeros();
         }
         let (theta_hat, r, r_norm) = angle_between(ydot, &self.desired_heading);
-        let turn = if r_norm > PARALLEL_TOLERANCE * speed {
+        // |ydot_d| = 1, so the parallel test is |r'| <= 1e-12 |ydot|.
+        let turn = if r_norm * r_norm > PARALLEL_TOLERANCE * PARALLEL_TOLERANCE * speed_sq {
             rotate_quarter_turn(&r, r_norm, ydot)
         } else if ydot.dot(&self.desired_heading) > 0.0 {
             return Vector3::zeros();
