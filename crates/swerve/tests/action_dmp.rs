@@ -194,7 +194,7 @@ fn reads_a_demonstration_file() {
     std::fs::write(&path, text).unwrap();
     let read = Demonstration::read_csv(&path).unwrap();
     assert_eq!(read, demo);
-    let missing = Demonstration::read_csv(dir.join("missing.csv")).unwrap_err();
+    let missing = Demonstration::<3>::read_csv(dir.join("missing.csv")).unwrap_err();
     assert!(missing.to_string().contains("missing.csv"), "{missing}");
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -176,7 +176,7 @@ mod tests {
             ..args(out.clone())
         })
         .unwrap();
-        let demo = Demonstration::read_csv(&out).unwrap();
+        let demo: Demonstration = Demonstration::read_csv(&out).unwrap();
         assert_eq!(demo.len(), 500);
         let obstacle = Vector3::from(EXAMPLE_OBSTACLE);
         let closest = demo
@@ -214,7 +214,7 @@ mod tests {
             ..args(out.clone())
         })
         .unwrap();
-        let tr = Demonstration::read_csv(&out).unwrap();
+        let tr: Demonstration = Demonstration::read_csv(&out).unwrap();
         // Guided towards world +x: passes the obstacle on that side.
         let passing = tr.positions().iter().find(|p| p.y >= obstacle.y).unwrap();
         assert!(passing.x > 0.1, "{passing:?}");

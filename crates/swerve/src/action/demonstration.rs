@@ -6,12 +6,13 @@
 //! central three-point differences inside, one-sided three-point differences at both ends.
 //!
 //! CSV format: one sample per line, `t,x,y,z` or `t,x,y,z,vx,vy,vz` or
-//! `t,x,y,z,vx,vy,vz,ax,ay,az` (seconds, metres). A first line that is not numeric is a
+//! `t,x,y,z,vx,vy,vz,ax,ay,az` (seconds, metres) for three DoF; in general `t` then `D`
+//! positions, optionally followed by `D` velocities and then `D` accelerations. A first line that is not numeric is a
 //! header; blank lines and lines starting with `#` are skipped. Every error names its line.
 
 use std::path::Path;
 
-use nalgebra::Vector3;
+use nalgebra::SVector;
 
 use crate::error::{Error, Result, ensure_finite};
 
@@ -24,16 +25,17 @@ pub const MAX_SAMPLES: usize = 10_000_000;
 /// Samples in the default demonstration (the authors' public code).
 pub const DEFAULT_SAMPLES: usize = 500;
 
-/// Time-stamped positions, velocities and accelerations, in world coordinates.
+/// Time-stamped positions, velocities and accelerations of `D` DoF (three by default), in
+/// world coordinates.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Demonstration {
+pub struct Demonstration<const D: usize = 3> {
     t: Vec<f64>,
-    positions: Vec<Vector3<f64>>,
-    velocities: Vec<Vector3<f64>>,
-    accelerations: Vec<Vector3<f64>>,
+    positions: Vec<SVector<f64, D>>,
+    velocities: Vec<SVector<f64, D>>,
+    accelerations: Vec<SVector<f64, D>>,
 }
 
-impl Demonstration {
+impl<const D: usize> Demonstration<D> {
     /// A validated demonstration. Missing velocities or accelerations are estimated by finite
     /// differences (see the module docs).
     ///
@@ -41,9 +43,9 @@ impl Demonstration {
     /// time stamps that do not strictly increase.
     pub fn new(
         t: Vec<f64>,
-        positions: Vec<Vector3<f64>>,
-        velocities: Option<Vec<Vector3<f64>>>,
-        accelerations: Option<Vec<Vector3<f64>>>,
+        positions: Vec<SVector<f64, D>>,
+        velocities: Option<Vec<SVector<f64, D>>>,
+        accelerations: Option<Vec<SVector<f64, D>>>,
     ) -> Result<Self> {
         let n = t.len();
         if n < MIN_SAMPLES {
@@ -77,7 +79,7 @@ impl Demonstration {
                 ));
             }
         }
-        let check_finite = |what: &str, values: &[Vector3<f64>]| {
+        let check_finite = |what: &str, values: &[SVector<f64, D>]| {
             values
                 .iter()
                 .enumerate()
@@ -112,8 +114,8 @@ impl Demonstration {
     /// `samples` times including both ends, with its exact velocities and accelerations:
     /// `y(u) = start + (goal - start)(10u^3 - 15u^4 + 6u^5)`, `u = t / duration`.
     pub fn minimum_jerk(
-        start: &Vector3<f64>,
-        goal: &Vector3<f64>,
+        start: &SVector<f64, D>,
+        goal: &SVector<f64, D>,
         duration: f64,
         samples: usize,
     ) -> Result<Self> {
@@ -187,14 +189,18 @@ impl Demonstration {
                 ));
             }
             let expected = *columns.get_or_insert(values.len());
-            if values.len() != expected || ![4, 7, 10].contains(&values.len()) {
+            if values.len() != expected || ![1 + D, 1 + 2 * D, 1 + 3 * D].contains(&values.len()) {
                 return Err(Error::format(
                     "demonstration CSV",
                     at(),
                     format!(
-                        "has {} columns; every row needs the same 4 (t,x,y,z), 7 (+vx,vy,vz) \
-                         or 10 (+ax,ay,az) columns (first data row had {expected})",
-                        values.len()
+                        "has {} columns; every row needs the same {} (t and {D} positions), {} \
+                         (+ velocities) or {} (+ accelerations) columns (first data row had \
+                         {expected})",
+                        values.len(),
+                        1 + D,
+                        1 + 2 * D,
+                        1 + 3 * D
                     ),
                 ));
             }
@@ -210,14 +216,14 @@ impl Demonstration {
                     ),
                 ));
             }
-            let v3 = |i: usize| Vector3::new(values[i], values[i + 1], values[i + 2]);
+            let block = |i: usize| SVector::<f64, D>::from_column_slice(&values[1 + i * D..][..D]);
             t.push(values[0]);
-            positions.push(v3(1));
-            if values.len() >= 7 {
-                velocities.push(v3(4));
+            positions.push(block(0));
+            if values.len() > 2 * D {
+                velocities.push(block(1));
             }
-            if values.len() == 10 {
-                accelerations.push(v3(7));
+            if values.len() == 1 + 3 * D {
+                accelerations.push(block(2));
             }
         }
         if t.len() < MIN_SAMPLES {
@@ -255,17 +261,17 @@ impl Demonstration {
     }
 
     /// Positions (m).
-    pub fn positions(&self) -> &[Vector3<f64>] {
+    pub fn positions(&self) -> &[SVector<f64, D>] {
         &self.positions
     }
 
     /// Velocities (m/s).
-    pub fn velocities(&self) -> &[Vector3<f64>] {
+    pub fn velocities(&self) -> &[SVector<f64, D>] {
         &self.velocities
     }
 
     /// Accelerations (m/s^2).
-    pub fn accelerations(&self) -> &[Vector3<f64>] {
+    pub fn accelerations(&self) -> &[SVector<f64, D>] {
         &self.accelerations
     }
 
@@ -278,7 +284,10 @@ impl Demonstration {
 /// Second-order finite-difference derivative of `values` sampled at strictly increasing `t`
 /// (at least three samples): three-point central differences on the non-uniform grid inside,
 /// three-point one-sided differences at the ends.
-fn finite_difference(t: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+fn finite_difference<const D: usize>(
+    t: &[f64],
+    values: &[SVector<f64, D>],
+) -> Vec<SVector<f64, D>> {
     let n = t.len();
     // Derivative at t[at] of the parabola through the samples i, j, k.
     let parabola = |at: usize, i: usize, j: usize, k: usize| {
@@ -299,6 +308,7 @@ fn finite_difference(t: &[f64], values: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     #[test]
     fn finite_differences_are_exact_on_a_parabola_with_uneven_steps() {
@@ -345,6 +355,16 @@ mod tests {
     }
 
     #[test]
+    fn csv_with_two_dof_and_accelerations() {
+        let text = "0,0,0,0,0,1,1\n1,1,2,2,2,1,1\n2,3,4,2,2,1,1\n";
+        let d = Demonstration::<2>::from_csv_str(text, "planar.csv").unwrap();
+        assert_eq!(d.positions()[2], nalgebra::Vector2::new(3.0, 4.0));
+        assert_eq!(d.accelerations()[0], nalgebra::Vector2::new(1.0, 1.0));
+        // Four columns are neither 3, 5 nor 7 for two DoF.
+        assert!(Demonstration::<2>::from_csv_str("0,0,0,0\n", "planar.csv").is_err());
+    }
+
+    #[test]
     fn csv_errors_name_the_line() {
         let cases = [
             (
@@ -359,7 +379,7 @@ mod tests {
             ("t,x,y,z\n0,0,0,0\n1,1,0,0\n", "demo.csv", "at least 3"),
         ];
         for (text, origin, why) in cases {
-            let msg = Demonstration::from_csv_str(text, "demo.csv")
+            let msg = Demonstration::<3>::from_csv_str(text, "demo.csv")
                 .unwrap_err()
                 .to_string();
             assert!(msg.contains(origin) && msg.contains(why), "{msg}");

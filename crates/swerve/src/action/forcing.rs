@@ -26,7 +26,7 @@
 //! normaliser (which is at least 1), under half a unit in the last place. With these widths
 //! about five RBFs remain.
 
-use nalgebra::Vector3;
+use nalgebra::SVector;
 
 use crate::error::{Error, Result};
 
@@ -36,23 +36,23 @@ pub const MAX_BASIS: usize = 10_000;
 /// Activations below `exp(-ACTIVATION_CUTOFF)` of the largest are left out of eq (3).
 const ACTIVATION_CUTOFF: f64 = 41.0;
 
-/// The forcing term `f(k)` of eq (3) for three DoF.
+/// The forcing term `f(k)` of eq (3) for `D` DoF (three by default), sharing one phase.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ForcingTerm {
+pub struct ForcingTerm<const D: usize = 3> {
     centres: Vec<f64>,
     widths: Vec<f64>,
-    weights: Vec<Vector3<f64>>,
+    weights: Vec<SVector<f64, D>>,
     /// `1 / ln(c_{i+1} / c_i)`, to find the centre nearest to a phase.
     inv_log_spacing: f64,
 }
 
-impl ForcingTerm {
+impl<const D: usize> ForcingTerm<D> {
     /// Learns the weights of `n_basis` RBFs by locally weighted regression of `targets`
     /// sampled at `times` (seconds from the start of the demonstration, increasing, starting at
     /// 0), where the phase is `k_j = exp(-alpha_k times[j])`.
     pub fn learn(
         times: &[f64],
-        targets: &[Vector3<f64>],
+        targets: &[SVector<f64, D>],
         n_basis: usize,
         alpha_k: f64,
     ) -> Result<Self> {
@@ -113,7 +113,7 @@ impl ForcingTerm {
                     .iter()
                     .map(|&k| exponent(k))
                     .fold(f64::NEG_INFINITY, f64::max);
-                let (mut num, mut den) = (Vector3::zeros(), 0.0);
+                let (mut num, mut den) = (SVector::<f64, D>::zeros(), 0.0);
                 for (&k, f) in phases.iter().zip(targets) {
                     let psi = (exponent(k) - peak).exp();
                     num += f * (psi * k);
@@ -150,15 +150,15 @@ impl ForcingTerm {
         &self.widths
     }
 
-    /// The weights `w_i`, one vector (x, y, z DoF) per basis function.
-    pub fn weights(&self) -> &[Vector3<f64>] {
+    /// The weights `w_i`, one vector (one entry per DoF) per basis function.
+    pub fn weights(&self) -> &[SVector<f64, D>] {
         &self.weights
     }
 
     /// `f(k) = k sum_i w_i Psi_i(k) / sum_i Psi_i(k)` (eqs 3-4), evaluated as described in the
     /// module docs. Does not allocate.
     #[inline]
-    pub fn evaluate(&self, k: f64) -> Vector3<f64> {
+    pub fn evaluate(&self, k: f64) -> SVector<f64, D> {
         let exponent = |i: usize| {
             let d = k - self.centres[i];
             -self.widths[i] * d * d
@@ -186,7 +186,7 @@ impl ForcingTerm {
         while last + 1 < n && exponent(last + 1) > floor {
             last += 1;
         }
-        let (mut num, mut den) = (Vector3::zeros(), 0.0);
+        let (mut num, mut den) = (SVector::<f64, D>::zeros(), 0.0);
         for i in first..=last {
             let psi = (exponent(i) - peak).exp();
             num += self.weights[i] * psi;
@@ -199,6 +199,7 @@ impl ForcingTerm {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     /// Eq (3) evaluated directly, without the scaling or the cut-off.
     fn textbook(f: &ForcingTerm, k: f64) -> Vector3<f64> {
@@ -266,6 +267,17 @@ mod tests {
             assert!((wi - w).norm() < 1e-12);
         }
         assert!((f.evaluate(0.6) - w * 0.6).norm() < 1e-12);
+    }
+
+    #[test]
+    fn works_for_any_number_of_dof() {
+        let times: Vec<f64> = (0..100).map(|i| i as f64 * 0.02).collect();
+        let targets: Vec<_> = times
+            .iter()
+            .map(|&t| nalgebra::Vector1::new(4.0 * (-0.5 * t).exp()))
+            .collect();
+        let f = ForcingTerm::learn(&times, &targets, 10, 0.5).unwrap();
+        assert!((f.evaluate(0.7).x - 4.0 * 0.7).abs() < 1e-12);
     }
 
     #[test]

@@ -118,7 +118,7 @@ mod tests {
         tr.write_csv_to(&mut bytes).unwrap();
         let text = String::from_utf8(bytes).unwrap();
         assert!(text.starts_with("t,x,y,z,vx,vy,vz\n"));
-        let back = Demonstration::from_csv_str(&text, "round trip").unwrap();
+        let back: Demonstration = Demonstration::from_csv_str(&text, "round trip").unwrap();
         assert_eq!(back.t(), &tr.t[..]);
         assert_eq!(back.positions(), &tr.positions[..]);
         assert_eq!(back.velocities(), &tr.velocities[..]);
