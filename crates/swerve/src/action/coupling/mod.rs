@@ -86,7 +86,30 @@ pub const PARALLEL_TOLERANCE: f64 = 1e-12;
 fn angle_between(a: &Vector3<f64>, b: &Vector3<f64>) -> (f64, Vector3<f64>, f64) {
     let cross = a.cross(b);
     let norm = cross.norm();
-    (norm.atan2(a.dot(b)), cross, norm)
+    (atan2_upper(norm, a.dot(b)), cross, norm)
+}
+
+/// `atan2(s, c)` for `s >= 0`, in `[0, pi]`, from `atan` of a ratio in `[0, 1]`: the same
+/// value to a few units in the last place, at about two thirds of the cost of the general
+/// `atan2` (which also handles the lower half-plane and infinities). `(0, 0)` gives 0.
+#[inline]
+fn atan2_upper(s: f64, c: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, PI};
+    let abs_c = c.abs();
+    if s <= abs_c {
+        if abs_c == 0.0 {
+            return 0.0;
+        }
+        let base = (s / abs_c).atan();
+        if c > 0.0 { base } else { PI - base }
+    } else {
+        let base = (abs_c / s).atan();
+        if c >= 0.0 {
+            FRAC_PI_2 - base
+        } else {
+            FRAC_PI_2 + base
+        }
+    }
 }
 
 /// `R ydot` for `R` the rotation by `pi/2` about `axis` (orthogonal to `ydot`, of norm
@@ -184,6 +207,27 @@ mod tests {
         // Moving vertically: +z is parallel, so +y.
         let up = Vector3::new(0.0, 0.0, -0.5);
         assert!((fallback_turn(&up, None) - Vector3::new(0.0, 0.5, 0.0)).norm() < 1e-15);
+    }
+
+    #[test]
+    fn atan2_upper_matches_the_standard_atan2() {
+        let mut worst: f64 = 0.0;
+        for i in 0..=4000 {
+            let phi = std::f64::consts::PI * i as f64 / 4000.0;
+            for r in [1e-8, 0.3, 1.0, 7e5] {
+                let (s, c) = (r * phi.sin().abs(), r * phi.cos());
+                let exact = s.atan2(c);
+                let error = (atan2_upper(s, c) - exact).abs() / exact.max(f64::MIN_POSITIVE);
+                worst = worst.max(error);
+            }
+        }
+        assert!(
+            worst <= 4.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
+        );
+        assert_eq!(atan2_upper(0.0, 0.0), 0.0);
+        assert_eq!(atan2_upper(0.0, -2.0), std::f64::consts::PI);
+        assert_eq!(atan2_upper(3.0, 0.0), std::f64::consts::FRAC_PI_2);
     }
 
     #[test]
