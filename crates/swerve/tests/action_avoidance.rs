@@ -132,3 +132,33 @@ fn halving_dt_moves_the_clearances_by_less_than_half_a_millimetre() {
         assert!((a - b).abs() < 5e-4, "case {i}: {a} m at dt, {b} m at dt/2");
     }
 }
+
+#[test]
+fn time_scaling_improves_convergence_by_weakening_the_coupling_in_phase_time() {
+    // A wide detour (Sec. IV-E): without scaling the rollout ends far from the goal.
+    let dmp = dmp(DmpParams::default().dt);
+    let obstacle = Vector3::new(0.5, 0.0, 0.0);
+    let (alpha, psi, kappa) = (40.0, 2.0, 5.0);
+    let wide = DeadZoneFree::new(obstacle, alpha, psi, kappa).unwrap();
+    let unscaled = rollout(&dmp, &wide);
+    let unscaled_error = (unscaled.final_position().unwrap() - GOAL).norm();
+    assert!(unscaled_error > 0.05, "{unscaled_error}");
+    // The extreme point of the detour, as the decision level would estimate it.
+    let top = passing(&unscaled, &obstacle);
+    let tau = swerve::action::time_scaling::time_scaling(&START, &GOAL, &[top]).unwrap();
+    assert!(tau > 1.1, "tau = {tau}");
+    let scaled = dmp.rollout(&START, &GOAL, tau, &wide).unwrap();
+    let scaled_error = (scaled.final_position().unwrap() - GOAL).norm();
+    assert!(
+        scaled_error < 0.9 * unscaled_error,
+        "{scaled_error} m with tau = {tau} vs {unscaled_error} m"
+    );
+    // tau divides every time derivative, so in phase time t / tau the motion is the
+    // unscaled one with the velocity-proportional coupling term weakened by 1 / tau: the same
+    // end point as alpha / tau at tau = 1 (to the integration error), and a smaller detour.
+    let weakened = DeadZoneFree::new(obstacle, alpha / tau, psi, kappa).unwrap();
+    let equivalent = rollout(&dmp, &weakened);
+    let gap = (scaled.final_position().unwrap() - equivalent.final_position().unwrap()).norm();
+    assert!(gap < 2e-3, "{gap} m");
+    assert!(scaled.min_distance_to(&obstacle) < unscaled.min_distance_to(&obstacle));
+}

@@ -7,7 +7,7 @@
 //! - **Widths**: from the spacing of the centres, `h_i = 8 / (c_i - c_{i+1})^2` (the last RBF
 //!   takes the previous spacing): half-way between two centres each RBF is at `exp(-2)` of its
 //!   peak. (Wider RBFs bias the locally weighted regression: with `4 / spacing^2` the default
-//!   demonstration is reproduced with a 15 % larger error.)
+//!   demonstration is reproduced with an 18 % larger RMS error.)
 //! - **Weights**: locally weighted regression of `f_target` on the regressor `k`, one
 //!   independent regression per RBF and DoF:
 //!   `w_i = sum_j Psi_i(k_j) k_j f_j / sum_j Psi_i(k_j) k_j^2`.
@@ -17,11 +17,10 @@
 //! `i`: with `q = c_{i+1} / c_i`, `L_i = -8 (k / c_i - 1)^2 / (1 - q)^2` falls off on both
 //! sides of `c_i = k`, and the last one, `-8 (k / c_{N-2} - q)^2 / (1 - q)^2`, continues the
 //! sequence on either side. So the largest is found by starting at the centre nearest to `k`
-//! on a log scale (`c_i = q^i`) and climbing. Every activation is divided by the
-//! largest one,
-//! `Psi_i / Psi_max = exp(L_i - L_max)` with `L_i = -h_i (k - c_i)^2` (the common factor cancels
-//! between the numerator and the normaliser of eq 3, so the value is unchanged, and the
-//! normaliser never underflows when the phase decays far past the last centre). Activations
+//! on a log scale (`c_i = q^i`) and climbing. Every activation is divided by the largest
+//! one, `Psi_i / Psi_max = exp(L_i - L_max)`: the common factor cancels between the numerator
+//! and the normaliser of eq (3), so the value is unchanged, and the normaliser never
+//! underflows when the phase decays far past the last centre. Activations
 //! below `exp(-41)` of the largest are left out: together they are below `2^-54` of the
 //! normaliser (which is at least 1), under half a unit in the last place. With these widths
 //! about five RBFs remain.

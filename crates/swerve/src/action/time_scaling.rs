@@ -6,6 +6,12 @@
 //! computes the extreme point of each dilated obstacle's P-plane ellipse). `tau` is applied as
 //! eqs (1), (2) and (5) print it, dividing every time derivative, so the rollout lasts
 //! `tau T` and an unperturbed rollout is the demonstration slowed down by `tau`.
+//!
+//! A consequence to keep in mind when training and deploying: the coupling terms of eqs (6)-(9)
+//! are proportional to the physical speed `|ydot| = |z| / tau`, so in phase time `t / tau`
+//! a rollout with `tau` is the rollout with `tau = 1` whose coupling gains (`gamma`, `alpha`)
+//! are divided by `tau`. Time scaling thus improves convergence by shrinking the detour, not
+//! by giving the attractor more phase time.
 
 use nalgebra::Vector3;
 
