@@ -277,8 +277,15 @@ impl Dmp {
             steps,
             forcing: Vec::with_capacity(steps),
         };
+        // Consecutive phases have neighbouring peaks: each search starts at the last one.
+        let mut peak = 0;
         movement.forcing = (0..steps)
-            .map(|n| self.scaled_forcing(&movement, n))
+            .map(|n| {
+                let k = movement.phase(n as f64 * self.params.dt); // eq 5
+                let (f, at) = self.forcing.evaluate_near(k, peak); // eqs 3-4
+                peak = at;
+                f * movement.scale
+            })
             .collect();
         Ok(movement)
     }

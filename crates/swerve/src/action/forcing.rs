@@ -158,16 +158,23 @@ impl<const D: usize> ForcingTerm<D> {
     /// module docs. Does not allocate.
     #[inline]
     pub fn evaluate(&self, k: f64) -> SVector<f64, D> {
+        // The centre nearest to k on a log scale (`as` saturates: NaN and negative give 0).
+        let guess = (k.ln() * self.inv_log_spacing + 0.5) as usize;
+        self.evaluate_near(k, guess).0
+    }
+
+    /// [`ForcingTerm::evaluate`] with the search for the largest activation started at index
+    /// `start` (for a sequence of phases, the previous one's); returns the index of the
+    /// largest activation too.
+    #[inline]
+    pub fn evaluate_near(&self, k: f64, start: usize) -> (SVector<f64, D>, usize) {
         let exponent = |i: usize| {
             let d = k - self.centres[i];
             -self.widths[i] * d * d
         };
-        // L_i is unimodal in i (see the module docs) and peaks next to the centre nearest to
-        // k on a log scale: start there and climb to the peak...
+        // L_i is unimodal in i (see the module docs): climb from `start` to the peak...
         let n = self.centres.len();
-        let guess = k.ln() * self.inv_log_spacing + 0.5;
-        // `as` saturates: NaN and negative guesses give 0.
-        let mut lo = (guess as usize).min(n - 1);
+        let mut lo = start.min(n - 1);
         while lo + 1 < n && exponent(lo + 1) > exponent(lo) {
             lo += 1;
         }
@@ -191,7 +198,7 @@ impl<const D: usize> ForcingTerm<D> {
             num += self.weights[i] * psi;
             den += psi;
         }
-        num * (k / den)
+        (num * (k / den), lo)
     }
 }
 
@@ -232,6 +239,18 @@ mod tests {
                 (fast - slow).amax() <= 1e-14 * scale,
                 "k = {k}: {fast:?} vs {slow:?}"
             );
+        }
+    }
+
+    #[test]
+    fn any_starting_index_finds_the_same_value() {
+        let f = sample_term();
+        for k in [0.99, 0.7, 0.42, 0.05] {
+            let reference = f.evaluate(k);
+            for start in [0, 7, 20, 34, 1000] {
+                let (v, _) = f.evaluate_near(k, start);
+                assert_eq!(v, reference, "k = {k}, start = {start}");
+            }
         }
     }
 
