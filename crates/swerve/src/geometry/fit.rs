@@ -31,7 +31,7 @@
 //! within 1.3 mm on noisy partial views; the eq. (11) cost, without the robust loss, is
 //! better on noisy partial views without outliers (0.9 mm) but has no defence against them.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SymmetricEigen, Vector3};
+use nalgebra::{DMatrixView, Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::ellipsoid::Ellipsoid;
@@ -406,45 +406,63 @@ struct Stage<'a> {
     scale_floor: f64,
     residuals: Vec<f64>,
     buffer: Vec<f64>,
+    /// Scratch for the weighted Jacobian rows.
+    rows: Vec<f64>,
 }
 
 /// The weighted normal equations `J^T W J` and `J^T W r` at one model, with its residuals in
 /// `Stage::residuals`.
-struct Linearisation {
-    normal: [[f64; MAX_PARAMETERS]; MAX_PARAMETERS],
-    rhs: [f64; MAX_PARAMETERS],
+struct Linearisation<const N: usize> {
+    normal: SMatrix<f64, N, N>,
+    rhs: SVector<f64, N>,
 }
 
 impl Stage<'_> {
     /// One pass over the points: the residuals (stored), the loss at scale `sigma` and the
     /// normal equations.
-    fn linearise<S: LocalShape>(&mut self, model: &Model<S>, sigma: f64) -> (f64, Linearisation) {
-        let n = Model::<S>::PARAMETERS;
-        let mut row = [0.0; MAX_PARAMETERS];
-        let mut lin = Linearisation {
-            normal: [[0.0; MAX_PARAMETERS]; MAX_PARAMETERS],
-            rhs: [0.0; MAX_PARAMETERS],
-        };
+    fn linearise<S: LocalShape, const N: usize>(
+        &mut self,
+        model: &Model<S>,
+        sigma: f64,
+    ) -> (f64, Linearisation<N>) {
+        const { assert!(N == Model::<S>::PARAMETERS) };
+        let mut row = [0.0; N];
+        let mut rhs = SVector::<f64, N>::zeros();
         let mut loss = 0.0;
         self.residuals.clear();
+        // The rows `sqrt(rho'') J_i`, point after point, for one matrix product at the end.
+        self.rows.resize(self.points.len() * N, 0.0);
+        let mut count = 0;
         for p in self.points {
-            let r = model.jacobian_row(p, self.cost, &mut row[..n]);
+            let r = model.jacobian_row(p, self.cost, &mut row);
             self.residuals.push(r);
             let (l, w, curvature) = robust_loss(self.weighting, r, sigma);
             loss += l;
             if w == 0.0 {
                 continue;
             }
-            for a in 0..n {
-                lin.rhs[a] += w * r * row[a];
-                let ca = curvature * row[a];
-                // The full row (not the triangle): contiguous, so it vectorises.
-                for (entry, jb) in lin.normal[a].iter_mut().zip(&row) {
-                    *entry += ca * jb;
-                }
+            let root = curvature.sqrt();
+            let wr = w * r;
+            for (a, &j) in row.iter().enumerate() {
+                rhs[a] += wr * j;
             }
+            let start = count * N;
+            for (slot, &j) in self.rows[start..start + N].iter_mut().zip(&row) {
+                *slot = root * j;
+            }
+            count += 1;
         }
-        (loss, lin)
+        let mut normal = SMatrix::<f64, N, N>::zeros();
+        if count > 0 {
+            // J^T W J = A A^T with A = [rows] (N x count, column-major) and A^T a strided
+            // view of the same memory: a blocked product instead of a rank-one update per
+            // point.
+            let rows = &self.rows[..count * N];
+            let a = DMatrixView::from_slice(rows, N, count);
+            let a_t = DMatrixView::from_slice_with_strides(rows, count, N, N, 1);
+            normal.gemm(1.0, &a, &a_t, 0.0);
+        }
+        (loss, Linearisation { normal, rhs })
     }
 
     /// The scale of the current residuals (1 for the plain least squares).
@@ -466,24 +484,34 @@ impl Stage<'_> {
 
     /// Levenberg-Marquardt with Marquardt's diagonal scaling from `model`. Each trial step's
     /// pass also linearises at the trial model, which is the next linearisation point when
-    /// the step is accepted (most steps): one pass over the points per iteration.
-    fn run<S: LocalShape>(&mut self, mut model: Model<S>, max_iterations: usize) -> Model<S> {
-        let n = Model::<S>::PARAMETERS;
-        self.residuals.clear();
-        self.residuals
-            .extend(self.points.iter().map(|p| model.residual(p, self.cost)));
-        let mut sigma = self.scale();
-        let (mut loss, mut lin) = self.linearise(&model, sigma);
+    /// the step is accepted (most steps): one pass over the points per iteration. The robust
+    /// scale is `scale` if given, else estimated from the residuals at `model`.
+    fn run<S: LocalShape, const N: usize>(
+        &mut self,
+        mut model: Model<S>,
+        scale: Option<f64>,
+        max_iterations: usize,
+    ) -> Model<S> {
+        let mut sigma = match scale {
+            Some(sigma) => sigma,
+            None => {
+                self.residuals.clear();
+                self.residuals
+                    .extend(self.points.iter().map(|p| model.residual(p, self.cost)));
+                self.scale()
+            }
+        };
+        let (mut loss, mut lin) = self.linearise::<S, N>(&model, sigma);
         let mut damping = 1e-6;
         let mut previous = Vec::with_capacity(self.points.len());
         for _ in 0..max_iterations {
-            let normal = DMatrix::from_fn(n, n, |a, b| lin.normal[a][b]);
-            let gradient = DVector::from_column_slice(&lin.rhs[..n]);
+            let normal = lin.normal;
+            let gradient = lin.rhs;
             let diagonal_floor = 1e-12 * normal.diagonal().max();
             let mut accepted = None;
             while damping < 1e12 {
-                let mut damped = normal.clone();
-                for a in 0..n {
+                let mut damped = normal;
+                for a in 0..N {
                     damped[(a, a)] += damping * normal[(a, a)].max(diagonal_floor);
                 }
                 let Some(cholesky) = damped.cholesky() else {
@@ -493,7 +521,7 @@ impl Stage<'_> {
                 let step = -cholesky.solve(&gradient);
                 let candidate = model.stepped(step.as_slice());
                 std::mem::swap(&mut previous, &mut self.residuals);
-                let (candidate_loss, candidate_lin) = self.linearise(&candidate, sigma);
+                let (candidate_loss, candidate_lin) = self.linearise::<S, N>(&candidate, sigma);
                 if candidate_loss.is_finite() && candidate_loss < loss {
                     damping = (damping / 10.0).max(1e-15);
                     accepted = Some((candidate, candidate_loss, candidate_lin, step.norm()));
@@ -515,12 +543,10 @@ impl Stage<'_> {
                 sigma = self.scale();
                 loss = self.total_loss(sigma);
             }
-
             if decrease < STOP_DECREASE || step_norm < STOP_STEP {
                 break;
             }
         }
-
         model
     }
 }
@@ -585,7 +611,7 @@ fn pca_initialisation(
 
 /// Runs the stages of the fit (see the module documentation) and returns the model and the
 /// inlier flags.
-fn fit_model<S: LocalShape>(
+fn fit_model<S: LocalShape, const N: usize>(
     points: &[Vector3<f64>],
     initial: Model<S>,
     options: &FitOptions,
@@ -608,9 +634,10 @@ fn fit_model<S: LocalShape>(
         scale_floor,
         residuals: Vec::with_capacity(points.len()),
         buffer: Vec::new(),
+        rows: Vec::with_capacity(points.len() * N),
     };
     if !options.robust {
-        let model = stage.run(initial, options.max_iterations);
+        let model = stage.run::<S, N>(initial, None, options.max_iterations);
         return finite_model(model).map(|m| (m, vec![true; points.len()]));
     }
     // The soft Cauchy stage brings the PCA start into the basin, the redescending Tukey stage
@@ -622,13 +649,16 @@ fn fit_model<S: LocalShape>(
         weighting: Weighting::Cauchy,
         residuals: Vec::with_capacity(coarse.len()),
         buffer: Vec::new(),
+        rows: Vec::with_capacity(coarse.len() * N),
         ..stage
     };
-    let model = coarse_stage.run(initial, options.max_iterations);
+    let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations);
     coarse_stage.weighting = Weighting::Tukey;
-    let model = coarse_stage.run(model, options.max_iterations);
+    let model = coarse_stage.run::<S, N>(model, None, options.max_iterations);
+    // The scale of the converged coarse fit serves the full stage (no extra pass).
+    let sigma = coarse_stage.scale();
     stage.weighting = Weighting::Tukey;
-    let model = finite_model(stage.run(model, options.max_iterations))?;
+    let model = finite_model(stage.run::<S, N>(model, Some(sigma), options.max_iterations))?;
     let sigma = robust_scale(&stage.residuals, &mut stage.buffer, scale_floor);
     let threshold = options.inlier_threshold * sigma;
     let inliers = stage
@@ -639,11 +669,8 @@ fn fit_model<S: LocalShape>(
     Ok((model, inliers))
 }
 
-/// Parameters of the largest model (the superquadric: 3 + 3 + 3 + 2).
-const MAX_PARAMETERS: usize = 11;
-
 /// Points of the coarse (Cauchy) stage at most.
-const COARSE_POINTS: usize = 1000;
+const COARSE_POINTS: usize = 500;
 
 /// The model, or an error if the iteration diverged.
 fn finite_model<S: LocalShape>(model: Model<S>) -> Result<Model<S>> {
@@ -672,7 +699,7 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
         rotation,
         shape: EllipsoidShape::new(axes.map(f64::ln)),
     };
-    let (model, inliers) = fit_model(points, initial, options)?;
+    let (model, inliers) = fit_model::<_, 9>(points, initial, options)?;
     let ellipsoid = Ellipsoid::new(
         model.center,
         model.shape.semi_axes(),
@@ -704,7 +731,7 @@ pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result
         rotation: start.rotation,
         shape: SuperquadricShape::new(start.semi_axes.map(f64::ln), [unit_logit; 2]),
     };
-    let (model, inliers) = fit_model(points, initial, options)?;
+    let (model, inliers) = fit_model::<_, 11>(points, initial, options)?;
     let fitted = model
         .shape
         .superquadric(model.center, model.orthonormal_rotation());
@@ -754,12 +781,12 @@ mod tests {
             Vector3::new(0.05, 0.2, 0.1),
             Vector3::new(0.2, 0.02, 0.33),
         ] {
-            let mut row = [0.0; MAX_PARAMETERS];
+            let mut row = [0.0; 11];
             let r = model.jacobian_row(&p, cost, &mut row[..n]);
             assert!((r - model.residual(&p, cost)).abs() < 1e-15);
             for k in 0..n {
                 let h = 1e-6;
-                let mut delta = [0.0; MAX_PARAMETERS];
+                let mut delta = [0.0; 11];
                 delta[k] = h;
                 let plus = model.stepped(&delta[..n]).residual(&p, cost);
                 delta[k] = -h;
