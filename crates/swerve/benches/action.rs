@@ -1,6 +1,8 @@
 //! Criterion benchmarks of the action code: one DMP step with 1 and 10 obstacles
-//! (dead-zone-free avoidance + heading guidance each), a whole 500-step rollout of a prepared
-//! movement, and the same including the preparation (local frame, forcing-term table).
+//! (dead-zone-free avoidance + heading guidance each), its two parts (the forcing term of
+//! eqs 3-4 at one phase, the coupling pair of one obstacle), a whole 500-step rollout of a
+//! prepared movement, and the same including the preparation (local frame, forcing-term
+//! table).
 
 use std::hint::black_box;
 
@@ -49,10 +51,10 @@ fn benches(c: &mut Criterion) {
             s
         })
     });
-    c.bench_function("forcing_eval", |b| {
+    c.bench_function("forcing_term_eval", |b| {
         b.iter(|| dmp.forcing().evaluate(black_box(0.6)))
     });
-    c.bench_function("coupling_1obs", |b| {
+    c.bench_function("coupling_pair_1obs", |b| {
         b.iter(|| {
             swerve::action::coupling::CouplingTerm::acceleration(
                 black_box(&one),
