@@ -106,7 +106,7 @@ impl DeadZoneFree {
 
 impl DeadZoneFree {
     /// Eq (8) with `preferred` as the tie-breaking direction of a degenerate heading.
-    #[inline]
+    #[inline(always)]
     pub(super) fn acceleration_towards(
         &self,
         y: &Vector3<f64>,

@@ -113,7 +113,7 @@ impl HeadingGuidance {
 }
 
 impl CouplingTerm for HeadingGuidance {
-    #[inline]
+    #[inline(always)]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         let speed_sq = ydot.norm_squared();
         if y.x >= self.active_until_x() || speed_sq < MIN_SPEED * MIN_SPEED {
