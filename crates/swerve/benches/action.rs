@@ -1,8 +1,8 @@
 //! Criterion benchmarks of the action code: one DMP step with 1 and 10 obstacles
 //! (dead-zone-free avoidance + heading guidance each), its two parts (the forcing term of
-//! eqs 3-4 at one phase, the coupling pair of one obstacle), a whole 500-step rollout of a
-//! prepared movement, and the same including the preparation (local frame, forcing-term
-//! table).
+//! eqs 3-4 at one phase, the coupling pair of one obstacle), a whole 500-step rollout from
+//! start, goal and tau (`rollout_500_1obs`, including the local frame and the forcing-term
+//! table) and the same rollout of an already prepared movement (`rollout_500_1obs_prepared`).
 
 use std::hint::black_box;
 
@@ -64,13 +64,13 @@ fn benches(c: &mut Criterion) {
         })
     });
     let duration = 500.0 * dmp.params().dt;
-    c.bench_function("rollout_500_1obs", |b| {
+    c.bench_function("rollout_500_1obs_prepared", |b| {
         b.iter(|| {
             dmp.rollout_movement(&movement, duration, black_box(&one))
                 .unwrap()
         })
     });
-    c.bench_function("rollout_500_1obs_with_setup", |b| {
+    c.bench_function("rollout_500_1obs", |b| {
         b.iter(|| {
             dmp.rollout_for(&start, &goal, 1.0, duration, black_box(&one))
                 .unwrap()

@@ -1,6 +1,7 @@
 //! Speed figures of the action code: one DMP step with 1 and 10 obstacles (dead-zone-free
-//! avoidance + heading guidance each), a 500-step rollout of a prepared movement, and the
-//! same including the preparation (local frame and forcing-term table).
+//! avoidance + heading guidance each), a whole 500-step rollout from start, goal and tau
+//! (`rollout_500_1obs`, including the local frame and the forcing-term table), and the same
+//! rollout of an already prepared movement (`rollout_500_1obs_prepared`).
 
 use std::hint::black_box;
 
@@ -44,10 +45,10 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         s
     });
     let duration = 500.0 * dmp.params().dt;
-    report.time("rollout_500_1obs", "us", 20, 51, || {
+    report.time("rollout_500_1obs_prepared", "us", 20, 51, || {
         dmp.rollout_movement(&movement, duration, &one)
     });
-    report.time("rollout_500_1obs_with_setup", "us", 20, 51, || {
+    report.time("rollout_500_1obs", "us", 20, 51, || {
         dmp.rollout_for(&start, &goal, 1.0, duration, &one)
     });
     Ok(())
