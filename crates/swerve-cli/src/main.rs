@@ -19,6 +19,8 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The whole framework on a built-in table-top scene: camera, perception, decision, action.
+    Demo(cmd::demo::Args),
     /// Roll out a DMP (from a demonstration CSV or a straight line) past point obstacles.
     Rollout(cmd::rollout::Args),
     /// Segment a point cloud: table plane and fitted obstacle ellipsoids, as JSON.
@@ -36,6 +38,7 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
         Command::Rollout(a) => cmd::rollout::run(a),
         Command::Perceive(a) => cmd::perceive::run(a),
         Command::Plan(a) => cmd::plan::run(a),

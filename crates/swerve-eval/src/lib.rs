@@ -3,8 +3,10 @@
 //! Offline evaluation: scenario generators, metrics, the paper's experiments (Sec. V), reports
 //! and figures.
 
+pub mod demo;
 pub mod error;
 pub mod plot;
 pub mod report;
+pub mod truth;
 
 pub use error::{Error, Result};

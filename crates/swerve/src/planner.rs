@@ -56,6 +56,10 @@ use crate::perception::io::{self, CloudFormat};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
 use crate::scene::{ObstacleSpec, Scene};
 
+/// The largest heading change per integration step that heading guidance (eq. 9) may ask for,
+/// as a fraction of the heading error (see [`Planner`]'s coupling).
+pub const HEADING_STEP: f64 = 0.2;
+
 /// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
 /// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
 pub trait ParameterPredictor {
@@ -466,24 +470,6 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         goal: &Vector3<f64>,
         engaged: &[Engaged],
     ) -> Result<(f64, Composition)> {
-        let mut coupling = Composition::with_capacity(engaged.len());
-        for e in engaged {
-            let CouplingParameters { alpha, psi, kappa } = e.parameters;
-            let mut avoidance = DeadZoneFree::new(e.local.center, alpha, psi, kappa)?;
-            avoidance.set_guidance_direction(Some(e.route.direction))?;
-            let guidance = if e.guided {
-                let heading = e.route.detour - e.guide_from;
-                let mut g = HeadingGuidance::new(e.local.center, heading, alpha, kappa)?;
-                g.set_active_until_x(Some(e.local.center.x))?;
-                Some(g)
-            } else {
-                None
-            };
-            coupling.push(ObstacleCoupling {
-                avoidance,
-                guidance,
-            })?;
-        }
         let tau = if self.options.time_scaling && !engaged.is_empty() {
             let mut extremes: Vec<Vector3<f64>> =
                 engaged.iter().map(|e| e.section.extreme_point).collect();
@@ -494,6 +480,31 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         } else {
             1.0
         };
+        // Eq. (9) turns the heading at the rate alpha w(d) / tau^2 (rad/s per rad of error);
+        // the integrator's step resolves that only while alpha w dt / tau^2 stays well below 1,
+        // and the alphas of eq. (8) are far larger (the sweep's). The guidance gain is capped
+        // at HEADING_STEP tau^2 / dt: the heading still settles within a few steps, without
+        // the overshoot (and the energy the explicit step would inject) of a larger gain.
+        let guidance_cap = HEADING_STEP * tau * tau / self.dmp.params().dt;
+        let mut coupling = Composition::with_capacity(engaged.len());
+        for e in engaged {
+            let CouplingParameters { alpha, psi, kappa } = e.parameters;
+            let mut avoidance = DeadZoneFree::new(e.local.center, alpha, psi, kappa)?;
+            avoidance.set_guidance_direction(Some(e.route.direction))?;
+            let guidance = if e.guided {
+                let heading = e.route.detour - e.guide_from;
+                let mut g =
+                    HeadingGuidance::new(e.local.center, heading, alpha.min(guidance_cap), kappa)?;
+                g.set_active_until_x(Some(e.local.center.x))?;
+                Some(g)
+            } else {
+                None
+            };
+            coupling.push(ObstacleCoupling {
+                avoidance,
+                guidance,
+            })?;
+        }
         Ok((tau, coupling))
     }
 
