@@ -56,6 +56,9 @@ use crate::perception::io::{self, CloudFormat};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
 use crate::scene::{ObstacleSpec, Scene};
 
+/// The smallest section half-extent given to the predictor (the sweep's smallest).
+pub const MIN_DESCRIPTOR: f64 = 0.025;
+
 /// The largest heading change per integration step that heading guidance (eq. 9) may ask for,
 /// as a fraction of the heading error (see [`Planner`]'s coupling).
 pub const HEADING_STEP: f64 = 0.2;
@@ -114,8 +117,14 @@ pub struct PlannerOptions {
     /// off engages every obstacle, as the paper's experiments do.
     pub engage_only_needed: bool,
     /// Add heading guidance only where the route differs from the reactive side (default on);
-    /// off guides every engaged obstacle towards its route.
+    /// off guides every engaged obstacle towards its route, as the paper's composition does.
     pub guide_only_needed: bool,
+    /// Describe each obstacle by its equivalent centred section (default on): the section
+    /// the sweep trained on is centred on the baseline, so an obstacle whose centre lies off
+    /// it is described by the centred section with the same top along the route, and the
+    /// avoidance term acts on that section's centre. Off: the paper's reading, the section
+    /// through the obstacle's own centre, acted on at that centre.
+    pub equivalent_section: bool,
 }
 
 impl Default for PlannerOptions {
@@ -126,16 +135,20 @@ impl Default for PlannerOptions {
             refinement: 4,
             engage_only_needed: true,
             guide_only_needed: true,
+            equivalent_section: true,
         }
     }
 }
 
 impl PlannerOptions {
-    /// The paper's method as published: every obstacle engaged, no plan-time refinement.
+    /// The paper's method as published: every obstacle engaged and guided, described by
+    /// its section through its centre, no plan-time refinement.
     pub fn paper() -> Self {
         Self {
             refinement: 0,
             engage_only_needed: false,
+            guide_only_needed: false,
+            equivalent_section: false,
             ..Self::default()
         }
     }
@@ -153,6 +166,9 @@ pub struct ObstacleDecision {
     /// The P-plane section (local frame) whose half-extents are `lambda'`, for engaged
     /// obstacles.
     pub section: Option<PPlaneSection>,
+    /// `lambda'` as given to the predictor (the section's, or its equivalent centred
+    /// section's: see [`PlannerOptions::equivalent_section`]).
+    pub descriptor: Option<(f64, f64)>,
     /// The clearance asked of the predictor (`Delta`, or its refined value).
     pub requested_clearance: f64,
     /// The predicted parameters, for engaged obstacles.
@@ -272,9 +288,14 @@ pub fn path_metrics(
 #[derive(Debug, Clone)]
 struct Engaged {
     index: usize,
-    local: Ellipsoid,
     route: RouteDecision,
     section: PPlaneSection,
+    /// The centre the avoidance term acts on (local frame).
+    centre: Vector3<f64>,
+    /// `lambda'` as given to the predictor.
+    descriptor: (f64, f64),
+    /// The extreme point along the route (time scaling).
+    extreme: Vector3<f64>,
     guided: bool,
     guide_from: Vector3<f64>,
     requested: f64,
@@ -433,27 +454,41 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .enumerate()
             .map(|(k, (&index, route))| {
                 let e = local[index];
+                let u = route.direction;
                 // Seen from a point on the line through the centre along the baseline, heading
                 // along it: the plane is spanned by the baseline direction and the route.
                 let x = Vector3::x();
-                let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &route.direction)?;
-                let parameters = self
-                    .predictor
-                    .predict((cut.lambda.x, cut.lambda.y), requested[index])?;
-                let across = Vector3::new(0.0, e.center.y, e.center.z);
-                // The side the reactive term takes by itself: away from the centre.
+                let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &u)?;
+                let (centre, descriptor, extreme) = if self.options.equivalent_section {
+                    // The sweep's obstacle is centred on the baseline; this one's top along
+                    // the route stands `height` above it. The equivalent centred section has
+                    // the same length and the same top, and the avoidance acts on its centre.
+                    let height = cut.lambda.y + e.center.dot(&u);
+                    let centre = Vector3::new(e.center.x, 0.0, 0.0);
+                    let descriptor = (cut.lambda.x, height.max(MIN_DESCRIPTOR));
+                    (centre, descriptor, centre + u * height.max(0.0))
+                } else {
+                    (e.center, (cut.lambda.x, cut.lambda.y), cut.extreme_point)
+                };
+                let parameters = self.predictor.predict(descriptor, requested[index])?;
+                // The side the avoidance term takes by itself, coming from the previous
+                // decision point: away from the centre it acts on.
+                let across = centre - guide_from[k];
+                let across = across - x * across.x;
                 let reactive = if across.norm() > 1e-9 {
                     -across.normalize()
                 } else {
-                    route.direction
+                    u
                 };
                 let guided = !self.options.guide_only_needed
-                    || reactive.dot(&route.direction) < std::f64::consts::FRAC_1_SQRT_2;
+                    || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2;
                 Ok(Engaged {
                     index,
-                    local: e,
                     route,
                     section: cut,
+                    centre,
+                    descriptor,
+                    extreme,
                     guided,
                     guide_from: guide_from[k],
                     requested: requested[index],
@@ -471,8 +506,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         engaged: &[Engaged],
     ) -> Result<(f64, Composition)> {
         let tau = if self.options.time_scaling && !engaged.is_empty() {
-            let mut extremes: Vec<Vector3<f64>> =
-                engaged.iter().map(|e| e.section.extreme_point).collect();
+            let mut extremes: Vec<Vector3<f64>> = engaged.iter().map(|e| e.extreme).collect();
             extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
             let world: Vec<Vector3<f64>> =
                 extremes.iter().map(|p| frame.to_world_point(p)).collect();
@@ -489,13 +523,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let mut coupling = Composition::with_capacity(engaged.len());
         for e in engaged {
             let CouplingParameters { alpha, psi, kappa } = e.parameters;
-            let mut avoidance = DeadZoneFree::new(e.local.center, alpha, psi, kappa)?;
+            let mut avoidance = DeadZoneFree::new(e.centre, alpha, psi, kappa)?;
             avoidance.set_guidance_direction(Some(e.route.direction))?;
             let guidance = if e.guided {
                 let heading = e.route.detour - e.guide_from;
                 let mut g =
-                    HeadingGuidance::new(e.local.center, heading, alpha.min(guidance_cap), kappa)?;
-                g.set_active_until_x(Some(e.local.center.x))?;
+                    HeadingGuidance::new(e.centre, heading, alpha.min(guidance_cap), kappa)?;
+                g.set_active_until_x(Some(e.centre.x))?;
                 Some(g)
             } else {
                 None
@@ -534,6 +568,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     engaged: d.is_some(),
                     route: d.map(|d| d.route.clone()),
                     section: d.map(|d| d.section),
+                    descriptor: d.map(|d| d.descriptor),
                     requested_clearance: d.map_or(requested[i], |d| d.requested),
                     parameters: d.map(|d| d.parameters),
                     guided: d.is_some_and(|d| d.guided),
@@ -1128,20 +1163,21 @@ mod tests {
                 .unwrap();
         let table_top = -0.06;
         let mut r = request(vec![obstacle]);
-        let reactive = Planner {
-            dmp: &dmp,
-            predictor: &Fixed,
-            options: PlannerOptions {
-                refinement: 0,
-                ..Default::default()
-            },
-        };
         let lowest = |plan: &Plan| {
             plan.modulated
                 .positions
                 .iter()
                 .map(|p| p.z)
                 .fold(f64::INFINITY, f64::min)
+        };
+        let reactive = Planner {
+            dmp: &dmp,
+            predictor: &Fixed,
+            options: PlannerOptions {
+                refinement: 0,
+                equivalent_section: false,
+                ..Default::default()
+            },
         };
         let unguided = reactive.plan(&r).unwrap();
         assert!(
@@ -1150,18 +1186,30 @@ mod tests {
             lowest(&unguided)
         );
         r.table = Some(TableConstraint::new(Vector3::z(), -table_top, 0.0).unwrap());
-        let guided = reactive.plan(&r).unwrap();
-        let o = &guided.obstacles[0];
-        assert!(
-            o.guided,
-            "the route differs from the reactive side, so it is guided"
-        );
-        assert!(
-            o.route.as_ref().unwrap().detour.z >= table_top,
-            "over or round, never under"
-        );
-        assert!(lowest(&guided) >= table_top, "lowest z {}", lowest(&guided));
-        assert_eq!(guided.metrics.collisions, 0);
+        for options in [
+            PlannerOptions::default(),
+            PlannerOptions {
+                refinement: 0,
+                ..Default::default()
+            },
+        ] {
+            let planner = Planner {
+                dmp: &dmp,
+                predictor: &Fixed,
+                options,
+            };
+            let routed = planner.plan(&r).unwrap();
+            let route = routed.obstacles[0].route.as_ref().unwrap();
+            assert!(route.detour.z >= table_top, "over or round, never under");
+            assert!(
+                lowest(&routed) >= table_top,
+                "lowest z {} route {:?} {:?}",
+                lowest(&routed),
+                route.direction,
+                routed.obstacles[0]
+            );
+            assert_eq!(routed.metrics.collisions, 0);
+        }
     }
 
     fn temp_dir(name: &str) -> std::path::PathBuf {

@@ -148,6 +148,7 @@ pub fn plan_json(plan: &Plan) -> Value {
                 "route_deg": o.route.as_ref().map(|r| r.omega.to_degrees()),
                 "detour_local": o.route.as_ref().map(|r| v3(&r.detour)),
                 "section": o.section.map(|c| json!([c.lambda.x, c.lambda.y])),
+                "descriptor": o.descriptor.map(|(a, b)| json!([a, b])),
                 "requested_clearance": o.requested_clearance,
                 "parameters": o.parameters.map(|c| json!({"alpha": c.alpha, "psi": c.psi, "kappa": c.kappa})),
                 "guided": o.guided,

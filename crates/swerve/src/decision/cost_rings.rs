@@ -3,19 +3,23 @@
 //! Each obstacle (the unified system-obstacle ellipsoid, in the local frame of the DMP) is
 //! projected orthographically onto the local YZ plane. For `M` directions
 //! `omega_j = 2 pi j / M` (`u_j = (0, cos omega_j, sin omega_j)`, `omega = 0` along local +y,
-//! `pi / 2` along local +z, "up"), the *detour point* is the projection's support point in
-//! direction `u_j` pushed out by the requested clearance `Delta`:
-//! `p_j = s(u_j) + Delta u_j`, where `s(u)` is the ellipsoid's 3-D support point (its YZ
-//! projection is the support point of the projected ellipse, and its x coordinate places the
-//! detour along the baseline). The cost of a direction is eq. (12):
+//! `pi / 2` along local +z, "up"), the *detour point* lies on the ray from the baseline along
+//! `u_j`, beyond the projection's support in that direction by the requested clearance
+//! `Delta`: `p_j = c_x x + (h(u_j) + Delta) u_j`, with `h(u) = max_p u . p` the support
+//! value of the obstacle (of its YZ projection: `u` has no x component) and `c_x` its
+//! centre's position along the baseline. It is the point the avoidance passes when it acts
+//! in the plane of the baseline and `u_j` (see [`crate::planner`]). The cost of a direction
+//! is eq. (12):
 //!
 //! `eta(omega) = eta_table(omega) + eta_length(omega) + eta_limits(omega)`, with
 //! - `eta_table = 1` if the detour point lies below the table top (less than `margin` above
 //!   the table plane; the polyline through it then dips into the table, since the start and
-//!   the goal are above it), else 0;
+//!   the goal are above it), else 0; the check allows for the path swinging past its
+//!   detour point by [`OVERSHOOT`] of the clearance;
 //! - `eta_length in [0, 1]`: the length of the polyline `previous -> p_j -> goal`, min-max
 //!   normalised over the ring (0 when all directions are equally long);
-//! - `eta_limits = 1` if the detour point lies outside the workspace, else 0.
+//! - `eta_limits = 1` if the detour point (with the same allowance) lies outside the
+//!   workspace, else 0.
 //!
 //! `omega_d = argmin eta`. Ties (e.g. a sphere on the baseline with nothing else around) are
 //! broken deterministically towards "up" (the direction closest to local +z), the same
@@ -29,6 +33,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
+
+/// How far past its detour point (as a fraction of the clearance) a path is assumed to swing
+/// when the table and the workspace are checked: the avoidance term keeps the clearance only
+/// approximately, and overshoots it more often than not.
+pub const OVERSHOOT: f64 = 0.5;
 
 /// The default number of directions on a ring.
 pub const DEFAULT_DIRECTIONS: usize = 72;
@@ -267,14 +276,19 @@ impl CostRings {
             .map(|j| {
                 let omega = std::f64::consts::TAU * j as f64 / m as f64;
                 let u = Vector3::new(0.0, omega.cos(), omega.sin());
-                let detour = e.support(&u) + clearance * u;
-                let world = self.local_to_world * Point3::from(detour);
+                // The support value along u, from the baseline (the local x axis), plus the
+                // clearance: the path the avoidance makes in the plane of x and u passes there.
+                let reach_along_u = (e.support(&u).dot(&u) + clearance).max(0.0);
+                let detour = Vector3::new(e.center.x, 0.0, 0.0) + reach_along_u * u;
+                // The path may swing past its detour point: the constraints are checked at
+                // the detour point pushed out by OVERSHOOT of the clearance.
+                let reach = self.local_to_world * Point3::from(detour + OVERSHOOT * clearance * u);
                 let table = match &self.table {
-                    Some(t) if t.violated_by(&world.coords) => 1.0,
+                    Some(t) if t.violated_by(&reach.coords) => 1.0,
                     _ => 0.0,
                 };
                 let limits = match &self.workspace {
-                    Some(w) if !w.contains(&world.coords) => 1.0,
+                    Some(w) if !w.contains(&reach.coords) => 1.0,
                     _ => 0.0,
                 };
                 let length = (detour - from).norm() + (goal - detour).norm();
@@ -369,7 +383,12 @@ mod tests {
             "omega = {}",
             d[0].omega
         );
-        assert!((d[0].detour.y - (0.1 - 0.15)).abs() < 1e-12);
+        // Beyond the sphere's near side (y = 0.1) by the clearance, on the -y ray.
+        assert!(
+            (d[0].detour - Vector3::new(0.5, -0.05, 0.0)).norm() < 1e-12,
+            "{:?}",
+            d[0].detour
+        );
     }
 
     #[test]
