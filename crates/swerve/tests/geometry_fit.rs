@@ -268,3 +268,114 @@ fn rejects_degenerate_clouds() {
     assert_eq!(fit.inliers, 100);
     assert!(fit.ellipsoid.rotation.determinant() > 0.0);
 }
+
+#[test]
+fn planar_and_tiny_clouds_give_a_valid_result_or_an_error() {
+    let options = FitOptions::default();
+    // A flat disc of points (a table top): no panic, and a valid ellipsoid if any.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let disc: Vec<Vector3<f64>> = (0..500)
+        .map(|_| {
+            Vector3::new(
+                rng.random_range(-0.2..0.2),
+                rng.random_range(-0.1..0.1),
+                0.7,
+            )
+        })
+        .collect();
+    if let Ok(fit) = fit_ellipsoid(&disc, &options) {
+        assert!(
+            fit.ellipsoid
+                .semi_axes
+                .iter()
+                .all(|a| a.is_finite() && *a > 0.0)
+        );
+        assert!(fit.residual.is_finite());
+    }
+    if let Ok(fit) = fit_superquadric(&disc, &options) {
+        assert!(
+            fit.superquadric
+                .semi_axes
+                .iter()
+                .all(|a| a.is_finite() && *a > 0.0)
+        );
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+    /// Arbitrary small clouds: a valid fit or an error, never a panic or a non-finite shape.
+    #[test]
+    fn arbitrary_small_clouds_never_panic(
+        coords in proptest::collection::vec(-1.0..1.0f64, 27..90),
+        robust in proptest::prelude::any::<bool>(),
+    ) {
+        let points: Vec<Vector3<f64>> = coords.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
+        let options = FitOptions { robust, ..FitOptions::default() };
+        if let Ok(fit) = fit_ellipsoid(&points, &options) {
+            proptest::prop_assert!(fit.ellipsoid.semi_axes.iter().all(|a| a.is_finite() && *a > 0.0));
+            proptest::prop_assert!(fit.residual.is_finite() && fit.inliers <= points.len());
+        }
+    }
+}
+
+/// The five cases with a cost other than the default: (clean, noise, partial, outliers,
+/// partial + outliers) in metres.
+fn all_cases(options: &FitOptions) -> [f64; 5] {
+    [
+        ellipsoid_case(11, View::Full, 0.0, 0.0, options),
+        ellipsoid_case(12, View::Full, NOISE, 0.0, options),
+        ellipsoid_case(13, View::Partial, NOISE, 0.0, options),
+        ellipsoid_case(14, View::Full, NOISE, 0.2, options),
+        ellipsoid_case(15, View::Partial, NOISE, 0.2, options),
+    ]
+}
+
+#[test]
+fn geometric_cost_meets_the_targets_and_wins_on_partial_views() {
+    let options = FitOptions {
+        cost: FitCost::Geometric,
+        ..FitOptions::default()
+    };
+    let e = all_cases(&options);
+    eprintln!(
+        "fit_ellipsoid geometric cost: clean {:.5} / noise {:.4} / partial {:.4} / outliers {:.4} / partial + outliers {:.4} mm",
+        e[0] * 1e3,
+        e[1] * 1e3,
+        e[2] * 1e3,
+        e[3] * 1e3,
+        e[4] * 1e3
+    );
+    assert!(
+        e[0] <= 1e-5 && e[1] <= 0.2e-3 && e[3] <= 0.5e-3 && e[4] <= 2e-3,
+        "{e:?}"
+    );
+    assert!(e[2] <= 0.5e-3, "partial view {}", e[2]);
+    let radial = ellipsoid_case(13, View::Partial, NOISE, 0.0, &FitOptions::default());
+    assert!(e[2] < radial);
+    // The superquadric has no exact distance: refused, not silently replaced.
+    let points: Vec<Vector3<f64>> = {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        (0..100).map(|_| unit_vector(&mut rng)).collect()
+    };
+    assert!(fit_superquadric(&points, &options).is_err());
+}
+
+#[test]
+fn eq11_cost_with_the_robust_loss_meets_the_targets() {
+    let options = FitOptions {
+        cost: FitCost::SolinaBajcsy,
+        ..FitOptions::default()
+    };
+    let e = all_cases(&options);
+    eprintln!(
+        "fit_ellipsoid eq. (11) robust: clean {:.5} / noise {:.4} / partial {:.4} / outliers {:.4} / partial + outliers {:.4} mm",
+        e[0] * 1e3,
+        e[1] * 1e3,
+        e[2] * 1e3,
+        e[3] * 1e3,
+        e[4] * 1e3
+    );
+    assert!(e[0] <= 1e-5 && e[1] <= 0.2e-3 && e[2] <= 1.5e-3, "{e:?}");
+    assert!(e[3] <= 0.5e-3 && e[4] <= 2e-3, "{e:?}");
+}

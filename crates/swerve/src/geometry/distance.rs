@@ -18,7 +18,8 @@
 //! tiny (queries near the longest axis, inside). The root is found by Newton's method on
 //! `(G + 1)^(-1/2) = 1` (linear in `w` for a single term) safeguarded by bisection on the
 //! bracket `[max(z_last, max_i r_i z_i - r_i + 1), 1]` (inside) or `[.., |r z|]` (outside):
-//! about 4 iterations instead of Eberly's ~60 bisections.
+//! about 3 iterations on average (up to ~10 for 100:1 shapes) instead of Eberly's ~60
+//! bisections.
 
 /// Newton/bisection steps at most; Newton converges in well under 10 for any query, the cap
 /// only bounds the loop for non-finite inputs.
@@ -46,21 +47,20 @@ fn robust_norm<const N: usize>(v: &[f64; N]) -> f64 {
         * scale
 }
 
-/// The closest point to `y` on the axis-aligned ellipse/ellipsoid with semi-axes `e`
-/// (decreasing) when `y_last > 0` and `y >= 0`, given `g = sum (y_i / e_i)^2 - 1`.
+/// The closest point on the axis-aligned ellipse/ellipsoid with semi-axes `e` (decreasing)
+/// to the query `y = e * z` with `z >= 0`, `z_last > 0`, given `g = |z|^2 - 1`.
 #[inline]
-fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64; N] {
-    let el = e[N - 1];
-    let mut z = [0.0; N];
-    let mut r = [0.0; N];
+fn lagrange_closest<const N: usize>(e: &[f64; N], z: &[f64; N], g: f64) -> [f64; N] {
+    let inverse_last = 1.0 / e[N - 1];
     let mut r_minus_1 = [0.0; N];
     let mut rz = [0.0; N];
+    let mut rz_squared = 0.0;
     for i in 0..N {
-        z[i] = y[i] / e[i];
-        r[i] = (e[i] / el) * (e[i] / el);
+        let ratio = e[i] * inverse_last;
         // (e_i^2 - e_last^2) / e_last^2 without the cancellation of r_i - 1.
-        r_minus_1[i] = (e[i] - el) * (e[i] + el) / (el * el);
-        rz[i] = r[i] * z[i];
+        r_minus_1[i] = (ratio - 1.0) * (ratio + 1.0);
+        rz[i] = ratio * ratio * z[i];
+        rz_squared += rz[i] * rz[i];
     }
     // G(w) >= 0 where any one term reaches 1, i.e. at w = r_i z_i - (r_i - 1) (and at
     // w = z_last): the largest such w is the tightest cheap lower end of the bracket.
@@ -68,7 +68,13 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], y: &[f64; N], g: f64) -> [f64;
     for i in 0..N {
         lo = lo.max(rz[i] - r_minus_1[i]);
     }
-    let mut hi = if g < 0.0 { 1.0 } else { robust_norm(&rz) };
+    let mut hi = if g < 0.0 {
+        1.0
+    } else if rz_squared.is_finite() {
+        rz_squared.sqrt()
+    } else {
+        robust_norm(&rz)
+    };
     let mut w = lo;
     for _ in 0..MAX_ITERATIONS {
         let mut sum = 0.0;
@@ -131,12 +137,13 @@ pub(crate) fn euclidean_distance<const N: usize>(x: &[f64; N], y: &[f64; N]) -> 
 /// `g = F(y) - 1` (negative inside).
 #[inline]
 pub(crate) fn closest_on_ellipse(e: [f64; 2], y: [f64; 2]) -> ([f64; 2], f64) {
-    let g = (y[0] / e[0]) * (y[0] / e[0]) + (y[1] / e[1]) * (y[1] / e[1]) - 1.0;
+    let z = [y[0] / e[0], y[1] / e[1]];
+    let g = z[0] * z[0] + z[1] * z[1] - 1.0;
     if g == 0.0 {
         return (y, 0.0);
     }
     if y[1] > 0.0 {
-        return (lagrange_closest(&e, &y, g), g);
+        return (lagrange_closest(&e, &z, g), g);
     }
     // On the major axis: inside and close to the centre the closest point leaves the axis
     // (the evolute's cusp is at (e0^2 - e1^2) / e0); elsewhere it is the vertex.
@@ -160,12 +167,13 @@ pub(crate) fn closest_on_ellipse(e: [f64; 2], y: [f64; 2]) -> ([f64; 2], f64) {
 /// and `g = F(y) - 1` (negative inside).
 #[inline]
 pub(crate) fn closest_on_ellipsoid(e: [f64; 3], y: [f64; 3]) -> ([f64; 3], f64) {
-    let g = (0..3).map(|i| (y[i] / e[i]) * (y[i] / e[i])).sum::<f64>() - 1.0;
+    let z = [y[0] / e[0], y[1] / e[1], y[2] / e[2]];
+    let g = z[0] * z[0] + z[1] * z[1] + z[2] * z[2] - 1.0;
     if g == 0.0 {
         return (y, 0.0);
     }
     if y[2] > 0.0 {
-        return (lagrange_closest(&e, &y, g), g);
+        return (lagrange_closest(&e, &z, g), g);
     }
     // In the plane of the two longest axes: the closest point leaves that plane only for
     // inside queries within the region bounded by the evolute (Eberly's case y2 = 0).

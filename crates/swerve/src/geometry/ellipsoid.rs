@@ -84,6 +84,7 @@ impl Ellipsoid {
     /// by Eberly's root finding on the Lagrange multiplier (safeguarded Newton on a shifted
     /// multiplier, see the `distance` module). Robust on the axes and principal planes, at the
     /// centre, inside, and for flat or elongated ellipsoids. No allocation.
+    #[inline]
     pub fn closest_point_and_signed_distance(&self, p: &Vector3<f64>) -> (Vector3<f64>, f64) {
         let q = self.to_local(p);
         // Sort the axes by decreasing length: order[k] is the local axis of sorted slot k.

@@ -13,6 +13,8 @@
 //! - [`FitCost::Radial`] (default): the radial distance `|q| (1 - F(q)^(-eps1/2))`, the signed
 //!   distance to the surface along the ray from the centre, a close proxy of the geometric
 //!   distance that costs the same as the algebraic one.
+//! - [`FitCost::Geometric`] (ellipsoids): the exact signed distance (its coarse stages use the
+//!   radial one). The most accurate on partial views, at about 1.7 times the time.
 //!
 //! Robustness to outliers (`robust`, default on): the loss is robust at the scale
 //! `1.4826 MAD` of the residuals. A soft Cauchy stage (scale re-estimated after every step)
@@ -23,13 +25,14 @@
 //! with `|r| <= inlier_threshold * scale` at the end.
 //!
 //! The normal equations weigh each point by the curvature `rho''` of the loss (clamped at
-//! zero), not by the re-weighting `rho' / r`, which overestimates it and slows the iteration
-//! to a linear rate.
+//! zero), not by the re-weighting `rho' / r`, which overestimates it and shortens every
+//! step (several times more iterations).
 //!
-//! Measured on synthetic ellipsoids (0.12 / 0.08 / 0.05 m, 5,000 points; see
-//! `tests/geometry_fit.rs`): the radial cost is within 0.1 mm of the truth at 2 mm noise, and
-//! within 1.3 mm on noisy partial views; the eq. (11) cost, without the robust loss, is
-//! better on noisy partial views without outliers (0.9 mm) but has no defence against them.
+//! Measured on synthetic ellipsoids (0.12 / 0.08 / 0.05 m, 5,000 points, 2 mm noise; mean
+//! distance of the true surface to the fitted one, median of 20 poses; see
+//! `tests/geometry_fit.rs`): radial about 0.08 mm full view, 1.27 mm partial view, 0.11 /
+//! 0.87 mm with 20 % outliers (full / partial); geometric 0.08, 0.19, 0.08 and 0.95 mm;
+//! eq. (11) with the robust loss 0.14, 1.02, 0.15 and 0.63 mm.
 
 use nalgebra::{DMatrixView, Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
@@ -45,6 +48,10 @@ pub enum FitCost {
     SolinaBajcsy,
     /// The radial distance `|q| (1 - F^(-eps1/2))`, metres.
     Radial,
+    /// The exact signed distance to the surface, metres (ellipsoids only: there is no exact
+    /// superquadric distance here). The maximum-likelihood residual under isotropic noise, at
+    /// about twice the cost of the others.
+    Geometric,
 }
 
 /// Options of [`fit_ellipsoid`] and [`fit_superquadric`].
@@ -129,6 +136,8 @@ struct EllipsoidShape {
     inv_sq: Vector3<f64>,
     /// `sqrt(l1 l2 l3)`, cached.
     volume_factor: f64,
+    /// The ellipsoid at the origin, cached for the geometric residual.
+    local: Ellipsoid,
 }
 
 impl EllipsoidShape {
@@ -139,6 +148,11 @@ impl EllipsoidShape {
             axes,
             inv_sq: axes.map(|x| (x * x).recip()),
             volume_factor: (axes.x * axes.y * axes.z).sqrt(),
+            local: Ellipsoid {
+                center: Vector3::zeros(),
+                semi_axes: axes,
+                rotation: Matrix3::identity(),
+            },
         }
     }
 }
@@ -157,6 +171,7 @@ impl LocalShape for EllipsoidShape {
                     0.0
                 }
             }
+            FitCost::Geometric => self.local.signed_distance(q),
         }
     }
 
@@ -190,6 +205,17 @@ impl LocalShape for EllipsoidShape {
                     shape_gradient[i] = -c * q[i] * scaled[i];
                 }
                 (r, q * ((1.0 - 1.0 / g) / n) + scaled * c)
+            }
+            FitCost::Geometric => {
+                // d moves with the surface's normal speed at the closest point x:
+                // dd/dq = n(x), dd/ds_i = (dF/ds_i)(x) / |grad F(x)| = -(x_i / a_i)^2 / |x / a^2|.
+                let (x, d) = self.local.closest_point_and_signed_distance(q);
+                let gradient_half = x.component_mul(&self.inv_sq);
+                let length = gradient_half.norm();
+                for i in 0..3 {
+                    shape_gradient[i] = -x[i] * gradient_half[i] / length;
+                }
+                (d, gradient_half / length)
             }
         }
     }
@@ -249,7 +275,7 @@ impl LocalShape for SuperquadricShape {
             FitCost::SolinaBajcsy => {
                 (s.semi_axes.x * s.semi_axes.y * s.semi_axes.z).sqrt() * (f.powf(s.eps1) - 1.0)
             }
-            FitCost::Radial => {
+            FitCost::Radial | FitCost::Geometric => {
                 if f > 0.0 {
                     q.norm() * (1.0 - f.powf(-0.5 * s.eps1))
                 } else {
@@ -555,7 +581,7 @@ impl Stage<'_> {
 const STOP_DECREASE: f64 = 1e-8;
 
 /// ... or moves the parameters (metres, radians, log semi-axes) by less than this.
-const STOP_STEP: f64 = 1e-4;
+const STOP_STEP: f64 = 5e-4;
 
 /// Checks the cloud and returns the PCA initial pose and extents: centroid, covariance
 /// eigenvectors (a proper rotation), semi-axes `sqrt(3 sigma_i^2)` (exact for points spread
@@ -646,6 +672,12 @@ fn fit_model<S: LocalShape, const N: usize>(
     let coarse: Vec<Vector3<f64>> = points.iter().step_by(stride).copied().collect();
     let mut coarse_stage = Stage {
         points: &coarse,
+        // The geometric cost's basin is narrower: its coarse stages use the radial distance.
+        cost: if options.cost == FitCost::Geometric {
+            FitCost::Radial
+        } else {
+            options.cost
+        },
         weighting: Weighting::Cauchy,
         residuals: Vec::with_capacity(coarse.len()),
         buffer: Vec::new(),
@@ -655,7 +687,8 @@ fn fit_model<S: LocalShape, const N: usize>(
     let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations);
     coarse_stage.weighting = Weighting::Tukey;
     let model = coarse_stage.run::<S, N>(model, None, options.max_iterations);
-    // The scale of the converged coarse fit serves the full stage (no extra pass).
+    // The scale of the converged coarse fit serves the full stage (no extra pass; the radial
+    // and the geometric residuals have nearly the same scale at a good fit).
     let sigma = coarse_stage.scale();
     stage.weighting = Weighting::Tukey;
     let model = finite_model(stage.run::<S, N>(model, Some(sigma), options.max_iterations))?;
@@ -723,6 +756,12 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
 /// the superquadric's 11 parameters from it (exponents starting at 1), same cost and
 /// robustness. Same errors as [`fit_ellipsoid`].
 pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
+    if options.cost == FitCost::Geometric {
+        return Err(Error::invalid(
+            "fit options",
+            "the geometric cost needs an exact distance, which only ellipsoids have",
+        ));
+    }
     let start = fit_ellipsoid(points, options)?.ellipsoid;
     let [lo, hi] = EXPONENT_RANGE;
     let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();
