@@ -97,7 +97,8 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], z: &[f64; N], g: f64) -> [f64;
         // term dominates (far queries), instead of on G itself.
         let newton = w + 2.0 * sum * (1.0 - sum.sqrt()) / slope;
         if (newton - w).abs() <= NEWTON_TOLERANCE * w {
-            w = newton.clamp(lo, hi);
+            // (min/max, not clamp: rounding may leave lo an ulp above hi.)
+            w = newton.max(lo).min(hi);
             break;
         }
         w = if newton > lo && newton < hi {

@@ -396,7 +396,7 @@ fn robust_scale(residuals: &[f64], buffer: &mut Vec<f64>, floor: f64) -> f64 {
 /// The loss `rho(r)`, the gradient weight `rho'(r) / r` and the curvature weight
 /// `max(rho''(r), 0)` of residual `r` at scale `sigma`. The normal equations use the
 /// curvature (not the iteratively re-weighted `rho' / r`, which overestimates it and makes
-/// the iteration converge only linearly); clamping at zero keeps them positive semi-definite.
+/// every step short); clamping at zero keeps them positive semi-definite.
 #[inline]
 fn robust_loss(weighting: Weighting, r: f64, sigma: f64) -> (f64, f64, f64) {
     match weighting {
@@ -796,9 +796,13 @@ pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result
 }
 
 impl<S: LocalShape> Model<S> {
-    /// Rotation re-orthonormalised (products of many small rotations drift by ulps).
+    /// Rotation re-orthonormalised by Gram-Schmidt (products of many small rotations drift
+    /// by ulps), right-handed by construction.
     fn orthonormal_rotation(&self) -> Matrix3<f64> {
-        Rotation3::from_matrix(&self.rotation).into_inner()
+        let first = self.rotation.column(0).normalize();
+        let second = self.rotation.column(1);
+        let second = (second - first * first.dot(&second)).normalize();
+        Matrix3::from_columns(&[first, second, first.cross(&second)])
     }
 
     /// The largest semi-axis.
