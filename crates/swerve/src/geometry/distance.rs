@@ -19,7 +19,8 @@
 //! `(G + 1)^(-1/2) = 1` (linear in `w` for a single term) safeguarded by bisection on the
 //! bracket `[max(z_last, max_i r_i z_i - r_i + 1), 1]` (inside) or `[.., |r z|]` (outside):
 //! about 3 iterations on average (up to ~10 for 100:1 shapes) instead of Eberly's ~60
-//! bisections.
+//! bisections. Valid for axis ratios up to ~1e150 (beyond, `r_i` overflows and the result is
+//! NaN, never a panic).
 
 /// Newton/bisection steps at most; Newton converges in well under 10 for any query, the cap
 /// only bounds the loop for non-finite inputs.
@@ -49,8 +50,16 @@ fn robust_norm<const N: usize>(v: &[f64; N]) -> f64 {
 
 /// The closest point on the axis-aligned ellipse/ellipsoid with semi-axes `e` (decreasing)
 /// to the query `y = e * z` with `z >= 0`, `z_last > 0`, given `g = |z|^2 - 1`.
+///
+/// `root` is a warm start: a previous root `w` for a nearby query (used only if it lies in
+/// the bracket; NaN for none); the root found is written back.
 #[inline]
-fn lagrange_closest<const N: usize>(e: &[f64; N], z: &[f64; N], g: f64) -> [f64; N] {
+fn lagrange_closest<const N: usize>(
+    e: &[f64; N],
+    z: &[f64; N],
+    g: f64,
+    root: &mut f64,
+) -> [f64; N] {
     let inverse_last = 1.0 / e[N - 1];
     let mut r_minus_1 = [0.0; N];
     let mut rz = [0.0; N];
@@ -75,7 +84,7 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], z: &[f64; N], g: f64) -> [f64;
     } else {
         robust_norm(&rz)
     };
-    let mut w = lo;
+    let mut w = if *root > lo && *root < hi { *root } else { lo };
     for _ in 0..MAX_ITERATIONS {
         let mut sum = 0.0;
         let mut slope = 0.0;
@@ -110,6 +119,7 @@ fn lagrange_closest<const N: usize>(e: &[f64; N], z: &[f64; N], g: f64) -> [f64;
             break;
         }
     }
+    *root = w;
     let mut x = [0.0; N];
     for i in 0..N {
         x[i] = e[i] * rz[i] / (w + r_minus_1[i]);
@@ -144,7 +154,8 @@ pub(crate) fn closest_on_ellipse(e: [f64; 2], y: [f64; 2]) -> ([f64; 2], f64) {
         return (y, 0.0);
     }
     if y[1] > 0.0 {
-        return (lagrange_closest(&e, &z, g), g);
+        let mut no_warm_start = f64::NAN;
+        return (lagrange_closest(&e, &z, g, &mut no_warm_start), g);
     }
     // On the major axis: inside and close to the centre the closest point leaves the axis
     // (the evolute's cusp is at (e0^2 - e1^2) / e0); elsewhere it is the vertex.
@@ -165,16 +176,18 @@ pub(crate) fn closest_on_ellipse(e: [f64; 2], y: [f64; 2]) -> ([f64; 2], f64) {
 }
 
 /// The closest point to `y >= 0` on the ellipsoid with semi-axes `e[0] >= e[1] >= e[2] > 0`,
-/// and `g = F(y) - 1` (negative inside).
+/// and `g = F(y) - 1` (negative inside). `root`: the warm start of the root finding (see
+/// `lagrange_closest`), set to NaN when the answer needs no root.
 #[inline]
-pub(crate) fn closest_on_ellipsoid(e: [f64; 3], y: [f64; 3]) -> ([f64; 3], f64) {
+pub(crate) fn closest_on_ellipsoid(e: [f64; 3], y: [f64; 3], root: &mut f64) -> ([f64; 3], f64) {
     let z = [y[0] / e[0], y[1] / e[1], y[2] / e[2]];
     let g = z[0] * z[0] + z[1] * z[1] + z[2] * z[2] - 1.0;
+    if y[2] > 0.0 && g != 0.0 {
+        return (lagrange_closest(&e, &z, g, root), g);
+    }
+    *root = f64::NAN;
     if g == 0.0 {
         return (y, 0.0);
-    }
-    if y[2] > 0.0 {
-        return (lagrange_closest(&e, &z, g), g);
     }
     // In the plane of the two longest axes: the closest point leaves that plane only for
     // inside queries within the region bounded by the evolute (Eberly's case y2 = 0).

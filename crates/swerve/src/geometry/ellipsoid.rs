@@ -86,7 +86,20 @@ impl Ellipsoid {
     /// centre, inside, and for flat or elongated ellipsoids. No allocation.
     #[inline]
     pub fn closest_point_and_signed_distance(&self, p: &Vector3<f64>) -> (Vector3<f64>, f64) {
-        let q = self.to_local(p);
+        let mut no_warm_start = f64::NAN;
+        let (local, signed) = self.closest_in_own_frame(&self.to_local(p), &mut no_warm_start);
+        (self.center + self.rotation * local, signed)
+    }
+
+    /// [`Ellipsoid::closest_point_and_signed_distance`] for a query `q` in the ellipsoid's
+    /// own frame, the closest point also in that frame; `root` warm-starts the root finding
+    /// with the multiplier of a nearby query (NaN for none) and receives this one's.
+    #[inline]
+    pub(crate) fn closest_in_own_frame(
+        &self,
+        q: &Vector3<f64>,
+        root: &mut f64,
+    ) -> (Vector3<f64>, f64) {
         // Sort the axes by decreasing length: order[k] is the local axis of sorted slot k.
         let a = self.semi_axes;
         let mut order = [0usize, 1, 2];
@@ -101,14 +114,13 @@ impl Ellipsoid {
         }
         let e = order.map(|i| a[i]);
         let y = order.map(|i| q[i].abs());
-        let (x, g) = closest_on_ellipsoid(e, y);
+        let (x, g) = closest_on_ellipsoid(e, y, root);
         let distance = euclidean_distance(&x, &y);
         let mut local = Vector3::zeros();
         for k in 0..3 {
             local[order[k]] = x[k].copysign(q[order[k]]);
         }
-        let closest = self.center + self.rotation * local;
-        (closest, if g < 0.0 { -distance } else { distance })
+        (local, if g < 0.0 { -distance } else { distance })
     }
 
     /// The exact signed distance from `p` to the surface: positive outside, negative inside.

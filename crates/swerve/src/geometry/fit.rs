@@ -14,7 +14,8 @@
 //!   distance to the surface along the ray from the centre, a close proxy of the geometric
 //!   distance that costs the same as the algebraic one.
 //! - [`FitCost::Geometric`] (ellipsoids): the exact signed distance (its coarse stages use the
-//!   radial one). The most accurate on partial views, at about 1.7 times the time.
+//!   radial one; each point's multiplier warm-starts its next distance). The most accurate on
+//!   partial views, at about 1.4 times the time of the radial cost.
 //!
 //! Robustness to outliers (`robust`, default on): the loss is robust at the scale
 //! `1.4826 MAD` of the residuals. A soft Cauchy stage (scale re-estimated after every step)
@@ -50,7 +51,7 @@ pub enum FitCost {
     Radial,
     /// The exact signed distance to the surface, metres (ellipsoids only: there is no exact
     /// superquadric distance here). The maximum-likelihood residual under isotropic noise, at
-    /// about twice the cost of the others.
+    /// about 1.4 times the cost of the radial one.
     Geometric,
 }
 
@@ -113,12 +114,14 @@ trait LocalShape: Copy {
     /// The residual of the local point `q`.
     fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64;
     /// The residual, its gradient in `q`, and its gradient in the shape parameters written to
-    /// `shape_gradient[..PARAMETERS]`.
+    /// `shape_gradient[..PARAMETERS]`. `root` is the point's slot for warm-starting an exact
+    /// distance between iterations (see `Ellipsoid::closest_in_own_frame`).
     fn gradient(
         &self,
         q: &Vector3<f64>,
         cost: FitCost,
         shape_gradient: &mut [f64],
+        root: &mut f64,
     ) -> (f64, Vector3<f64>);
     /// The shape moved by `delta` (length `PARAMETERS`) in the reparametrised coordinates.
     fn stepped(&self, delta: &[f64]) -> Self;
@@ -180,6 +183,7 @@ impl LocalShape for EllipsoidShape {
         q: &Vector3<f64>,
         cost: FitCost,
         shape_gradient: &mut [f64],
+        root: &mut f64,
     ) -> (f64, Vector3<f64>) {
         let scaled = q.component_mul(&self.inv_sq); // grad F / 2
         let f = q.dot(&scaled);
@@ -209,7 +213,7 @@ impl LocalShape for EllipsoidShape {
             FitCost::Geometric => {
                 // d moves with the surface's normal speed at the closest point x:
                 // dd/dq = n(x), dd/ds_i = (dF/ds_i)(x) / |grad F(x)| = -(x_i / a_i)^2 / |x / a^2|.
-                let (x, d) = self.local.closest_point_and_signed_distance(q);
+                let (x, d) = self.local.closest_in_own_frame(q, root);
                 let gradient_half = x.component_mul(&self.inv_sq);
                 let length = gradient_half.norm();
                 for i in 0..3 {
@@ -290,6 +294,7 @@ impl LocalShape for SuperquadricShape {
         q: &Vector3<f64>,
         cost: FitCost,
         shape_gradient: &mut [f64],
+        _root: &mut f64,
     ) -> (f64, Vector3<f64>) {
         let r = self.residual(q, cost);
         let h = 1e-6 * (q.norm() + 1e-3);
@@ -343,9 +348,15 @@ impl<S: LocalShape> Model<S> {
 
     /// The residual and its Jacobian row `[d/dc, d/domega, d/dshape]`, where the rotation is
     /// perturbed as `R exp([omega]x)` (so `dq/domega = [q]x`).
-    fn jacobian_row(&self, p: &Vector3<f64>, cost: FitCost, row: &mut [f64]) -> f64 {
+    fn jacobian_row(
+        &self,
+        p: &Vector3<f64>,
+        cost: FitCost,
+        row: &mut [f64],
+        root: &mut f64,
+    ) -> f64 {
         let q = self.rotation.tr_mul(&(p - self.center));
-        let (r, dq) = self.shape.gradient(&q, cost, &mut row[6..]);
+        let (r, dq) = self.shape.gradient(&q, cost, &mut row[6..], root);
         let dc = -(self.rotation * dq);
         let domega = dq.cross(&q);
         row[..3].copy_from_slice(dc.as_slice());
@@ -434,6 +445,8 @@ struct Stage<'a> {
     buffer: Vec<f64>,
     /// Scratch for the weighted Jacobian rows.
     rows: Vec<f64>,
+    /// Per point: the last exact-distance root, to warm-start the next (geometric cost).
+    roots: Vec<f64>,
 }
 
 /// The weighted normal equations `J^T W J` and `J^T W r` at one model, with its residuals in
@@ -459,8 +472,8 @@ impl Stage<'_> {
         // The rows `sqrt(rho'') J_i`, point after point, for one matrix product at the end.
         self.rows.resize(self.points.len() * N, 0.0);
         let mut count = 0;
-        for p in self.points {
-            let r = model.jacobian_row(p, self.cost, &mut row);
+        for (p, root) in self.points.iter().zip(self.roots.iter_mut()) {
+            let r = model.jacobian_row(p, self.cost, &mut row, root);
             self.residuals.push(r);
             let (l, w, curvature) = robust_loss(self.weighting, r, sigma);
             loss += l;
@@ -635,13 +648,13 @@ fn pca_initialisation(
     Ok((centroid, rotation, axes))
 }
 
-/// Runs the stages of the fit (see the module documentation) and returns the model and the
-/// inlier flags.
+/// Runs the stages of the fit (see the module documentation) and returns the model, the
+/// inlier flags and the residuals at the model.
 fn fit_model<S: LocalShape, const N: usize>(
     points: &[Vector3<f64>],
     initial: Model<S>,
     options: &FitOptions,
-) -> Result<(Model<S>, Vec<bool>)> {
+) -> Result<(Model<S>, Vec<bool>, Vec<f64>)> {
     if options.inlier_threshold.is_nan()
         || options.inlier_threshold <= 0.0
         || options.max_iterations == 0
@@ -661,10 +674,12 @@ fn fit_model<S: LocalShape, const N: usize>(
         residuals: Vec::with_capacity(points.len()),
         buffer: Vec::new(),
         rows: Vec::with_capacity(points.len() * N),
+        roots: vec![f64::NAN; points.len()],
     };
     if !options.robust {
         let model = stage.run::<S, N>(initial, None, options.max_iterations);
-        return finite_model(model).map(|m| (m, vec![true; points.len()]));
+        return bounded_model(model, extent)
+            .map(|m| (m, vec![true; points.len()], stage.residuals));
     }
     // The soft Cauchy stage brings the PCA start into the basin, the redescending Tukey stage
     // drops the outliers' pull; both first on a strided subset, then Tukey on every point.
@@ -682,6 +697,7 @@ fn fit_model<S: LocalShape, const N: usize>(
         residuals: Vec::with_capacity(coarse.len()),
         buffer: Vec::new(),
         rows: Vec::with_capacity(coarse.len() * N),
+        roots: vec![f64::NAN; coarse.len()],
         ..stage
     };
     let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations);
@@ -691,7 +707,10 @@ fn fit_model<S: LocalShape, const N: usize>(
     // and the geometric residuals have nearly the same scale at a good fit).
     let sigma = coarse_stage.scale();
     stage.weighting = Weighting::Tukey;
-    let model = finite_model(stage.run::<S, N>(model, Some(sigma), options.max_iterations))?;
+    let model = bounded_model(
+        stage.run::<S, N>(model, Some(sigma), options.max_iterations),
+        extent,
+    )?;
     let sigma = robust_scale(&stage.residuals, &mut stage.buffer, scale_floor);
     let threshold = options.inlier_threshold * sigma;
     let inliers = stage
@@ -699,14 +718,28 @@ fn fit_model<S: LocalShape, const N: usize>(
         .iter()
         .map(|r| r.abs() <= threshold)
         .collect();
-    Ok((model, inliers))
+    Ok((model, inliers, stage.residuals))
 }
 
 /// Points of the coarse (Cauchy) stage at most.
 const COARSE_POINTS: usize = 500;
 
-/// The model, or an error if the iteration diverged.
-fn finite_model<S: LocalShape>(model: Model<S>) -> Result<Model<S>> {
+/// A fitted semi-axis longer than this many times the cloud's PCA extent means the points do
+/// not bound the shape (e.g. a few points on a cylinder-like patch).
+const DIVERGED_AXIS: f64 = 1e3;
+
+/// The model, or an error if the iteration diverged or a semi-axis ran away (`extent`: the
+/// largest PCA semi-axis of the cloud).
+fn bounded_model<S: LocalShape>(model: Model<S>, extent: f64) -> Result<Model<S>> {
+    let longest = model.shape_extent();
+    if longest > DIVERGED_AXIS * extent {
+        return Err(Error::degenerate(
+            "point cloud",
+            format!(
+                "the points do not bound a shape: a semi-axis grew to {longest:e} m for a cloud of extent {extent:e} m"
+            ),
+        ));
+    }
     let finite = model.center.iter().all(|v| v.is_finite())
         && model.rotation.iter().all(|v| v.is_finite())
         && model.shape_extent().is_finite();
@@ -732,18 +765,23 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
         rotation,
         shape: EllipsoidShape::new(axes.map(f64::ln)),
     };
-    let (model, inliers) = fit_model::<_, 9>(points, initial, options)?;
+    let (model, inliers, residuals) = fit_model::<_, 9>(points, initial, options)?;
     let ellipsoid = Ellipsoid::new(
         model.center,
         model.shape.semi_axes(),
         model.orthonormal_rotation(),
     )?;
+    // The geometric residuals are already the exact distances.
+    let distance = |i: usize, p: &Vector3<f64>| match options.cost {
+        FitCost::Geometric => residuals[i],
+        _ => ellipsoid.signed_distance(p),
+    };
     let (sum, count) = points
         .iter()
-        .zip(&inliers)
-        .filter(|(_, inlier)| **inlier)
-        .fold((0.0, 0usize), |(s, c), (p, _)| {
-            (s + ellipsoid.signed_distance(p).powi(2), c + 1)
+        .enumerate()
+        .filter(|(i, _)| inliers[*i])
+        .fold((0.0, 0usize), |(s, c), (i, p)| {
+            (s + distance(i, p).powi(2), c + 1)
         });
     Ok(EllipsoidFit {
         ellipsoid,
@@ -770,7 +808,7 @@ pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result
         rotation: start.rotation,
         shape: SuperquadricShape::new(start.semi_axes.map(f64::ln), [unit_logit; 2]),
     };
-    let (model, inliers) = fit_model::<_, 11>(points, initial, options)?;
+    let (model, inliers, _) = fit_model::<_, 11>(points, initial, options)?;
     let fitted = model
         .shape
         .superquadric(model.center, model.orthonormal_rotation());
@@ -825,7 +863,8 @@ mod tests {
             Vector3::new(0.2, 0.02, 0.33),
         ] {
             let mut row = [0.0; 11];
-            let r = model.jacobian_row(&p, cost, &mut row[..n]);
+            let mut root = f64::NAN;
+            let r = model.jacobian_row(&p, cost, &mut row[..n], &mut root);
             assert!((r - model.residual(&p, cost)).abs() < 1e-15);
             for k in 0..n {
                 let h = 1e-6;
@@ -861,6 +900,7 @@ mod tests {
         };
         check_jacobian(model, FitCost::Radial, 1e-6);
         check_jacobian(model, FitCost::SolinaBajcsy, 1e-6);
+        check_jacobian(model, FitCost::Geometric, 1e-6);
     }
 
     #[test]
