@@ -163,6 +163,7 @@ impl EllipsoidShape {
 impl LocalShape for EllipsoidShape {
     const PARAMETERS: usize = 3;
 
+    #[inline]
     fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64 {
         let f = q.component_mul(q).dot(&self.inv_sq);
         match cost {
@@ -178,6 +179,7 @@ impl LocalShape for EllipsoidShape {
         }
     }
 
+    #[inline]
     fn gradient(
         &self,
         q: &Vector3<f64>,
