@@ -4,7 +4,7 @@
 //! over the pose (centre, a rotation increment folded into the rotation after every step) and
 //! the shape, reparametrised so that the bounds hold by construction: `lambda_i = exp(s_i)`,
 //! `eps = eps_min + (eps_max - eps_min) sigmoid(t)` within
-//! [`EXPONENT_RANGE`](super::superquadric::EXPONENT_RANGE).
+//! [`EXPONENT_RANGE`].
 //!
 //! Two residuals ([`FitCost`]):
 //! - [`FitCost::SolinaBajcsy`], eq. (11) as DESIGN.md reads it:
