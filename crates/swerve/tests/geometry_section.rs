@@ -219,3 +219,26 @@ fn superquadric_support_of_a_box_limit_is_the_corner() {
     let h = s.half_width(&n);
     assert!(h < 0.6 / 3f64.sqrt() && h > 0.9 * 0.6 / 3f64.sqrt(), "{h}");
 }
+
+proptest! {
+    /// `v` is the side the avoidance term turns to: eq. (8) accelerates along `R xdot`, the
+    /// heading rotated by pi/2 about `r = (o - x) x xdot`, i.e. `r_hat x xdot`; its component
+    /// along `v` is positive, and the system itself lies on that side (`v >= 0`).
+    #[test]
+    fn v_is_the_side_the_avoidance_turns_to(
+        rx in -3.0..3.0f64, ry in -3.0..3.0f64, rz in -3.0..3.0f64,
+        px in -1.0..1.0f64, py in -1.0..1.0f64, pz in -1.0..1.0f64,
+        vx in -1.0..1.0f64, vy in -1.0..1.0f64, vz in -1.0..1.0f64,
+    ) {
+        let e = rotated([0.2, 0.1, 0.05], (rx, ry, rz));
+        let x = Vector3::new(px, py, pz);
+        let xdot = Vector3::new(vx, vy, vz);
+        let r = (e.center - x).cross(&xdot);
+        prop_assume!(r.norm() > 1e-3 && xdot.norm() > 1e-3);
+        let s = PPlaneSection::new(&e, &x, &xdot, &Vector3::x(), &Vector3::z()).unwrap();
+        prop_assert_eq!(s.plane, SectionPlane::Relative);
+        let turn = r.normalize().cross(&xdot);
+        prop_assert!(turn.dot(&s.frame.v) > 0.0);
+        prop_assert!(s.frame.to_plane(&x).y > 0.0);
+    }
+}
