@@ -103,6 +103,8 @@ pub struct Segmentation {
     pub clusters: Vec<Vec<u32>>,
     /// One label per input point: [`UNLABELLED`], [`TABLE`], or `FIRST_OBJECT + k`.
     pub labels: Vec<u32>,
+    /// The voxel centroids of each cluster (the down-sampled cluster), same order.
+    pub cluster_voxels: Vec<Vec<Vector3<f64>>>,
 }
 
 /// Segments `points` (NaN allowed, e.g. an organised cloud) seen from `viewpoint`.
@@ -182,11 +184,16 @@ pub fn segment(
             voxel_label[above[m as usize] as usize] = FIRST_OBJECT + merged.of[k] as u32;
         }
     }
+    // The table voxels projected once, for the footprint closing of every object.
+    let table_voxels: Vec<(usize, Vector2<f64>)> = (0..grid.len())
+        .filter(|&v| voxel_label[v] == TABLE)
+        .map(|v| (v, frame.project(&grid.centroids[v])))
+        .collect();
     for (k, hull) in merged.hulls.iter().enumerate() {
         close_footprint(
             &grid.centroids,
             &heights,
-            &frame,
+            &table_voxels,
             hull,
             options,
             FIRST_OBJECT + k as u32,
@@ -198,10 +205,12 @@ pub fn segment(
     let labels = point_labels(&grid, &voxel_label);
     let (labels, clusters) = by_size(labels, object_count);
     let inliers = labels.iter().filter(|&&l| l == TABLE).count();
+    let cluster_voxels = voxels_of(&grid, &labels, &clusters);
     Ok(Segmentation {
         table: Some(TablePlane { inliers, ..table }),
         clusters,
         labels,
+        cluster_voxels,
     })
 }
 
@@ -252,11 +261,32 @@ fn without_table(grid: &VoxelGrid, options: &ClusterOptions) -> Result<Segmentat
     }
     let labels = point_labels(grid, &voxel_label);
     let (labels, clusters) = by_size(labels, voxel_clusters.len());
+    let cluster_voxels = voxels_of(grid, &labels, &clusters);
     Ok(Segmentation {
         table: None,
         clusters,
         labels,
+        cluster_voxels,
     })
+}
+
+/// The voxel centroids of each cluster, from the (renumbered) labels of their points.
+fn voxels_of(grid: &VoxelGrid, labels: &[u32], clusters: &[Vec<u32>]) -> Vec<Vec<Vector3<f64>>> {
+    let mut seen = vec![false; grid.len()];
+    clusters
+        .iter()
+        .map(|members| {
+            let mut centroids = Vec::new();
+            for &i in members {
+                let v = grid.point_voxel[i as usize] as usize;
+                if !seen[v] && labels[i as usize] >= FIRST_OBJECT {
+                    seen[v] = true;
+                    centroids.push(grid.centroids[v]);
+                }
+            }
+            centroids
+        })
+        .collect()
 }
 
 /// Every input point takes the label of its voxel.
@@ -353,10 +383,11 @@ fn merge_container_parts(
 /// Footprint closing of one object (see the module documentation): a table voxel inside
 /// `hull` takes `label` if it is higher than `options.footprint_min_height` or if its
 /// connected component (within the cluster tolerance) of table voxels lies inside the hull.
+/// `table_voxels` are the table's voxels with their projections on the plane.
 fn close_footprint(
     centroids: &[Vector3<f64>],
     heights: &[f64],
-    frame: &PlaneFrame,
+    table_voxels: &[(usize, Vector2<f64>)],
     hull: &[Vector2<f64>],
     options: &SegmentationOptions,
     label: u32,
@@ -377,17 +408,23 @@ fn close_footprint(
     let (lo, hi) = (lo.add_scalar(-margin), hi.add_scalar(margin));
     let mut nearby = Vec::new();
     let mut inside = Vec::new();
-    for (v, c) in centroids.iter().enumerate() {
-        if voxel_label[v] != TABLE {
-            continue;
-        }
-        let q = frame.project(c);
-        if q.x >= lo.x && q.y >= lo.y && q.x <= hi.x && q.y <= hi.y {
+    for &(v, q) in table_voxels {
+        if voxel_label[v] == TABLE && q.x >= lo.x && q.y >= lo.y && q.x <= hi.x && q.y <= hi.y {
             nearby.push(v);
             inside.push(inside_convex(hull, &q));
         }
     }
-    if !inside.iter().any(|&i| i) {
+    // Only low voxels inside the footprint need their connectivity.
+    let ambiguous = nearby
+        .iter()
+        .zip(&inside)
+        .any(|(&v, &i)| i && heights[v] <= options.footprint_min_height);
+    if !ambiguous {
+        for (&v, &i) in nearby.iter().zip(&inside) {
+            if i {
+                voxel_label[v] = label;
+            }
+        }
         return Ok(());
     }
     let points: Vec<Vector3<f64>> = nearby.iter().map(|&v| centroids[v]).collect();

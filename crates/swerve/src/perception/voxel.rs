@@ -40,7 +40,10 @@ impl VoxelGrid {
             ));
         }
         let inv = 1.0 / size;
-        let mut index: HashMap<u64, u32, BuildHasherDefault<KeyHasher>> = HashMap::default();
+        let mut index: HashMap<u64, u32, BuildHasherDefault<KeyHasher>> =
+            HashMap::with_capacity_and_hasher(points.len() / 8, BuildHasherDefault::default());
+        // Neighbouring points (pixels of a row) often share a voxel: skip the lookup then.
+        let mut last: Option<(u64, u32)> = None;
         let mut sums: Vec<Vector3<f64>> = Vec::new();
         let mut counts: Vec<u32> = Vec::new();
         let mut point_voxel = Vec::with_capacity(points.len());
@@ -59,12 +62,19 @@ impl VoxelGrid {
             let key = cell
                 .iter()
                 .fold(0u64, |k, &c| (k << 21) | ((c as i64 + AXIS_LIMIT) as u64));
-            let next = sums.len() as u32;
-            let v = *index.entry(key).or_insert(next);
-            if v == next {
-                sums.push(Vector3::zeros());
-                counts.push(0);
-            }
+            let v = match last {
+                Some((k, v)) if k == key => v,
+                _ => {
+                    let next = sums.len() as u32;
+                    let v = *index.entry(key).or_insert(next);
+                    if v == next {
+                        sums.push(Vector3::zeros());
+                        counts.push(0);
+                    }
+                    last = Some((key, v));
+                    v
+                }
+            };
             sums[v as usize] += p;
             counts[v as usize] += 1;
             point_voxel.push(v);
