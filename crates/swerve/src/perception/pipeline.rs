@@ -40,9 +40,9 @@ pub struct PerceptionOptions {
 impl Default for PerceptionOptions {
     /// [`SegmentationOptions::default`], a 5 cm cube as the end-effector's box (half-extents
     /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`] without the
-    /// robust stages, fits on at most 250 points. The segmentation has already removed what
+    /// robust stages, fits on at most 150 points. The segmentation has already removed what
     /// is not the object: on the mOSD objects the robust fit leaves the RMS distance of all
-    /// points to the surface unchanged (within 0.1 mm) at several times the cost, and 250
+    /// points to the surface unchanged (within 0.1 mm) at several times the cost, and 150
     /// points fit as well as all of them.
     fn default() -> Self {
         Self {
@@ -53,7 +53,7 @@ impl Default for PerceptionOptions {
                 robust: false,
                 ..FitOptions::default()
             },
-            max_fit_points: 250,
+            max_fit_points: 150,
         }
     }
 }

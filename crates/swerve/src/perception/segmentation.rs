@@ -414,20 +414,22 @@ fn close_footprint(
             inside.push(inside_convex(hull, &q));
         }
     }
-    // Only low voxels inside the footprint need their connectivity.
-    let ambiguous = nearby
-        .iter()
-        .zip(&inside)
-        .any(|(&v, &i)| i && heights[v] <= options.footprint_min_height);
-    if !ambiguous {
-        for (&v, &i) in nearby.iter().zip(&inside) {
-            if i {
-                voxel_label[v] = label;
-            }
+    // Inside the footprint, high voxels join; low ones join if they are cut off from the
+    // table outside: the connectivity graph is the low inside voxels and the outside ones.
+    let mut graph = Vec::new();
+    let mut graph_inside = Vec::new();
+    for (&v, &i) in nearby.iter().zip(&inside) {
+        if i && heights[v] > options.footprint_min_height {
+            voxel_label[v] = label;
+        } else {
+            graph.push(v);
+            graph_inside.push(i);
         }
+    }
+    if !graph_inside.iter().any(|&i| i) {
         return Ok(());
     }
-    let points: Vec<Vector3<f64>> = nearby.iter().map(|&v| centroids[v]).collect();
+    let points: Vec<Vector3<f64>> = graph.iter().map(|&v| centroids[v]).collect();
     let components = euclidean_clusters(
         &points,
         &ClusterOptions {
@@ -437,11 +439,9 @@ fn close_footprint(
         },
     )?;
     for component in components {
-        let enclosed = component.iter().all(|&m| inside[m as usize]);
-        for m in component {
-            let v = nearby[m as usize];
-            if inside[m as usize] && (enclosed || heights[v] > options.footprint_min_height) {
-                voxel_label[v] = label;
+        if component.iter().all(|&m| graph_inside[m as usize]) {
+            for m in component {
+                voxel_label[graph[m as usize]] = label;
             }
         }
     }

@@ -2,9 +2,6 @@
 //! their centroid, and each input point remembers its voxel (so results on the voxels can be
 //! mapped back to every input point).
 
-use std::collections::HashMap;
-use std::hash::{BuildHasherDefault, Hasher};
-
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
@@ -40,34 +37,32 @@ impl VoxelGrid {
             ));
         }
         let inv = 1.0 / size;
-        let mut index: HashMap<u64, u32, BuildHasherDefault<KeyHasher>> =
-            HashMap::with_capacity_and_hasher(points.len() / 8, BuildHasherDefault::default());
+        let mut index = KeyTable::with_capacity(points.len() / 16);
         // Neighbouring points (pixels of a row) often share a voxel: skip the lookup then.
         let mut last: Option<(u64, u32)> = None;
         let mut sums: Vec<Vector3<f64>> = Vec::new();
         let mut counts: Vec<u32> = Vec::new();
         let mut point_voxel = Vec::with_capacity(points.len());
+        let offset = AXIS_LIMIT as f64;
         for p in points {
             if !p.iter().all(|c| c.is_finite()) {
                 point_voxel.push(NO_VOXEL);
                 continue;
             }
-            let cell = p.map(|c| (c * inv).floor());
-            if cell.iter().any(|c| c.abs() >= AXIS_LIMIT as f64) {
+            // Shifted to positive cell coordinates, where truncation is the floor.
+            let cell = p.map(|c| c * inv + offset);
+            if cell.iter().any(|&c| !(0.0..2.0 * offset).contains(&c)) {
                 return Err(Error::invalid(
                     "voxel grid",
                     format!("point {p:?} is more than 2^20 voxels of {size} m from the origin"),
                 ));
             }
-            let key = cell
-                .iter()
-                .fold(0u64, |k, &c| (k << 21) | ((c as i64 + AXIS_LIMIT) as u64));
+            let key = ((cell.x as u64) << 42) | ((cell.y as u64) << 21) | cell.z as u64;
             let v = match last {
                 Some((k, v)) if k == key => v,
                 _ => {
-                    let next = sums.len() as u32;
-                    let v = *index.entry(key).or_insert(next);
-                    if v == next {
+                    let v = index.get_or_insert(key, sums.len() as u32);
+                    if v as usize == sums.len() {
                         sums.push(Vector3::zeros());
                         counts.push(0);
                     }
@@ -103,26 +98,58 @@ impl VoxelGrid {
     }
 }
 
-/// A multiplicative hash of the packed voxel key (the keys are already well spread, so one
-/// multiply by an odd constant and a fold of the high bits suffice; SipHash would cost more
-/// than the rest of the down-sampling).
-#[derive(Default)]
-struct KeyHasher(u64);
+/// An open-addressing hash table from packed voxel keys (< 2^63) to voxel indices, with
+/// linear probing and a multiplicative hash: the keys of neighbouring voxels differ in their
+/// low bits, which the multiplication spreads over the high bits the slot is taken from.
+struct KeyTable {
+    keys: Vec<u64>,
+    values: Vec<u32>,
+    len: usize,
+    shift: u32,
+}
 
-impl Hasher for KeyHasher {
-    fn finish(&self) -> u64 {
-        self.0
-    }
+/// The key of an empty slot (packed keys use 63 bits).
+const EMPTY: u64 = u64::MAX;
 
-    fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(b as u64);
+impl KeyTable {
+    fn with_capacity(expected: usize) -> Self {
+        let slots = (2 * expected).next_power_of_two().max(1024);
+        Self {
+            keys: vec![EMPTY; slots],
+            values: vec![0; slots],
+            len: 0,
+            shift: 64 - slots.trailing_zeros(),
         }
     }
 
-    fn write_u64(&mut self, k: u64) {
-        let h = (self.0 ^ k).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        self.0 = h ^ (h >> 29);
+    /// The value of `key`, inserting `value` if the key is new.
+    fn get_or_insert(&mut self, key: u64, value: u32) -> u32 {
+        if 2 * (self.len + 1) > self.keys.len() {
+            self.grow();
+        }
+        let mask = self.keys.len() - 1;
+        let mut slot = (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> self.shift) as usize;
+        loop {
+            match self.keys[slot] {
+                EMPTY => {
+                    self.keys[slot] = key;
+                    self.values[slot] = value;
+                    self.len += 1;
+                    return value;
+                }
+                k if k == key => return self.values[slot],
+                _ => slot = (slot + 1) & mask,
+            }
+        }
+    }
+
+    fn grow(&mut self) {
+        let old = std::mem::replace(self, Self::with_capacity(self.keys.len()));
+        for (k, v) in old.keys.into_iter().zip(old.values) {
+            if k != EMPTY {
+                self.get_or_insert(k, v);
+            }
+        }
     }
 }
 
@@ -147,5 +174,27 @@ mod tests {
         assert!(VoxelGrid::new(&pts, 0.0).is_err());
         assert!(VoxelGrid::new(&pts, f64::NAN).is_err());
         assert!(VoxelGrid::new(&[Vector3::new(1e9, 0.0, 0.0)], 0.01).is_err());
+    }
+
+    #[test]
+    fn many_voxels_grow_the_table() {
+        // 20 x 20 x 20 cells of side 1 around the origin, two points in each, in two passes.
+        let cell = |k: usize| {
+            Vector3::new(
+                (k % 20) as f64 - 10.0,
+                ((k / 20) % 20) as f64 - 10.0,
+                (k / 400) as f64 - 10.0,
+            )
+        };
+        let mut pts: Vec<Vector3<f64>> = (0..8000).map(|k| cell(k).add_scalar(0.25)).collect();
+        pts.extend((0..8000).map(|k| cell(k).add_scalar(0.75)));
+        let g = VoxelGrid::new(&pts, 1.0).unwrap();
+        assert_eq!(g.len(), 8000);
+        assert!(g.counts.iter().all(|&c| c == 2));
+        for k in 0..8000 {
+            assert_eq!(g.point_voxel[k], k as u32);
+            assert_eq!(g.point_voxel[8000 + k], k as u32);
+            assert!((g.centroids[k] - cell(k).add_scalar(0.5)).norm() < 1e-12);
+        }
     }
 }
