@@ -119,12 +119,12 @@ fn view_frame(up: &Vector3<f64>) -> Option<Matrix3<f64>> {
     if !z.iter().all(|c| c.is_finite()) {
         return None;
     }
-    let helper = if z.x.abs() < 0.9 {
+    let seed_axis = if z.x.abs() < 0.9 {
         Vector3::x()
     } else {
         Vector3::y()
     };
-    let x = (helper - z * z.dot(&helper)).normalize();
+    let x = (seed_axis - z * z.dot(&seed_axis)).normalize();
     Some(Matrix3::from_columns(&[x, z.cross(&x), z]))
 }
 

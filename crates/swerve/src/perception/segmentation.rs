@@ -475,12 +475,12 @@ struct PlaneFrame {
 impl PlaneFrame {
     fn new(plane: &TablePlane) -> Self {
         let n = plane.normal;
-        let helper = if n.x.abs() < 0.9 {
+        let seed_axis = if n.x.abs() < 0.9 {
             Vector3::x()
         } else {
             Vector3::y()
         };
-        let u = n.cross(&helper).normalize();
+        let u = n.cross(&seed_axis).normalize();
         Self { u, v: n.cross(&u) }
     }
 
