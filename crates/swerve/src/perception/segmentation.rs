@@ -67,13 +67,13 @@ pub struct SegmentationOptions {
 }
 
 impl Default for SegmentationOptions {
-    /// Tuned on Kinect table-top scenes at 0.6-1.7 m: 5 mm voxels, a 1 cm RANSAC threshold, a
+    /// Tuned on Kinect table-top scenes at 0.6-1.7 m: 6 mm voxels, a 1 cm RANSAC threshold, a
     /// 6 mm table margin (about 3 sigma of the depth noise at 1.5 m), 1 cm clustering
     /// tolerance, clusters of 20 to 200,000 voxels at least 1.5 cm high, container parts
     /// within 3.5 cm and rims within 1 cm, closing above 3 mm.
     fn default() -> Self {
         Self {
-            voxel_size: 0.005,
+            voxel_size: 0.006,
             detect_table: true,
             plane: RansacOptions {
                 threshold: 0.01,
