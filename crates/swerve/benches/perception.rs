@@ -33,7 +33,7 @@ fn frames(c: &mut Criterion) {
     c.bench_function("segment (mOSD learn33)", |b| {
         b.iter(|| segment(black_box(real.points()), &Vector3::zeros(), seg).expect("segmentation"))
     });
-    c.bench_function("voxel grid 5 mm (mOSD learn33)", |b| {
+    c.bench_function("voxel grid, default size (mOSD learn33)", |b| {
         b.iter(|| VoxelGrid::new(black_box(real.points()), seg.voxel_size).expect("voxels"))
     });
     let grid = VoxelGrid::new(real.points(), seg.voxel_size).expect("voxels");
