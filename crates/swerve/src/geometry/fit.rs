@@ -4,7 +4,7 @@
 //! over the pose (centre, a rotation increment folded into the rotation after every step) and
 //! the shape, reparametrised so that the bounds hold by construction: `lambda_i = exp(s_i)`,
 //! `eps = eps_min + (eps_max - eps_min) sigmoid(t)` within
-//! [`EXPONENT_RANGE`](super::superquadric::EXPONENT_RANGE).
+//! [`EXPONENT_RANGE`].
 //!
 //! Two residuals ([`FitCost`]):
 //! - [`FitCost::SolinaBajcsy`], eq. (11) as DESIGN.md reads it:
@@ -13,6 +13,9 @@
 //! - [`FitCost::Radial`] (default): the radial distance `|q| (1 - F(q)^(-eps1/2))`, the signed
 //!   distance to the surface along the ray from the centre, a close proxy of the geometric
 //!   distance that costs the same as the algebraic one.
+//! - [`FitCost::Geometric`] (ellipsoids): the exact signed distance (its coarse stages use the
+//!   radial one; each point's multiplier warm-starts its next distance). The most accurate on
+//!   partial views, at about 1.4 times the time of the radial cost.
 //!
 //! Robustness to outliers (`robust`, default on): the loss is robust at the scale
 //! `1.4826 MAD` of the residuals. A soft Cauchy stage (scale re-estimated after every step)
@@ -23,13 +26,14 @@
 //! with `|r| <= inlier_threshold * scale` at the end.
 //!
 //! The normal equations weigh each point by the curvature `rho''` of the loss (clamped at
-//! zero), not by the re-weighting `rho' / r`, which overestimates it and slows the iteration
-//! to a linear rate.
+//! zero), not by the re-weighting `rho' / r`, which overestimates it and shortens every
+//! step (several times more iterations).
 //!
-//! Measured on synthetic ellipsoids (0.12 / 0.08 / 0.05 m, 5,000 points; see
-//! `tests/geometry_fit.rs`): the radial cost is within 0.1 mm of the truth at 2 mm noise, and
-//! within 1.3 mm on noisy partial views; the eq. (11) cost, without the robust loss, is
-//! better on noisy partial views without outliers (0.9 mm) but has no defence against them.
+//! Measured on synthetic ellipsoids (0.12 / 0.08 / 0.05 m, 5,000 points, 2 mm noise; mean
+//! distance of the true surface to the fitted one, median of 20 poses; see
+//! `tests/geometry_fit.rs`): radial about 0.08 mm full view, 1.27 mm partial view, 0.11 /
+//! 0.87 mm with 20 % outliers (full / partial); geometric 0.08, 0.19, 0.08 and 0.95 mm;
+//! eq. (11) with the robust loss 0.14, 1.02, 0.15 and 0.63 mm.
 
 use nalgebra::{DMatrixView, Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
@@ -45,6 +49,10 @@ pub enum FitCost {
     SolinaBajcsy,
     /// The radial distance `|q| (1 - F^(-eps1/2))`, metres.
     Radial,
+    /// The exact signed distance to the surface, metres (ellipsoids only: there is no exact
+    /// superquadric distance here). The maximum-likelihood residual under isotropic noise, at
+    /// about 1.4 times the cost of the radial one.
+    Geometric,
 }
 
 /// Options of [`fit_ellipsoid`] and [`fit_superquadric`].
@@ -106,12 +114,14 @@ trait LocalShape: Copy {
     /// The residual of the local point `q`.
     fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64;
     /// The residual, its gradient in `q`, and its gradient in the shape parameters written to
-    /// `shape_gradient[..PARAMETERS]`.
+    /// `shape_gradient[..PARAMETERS]`. `root` is the point's slot for warm-starting an exact
+    /// distance between iterations (see `Ellipsoid::closest_in_own_frame`).
     fn gradient(
         &self,
         q: &Vector3<f64>,
         cost: FitCost,
         shape_gradient: &mut [f64],
+        root: &mut f64,
     ) -> (f64, Vector3<f64>);
     /// The shape moved by `delta` (length `PARAMETERS`) in the reparametrised coordinates.
     fn stepped(&self, delta: &[f64]) -> Self;
@@ -129,6 +139,8 @@ struct EllipsoidShape {
     inv_sq: Vector3<f64>,
     /// `sqrt(l1 l2 l3)`, cached.
     volume_factor: f64,
+    /// The ellipsoid at the origin, cached for the geometric residual.
+    local: Ellipsoid,
 }
 
 impl EllipsoidShape {
@@ -139,6 +151,11 @@ impl EllipsoidShape {
             axes,
             inv_sq: axes.map(|x| (x * x).recip()),
             volume_factor: (axes.x * axes.y * axes.z).sqrt(),
+            local: Ellipsoid {
+                center: Vector3::zeros(),
+                semi_axes: axes,
+                rotation: Matrix3::identity(),
+            },
         }
     }
 }
@@ -146,6 +163,7 @@ impl EllipsoidShape {
 impl LocalShape for EllipsoidShape {
     const PARAMETERS: usize = 3;
 
+    #[inline]
     fn residual(&self, q: &Vector3<f64>, cost: FitCost) -> f64 {
         let f = q.component_mul(q).dot(&self.inv_sq);
         match cost {
@@ -157,14 +175,17 @@ impl LocalShape for EllipsoidShape {
                     0.0
                 }
             }
+            FitCost::Geometric => self.local.signed_distance(q),
         }
     }
 
+    #[inline]
     fn gradient(
         &self,
         q: &Vector3<f64>,
         cost: FitCost,
         shape_gradient: &mut [f64],
+        root: &mut f64,
     ) -> (f64, Vector3<f64>) {
         let scaled = q.component_mul(&self.inv_sq); // grad F / 2
         let f = q.dot(&scaled);
@@ -190,6 +211,17 @@ impl LocalShape for EllipsoidShape {
                     shape_gradient[i] = -c * q[i] * scaled[i];
                 }
                 (r, q * ((1.0 - 1.0 / g) / n) + scaled * c)
+            }
+            FitCost::Geometric => {
+                // d moves with the surface's normal speed at the closest point x:
+                // dd/dq = n(x), dd/ds_i = (dF/ds_i)(x) / |grad F(x)| = -(x_i / a_i)^2 / |x / a^2|.
+                let (x, d) = self.local.closest_in_own_frame(q, root);
+                let gradient_half = x.component_mul(&self.inv_sq);
+                let length = gradient_half.norm();
+                for i in 0..3 {
+                    shape_gradient[i] = -x[i] * gradient_half[i] / length;
+                }
+                (d, gradient_half / length)
             }
         }
     }
@@ -249,7 +281,7 @@ impl LocalShape for SuperquadricShape {
             FitCost::SolinaBajcsy => {
                 (s.semi_axes.x * s.semi_axes.y * s.semi_axes.z).sqrt() * (f.powf(s.eps1) - 1.0)
             }
-            FitCost::Radial => {
+            FitCost::Radial | FitCost::Geometric => {
                 if f > 0.0 {
                     q.norm() * (1.0 - f.powf(-0.5 * s.eps1))
                 } else {
@@ -264,6 +296,7 @@ impl LocalShape for SuperquadricShape {
         q: &Vector3<f64>,
         cost: FitCost,
         shape_gradient: &mut [f64],
+        _root: &mut f64,
     ) -> (f64, Vector3<f64>) {
         let r = self.residual(q, cost);
         let h = 1e-6 * (q.norm() + 1e-3);
@@ -317,9 +350,15 @@ impl<S: LocalShape> Model<S> {
 
     /// The residual and its Jacobian row `[d/dc, d/domega, d/dshape]`, where the rotation is
     /// perturbed as `R exp([omega]x)` (so `dq/domega = [q]x`).
-    fn jacobian_row(&self, p: &Vector3<f64>, cost: FitCost, row: &mut [f64]) -> f64 {
+    fn jacobian_row(
+        &self,
+        p: &Vector3<f64>,
+        cost: FitCost,
+        row: &mut [f64],
+        root: &mut f64,
+    ) -> f64 {
         let q = self.rotation.tr_mul(&(p - self.center));
-        let (r, dq) = self.shape.gradient(&q, cost, &mut row[6..]);
+        let (r, dq) = self.shape.gradient(&q, cost, &mut row[6..], root);
         let dc = -(self.rotation * dq);
         let domega = dq.cross(&q);
         row[..3].copy_from_slice(dc.as_slice());
@@ -370,7 +409,7 @@ fn robust_scale(residuals: &[f64], buffer: &mut Vec<f64>, floor: f64) -> f64 {
 /// The loss `rho(r)`, the gradient weight `rho'(r) / r` and the curvature weight
 /// `max(rho''(r), 0)` of residual `r` at scale `sigma`. The normal equations use the
 /// curvature (not the iteratively re-weighted `rho' / r`, which overestimates it and makes
-/// the iteration converge only linearly); clamping at zero keeps them positive semi-definite.
+/// every step short); clamping at zero keeps them positive semi-definite.
 #[inline]
 fn robust_loss(weighting: Weighting, r: f64, sigma: f64) -> (f64, f64, f64) {
     match weighting {
@@ -408,6 +447,8 @@ struct Stage<'a> {
     buffer: Vec<f64>,
     /// Scratch for the weighted Jacobian rows.
     rows: Vec<f64>,
+    /// Per point: the last exact-distance root, to warm-start the next (geometric cost).
+    roots: Vec<f64>,
 }
 
 /// The weighted normal equations `J^T W J` and `J^T W r` at one model, with its residuals in
@@ -433,8 +474,8 @@ impl Stage<'_> {
         // The rows `sqrt(rho'') J_i`, point after point, for one matrix product at the end.
         self.rows.resize(self.points.len() * N, 0.0);
         let mut count = 0;
-        for p in self.points {
-            let r = model.jacobian_row(p, self.cost, &mut row);
+        for (p, root) in self.points.iter().zip(self.roots.iter_mut()) {
+            let r = model.jacobian_row(p, self.cost, &mut row, root);
             self.residuals.push(r);
             let (l, w, curvature) = robust_loss(self.weighting, r, sigma);
             loss += l;
@@ -555,7 +596,7 @@ impl Stage<'_> {
 const STOP_DECREASE: f64 = 1e-8;
 
 /// ... or moves the parameters (metres, radians, log semi-axes) by less than this.
-const STOP_STEP: f64 = 1e-4;
+const STOP_STEP: f64 = 5e-4;
 
 /// Checks the cloud and returns the PCA initial pose and extents: centroid, covariance
 /// eigenvectors (a proper rotation), semi-axes `sqrt(3 sigma_i^2)` (exact for points spread
@@ -609,13 +650,13 @@ fn pca_initialisation(
     Ok((centroid, rotation, axes))
 }
 
-/// Runs the stages of the fit (see the module documentation) and returns the model and the
-/// inlier flags.
+/// Runs the stages of the fit (see the module documentation) and returns the model, the
+/// inlier flags and the residuals at the model.
 fn fit_model<S: LocalShape, const N: usize>(
     points: &[Vector3<f64>],
     initial: Model<S>,
     options: &FitOptions,
-) -> Result<(Model<S>, Vec<bool>)> {
+) -> Result<(Model<S>, Vec<bool>, Vec<f64>)> {
     if options.inlier_threshold.is_nan()
         || options.inlier_threshold <= 0.0
         || options.max_iterations == 0
@@ -635,10 +676,12 @@ fn fit_model<S: LocalShape, const N: usize>(
         residuals: Vec::with_capacity(points.len()),
         buffer: Vec::new(),
         rows: Vec::with_capacity(points.len() * N),
+        roots: vec![f64::NAN; points.len()],
     };
     if !options.robust {
         let model = stage.run::<S, N>(initial, None, options.max_iterations);
-        return finite_model(model).map(|m| (m, vec![true; points.len()]));
+        return bounded_model(model, extent)
+            .map(|m| (m, vec![true; points.len()], stage.residuals));
     }
     // The soft Cauchy stage brings the PCA start into the basin, the redescending Tukey stage
     // drops the outliers' pull; both first on a strided subset, then Tukey on every point.
@@ -646,19 +689,30 @@ fn fit_model<S: LocalShape, const N: usize>(
     let coarse: Vec<Vector3<f64>> = points.iter().step_by(stride).copied().collect();
     let mut coarse_stage = Stage {
         points: &coarse,
+        // The geometric cost's basin is narrower: its coarse stages use the radial distance.
+        cost: if options.cost == FitCost::Geometric {
+            FitCost::Radial
+        } else {
+            options.cost
+        },
         weighting: Weighting::Cauchy,
         residuals: Vec::with_capacity(coarse.len()),
         buffer: Vec::new(),
         rows: Vec::with_capacity(coarse.len() * N),
+        roots: vec![f64::NAN; coarse.len()],
         ..stage
     };
     let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations);
     coarse_stage.weighting = Weighting::Tukey;
     let model = coarse_stage.run::<S, N>(model, None, options.max_iterations);
-    // The scale of the converged coarse fit serves the full stage (no extra pass).
+    // The scale of the converged coarse fit serves the full stage (no extra pass; the radial
+    // and the geometric residuals have nearly the same scale at a good fit).
     let sigma = coarse_stage.scale();
     stage.weighting = Weighting::Tukey;
-    let model = finite_model(stage.run::<S, N>(model, Some(sigma), options.max_iterations))?;
+    let model = bounded_model(
+        stage.run::<S, N>(model, Some(sigma), options.max_iterations),
+        extent,
+    )?;
     let sigma = robust_scale(&stage.residuals, &mut stage.buffer, scale_floor);
     let threshold = options.inlier_threshold * sigma;
     let inliers = stage
@@ -666,14 +720,28 @@ fn fit_model<S: LocalShape, const N: usize>(
         .iter()
         .map(|r| r.abs() <= threshold)
         .collect();
-    Ok((model, inliers))
+    Ok((model, inliers, stage.residuals))
 }
 
 /// Points of the coarse (Cauchy) stage at most.
 const COARSE_POINTS: usize = 500;
 
-/// The model, or an error if the iteration diverged.
-fn finite_model<S: LocalShape>(model: Model<S>) -> Result<Model<S>> {
+/// A fitted semi-axis longer than this many times the cloud's PCA extent means the points do
+/// not bound the shape (e.g. a few points on a cylinder-like patch).
+const DIVERGED_AXIS: f64 = 1e3;
+
+/// The model, or an error if the iteration diverged or a semi-axis ran away (`extent`: the
+/// largest PCA semi-axis of the cloud).
+fn bounded_model<S: LocalShape>(model: Model<S>, extent: f64) -> Result<Model<S>> {
+    let longest = model.shape_extent();
+    if longest > DIVERGED_AXIS * extent {
+        return Err(Error::degenerate(
+            "point cloud",
+            format!(
+                "the points do not bound a shape: a semi-axis grew to {longest:e} m for a cloud of extent {extent:e} m"
+            ),
+        ));
+    }
     let finite = model.center.iter().all(|v| v.is_finite())
         && model.rotation.iter().all(|v| v.is_finite())
         && model.shape_extent().is_finite();
@@ -699,18 +767,23 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
         rotation,
         shape: EllipsoidShape::new(axes.map(f64::ln)),
     };
-    let (model, inliers) = fit_model::<_, 9>(points, initial, options)?;
+    let (model, inliers, residuals) = fit_model::<_, 9>(points, initial, options)?;
     let ellipsoid = Ellipsoid::new(
         model.center,
         model.shape.semi_axes(),
         model.orthonormal_rotation(),
     )?;
+    // The geometric residuals are already the exact distances.
+    let distance = |i: usize, p: &Vector3<f64>| match options.cost {
+        FitCost::Geometric => residuals[i],
+        _ => ellipsoid.signed_distance(p),
+    };
     let (sum, count) = points
         .iter()
-        .zip(&inliers)
-        .filter(|(_, inlier)| **inlier)
-        .fold((0.0, 0usize), |(s, c), (p, _)| {
-            (s + ellipsoid.signed_distance(p).powi(2), c + 1)
+        .enumerate()
+        .filter(|(i, _)| inliers[*i])
+        .fold((0.0, 0usize), |(s, c), (i, p)| {
+            (s + distance(i, p).powi(2), c + 1)
         });
     Ok(EllipsoidFit {
         ellipsoid,
@@ -723,6 +796,12 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
 /// the superquadric's 11 parameters from it (exponents starting at 1), same cost and
 /// robustness. Same errors as [`fit_ellipsoid`].
 pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
+    if options.cost == FitCost::Geometric {
+        return Err(Error::invalid(
+            "fit options",
+            "the geometric cost needs an exact distance, which only ellipsoids have",
+        ));
+    }
     let start = fit_ellipsoid(points, options)?.ellipsoid;
     let [lo, hi] = EXPONENT_RANGE;
     let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();
@@ -731,7 +810,7 @@ pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result
         rotation: start.rotation,
         shape: SuperquadricShape::new(start.semi_axes.map(f64::ln), [unit_logit; 2]),
     };
-    let (model, inliers) = fit_model::<_, 11>(points, initial, options)?;
+    let (model, inliers, _) = fit_model::<_, 11>(points, initial, options)?;
     let fitted = model
         .shape
         .superquadric(model.center, model.orthonormal_rotation());
@@ -757,9 +836,13 @@ pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result
 }
 
 impl<S: LocalShape> Model<S> {
-    /// Rotation re-orthonormalised (products of many small rotations drift by ulps).
+    /// Rotation re-orthonormalised by Gram-Schmidt (products of many small rotations drift
+    /// by ulps), right-handed by construction.
     fn orthonormal_rotation(&self) -> Matrix3<f64> {
-        Rotation3::from_matrix(&self.rotation).into_inner()
+        let first = self.rotation.column(0).normalize();
+        let second = self.rotation.column(1);
+        let second = (second - first * first.dot(&second)).normalize();
+        Matrix3::from_columns(&[first, second, first.cross(&second)])
     }
 
     /// The largest semi-axis.
@@ -782,7 +865,8 @@ mod tests {
             Vector3::new(0.2, 0.02, 0.33),
         ] {
             let mut row = [0.0; 11];
-            let r = model.jacobian_row(&p, cost, &mut row[..n]);
+            let mut root = f64::NAN;
+            let r = model.jacobian_row(&p, cost, &mut row[..n], &mut root);
             assert!((r - model.residual(&p, cost)).abs() < 1e-15);
             for k in 0..n {
                 let h = 1e-6;
@@ -818,6 +902,7 @@ mod tests {
         };
         check_jacobian(model, FitCost::Radial, 1e-6);
         check_jacobian(model, FitCost::SolinaBajcsy, 1e-6);
+        check_jacobian(model, FitCost::Geometric, 1e-6);
     }
 
     #[test]

@@ -67,13 +67,13 @@ pub struct SegmentationOptions {
 }
 
 impl Default for SegmentationOptions {
-    /// Tuned on Kinect table-top scenes at 0.6-1.7 m: 5 mm voxels, a 1 cm RANSAC threshold, a
+    /// Tuned on Kinect table-top scenes at 0.6-1.7 m: 6 mm voxels, a 1 cm RANSAC threshold, a
     /// 6 mm table margin (about 3 sigma of the depth noise at 1.5 m), 1 cm clustering
     /// tolerance, clusters of 20 to 200,000 voxels at least 1.5 cm high, container parts
     /// within 3.5 cm and rims within 1 cm, closing above 3 mm.
     fn default() -> Self {
         Self {
-            voxel_size: 0.005,
+            voxel_size: 0.006,
             detect_table: true,
             plane: RansacOptions {
                 threshold: 0.01,
@@ -103,6 +103,8 @@ pub struct Segmentation {
     pub clusters: Vec<Vec<u32>>,
     /// One label per input point: [`UNLABELLED`], [`TABLE`], or `FIRST_OBJECT + k`.
     pub labels: Vec<u32>,
+    /// The voxel centroids of each cluster (the down-sampled cluster), same order.
+    pub cluster_voxels: Vec<Vec<Vector3<f64>>>,
 }
 
 /// Segments `points` (NaN allowed, e.g. an organised cloud) seen from `viewpoint`.
@@ -182,11 +184,16 @@ pub fn segment(
             voxel_label[above[m as usize] as usize] = FIRST_OBJECT + merged.of[k] as u32;
         }
     }
+    // The table voxels projected once, for the footprint closing of every object.
+    let table_voxels: Vec<(usize, Vector2<f64>)> = (0..grid.len())
+        .filter(|&v| voxel_label[v] == TABLE)
+        .map(|v| (v, frame.project(&grid.centroids[v])))
+        .collect();
     for (k, hull) in merged.hulls.iter().enumerate() {
         close_footprint(
             &grid.centroids,
             &heights,
-            &frame,
+            &table_voxels,
             hull,
             options,
             FIRST_OBJECT + k as u32,
@@ -198,10 +205,12 @@ pub fn segment(
     let labels = point_labels(&grid, &voxel_label);
     let (labels, clusters) = by_size(labels, object_count);
     let inliers = labels.iter().filter(|&&l| l == TABLE).count();
+    let cluster_voxels = voxels_of(&grid, &labels, &clusters);
     Ok(Segmentation {
         table: Some(TablePlane { inliers, ..table }),
         clusters,
         labels,
+        cluster_voxels,
     })
 }
 
@@ -252,11 +261,32 @@ fn without_table(grid: &VoxelGrid, options: &ClusterOptions) -> Result<Segmentat
     }
     let labels = point_labels(grid, &voxel_label);
     let (labels, clusters) = by_size(labels, voxel_clusters.len());
+    let cluster_voxels = voxels_of(grid, &labels, &clusters);
     Ok(Segmentation {
         table: None,
         clusters,
         labels,
+        cluster_voxels,
     })
+}
+
+/// The voxel centroids of each cluster, from the (renumbered) labels of their points.
+fn voxels_of(grid: &VoxelGrid, labels: &[u32], clusters: &[Vec<u32>]) -> Vec<Vec<Vector3<f64>>> {
+    let mut seen = vec![false; grid.len()];
+    clusters
+        .iter()
+        .map(|members| {
+            let mut centroids = Vec::new();
+            for &i in members {
+                let v = grid.point_voxel[i as usize] as usize;
+                if !seen[v] && labels[i as usize] >= FIRST_OBJECT {
+                    seen[v] = true;
+                    centroids.push(grid.centroids[v]);
+                }
+            }
+            centroids
+        })
+        .collect()
 }
 
 /// Every input point takes the label of its voxel.
@@ -353,10 +383,11 @@ fn merge_container_parts(
 /// Footprint closing of one object (see the module documentation): a table voxel inside
 /// `hull` takes `label` if it is higher than `options.footprint_min_height` or if its
 /// connected component (within the cluster tolerance) of table voxels lies inside the hull.
+/// `table_voxels` are the table's voxels with their projections on the plane.
 fn close_footprint(
     centroids: &[Vector3<f64>],
     heights: &[f64],
-    frame: &PlaneFrame,
+    table_voxels: &[(usize, Vector2<f64>)],
     hull: &[Vector2<f64>],
     options: &SegmentationOptions,
     label: u32,
@@ -377,20 +408,28 @@ fn close_footprint(
     let (lo, hi) = (lo.add_scalar(-margin), hi.add_scalar(margin));
     let mut nearby = Vec::new();
     let mut inside = Vec::new();
-    for (v, c) in centroids.iter().enumerate() {
-        if voxel_label[v] != TABLE {
-            continue;
-        }
-        let q = frame.project(c);
-        if q.x >= lo.x && q.y >= lo.y && q.x <= hi.x && q.y <= hi.y {
+    for &(v, q) in table_voxels {
+        if voxel_label[v] == TABLE && q.x >= lo.x && q.y >= lo.y && q.x <= hi.x && q.y <= hi.y {
             nearby.push(v);
             inside.push(inside_convex(hull, &q));
         }
     }
-    if !inside.iter().any(|&i| i) {
+    // Inside the footprint, high voxels join; low ones join if they are cut off from the
+    // table outside: the connectivity graph is the low inside voxels and the outside ones.
+    let mut graph = Vec::new();
+    let mut graph_inside = Vec::new();
+    for (&v, &i) in nearby.iter().zip(&inside) {
+        if i && heights[v] > options.footprint_min_height {
+            voxel_label[v] = label;
+        } else {
+            graph.push(v);
+            graph_inside.push(i);
+        }
+    }
+    if !graph_inside.iter().any(|&i| i) {
         return Ok(());
     }
-    let points: Vec<Vector3<f64>> = nearby.iter().map(|&v| centroids[v]).collect();
+    let points: Vec<Vector3<f64>> = graph.iter().map(|&v| centroids[v]).collect();
     let components = euclidean_clusters(
         &points,
         &ClusterOptions {
@@ -400,11 +439,9 @@ fn close_footprint(
         },
     )?;
     for component in components {
-        let enclosed = component.iter().all(|&m| inside[m as usize]);
-        for m in component {
-            let v = nearby[m as usize];
-            if inside[m as usize] && (enclosed || heights[v] > options.footprint_min_height) {
-                voxel_label[v] = label;
+        if component.iter().all(|&m| graph_inside[m as usize]) {
+            for m in component {
+                voxel_label[graph[m as usize]] = label;
             }
         }
     }
@@ -438,12 +475,12 @@ struct PlaneFrame {
 impl PlaneFrame {
     fn new(plane: &TablePlane) -> Self {
         let n = plane.normal;
-        let helper = if n.x.abs() < 0.9 {
+        let seed_axis = if n.x.abs() < 0.9 {
             Vector3::x()
         } else {
             Vector3::y()
         };
-        let u = n.cross(&helper).normalize();
+        let u = n.cross(&seed_axis).normalize();
         Self { u, v: n.cross(&u) }
     }
 
