@@ -5,6 +5,7 @@
 //! on the machine moves a figure less than it would move a mean.
 
 mod action;
+mod geometry;
 mod learn;
 mod perception;
 
@@ -20,12 +21,10 @@ pub struct Args {
 }
 
 /// Collects and prints figures.
-#[allow(dead_code)] // until the areas register their figures
 pub struct Report {
     filter: Option<String>,
 }
 
-#[allow(dead_code)]
 impl Report {
     /// Whether the figure `name` is selected by the filter.
     pub fn wants(&self, name: &str) -> bool {
@@ -63,7 +62,6 @@ impl Report {
     }
 }
 
-#[allow(dead_code)]
 /// The median over `batches` of the mean time per call of `f` (ns), after one warm-up batch.
 pub fn median_ns_per_call<R>(
     calls_per_batch: usize,
@@ -93,6 +91,7 @@ pub fn run(args: Args) -> crate::CliResult {
         filter: args.filter,
     };
     action::run(&mut report)?;
+    geometry::run(&mut report)?;
     perception::run(&mut report)?;
     learn::run(&mut report)?;
     Ok(())
