@@ -1,8 +1,75 @@
-//! Speed figures of the learn code.
+//! Speed figures of the learn code: the sweep kernel's throughput and the regressor chain's
+//! inference time.
+
+use std::hint::black_box;
+use std::time::Instant;
+
+use rayon::prelude::*;
+use swerve::action::dmp::{Dmp, DmpParams};
+use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
+use swerve_learn::grid::{ParameterGrid, sample_sections};
+use swerve_learn::kernel::sweep_scene;
 
 use super::Report;
 
 /// Measures and prints this area's figures.
-pub fn run(_report: &mut Report) -> crate::CliResult {
+pub fn run(report: &mut Report) -> crate::CliResult {
+    if report.wants("sweep_rollouts_per_s") {
+        // the paper's grid ranges at 10 values per axis on 8 sections: 8000 rollouts, all
+        // threads, as `swerve sweep` runs them
+        let dmp = Dmp::straight_line(DmpParams::default())?;
+        let grid = ParameterGrid::default_ranges(10)?;
+        let scenes = sample_sections(8, 1)
+            .into_iter()
+            .map(|s| sweep_scene(&dmp, s))
+            .collect::<Result<Vec<_>, _>>()?;
+        let jobs: Vec<(usize, usize)> = (0..scenes.len())
+            .flat_map(|s| (0..grid.alpha.count).map(move |a| (s, a)))
+            .collect();
+        let sweep = || {
+            jobs.par_iter()
+                .map(|&(s, a)| {
+                    let mut trace = Vec::new();
+                    let mut kept = 0usize;
+                    for p in 0..grid.psi.count {
+                        for k in 0..grid.kappa.count {
+                            let params = CouplingParameters {
+                                alpha: grid.alpha.value(a),
+                                psi: grid.psi.value(p),
+                                kappa: grid.kappa.value(k),
+                            };
+                            kept +=
+                                usize::from(!scenes[s].rollout_with(&params, &mut trace).collided);
+                        }
+                    }
+                    kept
+                })
+                .sum::<usize>()
+        };
+        black_box(sweep());
+        let rollouts = jobs.len() * grid.psi.count * grid.kappa.count;
+        let mut rates: Vec<f64> = (0..5)
+            .map(|_| {
+                let t = Instant::now();
+                black_box(sweep());
+                rollouts as f64 / t.elapsed().as_secs_f64()
+            })
+            .collect();
+        rates.sort_by(f64::total_cmp);
+        let rate = rates[rates.len() / 2];
+        report.figure("sweep_rollouts_per_s", rate, "rollouts/s");
+        report.figure("sweep_full_paper_grid_estimate", 12.5e6 / rate, "s");
+    }
+    let chain = RegressorChain::embedded_default()?;
+    let mut k = 0usize;
+    report.time("rc_inference", "ns", 10_000, 21, || {
+        k = (k + 1) % 97;
+        let s = (0.03 + 0.002 * k as f64, 0.22 - 0.002 * k as f64);
+        chain.predict(s, Some(0.15))
+    });
+    report.time("rc_inference_no_clearance", "ns", 10_000, 21, || {
+        k = (k + 1) % 97;
+        chain.predict((0.03 + 0.002 * k as f64, 0.1), None)
+    });
     Ok(())
 }

@@ -1,0 +1,140 @@
+//! The regressor chain of Sec. IV-C: from the P-plane section `lambda'` (and optionally a
+//! requested clearance `Delta`) to the parameters `(alpha, psi, kappa)` of the dead-zone-free
+//! coupling term, eq. (8).
+//!
+//! The chain is `Y1: h -> kappa`, `Y2: (h, kappa) -> psi`, `Y3: (h, kappa, psi) -> alpha` with
+//! `h = (lambda'_1, lambda'_2)` for `RC(lambda')` or `h = (lambda'_1, lambda'_2, Delta)` for
+//! `RC(lambda', Delta)`; each `Y_i` feeds the previous predictions forward.
+//!
+//! **Domain.** The networks were trained on a bounded set of sections and clearances (the
+//! ranges recorded in the model file). An input outside it is clamped to it before the
+//! prediction, so the result stays a parameter set the sweep actually saw behave; the clamp is
+//! reported by [`RegressorChain::predict_flagged`]. Outputs are bounded by construction (a
+//! logistic output mapped to the training targets' range).
+
+use std::path::Path;
+
+use crate::decision::model::{ChainModel, ModelFile, SECTION_CLEARANCE_INPUTS, SECTION_INPUTS};
+use crate::error::{Error, Result};
+
+/// The shipped default model (trained by `swerve train` on the paper's sweep).
+const EMBEDDED_MODEL: &str = include_str!("../../../../models/regressor_chain.json");
+
+/// The parameters of the dead-zone-free coupling term, eq. (8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingParameters {
+    /// Strength `alpha`.
+    pub alpha: f64,
+    /// Heading width `psi` (rad).
+    pub psi: f64,
+    /// Distance decay `kappa` (1/m^2).
+    pub kappa: f64,
+}
+
+/// Which inputs of a prediction lay outside the trained domain and were clamped to it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DomainClamp {
+    /// `lambda'_1` or `lambda'_2` was clamped.
+    pub section: bool,
+    /// `Delta` was clamped.
+    pub clearance: bool,
+}
+
+impl DomainClamp {
+    /// Whether any input was clamped.
+    pub fn any(&self) -> bool {
+        self.section || self.clearance
+    }
+}
+
+/// Both regressor chains of a model file, validated, ready to predict.
+#[derive(Debug, Clone)]
+pub struct RegressorChain {
+    model: ModelFile,
+}
+
+impl RegressorChain {
+    /// Wraps a validated model file.
+    pub fn from_model(model: ModelFile) -> Self {
+        Self { model }
+    }
+
+    /// Parses and validates a model file's text.
+    pub fn from_json(text: &str, origin: &str) -> Result<Self> {
+        ModelFile::from_json(text, origin).map(Self::from_model)
+    }
+
+    /// Loads a model file.
+    pub fn load(path: &Path) -> Result<Self> {
+        ModelFile::load(path).map(Self::from_model)
+    }
+
+    /// The model shipped with the library (`models/regressor_chain.json`, embedded at build
+    /// time): works with no file around.
+    pub fn embedded_default() -> Result<Self> {
+        Self::from_json(EMBEDDED_MODEL, "embedded models/regressor_chain.json")
+    }
+
+    /// The underlying model file (provenance, metrics).
+    pub fn model(&self) -> &ModelFile {
+        &self.model
+    }
+
+    /// Coupling parameters for a section `(lambda'_1, lambda'_2)` (m) and, if given, a
+    /// requested clearance `Delta` (m): `RC(lambda', Delta)` with a clearance, `RC(lambda')`
+    /// without. Inputs outside the trained domain are clamped (see the module docs); no
+    /// allocation.
+    pub fn predict(
+        &self,
+        section: (f64, f64),
+        clearance: Option<f64>,
+    ) -> Result<CouplingParameters> {
+        self.predict_flagged(section, clearance).map(|(p, _)| p)
+    }
+
+    /// As [`RegressorChain::predict`], also saying which inputs were clamped.
+    pub fn predict_flagged(
+        &self,
+        section: (f64, f64),
+        clearance: Option<f64>,
+    ) -> Result<(CouplingParameters, DomainClamp)> {
+        let (l1, l2) = section;
+        if !(l1.is_finite() && l2.is_finite() && l1 > 0.0 && l2 > 0.0) {
+            return Err(Error::invalid(
+                "section",
+                format!("semi-axes must be finite and positive, got ({l1}, {l2})"),
+            ));
+        }
+        let mut h = [0.0; SECTION_CLEARANCE_INPUTS.len() + 2];
+        let mut clamp = DomainClamp::default();
+        let (chain, n): (&ChainModel, usize) = match clearance {
+            None => (&self.model.section, SECTION_INPUTS.len()),
+            Some(delta) => {
+                if !delta.is_finite() {
+                    return Err(Error::invalid(
+                        "clearance",
+                        format!("must be finite, got {delta}"),
+                    ));
+                }
+                let (u, c) = self.model.section_clearance.kappa.inputs[2].normalise_input(delta);
+                h[2] = u;
+                clamp.clearance = c;
+                (
+                    &self.model.section_clearance,
+                    SECTION_CLEARANCE_INPUTS.len(),
+                )
+            }
+        };
+        for (i, v) in [l1, l2].into_iter().enumerate() {
+            let (u, c) = chain.kappa.inputs[i].normalise_input(v);
+            h[i] = u;
+            clamp.section |= c;
+        }
+        let kappa = chain.kappa.predict_normalised(&h[..n]);
+        h[n] = chain.psi.inputs[n].normalise_input(kappa).0;
+        let psi = chain.psi.predict_normalised(&h[..n + 1]);
+        h[n + 1] = chain.alpha.inputs[n + 1].normalise_input(psi).0;
+        let alpha = chain.alpha.predict_normalised(&h[..n + 2]);
+        Ok((CouplingParameters { alpha, psi, kappa }, clamp))
+    }
+}
