@@ -312,13 +312,15 @@ pub fn train_chain(
     for (k, (name, values, sc)) in targets.into_iter().enumerate() {
         let target = quantity(name, sc, values)?;
         let d = inputs.len();
+        let normalisers: Vec<_> = inputs.iter().map(|q| q.normaliser()).collect();
         let mut x = Vec::with_capacity(n * d);
         for i in 0..n {
-            for (q, column) in inputs.iter().zip(&columns) {
-                x.push(q.normalise_input(column[i]).0);
+            for (q, column) in normalisers.iter().zip(&columns) {
+                x.push(q.input(column[i]).0);
             }
         }
-        let t: Vec<f64> = values.iter().map(|&v| target.normalise_target(v)).collect();
+        let out = target.normaliser();
+        let t: Vec<f64> = values.iter().map(|&v| out.target(v)).collect();
         let mlp = Mlp::new(d, &options.hidden)?;
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed.wrapping_add(1 + k as u64));
         let problem = Fit {

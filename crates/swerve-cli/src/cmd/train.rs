@@ -49,6 +49,8 @@ struct RecipeResult {
     section_clearance: TrainedChain,
     checks: Vec<RolloutCheck>,
     model: ModelFile,
+    /// Wall time of training both chains (s).
+    train_seconds: f64,
 }
 
 impl RecipeResult {
@@ -76,6 +78,7 @@ impl RecipeResult {
         };
         json!({
             "recipe": self.recipe,
+            "train_seconds": self.train_seconds,
             "rc_section": chain(&self.section),
             "rc_section_clearance": chain(&self.section_clearance),
             "rollout_checks": self.checks,
@@ -175,13 +178,17 @@ pub fn run(args: Args) -> CliResult {
             );
         }
         let train_seconds = t.elapsed().as_secs_f64();
+        println!(
+            "{:<14} both chains trained in {train_seconds:.1} s",
+            recipe_name(recipe)
+        );
         let model = ModelFile {
             format: FORMAT.into(),
             format_version: FORMAT_VERSION,
             section: section.model.clone(),
             section_clearance: section_clearance.model.clone(),
             sweep: provenance.clone(),
-            training: json!({ "train_seconds": train_seconds }),
+            training: serde_json::Value::Null,
         };
         let chain = RegressorChain::from_model(model.clone());
         let mut checks = vec![check_chain(&chain, &scenes, &config.sections, None)?];
@@ -194,6 +201,7 @@ pub fn run(args: Args) -> CliResult {
             section_clearance,
             checks,
             model,
+            train_seconds,
         });
     }
     println!(

@@ -28,7 +28,7 @@ pub const FORMAT: &str = "swerve-regressor-chain";
 /// The version of the format this build reads and writes.
 pub const FORMAT_VERSION: u32 = 1;
 /// Widest layer a model may have (inference works in fixed stack buffers of this size).
-pub const MAX_WIDTH: usize = 64;
+pub const MAX_WIDTH: usize = 32;
 /// Most layers a network may have.
 pub const MAX_LAYERS: usize = 8;
 
@@ -46,10 +46,20 @@ pub enum Activation {
 
 impl Activation {
     /// Applies the activation.
+    ///
+    /// `tanh` is evaluated as `1 - 2 / (exp(2x) + 1)` (saturated to `+-1` beyond `|x| > 20`,
+    /// where `1 - tanh` is below 1e-17): half the cost of the library's `tanh`, within 3e-16
+    /// of it (an absolute error, negligible for a network). Training uses the same function.
     #[inline]
     pub fn apply(self, x: f64) -> f64 {
         match self {
-            Activation::Tanh => x.tanh(),
+            Activation::Tanh => {
+                if x.abs() > 20.0 {
+                    x.signum()
+                } else {
+                    1.0 - 2.0 / ((2.0 * x).exp() + 1.0)
+                }
+            }
             Activation::Logistic => 1.0 / (1.0 + (-x).exp()),
             Activation::Linear => x,
         }
@@ -133,12 +143,17 @@ impl Network {
     ///
     /// The network must have been validated ([`Network::validate`]) for `x.len()` inputs.
     pub fn forward(&self, x: &[f64]) -> f64 {
-        let mut a = [0.0; MAX_WIDTH];
-        let mut b = [0.0; MAX_WIDTH];
-        a[..x.len()].copy_from_slice(x);
+        let mut buffers = [[0.0; MAX_WIDTH]; 2];
+        buffers[0][..x.len()].copy_from_slice(x);
+        let mut current = 0;
         for layer in &self.layers {
-            let input = &a[..layer.inputs];
-            for (o, out) in b[..layer.outputs].iter_mut().enumerate() {
+            let [first, second] = &mut buffers;
+            let (input, output) = if current == 0 {
+                (&first[..layer.inputs], &mut second[..layer.outputs])
+            } else {
+                (&second[..layer.inputs], &mut first[..layer.outputs])
+            };
+            for (o, out) in output.iter_mut().enumerate() {
                 let row = &layer.weights[o * layer.inputs..(o + 1) * layer.inputs];
                 let z = row
                     .iter()
@@ -146,9 +161,9 @@ impl Network {
                     .fold(layer.biases[o], |acc, (w, v)| acc + w * v);
                 *out = layer.activation.apply(z);
             }
-            std::mem::swap(&mut a, &mut b);
+            current = 1 - current;
         }
-        a[0]
+        buffers[current][0]
     }
 }
 
@@ -176,13 +191,6 @@ pub struct Quantity {
 }
 
 impl Quantity {
-    fn transform(&self, v: f64) -> f64 {
-        match self.scale {
-            Scale::Linear => v,
-            Scale::Log => v.ln(),
-        }
-    }
-
     fn validate(&self, origin: &str) -> Result<()> {
         let ok = self.min.is_finite()
             && self.max.is_finite()
@@ -202,20 +210,58 @@ impl Quantity {
         }
     }
 
+    /// The min-max normalisation of this quantity, its constants precomputed.
+    pub fn normaliser(&self) -> Normaliser {
+        let t = |v: f64| match self.scale {
+            Scale::Linear => v,
+            Scale::Log => v.ln(),
+        };
+        Normaliser {
+            scale: self.scale,
+            min: self.min,
+            max: self.max,
+            lo: t(self.min),
+            span: t(self.max) - t(self.min),
+        }
+    }
+}
+
+/// The min-max normalisation of a [`Quantity`] (transform, then affine map).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normaliser {
+    scale: Scale,
+    min: f64,
+    max: f64,
+    /// Transformed `min`.
+    lo: f64,
+    /// Transformed `max` minus transformed `min`.
+    span: f64,
+}
+
+impl Normaliser {
+    #[inline]
+    fn transform(&self, v: f64) -> f64 {
+        match self.scale {
+            Scale::Linear => v,
+            Scale::Log => v.ln(),
+        }
+    }
+
     /// `v` clamped to the range and mapped to `[-1, 1]`; the flag says whether it was clamped.
     #[inline]
-    pub fn normalise_input(&self, v: f64) -> (f64, bool) {
+    pub fn input(&self, v: f64) -> (f64, bool) {
         let c = v.clamp(self.min, self.max);
-        let (lo, hi) = (self.transform(self.min), self.transform(self.max));
-        (2.0 * (self.transform(c) - lo) / (hi - lo) - 1.0, c != v)
+        (
+            2.0 * (self.transform(c) - self.lo) / self.span - 1.0,
+            c != v,
+        )
     }
 
     /// The physical value for a normalised output `u` in `[0, 1]` (clamped to the range
     /// against rounding).
     #[inline]
-    pub fn denormalise_output(&self, u: f64) -> f64 {
-        let (lo, hi) = (self.transform(self.min), self.transform(self.max));
-        let t = lo + u * (hi - lo);
+    pub fn output(&self, u: f64) -> f64 {
+        let t = self.lo + u * self.span;
         let v = match self.scale {
             Scale::Linear => t,
             Scale::Log => t.exp(),
@@ -224,9 +270,8 @@ impl Quantity {
     }
 
     /// `v` mapped to `[0, 1]` (the training target of a logistic output).
-    pub fn normalise_target(&self, v: f64) -> f64 {
-        let (lo, hi) = (self.transform(self.min), self.transform(self.max));
-        (self.transform(v) - lo) / (hi - lo)
+    pub fn target(&self, v: f64) -> f64 {
+        (self.transform(v) - self.lo) / self.span
     }
 }
 
@@ -242,13 +287,6 @@ pub struct Regressor {
 }
 
 impl Regressor {
-    /// The prediction for already-normalised inputs.
-    #[inline]
-    pub fn predict_normalised(&self, x: &[f64]) -> f64 {
-        self.target
-            .denormalise_output(self.network.forward(x).clamp(0.0, 1.0))
-    }
-
     fn validate(&self, names: &[&str], target: &str, origin: &str) -> Result<()> {
         let got: Vec<&str> = self.inputs.iter().map(|q| q.name.as_str()).collect();
         if got != names || self.target.name != target {

@@ -14,7 +14,9 @@
 
 use std::path::Path;
 
-use crate::decision::model::{ChainModel, ModelFile, SECTION_CLEARANCE_INPUTS, SECTION_INPUTS};
+use crate::decision::model::{
+    ChainModel, ModelFile, Normaliser, Regressor, SECTION_CLEARANCE_INPUTS, SECTION_INPUTS,
+};
 use crate::error::{Error, Result};
 
 /// The shipped default model (trained by `swerve train` on the paper's sweep).
@@ -47,16 +49,45 @@ impl DomainClamp {
     }
 }
 
+/// Most inputs of one regressor: `lambda'_1, lambda'_2, Delta, kappa, psi`.
+const MAX_INPUTS: usize = SECTION_CLEARANCE_INPUTS.len() + 2;
+
+/// One regressor's normalisations, precomputed.
+#[derive(Debug, Clone, Copy)]
+struct Prepared {
+    inputs: [Normaliser; MAX_INPUTS],
+    target: Normaliser,
+}
+
+impl Prepared {
+    fn new(r: &Regressor) -> Self {
+        let mut inputs = [r.target.normaliser(); MAX_INPUTS];
+        for (slot, q) in inputs.iter_mut().zip(&r.inputs) {
+            *slot = q.normaliser();
+        }
+        Self {
+            inputs,
+            target: r.target.normaliser(),
+        }
+    }
+}
+
 /// Both regressor chains of a model file, validated, ready to predict.
 #[derive(Debug, Clone)]
 pub struct RegressorChain {
     model: ModelFile,
+    /// `(kappa, psi, alpha)` regressors of `RC(lambda')` and of `RC(lambda', Delta)`.
+    prepared: [[Prepared; 3]; 2],
 }
 
 impl RegressorChain {
     /// Wraps a validated model file.
     pub fn from_model(model: ModelFile) -> Self {
-        Self { model }
+        let prepare = |c: &ChainModel| [&c.kappa, &c.psi, &c.alpha].map(Prepared::new);
+        Self {
+            prepared: [prepare(&model.section), prepare(&model.section_clearance)],
+            model,
+        }
     }
 
     /// Parses and validates a model file's text.
@@ -105,10 +136,10 @@ impl RegressorChain {
                 format!("semi-axes must be finite and positive, got ({l1}, {l2})"),
             ));
         }
-        let mut h = [0.0; SECTION_CLEARANCE_INPUTS.len() + 2];
-        let mut clamp = DomainClamp::default();
-        let (chain, n): (&ChainModel, usize) = match clearance {
-            None => (&self.model.section, SECTION_INPUTS.len()),
+        // physical inputs, completed with each prediction along the chain
+        let mut raw = [l1, l2, 0.0, 0.0, 0.0, 0.0];
+        let (chain, prepared, h) = match clearance {
+            None => (&self.model.section, &self.prepared[0], SECTION_INPUTS.len()),
             Some(delta) => {
                 if !delta.is_finite() {
                     return Err(Error::invalid(
@@ -116,25 +147,37 @@ impl RegressorChain {
                         format!("must be finite, got {delta}"),
                     ));
                 }
-                let (u, c) = self.model.section_clearance.kappa.inputs[2].normalise_input(delta);
-                h[2] = u;
-                clamp.clearance = c;
+                raw[2] = delta;
                 (
                     &self.model.section_clearance,
+                    &self.prepared[1],
                     SECTION_CLEARANCE_INPUTS.len(),
                 )
             }
         };
-        for (i, v) in [l1, l2].into_iter().enumerate() {
-            let (u, c) = chain.kappa.inputs[i].normalise_input(v);
-            h[i] = u;
-            clamp.section |= c;
+        let mut clamp = DomainClamp::default();
+        for (j, &v) in raw[..h].iter().enumerate() {
+            let clamped = prepared[0].inputs[j].input(v).1;
+            if j < 2 {
+                clamp.section |= clamped;
+            } else {
+                clamp.clearance |= clamped;
+            }
         }
-        let kappa = chain.kappa.predict_normalised(&h[..n]);
-        h[n] = chain.psi.inputs[n].normalise_input(kappa).0;
-        let psi = chain.psi.predict_normalised(&h[..n + 1]);
-        h[n + 1] = chain.alpha.inputs[n + 1].normalise_input(psi).0;
-        let alpha = chain.alpha.predict_normalised(&h[..n + 2]);
+        let networks = [
+            &chain.kappa.network,
+            &chain.psi.network,
+            &chain.alpha.network,
+        ];
+        let mut x = [0.0; MAX_INPUTS];
+        for (k, (p, network)) in prepared.iter().zip(networks).enumerate() {
+            let n = h + k;
+            for j in 0..n {
+                x[j] = p.inputs[j].input(raw[j]).0;
+            }
+            raw[n] = p.target.output(network.forward(&x[..n]).clamp(0.0, 1.0));
+        }
+        let (kappa, psi, alpha) = (raw[h], raw[h + 1], raw[h + 2]);
         Ok((CouplingParameters { alpha, psi, kappa }, clamp))
     }
 }
