@@ -29,13 +29,16 @@
 //!
 //! **Clearance** is the minimum over the trajectory (start included) of the exact signed
 //! distance to the ellipse ([`Ellipse::signed_distance`]), but the exact distance is only
-//! evaluated where it can be the minimum. After a collision-free rollout every point gets
-//! cheap bounds ([`Ellipse::signed_distance_bounds`]); the exact distance (and closest point)
-//! is evaluated at the point of smallest upper bound, then at every point for which both
-//! lower bounds are below the smallest exact distance `d*` found so far: the cheap bound, and
-//! the distance to the tangent line at the closest point of `d*` (the ellipse is convex, so it
-//! lies in that tangent half-plane, and the distance to the half-plane is a lower bound that is
-//! tight around the minimum). A point with a bound not below `d*` cannot be the minimum, so
+//! evaluated where it can be the minimum. The rollout records every point with its
+//! inside-outside value `F` (eq. 10); afterwards the exact distance (and closest point) is
+//! evaluated at the point of smallest `F`, then at every point for which all lower bounds are
+//! below the smallest exact distance `d*` found so far: the cheap bounds of
+//! [`Ellipse::signed_distance_bounds`] in squared form (`(sqrt(F) - 1) lambda_min` and
+//! `|p - c| - lambda_max`, compared without a square root), and the distances to the tangent
+//! lines at the closest points of `d*` and of the last exact evaluation (the ellipse is
+//! convex, so it lies in every tangent half-plane, and the distance to one is a lower bound,
+//! tight around the point it was taken at). A point with a bound not below `d*` cannot be
+//! the minimum, so
 //! the result is exactly the minimum over all points. A rollout stops at its first point inside or
 //! on the ellipse (`F <= 1`, eq. 10): a collision.
 //!
@@ -211,8 +214,7 @@ impl SweepScene {
         self.rollout_with(params, &mut Vec::with_capacity(self.steps() + 1))
     }
 
-    /// As [`SweepScene::rollout`], reusing `trace` (positions and their distance lower bounds)
-    /// as work space.
+    /// As [`SweepScene::rollout`], reusing `trace` (positions and their `F`) as work space.
     pub fn rollout_with(
         &self,
         params: &CouplingParameters,
@@ -247,7 +249,7 @@ impl SweepScene {
             inv_psi2[i] = 1.0 / (params[i].psi * params[i].psi);
             active[i] = true;
             traces[i].clear();
-            traces[i].push((y[i], 0.0));
+            traces[i].push((y[i], self.ellipse.inside_outside(&y[i])));
         }
         let mut running = lanes;
         for &forcing in &self.table.values {
@@ -257,7 +259,8 @@ impl SweepScene {
                 }
                 self.step(&mut y[i], &mut z[i], forcing, &params[i], inv_psi2[i]);
                 let trace = &mut traces[i];
-                if self.ellipse.inside_outside(&y[i]) <= 1.0 {
+                let f = self.ellipse.inside_outside(&y[i]);
+                if f <= 1.0 {
                     out[i] = Outcome {
                         clearance: self.ellipse.signed_distance(&y[i]).min(0.0),
                         collided: true,
@@ -267,7 +270,7 @@ impl SweepScene {
                     active[i] = false;
                     running -= 1;
                 } else {
-                    trace.push((y[i], 0.0));
+                    trace.push((y[i], f));
                 }
             }
             if running == 0 {
@@ -276,7 +279,7 @@ impl SweepScene {
         }
         for i in (0..lanes).filter(|&i| active[i]) {
             out[i] = Outcome {
-                clearance: self.exact_minimum(&mut traces[i]),
+                clearance: self.exact_minimum(&traces[i]),
                 collided: false,
                 convergence: (y[i] - goal).norm(),
                 path_length: trace_length(&traces[i]),
@@ -338,38 +341,41 @@ impl SweepScene {
         *y += *z * position_rate;
     }
 
-    /// The minimum exact distance over the traced points, evaluating it only where the bounds
-    /// say it could be the minimum (fills in the lower bounds of `trace`).
-    fn exact_minimum(&self, trace: &mut [(Vector2<f64>, f64)]) -> f64 {
-        let mut best_upper = (f64::INFINITY, Vector2::zeros());
-        for (p, lower) in trace.iter_mut() {
-            let (lo, hi) = self.ellipse.signed_distance_bounds(p);
-            *lower = lo;
-            if hi < best_upper.0 {
-                best_upper = (hi, *p);
-            }
-        }
-        let (foot, mut best) = self
-            .ellipse
-            .closest_point_and_signed_distance(&best_upper.1);
+    /// The minimum exact distance over the traced points `(position, F(position))`,
+    /// evaluating it only where the bounds say it could be the minimum (module docs).
+    fn exact_minimum(&self, trace: &[(Vector2<f64>, f64)]) -> f64 {
+        let (a, b) = (self.ellipse.semi_axes.x, self.ellipse.semi_axes.y);
+        let (a_min, a_max) = (a.min(b), a.max(b));
+        let centre = self.ellipse.center;
+        let seed = trace
+            .iter()
+            .min_by(|p, q| p.1.total_cmp(&q.1))
+            .map_or(Vector2::zeros(), |p| p.0);
+        let (foot, mut best) = self.ellipse.closest_point_and_signed_distance(&seed);
         // Every exact evaluation gives a tangent half-plane containing the ellipse (outward
         // normal at the closest point): the distance to it bounds the distance from below.
         // Keep the one of the best point and the one of the last evaluated point.
         let tangent = |p: &Vector2<f64>, foot: Vector2<f64>, d: f64| ((p - foot) / d, foot);
-        let mut best_tangent = tangent(&best_upper.1, foot, best);
+        let mut best_tangent = tangent(&seed, foot, best);
         let mut last_tangent = best_tangent;
-        for (p, lower) in trace.iter() {
-            if *lower >= best
+        // squared forms of the cheap bounds (see `Ellipse::signed_distance_bounds`):
+        // d >= (sqrt(F) - 1) a_min and d >= |p - c| - a_max
+        let thresholds = |best: f64| ((1.0 + best / a_min).powi(2), (best + a_max).powi(2));
+        let (mut f_min, mut r2_min) = thresholds(best);
+        for (p, f) in trace {
+            if *f >= f_min
+                || (p - centre).norm_squared() >= r2_min
                 || best_tangent.0.dot(&(p - best_tangent.1)) >= best
                 || last_tangent.0.dot(&(p - last_tangent.1)) >= best
             {
                 continue;
             }
-            let (f, d) = self.ellipse.closest_point_and_signed_distance(p);
-            last_tangent = tangent(p, f, d);
+            let (foot, d) = self.ellipse.closest_point_and_signed_distance(p);
+            last_tangent = tangent(p, foot, d);
             if d < best {
                 best = d;
                 best_tangent = last_tangent;
+                (f_min, r2_min) = thresholds(best);
             }
         }
         best
