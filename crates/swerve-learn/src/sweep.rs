@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 use swerve::decision::regressor_chain::CouplingParameters;
 use swerve::{Error, Result};
 
-use crate::grid::ParameterGrid;
+use crate::grid::{Axis, ParameterGrid};
 use crate::kernel::{LANES, Outcome, SweepScene};
 use crate::npy::{Dtype, NpyWriter};
 
@@ -90,6 +90,22 @@ impl SweepConfig {
                 "format {} version {}; this build reads {FORMAT} version {FORMAT_VERSION}",
                 self.format, self.format_version
             )));
+        }
+        for (name, axis) in [
+            ("alpha", &self.grid.alpha),
+            ("psi", &self.grid.psi),
+            ("kappa", &self.grid.kappa),
+        ] {
+            Axis::new(axis.min, axis.max, axis.count, axis.spacing)
+                .map_err(|e| bad(format!("grid axis {name}: {e}")))?;
+        }
+        if self
+            .sections
+            .iter()
+            .flatten()
+            .any(|&l| !(l.is_finite() && l > 0.0))
+        {
+            return Err(bad("section semi-axes must be finite and positive".into()));
         }
         if self.sections.is_empty() || self.units() > u32::MAX as usize {
             return Err(bad("needs 1 to 2^32 units".into()));

@@ -166,3 +166,32 @@ fn kept_rows_are_collision_free_and_rederived_by_the_runtime() {
     }
     std::fs::remove_dir_all(dir).unwrap();
 }
+
+#[test]
+fn corrupt_units_and_configurations_are_clear_errors() {
+    let dir = fresh_dir("corrupt");
+    sweep_with_threads(&dir, 2, ALL);
+    let unit = dir.join("units").join("unit-000003.bin");
+    let mut bytes = std::fs::read(&unit).unwrap();
+    let middle = bytes.len() / 2;
+    bytes[middle] ^= 0x40;
+    std::fs::write(&unit, &bytes).unwrap();
+    let e = merge(&dir).unwrap_err().to_string();
+    assert!(e.contains("checksum") && e.contains("unit-000003"), "{e}");
+    // a run recomputes the corrupt unit
+    let (config, scenes, _) = setup();
+    let summary = run(&dir, &config, &scenes, ALL, &ProgressBar::hidden()).unwrap();
+    assert_eq!(summary.computed, 1);
+    merge(&dir).unwrap();
+    // a hand-edited configuration with an empty axis is refused, not used
+    let path = dir.join("sweep.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    value["grid"]["psi"]["count"] = 0.into();
+    std::fs::write(&path, value.to_string()).unwrap();
+    let e = merge(&dir).unwrap_err().to_string();
+    assert!(e.contains("psi"), "{e}");
+    assert!(Shard::parse("2/2").is_err() && Shard::parse("1").is_err());
+    assert_eq!(Shard::parse("1/3").unwrap(), Shard { index: 1, count: 3 });
+    std::fs::remove_dir_all(dir).unwrap();
+}
