@@ -4,3 +4,8 @@
 mod distance;
 pub mod ellipse;
 pub mod ellipsoid;
+pub mod fit;
+pub mod plane;
+mod projection;
+pub mod section;
+pub mod superquadric;
