@@ -45,7 +45,7 @@ pub fn check_chain(
     let mut outcomes = Vec::with_capacity(scenes.len());
     for (scene, s) in scenes.iter().zip(sections) {
         let params = chain.predict((s[0], s[1]), requested)?;
-        outcomes.push(scene.rollout(&params));
+        outcomes.push(scene.rollout(&params)?);
     }
     let n = outcomes.len().max(1) as f64;
     let errors: Option<Vec<f64>> =

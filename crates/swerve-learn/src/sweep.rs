@@ -161,8 +161,8 @@ fn unit_path(dir: &Path, unit: usize) -> PathBuf {
     dir.join("units").join(format!("unit-{unit:06}.bin"))
 }
 
-/// Runs the rollouts of `unit` and returns the kept rows (in grid order) and the rollout count.
-fn compute_unit(config: &SweepConfig, scenes: &[SweepScene], unit: usize) -> Vec<UnitRow> {
+/// Runs the rollouts of `unit` and returns the kept rows, in grid order.
+fn compute_unit(config: &SweepConfig, scenes: &[SweepScene], unit: usize) -> Result<Vec<UnitRow>> {
     let grid = &config.grid;
     let scene = &scenes[unit / grid.alpha.count];
     let alpha = grid.alpha.value(unit % grid.alpha.count);
@@ -182,7 +182,7 @@ fn compute_unit(config: &SweepConfig, scenes: &[SweepScene], unit: usize) -> Vec
                 psi,
                 kappa: grid.kappa.value(i),
             }));
-            scene.rollout_lanes(&params, &mut traces, &mut outcomes);
+            scene.rollout_lanes(&params, &mut traces, &mut outcomes)?;
             for (i_kappa, outcome) in kappas.zip(outcomes) {
                 if !outcome.collided {
                     rows.push(UnitRow {
@@ -194,7 +194,7 @@ fn compute_unit(config: &SweepConfig, scenes: &[SweepScene], unit: usize) -> Vec
             }
         }
     }
-    rows
+    Ok(rows)
 }
 
 fn encode_unit(unit: usize, rollouts: usize, rows: &[UnitRow]) -> Vec<u8> {
@@ -391,7 +391,7 @@ pub fn run(
     let per_unit = config.rollouts_per_unit();
     progress.set_length((todo.len() * per_unit) as u64);
     todo.par_iter().try_for_each(|&unit| {
-        let rows = compute_unit(config, scenes, unit);
+        let rows = compute_unit(config, scenes, unit)?;
         write_atomically(&unit_path(dir, unit), &encode_unit(unit, per_unit, &rows))?;
         progress.inc(per_unit as u64);
         Ok::<(), Error>(())

@@ -55,7 +55,7 @@ fn kernel_reproduces_the_runtime_rollout() {
             psi: pick(&mut rng, &grid.psi),
             kappa: pick(&mut rng, &grid.kappa),
         };
-        let kernel = scene.rollout(&params);
+        let kernel = scene.rollout(&params).unwrap();
         let (clearance, convergence, collided) = runtime_rollout(&dmp, section, &params);
         assert_eq!(kernel.collided, collided, "{section:?} {params:?}");
         if !collided {

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use swerve_learn::grid::{ParameterGrid, sample_sections};
-use swerve_learn::kernel::sweep_scene;
+use swerve_learn::kernel::{LANES, Outcome, sweep_scene};
 
 use super::Report;
 
@@ -29,32 +29,35 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         let sweep = || {
             jobs.par_iter()
                 .map(|&(s, a)| {
-                    let mut trace = Vec::new();
+                    let mut traces: Vec<Vec<_>> = (0..LANES).map(|_| Vec::new()).collect();
+                    let mut out = [Outcome::UNSET; LANES];
                     let mut kept = 0usize;
                     for p in 0..grid.psi.count {
-                        for k in 0..grid.kappa.count {
-                            let params = CouplingParameters {
+                        let params: Vec<CouplingParameters> = (0..grid.kappa.count)
+                            .map(|k| CouplingParameters {
                                 alpha: grid.alpha.value(a),
                                 psi: grid.psi.value(p),
                                 kappa: grid.kappa.value(k),
-                            };
-                            kept +=
-                                usize::from(!scenes[s].rollout_with(&params, &mut trace).collided);
+                            })
+                            .collect();
+                        for lanes in params.chunks(LANES) {
+                            scenes[s].rollout_lanes(lanes, &mut traces, &mut out)?;
+                            kept += out[..lanes.len()].iter().filter(|o| !o.collided).count();
                         }
                     }
-                    kept
+                    Ok(kept)
                 })
-                .sum::<usize>()
+                .sum::<swerve::Result<usize>>()
         };
-        black_box(sweep());
+        black_box(sweep()?);
         let rollouts = jobs.len() * grid.psi.count * grid.kappa.count;
         let mut rates: Vec<f64> = (0..5)
             .map(|_| {
                 let t = Instant::now();
-                black_box(sweep());
-                rollouts as f64 / t.elapsed().as_secs_f64()
+                black_box(sweep()?);
+                Ok(rollouts as f64 / t.elapsed().as_secs_f64())
             })
-            .collect();
+            .collect::<swerve::Result<_>>()?;
         rates.sort_by(f64::total_cmp);
         let rate = rates[rates.len() / 2];
         report.figure("sweep_rollouts_per_s", rate, "rollouts/s");
