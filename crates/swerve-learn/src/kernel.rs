@@ -111,11 +111,6 @@ fn trace_length(trace: &[(Vector2<f64>, f64)]) -> f64 {
     polyline_length(trace.iter().map(|(p, _)| Vector3::new(p.x, p.y, 0.0)))
 }
 
-/// The scene of section `(lambda'_1, lambda'_2)` for `dmp`, with `tau = sweep_tau(lambda'_2)`.
-pub fn sweep_scene(dmp: &Dmp, section: (f64, f64)) -> Result<SweepScene> {
-    SweepScene::new(dmp, section)
-}
-
 /// The dead-zone-free term of the sweep: obstacle centre `(0.5, 0, 0)`, degenerate-heading
 /// fallback `+y`.
 pub fn sweep_term(params: &CouplingParameters) -> Result<DeadZoneFree> {

@@ -10,7 +10,7 @@ use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::dataset::Dataset;
 use swerve_learn::grid::{ParameterGrid, sample_sections};
-use swerve_learn::kernel::{SweepScene, dmp_settings, sweep_scene, sweep_tau};
+use swerve_learn::kernel::{SweepScene, dmp_settings, sweep_tau};
 use swerve_learn::sweep::{
     COLUMNS, FORMAT, FORMAT_VERSION, RunOptions, Shard, SweepConfig, merge, prepare, run,
 };
@@ -28,7 +28,7 @@ fn setup() -> (SweepConfig, Vec<SweepScene>, Dmp) {
     };
     let scenes = sections
         .iter()
-        .map(|&s| sweep_scene(&dmp, s).unwrap())
+        .map(|&s| SweepScene::new(&dmp, s).unwrap())
         .collect();
     (config, scenes, dmp)
 }

@@ -8,7 +8,7 @@ use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::CouplingParameters;
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::grid::ParameterGrid;
-use swerve_learn::kernel::{sweep_scene, sweep_tau};
+use swerve_learn::kernel::{SweepScene, sweep_tau};
 
 /// Clearance, convergence and whether it collided, from the runtime's 3-D rollout.
 fn runtime_rollout(dmp: &Dmp, section: (f64, f64), p: &CouplingParameters) -> (f64, f64, bool) {
@@ -46,7 +46,7 @@ fn kernel_reproduces_the_runtime_rollout() {
     let mut free = 0;
     for _ in 0..300 {
         let section = (rng.random_range(0.025..0.25), rng.random_range(0.025..0.25));
-        let scene = sweep_scene(&dmp, section).unwrap();
+        let scene = SweepScene::new(&dmp, section).unwrap();
         let pick = |rng: &mut ChaCha8Rng, axis: &swerve_learn::grid::Axis| {
             axis.value(rng.random_range(0..axis.count))
         };

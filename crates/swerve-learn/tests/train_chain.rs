@@ -12,7 +12,7 @@ use swerve::decision::model::{
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve_learn::dataset::Dataset;
 use swerve_learn::grid::{ParameterGrid, Spacing, sample_sections};
-use swerve_learn::kernel::{dmp_settings, sweep_scene};
+use swerve_learn::kernel::{SweepScene, dmp_settings};
 use swerve_learn::lm::LmOptions;
 use swerve_learn::sweep::{self, FORMAT, FORMAT_VERSION, RunOptions, Shard, SweepConfig};
 use swerve_learn::train::{Recipe, TrainOptions, samples, train_chain};
@@ -30,7 +30,7 @@ fn small_dataset(name: &str) -> Dataset {
     };
     let scenes: Vec<_> = sections
         .iter()
-        .map(|&s| sweep_scene(&dmp, s).unwrap())
+        .map(|&s| SweepScene::new(&dmp, s).unwrap())
         .collect();
     let dir = std::env::temp_dir().join(format!("swerve-train-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

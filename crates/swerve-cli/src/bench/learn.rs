@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use swerve_learn::grid::{ParameterGrid, sample_sections};
-use swerve_learn::kernel::{LANES, Outcome, sweep_scene};
+use swerve_learn::kernel::{LANES, Outcome, SweepScene};
 
 use super::Report;
 
@@ -21,7 +21,7 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         let grid = ParameterGrid::default_ranges(10)?;
         let scenes = sample_sections(8, 1)
             .into_iter()
-            .map(|s| sweep_scene(&dmp, s))
+            .map(|s| SweepScene::new(&dmp, s))
             .collect::<Result<Vec<_>, _>>()?;
         let jobs: Vec<(usize, usize)> = (0..scenes.len())
             .flat_map(|s| (0..grid.alpha.count).map(move |a| (s, a)))

@@ -12,7 +12,7 @@ use std::time::Instant;
 use indicatif::{ProgressBar, ProgressStyle};
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve_learn::grid::{ParameterGrid, sample_sections};
-use swerve_learn::kernel::{dmp_settings, sweep_scene};
+use swerve_learn::kernel::{SweepScene, dmp_settings};
 use swerve_learn::sweep::{self, FORMAT, FORMAT_VERSION, RunOptions, Shard, SweepConfig};
 
 use crate::CliResult;
@@ -87,7 +87,7 @@ pub fn run(args: Args) -> CliResult {
     };
     let scenes = sections
         .iter()
-        .map(|&s| sweep_scene(&dmp, s))
+        .map(|&s| SweepScene::new(&dmp, s))
         .collect::<Result<Vec<_>, _>>()?;
     sweep::prepare(&args.out, &config)?;
     let progress = ProgressBar::new(0).with_style(ProgressStyle::with_template(

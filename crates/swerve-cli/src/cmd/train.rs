@@ -14,7 +14,7 @@ use swerve::decision::model::{
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve_learn::dataset::Dataset;
 use swerve_learn::evaluate::{FIG7_CLEARANCES, RolloutCheck, check_chain};
-use swerve_learn::kernel::{dmp_settings, sweep_scene};
+use swerve_learn::kernel::{SweepScene, dmp_settings};
 use swerve_learn::train::{Recipe, TrainOptions, TrainedChain, samples, train_chain};
 
 use crate::CliResult;
@@ -110,7 +110,7 @@ pub fn run(args: Args) -> CliResult {
     let scenes = config
         .sections
         .iter()
-        .map(|s| sweep_scene(&dmp, (s[0], s[1])))
+        .map(|s| SweepScene::new(&dmp, (s[0], s[1])))
         .collect::<Result<Vec<_>, _>>()?;
     let options = TrainOptions {
         hidden: args.hidden.clone(),
