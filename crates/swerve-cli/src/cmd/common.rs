@@ -95,8 +95,8 @@ pub fn print_plan(name: &str, plan: &Plan) {
             .route
             .as_ref()
             .map_or("-".into(), |r| format!("{:.0}", r.omega.to_degrees()));
-        let (l1, l2) = o.section.map_or(("-".into(), "-".into()), |c| {
-            (format!("{:.3}", c.lambda.x), format!("{:.3}", c.lambda.y))
+        let (l1, l2) = o.descriptor.map_or(("-".into(), "-".into()), |(a, b)| {
+            (format!("{a:.3}"), format!("{b:.3}"))
         });
         let (a, p, k) = o
             .parameters
