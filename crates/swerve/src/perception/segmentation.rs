@@ -397,7 +397,8 @@ fn close_footprint(
         return Ok(());
     }
     let tolerance = options.clusters.tolerance;
-    let margin = 2.0 * tolerance;
+    // A table voxel connected to the inside is within the tolerance of the footprint.
+    let margin = tolerance;
     let (lo, hi) = hull.iter().fold(
         (
             Vector2::repeat(f64::INFINITY),
@@ -410,8 +411,11 @@ fn close_footprint(
     let mut inside = Vec::new();
     for &(v, q) in table_voxels {
         if voxel_label[v] == TABLE && q.x >= lo.x && q.y >= lo.y && q.x <= hi.x && q.y <= hi.y {
-            nearby.push(v);
-            inside.push(inside_convex(hull, &q));
+            let d = outside_distance(hull, &q);
+            if d <= margin {
+                nearby.push(v);
+                inside.push(d <= 0.0);
+            }
         }
     }
     // Inside the footprint, high voxels join; low ones join if they are cut off from the
@@ -520,13 +524,19 @@ fn convex_hull(mut pts: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
     hull
 }
 
-/// Whether `q` is inside (or on) the counter-clockwise convex polygon `hull`.
-fn inside_convex(hull: &[Vector2<f64>], q: &Vector2<f64>) -> bool {
-    (0..hull.len()).all(|i| {
-        let a = hull[i];
-        let b = hull[(i + 1) % hull.len()];
-        (b.x - a.x) * (q.y - a.y) - (b.y - a.y) * (q.x - a.x) >= 0.0
-    })
+/// The largest signed distance of `q` to the edge lines of the counter-clockwise convex
+/// polygon `hull`, positive outwards: `<= 0` inside (or on) it, and outside a lower bound of
+/// the distance to it (exact off the corners).
+fn outside_distance(hull: &[Vector2<f64>], q: &Vector2<f64>) -> f64 {
+    (0..hull.len())
+        .map(|i| {
+            let a = hull[i];
+            let b = hull[(i + 1) % hull.len()];
+            let edge = b - a;
+            // The outward normal of a counter-clockwise edge is (e.y, -e.x).
+            (edge.y * (q.x - a.x) - edge.x * (q.y - a.y)) / edge.norm()
+        })
+        .fold(f64::NEG_INFINITY, f64::max)
 }
 
 #[cfg(test)]
@@ -546,9 +556,9 @@ mod tests {
         pts.push(pts[0]);
         let hull = convex_hull(pts);
         assert_eq!(hull.len(), 4);
-        assert!(inside_convex(&hull, &Vector2::new(0.3, 0.9)));
-        assert!(inside_convex(&hull, &Vector2::new(1.0, 0.5)));
-        assert!(!inside_convex(&hull, &Vector2::new(1.01, 0.5)));
-        assert!(!inside_convex(&hull, &Vector2::new(-0.2, -0.2)));
+        assert!((outside_distance(&hull, &Vector2::new(0.3, 0.9)) + 0.1).abs() < 1e-12);
+        assert!(outside_distance(&hull, &Vector2::new(1.0, 0.5)).abs() < 1e-12);
+        assert!((outside_distance(&hull, &Vector2::new(1.01, 0.5)) - 0.01).abs() < 1e-12);
+        assert!((outside_distance(&hull, &Vector2::new(-0.2, -0.2)) - 0.2).abs() < 1e-12);
     }
 }
