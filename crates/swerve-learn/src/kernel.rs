@@ -12,8 +12,10 @@
 //! the runtime rollout of the same scene, to the last bit, whatever the runtime's internal
 //! arithmetic (no second implementation to drift from it; rollouts with a strong term can
 //! chatter around a degenerate heading, where any difference would grow). Time scaling as at
-//! run time: `tau` from [`time_scaling`] over the polyline start -> `(0.5, lambda'_2)` ->
+//! run time ([`swerve::action::time_scaling`]): the primitive runs at its own pace for
+//! `tau T`, `tau` from [`time_scaling`] over the polyline start -> `(0.5, lambda'_2)` ->
 //! goal, i.e. `tau = 2 sqrt(0.25 + lambda'_2^2)`; a rollout lasts `round(tau T / dt)` steps.
+//! The path does not depend on `tau`, only the convergence recorded at its end does.
 //!
 //! **Degenerate heading.** At the start (and on the baseline) the system heads straight at
 //! the centre, where eq. (8) has no turn direction; the runtime then turns towards the
@@ -124,28 +126,33 @@ pub fn sweep_term(params: &CouplingParameters) -> Result<DeadZoneFree> {
     Ok(term)
 }
 
-/// One sweep scene: the ellipse and the DMP's movement (forcing table, `tau`) for it.
+/// One sweep scene: the ellipse, the DMP's movement (forcing table) and the time-scaled
+/// number of steps for it.
 #[derive(Debug, Clone)]
 pub struct SweepScene {
     ellipse: Ellipse,
     dmp: Dmp,
     movement: Movement,
+    steps: usize,
 }
 
 impl SweepScene {
     /// The scene for a section `(lambda'_1, lambda'_2)` (centre `(0.5, 0)`), rolled out with
-    /// `dmp` from `(0, 0, 0)` to `(1, 0, 0)` with `tau = sweep_tau(lambda'_2)`.
+    /// `dmp` from `(0, 0, 0)` to `(1, 0, 0)` for `sweep_tau(lambda'_2) T`.
     pub fn new(dmp: &Dmp, section: (f64, f64)) -> Result<Self> {
         let ellipse = Ellipse::new(
             Vector2::new(0.5, 0.0),
             Vector2::new(section.0, section.1),
             0.0,
         )?;
-        let movement = dmp.movement(&Vector3::zeros(), &Vector3::x(), sweep_tau(section.1)?)?;
+        let movement = dmp.movement(&Vector3::zeros(), &Vector3::x(), 1.0)?;
+        let duration = sweep_tau(section.1)? * dmp.duration();
+        let steps = (duration / dmp.params().dt).round() as usize;
         Ok(Self {
             ellipse,
             dmp: dmp.clone(),
             movement,
+            steps,
         })
     }
 
@@ -156,7 +163,7 @@ impl SweepScene {
 
     /// Number of integration steps of a rollout.
     pub fn steps(&self) -> usize {
-        self.movement.steps()
+        self.steps
     }
 
     /// Rolls the DMP out with eq. (8) for `params` (see the module docs).
@@ -192,7 +199,7 @@ impl SweepScene {
             traces[i].push((start, self.ellipse.inside_outside(&start)));
         }
         let mut running = lanes;
-        for n in 0..self.movement.steps() {
+        for n in 0..self.steps {
             for i in 0..lanes {
                 let (true, Some(term)) = (active[i], &terms[i]) else {
                     continue;

@@ -143,7 +143,7 @@ fn kept_rows_are_collision_free_and_rederived_by_the_runtime() {
         .unwrap();
         term.set_guidance_direction(Some(Vector3::y())).unwrap();
         let traj = dmp
-            .rollout(
+            .rollout_time_scaled(
                 &Vector3::zeros(),
                 &Vector3::x(),
                 sweep_tau(l2).unwrap(),

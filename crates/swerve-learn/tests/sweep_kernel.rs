@@ -15,7 +15,7 @@ fn runtime_rollout(dmp: &Dmp, section: (f64, f64), p: &CouplingParameters) -> (f
     let mut term = DeadZoneFree::new(Vector3::new(0.5, 0.0, 0.0), p.alpha, p.psi, p.kappa).unwrap();
     term.set_guidance_direction(Some(Vector3::y())).unwrap();
     let traj = dmp
-        .rollout(
+        .rollout_time_scaled(
             &Vector3::zeros(),
             &Vector3::x(),
             sweep_tau(section.1).unwrap(),

@@ -22,8 +22,10 @@
 //!    detour point when the route is not the side the reactive term would take by itself
 //!    (the obstacle's centre lies off the baseline on the other side: Fig. 6b), active until
 //!    the system passes the obstacle's centre along the baseline.
-//! 5. **Time scaling** (Sec. IV-E): `tau` from the polyline through the obstacles' extreme
-//!    points along their routes.
+//! 5. **Time scaling** (Sec. IV-E): `tau` from the polyline through the detour points, the
+//!    obstacles' extreme points along their routes pushed out by the clearance; the movement
+//!    is given `tau T` (see [`crate::action::time_scaling`] for why the duration, not the
+//!    pace, is scaled).
 //!
 //! Beyond the paper, [`PlannerOptions::refinement`] closes the loop at plan time: the rollout
 //! is cheap (tens of microseconds), so after it each engaged obstacle whose clearance missed
@@ -294,8 +296,6 @@ struct Engaged {
     centre: Vector3<f64>,
     /// `lambda'` as given to the predictor.
     descriptor: (f64, f64),
-    /// The extreme point along the route (time scaling).
-    extreme: Vector3<f64>,
     guided: bool,
     guide_from: Vector3<f64>,
     requested: f64,
@@ -366,7 +366,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     &Vector3::zeros(),
                 )?;
                 let (tau, coupling) = self.couple(&frame, &goal, &engaged)?;
-                let modulated = self.dmp.rollout(&start, &goal, tau, &coupling)?;
+                let modulated = self
+                    .dmp
+                    .rollout_time_scaled(&start, &goal, tau, &coupling)?;
                 rollouts += 1;
                 let (metrics, per) = path_metrics(&modulated, &request.obstacles, &goal, clearance);
                 let plan = self.assemble(
@@ -459,16 +461,16 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 // along it: the plane is spanned by the baseline direction and the route.
                 let x = Vector3::x();
                 let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &u)?;
-                let (centre, descriptor, extreme) = if self.options.equivalent_section {
+                let (centre, descriptor) = if self.options.equivalent_section {
                     // The sweep's obstacle is centred on the baseline; this one's top along
                     // the route stands `height` above it. The equivalent centred section has
                     // the same length and the same top, and the avoidance acts on its centre.
                     let height = cut.lambda.y + e.center.dot(&u);
                     let centre = Vector3::new(e.center.x, 0.0, 0.0);
                     let descriptor = (cut.lambda.x, height.max(MIN_DESCRIPTOR));
-                    (centre, descriptor, centre + u * height.max(0.0))
+                    (centre, descriptor)
                 } else {
-                    (e.center, (cut.lambda.x, cut.lambda.y), cut.extreme_point)
+                    (e.center, (cut.lambda.x, cut.lambda.y))
                 };
                 let parameters = self.predictor.predict(descriptor, requested[index])?;
                 // The side the avoidance term takes by itself, coming from the previous
@@ -488,7 +490,6 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     section: cut,
                     centre,
                     descriptor,
-                    extreme,
                     guided,
                     guide_from: guide_from[k],
                     requested: requested[index],
@@ -506,10 +507,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         engaged: &[Engaged],
     ) -> Result<(f64, Composition)> {
         let tau = if self.options.time_scaling && !engaged.is_empty() {
-            let mut extremes: Vec<Vector3<f64>> = engaged.iter().map(|e| e.extreme).collect();
-            extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
+            let mut detours: Vec<Vector3<f64>> = engaged.iter().map(|e| e.route.detour).collect();
+            detours.sort_by(|a, b| a.x.total_cmp(&b.x));
             let world: Vec<Vector3<f64>> =
-                extremes.iter().map(|p| frame.to_world_point(p)).collect();
+                detours.iter().map(|p| frame.to_world_point(p)).collect();
             time_scaling(frame.origin(), goal, &world)?
         } else {
             1.0
@@ -626,7 +627,8 @@ fn score(per: &[f64], clearance: f64) -> f64 {
 /// position) only when the obstacle set changed by more than a tolerance, never on every tick.
 /// [`OnlineAvoidance::step`] is one control tick and never allocates. The temporal scaling
 /// `tau` is decided once, at the start, for the obstacles known then: changing it mid-motion
-/// would jump the phase of the forcing term.
+/// would change the duration under way. The primitive runs at its own pace and the motion is
+/// done after `tau T` ([`crate::action::time_scaling`]).
 pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     planner: Planner<'a, P>,
     request: PlanRequest,
@@ -635,6 +637,8 @@ pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     capacity: usize,
     tolerance: f64,
     decisions: usize,
+    ticks: usize,
+    duration_ticks: usize,
 }
 
 impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
@@ -663,27 +667,24 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             ));
         }
         let frame = LocalFrame::new(&request.start, &request.goal)?;
-        let controller_probe =
-            Controller::new(planner.dmp.clone(), &request.start, &request.goal, 1.0)?;
+        let controller = Controller::new(planner.dmp.clone(), &request.start, &request.goal, 1.0)?;
         let mut online = Self {
             planner,
             request,
-            controller: controller_probe,
+            controller,
             coupling: Composition::with_capacity(capacity),
             capacity,
             tolerance,
             decisions: 0,
+            ticks: 0,
+            duration_ticks: 0,
         };
         let engaged = online.redecide(&frame, &Vector3::zeros())?;
         let (tau, _) = online
             .planner
             .couple(&frame, &online.request.goal, &engaged)?;
-        online.controller = Controller::new(
-            online.planner.dmp.clone(),
-            &online.request.start,
-            &online.request.goal,
-            tau,
-        )?;
+        let params = online.planner.dmp.params();
+        online.duration_ticks = (tau * online.planner.dmp.duration() / params.dt).round() as usize;
         Ok(online)
     }
 
@@ -744,8 +745,12 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     }
 
     /// One control tick (see [`Controller::step`]); never allocates.
+    /// The state's `done` marks the end of the time-scaled duration `tau T`.
     pub fn step(&mut self, measured: Option<(Vector3<f64>, Vector3<f64>)>) -> Result<State> {
-        self.controller.step(measured, &self.coupling)
+        let mut state = self.controller.step(measured, &self.coupling)?;
+        self.ticks += 1;
+        state.done = self.ticks >= self.duration_ticks;
+        Ok(state)
     }
 
     /// Decides for the current obstacles from `here` (local frame) and installs the coupling.
@@ -994,12 +999,15 @@ mod tests {
         let l = o.section.unwrap().lambda;
         let (l1, l2) = (l.x, l.y);
         assert!((l1 - 0.1).abs() < 1e-12 && (l2 - 0.1).abs() < 1e-12);
-        // tau from the section's top, (0.5, 0, 0.1): 2 sqrt(0.25 + 0.01).
+        // tau through the detour over the sphere's top, (0.5, 0, 0.1 + 0.15):
+        // 2 sqrt(0.25 + 0.25^2); the movement is given tau T.
         assert!(
-            (plan.tau - 2.0 * 0.26f64.sqrt()).abs() < 1e-12,
+            (plan.tau - 2.0 * 0.3125f64.sqrt()).abs() < 1e-12,
             "{}",
             plan.tau
         );
+        let steps = (plan.tau * dmp.duration() / dmp.params().dt).round() as usize;
+        assert_eq!(plan.modulated.len(), steps + 1);
         // Nothing around: it goes over (the tie-break of the cost rings).
         let highest = plan
             .modulated

@@ -149,7 +149,7 @@ fn shipped_model_avoids_every_training_section_at_delta_015() {
         )
         .unwrap();
         let traj = dmp
-            .rollout(&Vector3::zeros(), &Vector3::x(), tau, &term)
+            .rollout_time_scaled(&Vector3::zeros(), &Vector3::x(), tau, &term)
             .unwrap();
         let ellipse = Ellipse::new(Vector2::new(0.5, 0.0), Vector2::new(l1, l2), 0.0).unwrap();
         let clearance = traj

@@ -374,6 +374,24 @@ impl Dmp {
         self.integrate(&movement, steps, coupling, Some(&movement.frame))
     }
 
+    /// The time-scaled rollout of Sec. IV-E: the primitive at its own pace (`tau = 1`) given
+    /// `time_scale` times its nominal duration `T` (see [`crate::action::time_scaling`]).
+    pub fn rollout_time_scaled<C: CouplingTerm + ?Sized>(
+        &self,
+        start: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        time_scale: f64,
+        coupling: &C,
+    ) -> Result<Trajectory> {
+        if !(time_scale.is_finite() && time_scale >= 1.0) {
+            return Err(Error::invalid(
+                "time scale",
+                format!("must be finite and >= 1, got {time_scale}"),
+            ));
+        }
+        self.rollout_for(start, goal, 1.0, time_scale * self.duration, coupling)
+    }
+
     /// A rollout of a prepared `movement` (world frame out) lasting `duration` seconds: for
     /// many rollouts of one start, goal and `tau` with different coupling terms.
     pub fn rollout_movement<C: CouplingTerm + ?Sized>(

@@ -1,17 +1,21 @@
 //! Time scaling for convergence to the goal (Sec. IV-E).
 //!
-//! A detour around obstacles is longer than the straight pre-planned path, so the DMP gets
-//! proportionally more time: `tau = length(pi_hat) / length(pi)`, with `pi` the straight line
+//! A detour around obstacles is longer than the straight pre-planned path, so the movement
+//! needs more time: `tau = length(pi_hat) / length(pi)`, with `pi` the straight line
 //! start -> goal and `pi_hat` the polyline start -> extreme points -> goal (the decision level
-//! computes the extreme point of each dilated obstacle's P-plane ellipse). `tau` is applied as
-//! eqs (1), (2) and (5) print it, dividing every time derivative, so the rollout lasts
-//! `tau T` and an unperturbed rollout is the demonstration slowed down by `tau`.
+//! computes the extreme point of each dilated obstacle's P-plane ellipse).
 //!
-//! A consequence to keep in mind when training and deploying: the coupling terms of eqs (6)-(9)
-//! are proportional to the physical speed `|ydot| = |z| / tau`, so in phase time `t / tau`
-//! a rollout with `tau` is the rollout with `tau = 1` whose coupling gains (`gamma`, `alpha`)
-//! are divided by `tau`. Time scaling thus improves convergence by shrinking the detour, not
-//! by giving the attractor more phase time.
+//! **How `tau` is applied.** Not as the temporal factor of eqs (1), (2) and (5): that factor
+//! is a change of time unit. The coupling terms of eqs (6)-(9) are proportional to the
+//! physical speed `|ydot| = |z| / tau`, so in phase time `t / tau` a rollout with the DMP's
+//! `tau` is the `tau = 1` rollout with its coupling gains divided by `tau`: the same family
+//! of paths, traversed slower, and exactly as far from the goal at the end of its (scaled)
+//! duration. It cannot give a longer detour the time it needs. So the scaling of Sec. IV-E
+//! is applied to the *duration* the movement is given: the primitive runs at its own pace
+//! (DMP `tau = 1`) for `tau T` instead of `T` ([`crate::action::dmp::Dmp::rollout_time_scaled`]),
+//! and the attractor has the extra `(tau - 1) T` to bring the system from the end of the
+//! detour to the goal. The learned parameters do not depend on `tau` (the path does not), so
+//! the training sweep and the run time agree whatever `tau` the planner computes.
 
 use nalgebra::Vector3;
 
