@@ -58,6 +58,13 @@ use crate::perception::io::{self, CloudFormat};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
 use crate::scene::{ObstacleSpec, Scene};
 
+/// The refinement's tolerance on convergence (m): a rollout ending farther from the goal is
+/// scored down, so that a correction never buys clearance with a motion that does not arrive.
+pub const CONVERGENCE_TOLERANCE: f64 = 0.02;
+
+/// The largest correction the refinement adds to a requested clearance (m).
+pub const MAX_CORRECTION: f64 = 0.1;
+
 /// The smallest section half-extent given to the predictor (the sweep's smallest).
 pub const MIN_DESCRIPTOR: f64 = 0.025;
 
@@ -384,9 +391,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     &engaged,
                     &requested,
                 );
-                let score = score(&per, clearance);
+                let score = score(&per, clearance, metrics.convergence);
                 let better = best.as_ref().is_none_or(|(_, s)| score > *s);
-                let satisfied = per.iter().all(|&c| c >= clearance * 0.98);
+                let satisfied = per.iter().all(|&c| c >= clearance * 0.98)
+                    && metrics.convergence <= CONVERGENCE_TOLERANCE;
                 for (i, &c) in per.iter().enumerate() {
                     if !engaged_set[i] && c < clearance {
                         engaged_set[i] = true;
@@ -402,8 +410,8 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 // Correct each engaged obstacle's request by its miss.
                 for e in &engaged {
                     let miss = clearance - per[e.index];
-                    requested[e.index] =
-                        (requested[e.index] + miss).clamp(0.0, 4.0 * clearance.max(0.05));
+                    requested[e.index] = (requested[e.index] + miss)
+                        .clamp(0.5 * clearance, clearance + MAX_CORRECTION);
                 }
             }
             if !newly_engaged {
@@ -599,24 +607,30 @@ fn local_to_world(frame: &LocalFrame) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(*frame.origin()), rotation)
 }
 
-/// How well a set of clearances keeps `Delta`: a collision is worst, then the largest
-/// shortfall; among plans that keep `Delta` everywhere, the one closest to it (shortest
-/// detour) wins.
-fn score(per: &[f64], clearance: f64) -> f64 {
+/// How well a rollout keeps `Delta` and reaches the goal: a collision is worst; then the
+/// largest shortfall of clearance, and convergence beyond [`CONVERGENCE_TOLERANCE`], each
+/// relative to its tolerance; among rollouts that keep both, the one whose clearances are
+/// closest to `Delta` (the shortest detour) wins.
+fn score(per: &[f64], clearance: f64, convergence: f64) -> f64 {
     let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
-    if !worst.is_finite() {
-        return 0.0;
+    let delta = clearance.max(1e-3);
+    if worst <= 0.0 {
+        return -1e3 + worst / delta;
     }
-    if worst >= clearance {
+    let late = (convergence - CONVERGENCE_TOLERANCE).max(0.0) / CONVERGENCE_TOLERANCE;
+    let kept = if !worst.is_finite() {
+        1.0
+    } else if worst >= clearance {
         let excess: f64 = per
             .iter()
             .map(|&c| (c - clearance).min(clearance))
             .sum::<f64>()
             / per.len() as f64;
-        1.0 - excess / clearance.max(1e-9)
+        1.0 - excess / delta
     } else {
-        (worst - clearance) / clearance.max(1e-9)
-    }
+        (worst - clearance) / delta
+    };
+    kept - late
 }
 
 /// The planner's decisions fed to the step-wise [`Controller`], for obstacles that appear,
