@@ -27,6 +27,8 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// Train the regressor chain by Levenberg-Marquardt and print Table I.
     Train(cmd::train::Args),
+    /// Reproduce the paper's experiments (Sec. V) into Markdown/CSV tables and PNG figures.
+    Reproduce(cmd::reproduce::Args),
     /// Print the speed figures, one `name value unit` line each.
     Bench(bench::Args),
 }
@@ -38,6 +40,7 @@ fn main() {
         Command::Perceive(a) => cmd::perceive::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Train(a) => cmd::train::run(a),
+        Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Bench(a) => bench::run(a),
     };
     if let Err(e) = result {

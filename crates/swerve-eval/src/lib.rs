@@ -4,7 +4,11 @@
 //! and figures.
 
 pub mod error;
+pub mod experiment;
 pub mod plot;
+pub mod progress;
 pub mod report;
+pub mod scenario;
+pub mod truth;
 
 pub use error::{Error, Result};

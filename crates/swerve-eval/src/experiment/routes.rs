@@ -1,0 +1,448 @@
+//! Figs 4 and 6: route selection.
+//!
+//! - Fig. 4a: one obstacle slightly above and to the side of the baseline; the reactive
+//!   term (eq. 8 alone) goes round the side away from its centre, the guided composition
+//!   (eqs 8 + 9, Sec. III-C) takes the route over it: heading guidance towards the detour
+//!   point above the obstacle, active until the obstacle's centre (set by hand, as the paper
+//!   does for Fig. 4).
+//! - Fig. 4b: two obstacles, three behaviours: reactive, one decision (over the first), two
+//!   decisions (over the first, then over the second).
+//! - Fig. 6: an obstacle just above a table, its centre above the baseline: the reactive term
+//!   would go under it, into the table; the cost rings (eq. 12) of the planner choose the
+//!   route, shown as a polar plot of `eta(omega)` and its three terms with `omega_d` marked.
+//!
+//! The start is the origin and the goal on `+x` (or a translate of them), so the local frame
+//! of the DMP is the world frame up to a translation; the parameters of eq. (8) come from
+//! `RC(lambda', Delta)` with `Delta` = [`CLEARANCE`].
+
+use nalgebra::Vector3;
+use plotters::style::{BLACK, RGBColor};
+use swerve::action::coupling::{Composition, DeadZoneFree, HeadingGuidance, ObstacleCoupling};
+use swerve::action::time_scaling::time_scaling;
+use swerve::action::trajectory::Trajectory;
+use swerve::decision::cost_rings::TableConstraint;
+use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::planner::{
+    PathMetrics, PlanRequest, Planner, PlannerOptions, path_metrics, section_half_extents,
+};
+
+use super::{Context, Experiment, Outcome};
+use crate::error::{Error, Result};
+use crate::plot::chart::{LineChart, Series};
+use crate::plot::scene::{MODULATED, PREPLANNED, PathLayer, SceneFigure};
+use crate::report::{Table, metres};
+
+/// The requested clearance of the examples (m).
+pub const CLEARANCE: f64 = 0.15;
+/// Green: the two-decision path of Fig. 4b.
+const TWO_DECISIONS: RGBColor = RGBColor(44, 160, 44);
+
+/// One obstacle's avoidance, reactive (`route = None`) or guided towards `route` (a unit
+/// direction orthogonal to the baseline) with guidance from `from`.
+struct Avoid {
+    obstacle: Ellipsoid,
+    route: Option<Vector3<f64>>,
+    from: Vector3<f64>,
+}
+
+/// The coupling of eqs (8)-(9) for each obstacle, parameters from `RC(lambda', Delta)` on the
+/// section along the motion and the route (or the reactive side), and the scaled `tau`
+/// through the extreme points.
+fn couple(
+    ctx: &Context,
+    start: &Vector3<f64>,
+    goal: &Vector3<f64>,
+    avoid: &[Avoid],
+) -> Result<(f64, Composition)> {
+    let mut c = Composition::with_capacity(avoid.len());
+    let mut extremes = Vec::new();
+    for a in avoid {
+        let e = &a.obstacle;
+        let across = Vector3::new(0.0, e.center.y - start.y, e.center.z - start.z);
+        let side = a.route.unwrap_or(-across.normalize());
+        let section = section_half_extents(e, &Vector3::x(), &side);
+        let p = ctx.section_clearance.predict(section, CLEARANCE)?;
+        let mut avoidance = DeadZoneFree::new(e.center, p.alpha, p.psi, p.kappa)?;
+        let guidance = match a.route {
+            Some(dir) => {
+                avoidance.set_guidance_direction(Some(dir))?;
+                let detour = e.support(&dir) + dir * CLEARANCE;
+                let mut g = HeadingGuidance::new(e.center, detour - a.from, p.alpha, p.kappa)?;
+                g.set_active_until_x(Some(e.center.x))?;
+                Some(g)
+            }
+            None => None,
+        };
+        extremes.push(e.support(&side));
+        c.push(ObstacleCoupling {
+            avoidance,
+            guidance,
+        })?;
+    }
+    extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
+    Ok((time_scaling(start, goal, &extremes)?, c))
+}
+
+/// A rollout of the DMP with `avoid` and its metrics.
+fn rollout(
+    ctx: &Context,
+    start: &Vector3<f64>,
+    goal: &Vector3<f64>,
+    avoid: &[Avoid],
+) -> Result<(Trajectory, PathMetrics)> {
+    let (tau, c) = couple(ctx, start, goal, avoid)?;
+    let traj = ctx.dmp.rollout(start, goal, tau, &c)?;
+    let obstacles: Vec<Ellipsoid> = avoid.iter().map(|a| a.obstacle).collect();
+    let (m, _) = path_metrics(&traj, &obstacles, goal, CLEARANCE);
+    Ok((traj, m))
+}
+
+fn layer(label: &str, traj: &Trajectory, color: RGBColor) -> PathLayer {
+    PathLayer {
+        label: label.into(),
+        points: traj.positions.clone(),
+        color,
+    }
+}
+
+fn highest(traj: &Trajectory) -> f64 {
+    traj.positions
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+fn lowest(traj: &Trajectory) -> f64 {
+    traj.positions
+        .iter()
+        .map(|p| p.z)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The paths of one figure, for its table.
+struct Row {
+    figure: &'static str,
+    path: &'static str,
+    metrics: PathMetrics,
+    highest: f64,
+    lowest: f64,
+}
+
+/// Fig. 4a's obstacle.
+pub fn fig4a_obstacle() -> Result<Ellipsoid> {
+    Ok(Ellipsoid::axis_aligned(
+        Vector3::new(0.5, 0.03, 0.02),
+        Vector3::new(0.08, 0.1, 0.07),
+    )?)
+}
+
+/// Fig. 6's scene: start, goal, obstacle, table (top at z = 0).
+pub fn fig6_scene() -> Result<PlanRequest> {
+    Ok(PlanRequest {
+        start: Vector3::new(0.0, 0.0, 0.12),
+        goal: Vector3::new(1.0, 0.0, 0.12),
+        clearance: CLEARANCE,
+        obstacles: vec![Ellipsoid::axis_aligned(
+            Vector3::new(0.5, 0.02, 0.15),
+            Vector3::new(0.1, 0.1, 0.11),
+        )?],
+        table: Some(TableConstraint::new(Vector3::z(), 0.0, 0.0)?),
+        workspace: None,
+    })
+}
+
+/// Runs Figs 4 and 6.
+pub fn run(ctx: &Context) -> Result<Outcome> {
+    let mut out = Outcome::new(Experiment::Routes);
+    let mut rows = Vec::new();
+    let (start, goal) = (Vector3::zeros(), Vector3::x());
+
+    // Fig. 4a.
+    let e = fig4a_obstacle()?;
+    let (reactive, rm) = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[Avoid {
+            obstacle: e,
+            route: None,
+            from: start,
+        }],
+    )?;
+    let (guided, gm) = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[Avoid {
+            obstacle: e,
+            route: Some(Vector3::z()),
+            from: start,
+        }],
+    )?;
+    SceneFigure {
+        title: "Fig. 4a: reactive avoidance (blue) and guided over the obstacle (red)".into(),
+        paths: vec![
+            layer("reactive (eq. 8)", &reactive, PREPLANNED),
+            layer("guided over (eqs 8 + 9)", &guided, MODULATED),
+        ],
+        ellipsoids: vec![e],
+        sections: vec![],
+        markers: vec![e.support(&Vector3::z()) + Vector3::z() * CLEARANCE],
+        table_z: None,
+    }
+    .draw(&out.figure(ctx, "fig4a_single.png"))?;
+    for (path, traj, m) in [("reactive", &reactive, rm), ("guided over", &guided, gm)] {
+        rows.push(Row {
+            figure: "4a",
+            path,
+            metrics: m,
+            highest: highest(traj),
+            lowest: lowest(traj),
+        });
+    }
+    out.check(
+        "Fig. 4a: guided path passes over the obstacle, reactive one does not",
+        format!(
+            "highest point: guided {} m, reactive {} m (obstacle top {} m)",
+            metres(highest(&guided)),
+            metres(highest(&reactive)),
+            metres(e.center.z + e.semi_axes.z)
+        ),
+        highest(&guided) > e.center.z + e.semi_axes.z
+            && highest(&reactive) < e.center.z + e.semi_axes.z,
+    );
+
+    // Fig. 4b.
+    let a = Ellipsoid::axis_aligned(
+        Vector3::new(0.33, 0.02, 0.01),
+        Vector3::new(0.06, 0.07, 0.06),
+    )?;
+    let b = Ellipsoid::axis_aligned(
+        Vector3::new(0.7, -0.03, -0.06),
+        Vector3::new(0.06, 0.08, 0.07),
+    )?;
+    let over_a = a.support(&Vector3::z()) + Vector3::z() * CLEARANCE;
+    let (r0, m0) = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[
+            Avoid {
+                obstacle: a,
+                route: None,
+                from: start,
+            },
+            Avoid {
+                obstacle: b,
+                route: None,
+                from: start,
+            },
+        ],
+    )?;
+    let (r1, m1) = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[
+            Avoid {
+                obstacle: a,
+                route: Some(Vector3::z()),
+                from: start,
+            },
+            Avoid {
+                obstacle: b,
+                route: None,
+                from: start,
+            },
+        ],
+    )?;
+    let (r2, m2) = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[
+            Avoid {
+                obstacle: a,
+                route: Some(Vector3::z()),
+                from: start,
+            },
+            Avoid {
+                obstacle: b,
+                route: Some(Vector3::y()),
+                from: over_a,
+            },
+        ],
+    )?;
+    SceneFigure {
+        title: "Fig. 4b: reactive (blue), one decision (red: over the first), two decisions (green: over the first, left of the second)".into(),
+        paths: vec![
+            layer("reactive", &r0, PREPLANNED),
+            layer("one decision", &r1, MODULATED),
+            layer("two decisions", &r2, TWO_DECISIONS),
+        ],
+        ellipsoids: vec![a, b],
+        sections: vec![],
+        markers: vec![over_a, b.support(&Vector3::y()) + Vector3::y() * CLEARANCE],
+        table_z: None,
+    }
+    .draw(&out.figure(ctx, "fig4b_multi.png"))?;
+    for (path, traj, m) in [
+        ("reactive", &r0, m0),
+        ("one decision", &r1, m1),
+        ("two decisions", &r2, m2),
+    ] {
+        rows.push(Row {
+            figure: "4b",
+            path,
+            metrics: m,
+            highest: highest(traj),
+            lowest: lowest(traj),
+        });
+    }
+
+    // Fig. 6.
+    let request = fig6_scene()?;
+    let table = request
+        .table
+        .ok_or_else(|| Error::Experiment("Fig. 6 needs its table".into()))?;
+    let planner = Planner {
+        dmp: &ctx.dmp,
+        predictor: ctx.section_clearance,
+        options: PlannerOptions::paper(),
+    };
+    let plan = planner.plan(&request)?;
+    let decision = &plan.obstacles[0];
+    let route = decision
+        .route
+        .as_ref()
+        .ok_or_else(|| Error::Experiment("the Fig. 6 obstacle was not engaged".into()))?;
+    let o = request.obstacles[0];
+    let (reactive6, rm6) = rollout(
+        ctx,
+        &request.start,
+        &request.goal,
+        &[Avoid {
+            obstacle: o,
+            route: None,
+            from: request.start,
+        }],
+    )?;
+    SceneFigure {
+        title: format!(
+            "Fig. 6b: reactive (blue) goes under into the table; guided by the cost rings (red), omega_d = {:.0} deg",
+            route.omega.to_degrees()
+        ),
+        paths: vec![
+            layer("reactive (eq. 8)", &reactive6, PREPLANNED),
+            layer("guided (cost rings)", &plan.modulated, MODULATED),
+        ],
+        ellipsoids: vec![o],
+        sections: vec![],
+        markers: vec![plan.frame.to_world_point(&route.detour)],
+        table_z: Some(0.0),
+    }
+    .draw(&out.figure(ctx, "fig6b_table.png"))?;
+    let ring = |f: fn(&swerve::decision::cost_rings::RingCost) -> f64| -> Vec<(f64, f64)> {
+        route
+            .ring
+            .iter()
+            .chain(route.ring.first())
+            .map(|c| {
+                let r = 1.0 + f(c);
+                (r * c.omega.cos(), r * c.omega.sin())
+            })
+            .collect()
+    };
+    let best = route
+        .ring
+        .iter()
+        .map(|c| c.total())
+        .fold(f64::INFINITY, f64::min);
+    LineChart {
+        title: "Fig. 6a cost rings on the local YZ plane: radius 1 + cost, horizontal local y, vertical local z".into(),
+        series: vec![
+            Series { label: "eta (eq. 12)".into(), color: BLACK, points: ring(|c| c.total()) },
+            Series { label: "eta_table".into(), color: RGBColor(160, 120, 80), points: ring(|c| c.table) },
+            Series { label: "eta_length".into(), color: RGBColor(31, 119, 180), points: ring(|c| c.length) },
+            Series { label: "eta_limits".into(), color: RGBColor(44, 160, 44), points: ring(|c| c.limits) },
+        ],
+        markers: vec![((1.0 + best) * route.omega.cos(), (1.0 + best) * route.omega.sin(), RGBColor(255, 0, 255))],
+        equal_axes: true,
+    }
+    .draw(&out.figure(ctx, "fig6a_cost_rings.png"), 800, 700)?;
+    rows.push(Row {
+        figure: "6",
+        path: "reactive",
+        metrics: rm6,
+        highest: highest(&reactive6),
+        lowest: lowest(&reactive6),
+    });
+    rows.push(Row {
+        figure: "6",
+        path: "guided (cost rings)",
+        metrics: plan.metrics,
+        highest: highest(&plan.modulated),
+        lowest: lowest(&plan.modulated),
+    });
+    let into_table = |traj: &Trajectory| traj.positions.iter().any(|p| table.violated_by(p));
+    out.check(
+        "Fig. 6: the reactive path enters the table, the guided one does not and keeps Delta",
+        format!(
+            "reactive lowest z {} m, guided lowest z {} m, guided clearance {} m",
+            metres(lowest(&reactive6)),
+            metres(lowest(&plan.modulated)),
+            metres(plan.metrics.clearance)
+        ),
+        into_table(&reactive6) && !into_table(&plan.modulated) && plan.metrics.collisions == 0,
+    );
+
+    let mut t = Table::new(
+        format!("Figs 4 and 6: the paths (Delta = {CLEARANCE} m)"),
+        &[
+            "figure",
+            "path",
+            "clearance [m]",
+            "convergence [m]",
+            "collisions",
+            "highest z [m]",
+            "lowest z [m]",
+        ],
+    );
+    for r in rows {
+        t.push(vec![
+            r.figure.into(),
+            r.path.into(),
+            metres(r.metrics.clearance),
+            metres(r.metrics.convergence),
+            r.metrics.collisions.to_string(),
+            metres(r.highest),
+            metres(r.lowest),
+        ]);
+    }
+    out.table(ctx, "routes", t)?;
+    let mut ring_table = Table::new(
+        "Fig. 6a: the cost ring (eq. 12) of the obstacle above the table",
+        &[
+            "omega [deg]",
+            "eta_table",
+            "eta_length",
+            "eta_limits",
+            "eta",
+        ],
+    );
+    for c in &route.ring {
+        ring_table.push(vec![
+            format!("{:.0}", c.omega.to_degrees()),
+            format!("{:.0}", c.table),
+            format!("{:.3}", c.length),
+            format!("{:.0}", c.limits),
+            format!("{:.3}", c.total()),
+        ]);
+    }
+    out.table(ctx, "fig6_ring", ring_table)?;
+    out.notes.push(format!(
+        "Fig. 6: omega measured from local +y towards local +z; chosen omega_d = {:.0} deg (magenta).",
+        route.omega.to_degrees()
+    ));
+    Ok(out)
+}

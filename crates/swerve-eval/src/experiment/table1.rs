@@ -1,0 +1,137 @@
+//! Table I: the NMSE of every target of `RC(lambda')` and `RC(lambda', Delta)` on the training
+//! and test sets, as the model file records them (`training` of the model file, written by
+//! `swerve train`), beside the paper's.
+//!
+//! The model file keeps, per training recipe, `rc_section` and `rc_section_clearance`, each
+//! with `nmse.{kappa, psi, alpha}.{train, test}`; the recipe named by `chosen_recipe` is the
+//! one shipped. (`Y1` predicts `kappa`, `Y2` `psi`, `Y3` `alpha`.)
+
+use serde_json::Value;
+use swerve::decision::model::ModelFile;
+
+use super::{Context, Experiment, Outcome};
+use crate::error::{Error, Result};
+use crate::report::Table;
+
+/// The paper's Table I: per chain (`RC(lambda')`, `RC(lambda', Delta)`), `(train, test)` of
+/// `Y1`, `Y2`, `Y3`.
+pub const PAPER_TABLE1: [[(f64, f64); 3]; 2] = [
+    [(0.539, 0.543), (0.802, 0.802), (0.893, 0.897)],
+    [(0.251, 0.253), (0.244, 0.243), (1.6e-4, 1.7e-4)],
+];
+
+/// The targets in chain order.
+const TARGETS: [&str; 3] = ["kappa", "psi", "alpha"];
+
+/// Per chain (`RC(lambda')`, `RC(lambda', Delta)`), `(train, test)` NMSE of `Y1..Y3`, read
+/// from the model file's training record.
+pub fn recorded_nmse(model: &ModelFile) -> Result<[[(f64, f64); 3]; 2]> {
+    let training = &model.training;
+    let chosen = training.get("chosen_recipe");
+    let record = match (training.get("recipes").and_then(Value::as_array), chosen) {
+        (Some(recipes), Some(c)) => recipes
+            .iter()
+            .find(|r| r.get("recipe") == Some(c))
+            .ok_or_else(|| missing(&format!("training.recipes[recipe = {c}]")))?,
+        _ => training,
+    };
+    let mut out = [[(0.0, 0.0); 3]; 2];
+    for (k, chain) in ["rc_section", "rc_section_clearance"]
+        .into_iter()
+        .enumerate()
+    {
+        for (i, target) in TARGETS.into_iter().enumerate() {
+            let get = |set: &str| {
+                record
+                    .get(chain)
+                    .and_then(|c| c.get("nmse"))
+                    .and_then(|n| n.get(target))
+                    .and_then(|t| t.get(set))
+                    .and_then(Value::as_f64)
+                    .ok_or_else(|| missing(&format!("{chain}.nmse.{target}.{set}")))
+            };
+            out[k][i] = (get("train")?, get("test")?);
+        }
+    }
+    Ok(out)
+}
+
+fn missing(key: &str) -> Error {
+    Error::Experiment(format!(
+        "the model file's training record has no `{key}`: was it written by `swerve train`?"
+    ))
+}
+
+/// Runs Table I.
+pub fn run(ctx: &Context) -> Result<Outcome> {
+    let mut out = Outcome::new(Experiment::Table1);
+    let model = ctx.model.ok_or_else(|| {
+        Error::Experiment("Table I needs the model file of the regressor chains".into())
+    })?;
+    let ours = recorded_nmse(model)?;
+    let mut t = Table::new(
+        "Table I: NMSE of every target (Y1: kappa, Y2: psi, Y3: alpha), training and test sets",
+        &[
+            "model",
+            "source",
+            "NMSE(Y1) train",
+            "NMSE(Y1) test",
+            "NMSE(Y2) train",
+            "NMSE(Y2) test",
+            "NMSE(Y3) train",
+            "NMSE(Y3) test",
+        ],
+    );
+    let fmt = |v: f64| {
+        if v != 0.0 && v.abs() < 0.01 {
+            format!("{v:.2e}")
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    for (k, name) in ["RC(lambda')", "RC(lambda', Delta)"]
+        .into_iter()
+        .enumerate()
+    {
+        for (source, values) in [("swerve", ours[k]), ("paper", PAPER_TABLE1[k])] {
+            let mut row = vec![name.to_string(), source.to_string()];
+            for (train, test) in values {
+                row.push(fmt(train));
+                row.push(fmt(test));
+            }
+            t.push(row);
+        }
+    }
+    out.table(ctx, "table1", t)?;
+    // The paper's two findings: the clearance input lowers the error of every target, and
+    // the test error is no worse than the training error.
+    let lower = (0..3).all(|i| ours[1][i].1 < ours[0][i].1);
+    out.check(
+        "RC(lambda', Delta) predicts every target better than RC(lambda') (test NMSE)",
+        (0..3)
+            .map(|i| {
+                format!(
+                    "{}: {} vs {}",
+                    TARGETS[i],
+                    fmt(ours[1][i].1),
+                    fmt(ours[0][i].1)
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; "),
+        lower,
+    );
+    let generalises = ours
+        .iter()
+        .flatten()
+        .all(|&(train, test)| test <= 1.1 * train + 1e-6);
+    out.check(
+        "test NMSE within 10 % of training NMSE (paper: no deterioration)",
+        if generalises { "yes" } else { "no" },
+        generalises,
+    );
+    out.notes.push(
+        "NMSE as recorded in the model file by `swerve train` (normalised targets, log scale for log-swept parameters). Recomputing it from a sweep on disk (`--dataset`) is not offered: the learning crate exposes no NMSE evaluation of a stored dataset on this branch.".into(),
+    );
+    Ok(out)
+}
