@@ -19,10 +19,14 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The whole framework on a built-in table-top scene: camera, perception, decision, action.
+    Demo(cmd::demo::Args),
     /// Roll out a DMP (from a demonstration CSV or a straight line) past point obstacles.
     Rollout(cmd::rollout::Args),
     /// Segment a point cloud: table plane and fitted obstacle ellipsoids, as JSON.
     Perceive(cmd::perceive::Args),
+    /// Plan a scene file: perception, decisions, the modulated trajectory and its metrics.
+    Plan(cmd::plan::Args),
     /// Generate the parameter-sweep dataset of Sec. V-A.
     Sweep(cmd::sweep::Args),
     /// Train the regressor chain by Levenberg-Marquardt and print Table I.
@@ -36,8 +40,10 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(a) => cmd::demo::run(a),
         Command::Rollout(a) => cmd::rollout::run(a),
         Command::Perceive(a) => cmd::perceive::run(a),
+        Command::Plan(a) => cmd::plan::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Train(a) => cmd::train::run(a),
         Command::Reproduce(a) => cmd::reproduce::run(a),

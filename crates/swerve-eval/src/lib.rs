@@ -3,6 +3,7 @@
 //! Offline evaluation: scenario generators, metrics, the paper's experiments (Sec. V), reports
 //! and figures.
 
+pub mod demo;
 pub mod error;
 pub mod experiment;
 pub mod plot;

@@ -1,6 +1,9 @@
 //! One module per subcommand: its clap arguments and its `run`.
 
+pub mod common;
+pub mod demo;
 pub mod perceive;
+pub mod plan;
 pub mod reproduce;
 pub mod rollout;
 pub mod sweep;

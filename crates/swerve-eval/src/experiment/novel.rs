@@ -10,15 +10,13 @@
 //! exact ellipsoids: clearance = minimum signed distance to any obstacle, convergence =
 //! `|y(end) - g|`. A colliding run is written as a scene file under `novel/collisions/`.
 
-use nalgebra::{Matrix2, Matrix3x2, SymmetricEigen, Vector3};
 use rayon::prelude::*;
-use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::planner::{Plan, PlanRequest, Planner, PlannerOptions};
 use swerve::scene::{ObstacleSpec, RotationSpec, Scene};
 
 use super::{Context, Experiment, Outcome, max, mean, min};
 use crate::error::{Error, Result};
-use crate::plot::scene::{MODULATED, PREPLANNED, PathLayer, SceneFigure};
+use crate::plot::scene::SceneFigure;
 use crate::report::{Table, metres, write_file};
 use crate::scenario::{Scenario, Variant, scenario};
 
@@ -185,57 +183,6 @@ pub fn scene_file(s: &Scenario) -> Scene {
         workspace: None,
         dt: None,
         base_dir: Default::default(),
-    }
-}
-
-/// The outline of the section of `e` by the plane through its centre spanned by the
-/// orthonormal `u1`, `u2` (the P-plane ellipse of Fig. 8, red), as 97 points.
-pub fn section_outline(e: &Ellipsoid, u1: &Vector3<f64>, u2: &Vector3<f64>) -> Vec<Vector3<f64>> {
-    let b = Matrix3x2::from_columns(&[*u1, *u2]);
-    let m2: Matrix2<f64> = b.transpose() * e.shape_matrix() * b;
-    let eig = SymmetricEigen::new(m2);
-    (0..=96)
-        .map(|i| {
-            let t = std::f64::consts::TAU * i as f64 / 96.0;
-            let q = eig.eigenvectors.column(0) * (t.cos() / eig.eigenvalues[0].max(1e-12).sqrt())
-                + eig.eigenvectors.column(1) * (t.sin() / eig.eigenvalues[1].max(1e-12).sqrt());
-            e.center + b * q
-        })
-        .collect()
-}
-
-/// The figure of a plan: both paths, the obstacles, the P-plane sections of the engaged ones
-/// and the detour points.
-pub fn plan_figure(title: String, plan: &Plan) -> SceneFigure {
-    let mut sections = Vec::new();
-    let mut markers = Vec::new();
-    for d in &plan.obstacles {
-        if let Some(route) = &d.route {
-            let frame = &plan.frame;
-            let u1 = frame.to_world_vector(&Vector3::x());
-            let u2 = frame.to_world_vector(&route.direction);
-            sections.push(section_outline(&d.ellipsoid, &u1, &u2));
-            markers.push(frame.to_world_point(&route.detour));
-        }
-    }
-    SceneFigure {
-        title,
-        paths: vec![
-            PathLayer {
-                label: "pre-planned".into(),
-                points: plan.preplanned.positions.clone(),
-                color: PREPLANNED,
-            },
-            PathLayer {
-                label: "modulated".into(),
-                points: plan.modulated.positions.clone(),
-                color: MODULATED,
-            },
-        ],
-        ellipsoids: plan.obstacles.iter().map(|d| d.ellipsoid).collect(),
-        sections,
-        markers,
-        table_z: None,
     }
 }
 
@@ -429,13 +376,11 @@ fn figures(
             _ => format!("fig8a_single_{k}.png"),
         };
         let title = format!(
-            "Fig. 8 ({}): 1.0 m baseline, scenario {}: clearance {} m, convergence {} m",
+            "Fig. 8 ({}), 1.0 m baseline, scenario {}",
             variant.name(),
             results.iter().position(|(x, _)| x == s).unwrap_or(0),
-            metres(p.metrics.clearance),
-            metres(p.metrics.convergence)
         );
-        plan_figure(title, &p).draw(&out.figure(ctx, &name))?;
+        SceneFigure::from_plan(&p, &title).draw(&out.figure(ctx, &name))?;
     }
     Ok(())
 }

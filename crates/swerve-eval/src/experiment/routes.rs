@@ -22,9 +22,8 @@ use swerve::action::time_scaling::time_scaling;
 use swerve::action::trajectory::Trajectory;
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::planner::{
-    PathMetrics, PlanRequest, Planner, PlannerOptions, path_metrics, section_half_extents,
-};
+use swerve::geometry::section::PPlaneSection;
+use swerve::planner::{PathMetrics, PlanRequest, Planner, PlannerOptions, path_metrics};
 
 use super::{Context, Experiment, Outcome};
 use crate::error::{Error, Result};
@@ -60,8 +59,12 @@ fn couple(
         let e = &a.obstacle;
         let across = Vector3::new(0.0, e.center.y - start.y, e.center.z - start.z);
         let side = a.route.unwrap_or(-across.normalize());
-        let section = section_half_extents(e, &Vector3::x(), &side);
-        let p = ctx.section_clearance.predict(section, CLEARANCE)?;
+        // The section by the plane of the motion and the side passed, as the planner cuts it.
+        let x = Vector3::x();
+        let cut = PPlaneSection::new(e, &(e.center - x), &x, &x, &side)?;
+        let p = ctx
+            .section_clearance
+            .predict((cut.lambda.x, cut.lambda.y), CLEARANCE)?;
         let mut avoidance = DeadZoneFree::new(e.center, p.alpha, p.psi, p.kappa)?;
         let guidance = match a.route {
             Some(dir) => {
@@ -73,7 +76,7 @@ fn couple(
             }
             None => None,
         };
-        extremes.push(e.support(&side));
+        extremes.push(cut.extreme_point);
         c.push(ObstacleCoupling {
             avoidance,
             guidance,

@@ -7,7 +7,7 @@
 //! - **Widths**: from the spacing of the centres, `h_i = 8 / (c_i - c_{i+1})^2` (the last RBF
 //!   takes the previous spacing): half-way between two centres each RBF is at `exp(-2)` of its
 //!   peak. (Wider RBFs bias the locally weighted regression: with `4 / spacing^2` the default
-//!   demonstration is reproduced with a 15 % larger error.)
+//!   demonstration is reproduced with an 18 % larger RMS error.)
 //! - **Weights**: locally weighted regression of `f_target` on the regressor `k`, one
 //!   independent regression per RBF and DoF:
 //!   `w_i = sum_j Psi_i(k_j) k_j f_j / sum_j Psi_i(k_j) k_j^2`.
@@ -17,39 +17,41 @@
 //! `i`: with `q = c_{i+1} / c_i`, `L_i = -8 (k / c_i - 1)^2 / (1 - q)^2` falls off on both
 //! sides of `c_i = k`, and the last one, `-8 (k / c_{N-2} - q)^2 / (1 - q)^2`, continues the
 //! sequence on either side. So the largest is found by starting at the centre nearest to `k`
-//! on a log scale (`c_i = q^i`) and climbing. Every activation is divided by the
-//! largest one,
-//! `Psi_i / Psi_max = exp(L_i - L_max)` with `L_i = -h_i (k - c_i)^2` (the common factor cancels
-//! between the numerator and the normaliser of eq 3, so the value is unchanged, and the
-//! normaliser never underflows when the phase decays far past the last centre). Activations
+//! on a log scale (`c_i = q^i`) and climbing. Every activation is divided by the largest
+//! one, `Psi_i / Psi_max = exp(L_i - L_max)`: the common factor cancels between the numerator
+//! and the normaliser of eq (3), so the value is unchanged, and the normaliser never
+//! underflows when the phase decays far past the last centre. Activations
 //! below `exp(-41)` of the largest are left out: together they are below `2^-54` of the
 //! normaliser (which is at least 1), under half a unit in the last place. With these widths
 //! about five RBFs remain.
 
-use nalgebra::Vector3;
+use nalgebra::SVector;
 
 use crate::error::{Error, Result};
+
+/// Most RBFs a forcing term may have.
+pub const MAX_BASIS: usize = 10_000;
 
 /// Activations below `exp(-ACTIVATION_CUTOFF)` of the largest are left out of eq (3).
 const ACTIVATION_CUTOFF: f64 = 41.0;
 
-/// The forcing term `f(k)` of eq (3) for three DoF.
+/// The forcing term `f(k)` of eq (3) for `D` DoF (three by default), sharing one phase.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ForcingTerm {
+pub struct ForcingTerm<const D: usize = 3> {
     centres: Vec<f64>,
     widths: Vec<f64>,
-    weights: Vec<Vector3<f64>>,
+    weights: Vec<SVector<f64, D>>,
     /// `1 / ln(c_{i+1} / c_i)`, to find the centre nearest to a phase.
     inv_log_spacing: f64,
 }
 
-impl ForcingTerm {
+impl<const D: usize> ForcingTerm<D> {
     /// Learns the weights of `n_basis` RBFs by locally weighted regression of `targets`
     /// sampled at `times` (seconds from the start of the demonstration, increasing, starting at
     /// 0), where the phase is `k_j = exp(-alpha_k times[j])`.
     pub fn learn(
         times: &[f64],
-        targets: &[Vector3<f64>],
+        targets: &[SVector<f64, D>],
         n_basis: usize,
         alpha_k: f64,
     ) -> Result<Self> {
@@ -63,10 +65,10 @@ impl ForcingTerm {
                 ),
             ));
         }
-        if n_basis < 2 {
+        if !(2..=MAX_BASIS).contains(&n_basis) {
             return Err(Error::invalid(
                 "number of basis functions",
-                format!("got {n_basis}, needs at least 2"),
+                format!("got {n_basis}, must be in [2, {MAX_BASIS}]"),
             ));
         }
         if !(alpha_k.is_finite() && alpha_k > 0.0) {
@@ -110,7 +112,7 @@ impl ForcingTerm {
                     .iter()
                     .map(|&k| exponent(k))
                     .fold(f64::NEG_INFINITY, f64::max);
-                let (mut num, mut den) = (Vector3::zeros(), 0.0);
+                let (mut num, mut den) = (SVector::<f64, D>::zeros(), 0.0);
                 for (&k, f) in phases.iter().zip(targets) {
                     let psi = (exponent(k) - peak).exp();
                     num += f * (psi * k);
@@ -147,25 +149,32 @@ impl ForcingTerm {
         &self.widths
     }
 
-    /// The weights `w_i`, one vector (x, y, z DoF) per basis function.
-    pub fn weights(&self) -> &[Vector3<f64>] {
+    /// The weights `w_i`, one vector (one entry per DoF) per basis function.
+    pub fn weights(&self) -> &[SVector<f64, D>] {
         &self.weights
     }
 
     /// `f(k) = k sum_i w_i Psi_i(k) / sum_i Psi_i(k)` (eqs 3-4), evaluated as described in the
     /// module docs. Does not allocate.
     #[inline]
-    pub fn evaluate(&self, k: f64) -> Vector3<f64> {
+    pub fn evaluate(&self, k: f64) -> SVector<f64, D> {
+        // The centre nearest to k on a log scale (`as` saturates: NaN and negative give 0).
+        let guess = (k.ln() * self.inv_log_spacing + 0.5) as usize;
+        self.evaluate_near(k, guess).0
+    }
+
+    /// [`ForcingTerm::evaluate`] with the search for the largest activation started at index
+    /// `start` (for a sequence of phases, the previous one's); returns the index of the
+    /// largest activation too.
+    #[inline]
+    pub fn evaluate_near(&self, k: f64, start: usize) -> (SVector<f64, D>, usize) {
         let exponent = |i: usize| {
             let d = k - self.centres[i];
             -self.widths[i] * d * d
         };
-        // L_i is unimodal in i (see the module docs) and peaks next to the centre nearest to
-        // k on a log scale: start there and climb to the peak...
+        // L_i is unimodal in i (see the module docs): climb from `start` to the peak...
         let n = self.centres.len();
-        let guess = k.ln() * self.inv_log_spacing + 0.5;
-        // `as` saturates: NaN and negative guesses give 0.
-        let mut lo = (guess as usize).min(n - 1);
+        let mut lo = start.min(n - 1);
         while lo + 1 < n && exponent(lo + 1) > exponent(lo) {
             lo += 1;
         }
@@ -183,19 +192,20 @@ impl ForcingTerm {
         while last + 1 < n && exponent(last + 1) > floor {
             last += 1;
         }
-        let (mut num, mut den) = (Vector3::zeros(), 0.0);
+        let (mut num, mut den) = (SVector::<f64, D>::zeros(), 0.0);
         for i in first..=last {
             let psi = (exponent(i) - peak).exp();
             num += self.weights[i] * psi;
             den += psi;
         }
-        num * (k / den)
+        (num * (k / den), lo)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector3;
 
     /// Eq (3) evaluated directly, without the scaling or the cut-off.
     fn textbook(f: &ForcingTerm, k: f64) -> Vector3<f64> {
@@ -233,6 +243,18 @@ mod tests {
     }
 
     #[test]
+    fn any_starting_index_finds_the_same_value() {
+        let f = sample_term();
+        for k in [0.99, 0.7, 0.42, 0.05] {
+            let reference = f.evaluate(k);
+            for start in [0, 7, 20, 34, 1000] {
+                let (v, _) = f.evaluate_near(k, start);
+                assert_eq!(v, reference, "k = {k}, start = {start}");
+            }
+        }
+    }
+
+    #[test]
     fn evaluation_stays_finite_long_after_the_last_centre() {
         let f = sample_term();
         // The textbook normaliser underflows here (0/0); eq (3) tends to k w_N.
@@ -266,11 +288,23 @@ mod tests {
     }
 
     #[test]
+    fn works_for_any_number_of_dof() {
+        let times: Vec<f64> = (0..100).map(|i| i as f64 * 0.02).collect();
+        let targets: Vec<_> = times
+            .iter()
+            .map(|&t| nalgebra::Vector1::new(4.0 * (-0.5 * t).exp()))
+            .collect();
+        let f = ForcingTerm::learn(&times, &targets, 10, 0.5).unwrap();
+        assert!((f.evaluate(0.7).x - 4.0 * 0.7).abs() < 1e-12);
+    }
+
+    #[test]
     fn rejects_bad_sizes() {
         let t = [0.0, 1.0];
         let v = [Vector3::zeros(); 2];
         assert!(ForcingTerm::learn(&t, &v[..1], 10, 0.5).is_err());
         assert!(ForcingTerm::learn(&t, &v, 1, 0.5).is_err());
+        assert!(ForcingTerm::learn(&t, &v, usize::MAX, 0.5).is_err());
         assert!(ForcingTerm::learn(&t, &v, 10, 0.0).is_err());
         // 1000 centres over 1 s at a tiny decay are too close to have finite widths.
         assert!(ForcingTerm::learn(&t, &v, 1000, 1e-300).is_err());

@@ -6,7 +6,7 @@ use super::{
     CouplingTerm, MIN_SPEED, PARALLEL_TOLERANCE, angle_between, check_direction, check_parameter,
     check_vector, fallback_turn, flush_tiny, rotate_quarter_turn,
 };
-use crate::error::Result;
+use crate::error::{Result, ensure_finite};
 
 /// `C_HG = R' ydot alpha thetahat w(d)` (eq 9), a temporary pull of the heading towards a
 /// desired direction `ydot_d`, for one obstacle.
@@ -80,10 +80,7 @@ impl HeadingGuidance {
     /// obstacle's `x`).
     pub fn set_active_until_x(&mut self, x: Option<f64>) -> Result<()> {
         if let Some(x) = x {
-            check_vector(
-                "heading-guidance active_until_x",
-                &Vector3::new(x, 0.0, 0.0),
-            )?;
+            ensure_finite("heading-guidance active_until_x", &[x])?;
         }
         self.active_until_x = x;
         Ok(())
@@ -116,14 +113,15 @@ impl HeadingGuidance {
 }
 
 impl CouplingTerm for HeadingGuidance {
-    #[inline]
+    #[inline(always)]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
-        let speed = ydot.norm();
-        if y.x >= self.active_until_x() || speed < MIN_SPEED {
+        let speed_sq = ydot.norm_squared();
+        if y.x >= self.active_until_x() || speed_sq < MIN_SPEED * MIN_SPEED {
             return Vector3::zeros();
         }
         let (theta_hat, r, r_norm) = angle_between(ydot, &self.desired_heading);
-        let turn = if r_norm > PARALLEL_TOLERANCE * speed {
+        // |ydot_d| = 1, so the parallel test is |r'| <= 1e-12 |ydot|.
+        let turn = if r_norm * r_norm > PARALLEL_TOLERANCE * PARALLEL_TOLERANCE * speed_sq {
             rotate_quarter_turn(&r, r_norm, ydot)
         } else if ydot.dot(&self.desired_heading) > 0.0 {
             return Vector3::zeros();
