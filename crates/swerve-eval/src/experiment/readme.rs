@@ -50,7 +50,7 @@ pub fn readme(ctx: &Context, outcomes: &[Outcome]) -> String {
         let _ = writeln!(s, "## {}\n", o.experiment.title());
         for (stem, table) in &o.tables {
             let _ = writeln!(s, "{}", table.to_markdown());
-            let _ = writeln!(s, "([{stem}.csv]({stem}.csv))\n");
+            let _ = writeln!(s, "([{stem}.md]({stem}.md), [{stem}.csv]({stem}.csv))\n");
         }
         for f in &o.figures {
             let _ = writeln!(s, "![{f}]({f})\n");

@@ -23,7 +23,9 @@ use swerve::action::trajectory::Trajectory;
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::geometry::section::PPlaneSection;
-use swerve::planner::{PathMetrics, PlanRequest, Planner, PlannerOptions, path_metrics};
+use swerve::planner::{
+    HEADING_STEP, PathMetrics, PlanRequest, Planner, PlannerOptions, path_metrics,
+};
 
 use super::{Context, Experiment, Outcome};
 use crate::error::{Error, Result};
@@ -33,6 +35,8 @@ use crate::report::{Table, metres};
 
 /// The requested clearance of the examples (m).
 pub const CLEARANCE: f64 = 0.15;
+/// Height above the table the end-effector must keep in Fig. 6 (m; its half-height).
+pub const TABLE_MARGIN: f64 = 0.05;
 /// Green: the two-decision path of Fig. 4b.
 const TWO_DECISIONS: RGBColor = RGBColor(44, 160, 44);
 
@@ -46,22 +50,30 @@ struct Avoid {
 
 /// The coupling of eqs (8)-(9) for each obstacle, parameters from `RC(lambda', Delta)` on the
 /// section along the motion and the route (or the reactive side), and the scaled `tau`
-/// through the extreme points.
+/// through the extreme points. The guidance gain is capped as the planner caps it
+/// (`HEADING_STEP tau^2 / dt`), so the explicit integrator resolves the turn.
 fn couple(
     ctx: &Context,
     start: &Vector3<f64>,
     goal: &Vector3<f64>,
     avoid: &[Avoid],
 ) -> Result<(f64, Composition)> {
-    let mut c = Composition::with_capacity(avoid.len());
-    let mut extremes = Vec::new();
+    let mut cuts = Vec::with_capacity(avoid.len());
     for a in avoid {
         let e = &a.obstacle;
         let across = Vector3::new(0.0, e.center.y - start.y, e.center.z - start.z);
         let side = a.route.unwrap_or(-across.normalize());
         // The section by the plane of the motion and the side passed, as the planner cuts it.
         let x = Vector3::x();
-        let cut = PPlaneSection::new(e, &(e.center - x), &x, &x, &side)?;
+        cuts.push(PPlaneSection::new(e, &(e.center - x), &x, &x, &side)?);
+    }
+    let mut extremes: Vec<Vector3<f64>> = cuts.iter().map(|c| c.extreme_point).collect();
+    extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
+    let tau = time_scaling(start, goal, &extremes)?;
+    let cap = HEADING_STEP * tau * tau / ctx.dmp.params().dt;
+    let mut c = Composition::with_capacity(avoid.len());
+    for (a, cut) in avoid.iter().zip(&cuts) {
+        let e = &a.obstacle;
         let p = ctx
             .section_clearance
             .predict((cut.lambda.x, cut.lambda.y), CLEARANCE)?;
@@ -70,20 +82,19 @@ fn couple(
             Some(dir) => {
                 avoidance.set_guidance_direction(Some(dir))?;
                 let detour = e.support(&dir) + dir * CLEARANCE;
-                let mut g = HeadingGuidance::new(e.center, detour - a.from, p.alpha, p.kappa)?;
+                let mut g =
+                    HeadingGuidance::new(e.center, detour - a.from, p.alpha.min(cap), p.kappa)?;
                 g.set_active_until_x(Some(e.center.x))?;
                 Some(g)
             }
             None => None,
         };
-        extremes.push(cut.extreme_point);
         c.push(ObstacleCoupling {
             avoidance,
             guidance,
         })?;
     }
-    extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
-    Ok((time_scaling(start, goal, &extremes)?, c))
+    Ok((tau, c))
 }
 
 /// A rollout of the DMP with `avoid` and its metrics.
@@ -146,10 +157,10 @@ pub fn fig6_scene() -> Result<PlanRequest> {
         goal: Vector3::new(1.0, 0.0, 0.12),
         clearance: CLEARANCE,
         obstacles: vec![Ellipsoid::axis_aligned(
-            Vector3::new(0.5, 0.02, 0.15),
+            Vector3::new(0.5, 0.0, 0.15),
             Vector3::new(0.1, 0.1, 0.11),
         )?],
-        table: Some(TableConstraint::new(Vector3::z(), 0.0, 0.0)?),
+        table: Some(TableConstraint::new(Vector3::z(), 0.0, TABLE_MARGIN)?),
         workspace: None,
     })
 }
@@ -221,7 +232,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         Vector3::new(0.06, 0.07, 0.06),
     )?;
     let b = Ellipsoid::axis_aligned(
-        Vector3::new(0.7, -0.03, -0.06),
+        Vector3::new(0.7, -0.03, 0.03),
         Vector3::new(0.06, 0.08, 0.07),
     )?;
     let over_a = a.support(&Vector3::z()) + Vector3::z() * CLEARANCE;
@@ -302,6 +313,20 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             lowest: lowest(traj),
         });
     }
+
+    out.check(
+        "Fig. 4b: all three behaviours collision-free",
+        format!(
+            "clearances {} / {} / {} m",
+            metres(m0.clearance),
+            metres(m1.clearance),
+            metres(m2.clearance)
+        ),
+        [m0, m1, m2].iter().all(|m| m.collisions == 0),
+    );
+    out.notes.push(
+        "Fig. 4b: both guidance terms act from the start (each until its obstacle's centre), so the second decision's pull already bends the path before the first obstacle is passed: with the route left of the second obstacle the path is pulled under the first one instead of over it. Guidance that switches on at its decision point would need an activation start in the heading-guidance term.".into(),
+    );
 
     // Fig. 6.
     let request = fig6_scene()?;
@@ -387,9 +412,9 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         highest: highest(&plan.modulated),
         lowest: lowest(&plan.modulated),
     });
-    let into_table = |traj: &Trajectory| traj.positions.iter().any(|p| table.violated_by(p));
+    let into_table = |traj: &Trajectory| traj.positions.iter().any(|p| table.height(p) < 0.0);
     out.check(
-        "Fig. 6: the reactive path enters the table, the guided one does not and keeps Delta",
+        format!("Fig. 6: the reactive path goes below the table top, the guided one stays above it (the cost rings keep the detour points {TABLE_MARGIN} m above it) and keeps Delta"),
         format!(
             "reactive lowest z {} m, guided lowest z {} m, guided clearance {} m",
             metres(lowest(&reactive6)),
