@@ -95,8 +95,8 @@ pub fn print_plan(name: &str, plan: &Plan) {
             .route
             .as_ref()
             .map_or("-".into(), |r| format!("{:.0}", r.omega.to_degrees()));
-        let (l1, l2) = o.section.map_or(("-".into(), "-".into()), |c| {
-            (format!("{:.3}", c.lambda.x), format!("{:.3}", c.lambda.y))
+        let (l1, l2) = o.descriptor.map_or(("-".into(), "-".into()), |(a, b)| {
+            (format!("{a:.3}"), format!("{b:.3}"))
         });
         let (a, p, k) = o
             .parameters
@@ -148,6 +148,7 @@ pub fn plan_json(plan: &Plan) -> Value {
                 "route_deg": o.route.as_ref().map(|r| r.omega.to_degrees()),
                 "detour_local": o.route.as_ref().map(|r| v3(&r.detour)),
                 "section": o.section.map(|c| json!([c.lambda.x, c.lambda.y])),
+                "descriptor": o.descriptor.map(|(a, b)| json!([a, b])),
                 "requested_clearance": o.requested_clearance,
                 "parameters": o.parameters.map(|c| json!({"alpha": c.alpha, "psi": c.psi, "kappa": c.kappa})),
                 "guided": o.guided,
