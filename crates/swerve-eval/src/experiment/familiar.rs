@@ -18,6 +18,7 @@ use swerve::action::coupling::DeadZoneFree;
 use swerve::action::time_scaling::time_scaling;
 use swerve::decision::model::ModelFile;
 use swerve::geometry::ellipse::Ellipse;
+use swerve_learn::grid::sample_sections;
 
 use super::{Context, Experiment, Outcome, SharedPredictor, max, mean, median, min};
 use crate::error::{Error, Result};
@@ -30,15 +31,28 @@ pub const CLEARANCES: [f64; 5] = [0.05, 0.10, 0.15, 0.20, 0.25];
 /// Red: without time scaling (as in the paper's Fig. 7).
 const WITHOUT: RGBColor = RGBColor(214, 39, 40);
 
-/// The familiar ellipses: the sections the model's sweep was run on, as its file records
-/// them (in sweep order). Errors when the file records none.
+/// The familiar ellipses: the sweep's sections regenerated from the seed its model file
+/// records ([`sample_sections`], in sweep order), checked against the sections the file lists.
+/// Errors when the file records none or the regenerated ones differ.
 pub fn familiar_sections(model: &ModelFile) -> Result<Vec<(f64, f64)>> {
-    if model.sweep.sections.is_empty() {
+    let recorded = &model.sweep.sections;
+    if recorded.is_empty() {
         return Err(Error::Experiment(
             "the model file records no sweep sections: the familiar set is unknown".into(),
         ));
     }
-    Ok(model.sweep.sections.iter().map(|s| (s[0], s[1])).collect())
+    let sections = sample_sections(recorded.len(), model.sweep.seed);
+    let same = sections
+        .iter()
+        .zip(recorded)
+        .all(|(a, b)| (a.0 - b[0]).abs() <= 1e-12 && (a.1 - b[1]).abs() <= 1e-12);
+    if !same {
+        return Err(Error::Experiment(format!(
+            "the sections regenerated from the sweep's seed {} differ from those the model file lists",
+            model.sweep.seed
+        )));
+    }
+    Ok(sections)
 }
 
 /// One model setting of Fig. 7.

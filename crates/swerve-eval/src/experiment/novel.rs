@@ -154,7 +154,7 @@ pub fn runs(
         .collect()
 }
 
-/// The scene file of a scenario (replayable with the scene-file commands).
+/// The scene file of a scenario (replayable with `swerve plan`).
 pub fn scene_file(s: &Scenario) -> Scene {
     Scene {
         start: s.start.into(),
@@ -202,7 +202,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         "scenarios",
     ];
     let mut collisions_table = Table::new(
-        "Colliding runs (scene files replayable with the scene-file commands)",
+        "Colliding runs (each a scene file under the output folder, replayable with `swerve plan`)",
         &[
             "variant",
             "baseline [m]",
@@ -310,7 +310,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
                             r[k].index.to_string(),
                             method.name().into(),
                             metres(r[k].clearance),
-                            format!("[{rel}]({})", rel.trim_start_matches("novel/")),
+                            format!("`{rel}`"),
                         ]);
                         out.files.push(rel);
                     }

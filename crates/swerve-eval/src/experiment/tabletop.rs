@@ -16,7 +16,7 @@ use swerve::planner::PlannerOptions;
 
 use super::{Context, Experiment, Outcome};
 use crate::demo::{TabletopOutcome, TabletopTask, run_tabletop};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::plot::scene::SceneFigure;
 use crate::report::{Table, metres};
 
@@ -77,7 +77,7 @@ pub fn tasks(seed: u64) -> Vec<(&'static str, &'static str, TabletopTask)> {
             "Fig. 1",
             task(
                 "regular",
-                vec![cuboid([0.0, 0.0, 0.1], [0.08, 0.12, 0.1])],
+                vec![cuboid([0.1, -0.02, 0.08], [0.06, 0.09, 0.08])],
                 seed,
             ),
         ),
@@ -150,19 +150,13 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     let all = tasks(ctx.seed);
     ctx.progress.stage("tabletop", all.len() as u64);
     for (k, (name, fig, task)) in all.iter().enumerate() {
+        let run = |options| {
+            run_tabletop(task, &ctx.dmp, ctx.section_clearance, options)
+                .map_err(|e| Error::Experiment(format!("table-top scene {name}: {e}")))
+        };
         let runs: [TabletopOutcome; 2] = [
-            run_tabletop(
-                task,
-                &ctx.dmp,
-                ctx.section_clearance,
-                PlannerOptions::paper(),
-            )?,
-            run_tabletop(
-                task,
-                &ctx.dmp,
-                ctx.section_clearance,
-                PlannerOptions::default(),
-            )?,
+            run(PlannerOptions::paper())?,
+            run(PlannerOptions::default())?,
         ];
         let seen = runs[0].plan.obstacles.len().to_string();
         let (pc, pb) = PAPER_PREPLANNED[k];
