@@ -12,6 +12,7 @@ use swerve_eval::experiment::readme::run_all;
 use swerve_eval::experiment::{Context, Experiment, deadzone, table1};
 use swerve_eval::progress::Silent;
 use swerve_eval::scenario::Variant;
+use swerve_learn::kernel::SweepScene;
 
 fn chain() -> RegressorChain {
     match std::env::var_os("SWERVE_MODEL") {
@@ -78,6 +79,18 @@ fn familiar_set_at_delta_015_has_no_collision_and_keeps_the_clearance() {
             let r = run_one(ctx, s, Model::SectionClearance(0.15), true).unwrap();
             assert!(!r.collided(), "{r:?}");
             assert!((r.clearance - 0.15).abs() < 0.02, "{r:?}");
+            // Exactly the sweep's scenario: the training kernel's rollout of the same
+            // parameters gives the same clearance and convergence.
+            let p = ctx.section_clearance.predict(s, 0.15).unwrap();
+            let sweep = SweepScene::new(&ctx.dmp, s).unwrap().rollout(&p).unwrap();
+            assert!(
+                (sweep.clearance - r.clearance).abs() < 1e-9,
+                "{sweep:?} {r:?}"
+            );
+            assert!(
+                (sweep.convergence - r.convergence).abs() < 1e-9,
+                "{sweep:?} {r:?}"
+            );
         }
     });
 }

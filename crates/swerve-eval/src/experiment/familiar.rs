@@ -14,11 +14,10 @@
 use nalgebra::{Vector2, Vector3};
 use plotters::style::{BLACK, RGBColor};
 use rayon::prelude::*;
-use swerve::action::coupling::DeadZoneFree;
-use swerve::action::time_scaling::time_scaling;
 use swerve::decision::model::ModelFile;
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::grid::sample_sections;
+use swerve_learn::kernel::{sweep_tau, sweep_term};
 
 use super::{Context, Experiment, Outcome, SharedPredictor, max, mean, median, min};
 use crate::error::{Error, Result};
@@ -106,7 +105,6 @@ impl Run {
 /// The run of one ellipse and setting (see the module docs).
 pub fn run_one(ctx: &Context, section: (f64, f64), model: Model, time_scaled: bool) -> Result<Run> {
     let (start, goal) = (Vector3::zeros(), Vector3::x());
-    let centre = Vector3::new(0.5, 0.0, 0.0);
     let predictor: SharedPredictor = match model {
         Model::Section => ctx.section,
         Model::SectionClearance(_) => ctx.section_clearance,
@@ -116,10 +114,10 @@ pub fn run_one(ctx: &Context, section: (f64, f64), model: Model, time_scaled: bo
         Model::SectionClearance(d) => d,
     };
     let p = predictor.predict(section, delta)?;
-    let mut term = DeadZoneFree::new(centre, p.alpha, p.psi, p.kappa)?;
-    term.set_guidance_direction(Some(Vector3::y()))?;
+    // The sweep's own term (centre (0.5, 0, 0), fallback turn +y) and time scaling.
+    let term = sweep_term(&p)?;
     let tau = if time_scaled {
-        time_scaling(&start, &goal, &[Vector3::new(0.5, section.1, 0.0)])?
+        sweep_tau(section.1)?
     } else {
         1.0
     };

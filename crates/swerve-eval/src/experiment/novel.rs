@@ -82,6 +82,8 @@ pub struct Run {
     pub collided: bool,
     /// Whether the pre-planned straight path does.
     pub baseline_collided: bool,
+    /// Minimum signed distance of the pre-planned path to any obstacle (m).
+    pub baseline_clearance: f64,
 }
 
 /// The stream of scenario `index` of baseline `b` of `variant` (distinct for all of them).
@@ -143,6 +145,7 @@ pub fn runs(
                     convergence: p.metrics.convergence,
                     collided: p.metrics.collisions > 0,
                     baseline_collided: p.preplanned_metrics.collisions > 0,
+                    baseline_clearance: p.preplanned_metrics.clearance,
                 });
             }
             ctx.progress.advance(1);
@@ -231,11 +234,16 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         );
         let mut totals = [(0usize, 0usize); 2];
         let mut baseline_collisions = 0;
+        let mut baseline_within = 0;
         for (bi, &baseline) in BASELINES.iter().enumerate() {
             let results = runs(ctx, variant, bi, n)?;
             baseline_collisions += results
                 .iter()
                 .filter(|(_, r)| r[0].baseline_collided)
+                .count();
+            baseline_within += results
+                .iter()
+                .filter(|(_, r)| r[0].baseline_clearance < CLEARANCE)
                 .count();
             for (k, method) in Method::BOTH.into_iter().enumerate() {
                 let rs: Vec<Run> = results.iter().map(|(_, r)| r[k]).collect();
@@ -343,7 +351,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             }
         }
         out.notes.push(format!(
-            "{}: the pre-planned straight path was in collision in {baseline_collisions} of {} scenarios{}.",
+            "{}: the pre-planned straight path was in collision in {baseline_collisions} of {} scenarios{}, and passed closer than Delta = {CLEARANCE} m in {baseline_within}.",
             variant.name(),
             n * BASELINES.len(),
             if variant == Variant::Paper { " (paper: 1,296 of 4,000)" } else { "" }
