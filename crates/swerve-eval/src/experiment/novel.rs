@@ -18,7 +18,7 @@ use super::{Context, Experiment, Outcome, max, mean, min};
 use crate::error::{Error, Result};
 use crate::plot::scene::SceneFigure;
 use crate::report::{Table, metres, write_file};
-use crate::scenario::{Scenario, Variant, scenario};
+use crate::scenario::{LATERAL_RANGE, SEMI_AXIS_RANGE, Scenario, Variant, scenario};
 
 /// The baselines of Table II (m).
 pub const BASELINES: [f64; 4] = [0.5, 1.0, 1.5, 2.0];
@@ -358,6 +358,17 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ));
         out.table(ctx, &format!("table2_{}", variant.name()), t)?;
     }
+    // The straight path y = z = 0 meets an axis-aligned ellipsoid centred at (y, z) with
+    // semi-axes (b, c) iff (y/b)^2 + (z/c)^2 < 1; with y, z uniform on the square and the
+    // ellipse always inside it, the probability is pi E[b] E[c] / (square's area).
+    let (lo, hi) = SEMI_AXIS_RANGE;
+    let side = LATERAL_RANGE.1 - LATERAL_RANGE.0;
+    let expected = std::f64::consts::PI * ((lo + hi) / 2.0).powi(2) / (side * side);
+    out.notes.push(format!(
+        "Under the protocol as the paper states it, the straight path meets the obstacle with probability pi E[lambda_2] E[lambda_3] / 0.8^2 = {:.1} % ({:.0} of 4,000 expected), which is what the generator gives; the paper's 1,296 of 4,000 (32 %) does not follow from the stated ranges.",
+        100.0 * expected,
+        4000.0 * expected
+    ));
     if collisions_table.rows.is_empty() {
         collisions_table.push(vec!["none".into()]);
     }
