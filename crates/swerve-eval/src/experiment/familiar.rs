@@ -6,8 +6,8 @@
 //! (`lambda'_1` along the baseline) centred at `(0.5, 0)`, the dead-zone-free term of eq. (8)
 //! at its centre with the predicted `(alpha, psi, kappa)` and its fallback turn (a heading
 //! straight at the centre) set to `+y`, so the 3-D runtime rollout stays in the plane `z = 0`;
-//! with time scaling `tau` comes from the extreme point `(0.5, lambda'_2)` (Sec. IV-E),
-//! without it `tau = 1`. The obstacle is the ellipse's cylinder along `z`: the clearance is
+//! with time scaling the primitive is given `tau T`, `tau` from the extreme point
+//! `(0.5, lambda'_2)` (Sec. IV-E, [`swerve::action::dmp::Dmp::rollout_time_scaled`]), without it `T`. The obstacle is the ellipse's cylinder along `z`: the clearance is
 //! the minimum over the path of the exact signed distance to the ellipse in the plane, the
 //! convergence `|y(end) - g|`.
 
@@ -121,7 +121,7 @@ pub fn run_one(ctx: &Context, section: (f64, f64), model: Model, time_scaled: bo
     } else {
         1.0
     };
-    let traj = ctx.dmp.rollout(&start, &goal, tau, &term)?;
+    let traj = ctx.dmp.rollout_time_scaled(&start, &goal, tau, &term)?;
     let ellipse = Ellipse::new(
         Vector2::new(0.5, 0.0),
         Vector2::new(section.0, section.1),

@@ -50,8 +50,9 @@ struct Avoid {
 
 /// The coupling of eqs (8)-(9) for each obstacle, parameters from `RC(lambda', Delta)` on the
 /// section along the motion and the route (or the reactive side), and the scaled `tau`
-/// through the extreme points. The guidance gain is capped as the planner caps it
-/// (`HEADING_STEP tau^2 / dt`), so the explicit integrator resolves the turn.
+/// through the extreme points (the primitive is given `tau T` at its own pace). The guidance
+/// gain is capped at `HEADING_STEP / dt`, so the explicit integrator resolves the turn
+/// (eq. 9 turns the heading at `alpha w(d)` rad/s per rad of error at the primitive's pace).
 fn couple(
     ctx: &Context,
     start: &Vector3<f64>,
@@ -70,7 +71,7 @@ fn couple(
     let mut extremes: Vec<Vector3<f64>> = cuts.iter().map(|c| c.extreme_point).collect();
     extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
     let tau = time_scaling(start, goal, &extremes)?;
-    let cap = HEADING_STEP * tau * tau / ctx.dmp.params().dt;
+    let cap = HEADING_STEP / ctx.dmp.params().dt;
     let mut c = Composition::with_capacity(avoid.len());
     for (a, cut) in avoid.iter().zip(&cuts) {
         let e = &a.obstacle;
@@ -105,7 +106,7 @@ fn rollout(
     avoid: &[Avoid],
 ) -> Result<(Trajectory, PathMetrics)> {
     let (tau, c) = couple(ctx, start, goal, avoid)?;
-    let traj = ctx.dmp.rollout(start, goal, tau, &c)?;
+    let traj = ctx.dmp.rollout_time_scaled(start, goal, tau, &c)?;
     let obstacles: Vec<Ellipsoid> = avoid.iter().map(|a| a.obstacle).collect();
     let (m, _) = path_metrics(&traj, &obstacles, goal, CLEARANCE);
     Ok((traj, m))
