@@ -31,6 +31,8 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// Train the regressor chain by Levenberg-Marquardt and print Table I.
     Train(cmd::train::Args),
+    /// Reproduce the paper's experiments (Sec. V) into Markdown/CSV tables and PNG figures.
+    Reproduce(cmd::reproduce::Args),
     /// Print the speed figures, one `name value unit` line each.
     Bench(bench::Args),
 }
@@ -44,6 +46,7 @@ fn main() {
         Command::Plan(a) => cmd::plan::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Train(a) => cmd::train::run(a),
+        Command::Reproduce(a) => cmd::reproduce::run(a),
         Command::Bench(a) => bench::run(a),
     };
     if let Err(e) = result {

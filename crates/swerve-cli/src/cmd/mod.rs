@@ -4,6 +4,7 @@ pub mod common;
 pub mod demo;
 pub mod perceive;
 pub mod plan;
+pub mod reproduce;
 pub mod rollout;
 pub mod sweep;
 pub mod train;
