@@ -34,6 +34,17 @@ pub const MULTI_OBSTACLES: (usize, usize) = (2, 5);
 /// Draws allowed before a scenario is given up (an impossible setting, not bad luck).
 const MAX_DRAWS: usize = 10_000;
 
+/// A scenario is kept only if its straight path passes closer than this to an obstacle (m).
+pub const REQUIRED_CLEARANCE: f64 = 0.15;
+
+/// The minimum signed distance from the straight path `start -> goal` to `e` (dense samples
+/// of the segment, exact distance at each).
+pub fn straight_path_clearance(start: &Vector3<f64>, goal: &Vector3<f64>, e: &Ellipsoid) -> f64 {
+    (0..=400)
+        .map(|i| e.signed_distance(&(start + (goal - start) * (i as f64 / 400.0))))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Which kind of scenario.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Variant {
@@ -101,7 +112,10 @@ pub fn scenario(variant: Variant, baseline: f64, seed: u64, index: u64) -> Resul
         let clear = obstacles
             .iter()
             .all(|e| e.inside_outside(&start) > 1.0 && e.inside_outside(&goal) > 1.0);
-        if clear {
+        let needs_modulation = obstacles
+            .iter()
+            .any(|e| straight_path_clearance(&start, &goal, e) < REQUIRED_CLEARANCE);
+        if clear && needs_modulation {
             return Ok(Scenario {
                 start,
                 goal,
@@ -111,7 +125,8 @@ pub fn scenario(variant: Variant, baseline: f64, seed: u64, index: u64) -> Resul
         }
     }
     Err(Error::Experiment(format!(
-        "no {} scenario {index} with start and goal outside the obstacles in {MAX_DRAWS} draws",
+        "no {} scenario {index} with start and goal outside the obstacles and a straight path \
+         within {REQUIRED_CLEARANCE} m of one in {MAX_DRAWS} draws",
         variant.name()
     )))
 }

@@ -523,12 +523,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         } else {
             1.0
         };
-        // Eq. (9) turns the heading at the rate alpha w(d) / tau^2 (rad/s per rad of error);
-        // the integrator's step resolves that only while alpha w dt / tau^2 stays well below 1,
-        // and the alphas of eq. (8) are far larger (the sweep's). The guidance gain is capped
-        // at HEADING_STEP tau^2 / dt: the heading still settles within a few steps, without
-        // the overshoot (and the energy the explicit step would inject) of a larger gain.
-        let guidance_cap = HEADING_STEP * tau * tau / self.dmp.params().dt;
+        // Eq. (9) turns the heading at the rate alpha w(d) (rad/s per rad of error; the
+        // primitive runs at its own pace, tau = 1); the integrator's step resolves that only
+        // while alpha w dt stays well below 1, and the alphas of eq. (8) are far larger (the
+        // sweep's). The guidance gain is capped at HEADING_STEP / dt: the heading still
+        // settles within a few steps, without the overshoot (and the energy the explicit step
+        // would inject) of a larger gain.
+        let guidance_cap = HEADING_STEP / self.dmp.params().dt;
         let mut coupling = Composition::with_capacity(engaged.len());
         for e in engaged {
             let CouplingParameters { alpha, psi, kappa } = e.parameters;

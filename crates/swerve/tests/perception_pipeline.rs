@@ -6,7 +6,9 @@ use std::collections::BTreeMap;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::perception::dilation::EndEffectorBox;
-use swerve::perception::synthetic::{SyntheticCamera, SyntheticScene, render, tabletop_view};
+use swerve::perception::synthetic::{
+    Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
+};
 use swerve::perception::{PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
@@ -228,4 +230,60 @@ fn milk_carton_extents_match_the_visible_extents() {
             "axis {a}: {e:?} vs {visible:?}"
         );
     }
+}
+
+/// A box seen nearly face-on shows two perpendicular faces, which an ellipsoid far bigger
+/// than the box fits about as well: the pipeline replaces such an ill-conditioned fit by the
+/// ellipsoid bounding the points, so the obstacle stays where and about as big as it is.
+#[test]
+fn a_face_on_box_keeps_a_plausible_ellipsoid() {
+    let truth = Vector3::new(0.0, 0.0, 0.07);
+    let scene = SyntheticScene {
+        table: Some(TableTop {
+            center: Vector3::zeros(),
+            half_extents: nalgebra::Vector2::new(0.6, 0.4),
+            rotation: nalgebra::Matrix3::identity(),
+        }),
+        objects: vec![Solid::Cuboid {
+            center: truth,
+            half_extents: Vector3::new(0.05, 0.07, 0.07),
+            rotation: nalgebra::Matrix3::identity(),
+        }],
+    };
+    let pose = tabletop_view().unwrap();
+    let frame = render(&scene, &SyntheticCamera::kinect(pose, 3)).unwrap();
+    let options = PerceptionOptions {
+        camera_pose: Some(pose),
+        ..PerceptionOptions::default()
+    };
+    let seen = perceive(&frame.cloud, &options).unwrap();
+    assert_eq!(seen.obstacles.len(), 1);
+    let raw = seen.obstacles[0].raw.ellipsoid;
+    assert!(
+        (raw.center - truth).norm() < 0.08,
+        "centre {:?}",
+        raw.center
+    );
+    assert!(raw.semi_axes.max() < 0.2, "semi-axes {:?}", raw.semi_axes);
+    // Every point the camera saw of the box lies inside the unified (dilated) ellipsoid.
+    let unified = seen.obstacles[0].ellipsoid;
+    let world = frame.cloud.transformed(&pose);
+    let labels = frame.cloud.labels().unwrap();
+    let box_points: Vec<_> = world
+        .points()
+        .iter()
+        .zip(labels)
+        .filter(|(_, l)| **l == 2)
+        .map(|(p, _)| *p)
+        .collect();
+    assert!(box_points.len() > 1000);
+    let outside = box_points
+        .iter()
+        .filter(|p| unified.inside_outside(p) > 1.0)
+        .count();
+    assert!(
+        outside * 100 < box_points.len(),
+        "{outside} of {} outside",
+        box_points.len()
+    );
 }

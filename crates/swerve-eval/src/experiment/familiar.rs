@@ -14,6 +14,7 @@
 use nalgebra::{Vector2, Vector3};
 use plotters::style::{BLACK, RGBColor};
 use rayon::prelude::*;
+use swerve::action::time_scaling::time_scaling;
 use swerve::decision::model::ModelFile;
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::grid::sample_sections;
@@ -114,12 +115,17 @@ pub fn run_one(ctx: &Context, section: (f64, f64), model: Model, time_scaled: bo
         Model::SectionClearance(d) => d,
     };
     let p = predictor.predict(section, delta)?;
-    // The sweep's own term (centre (0.5, 0, 0), fallback turn +y) and time scaling.
+    // The sweep's own term (centre (0.5, 0, 0), fallback turn +y); time scaling as the
+    // planner applies it, through the detour point `(0.5, lambda'_2 + Delta)` (the path does
+    // not depend on it: only the duration the movement is given does). RC(lambda') asks for
+    // no clearance: its duration comes from the section's own top, as in the sweep.
     let term = sweep_term(&p)?;
-    let tau = if time_scaled {
-        sweep_tau(section.1)?
-    } else {
-        1.0
+    let tau = match (time_scaled, model) {
+        (false, _) => 1.0,
+        (true, Model::Section) => sweep_tau(section.1)?,
+        (true, Model::SectionClearance(d)) => {
+            time_scaling(&start, &goal, &[Vector3::new(0.5, section.1 + d, 0.0)])?
+        }
     };
     let traj = ctx.dmp.rollout_time_scaled(&start, &goal, tau, &term)?;
     let ellipse = Ellipse::new(

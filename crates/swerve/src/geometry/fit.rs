@@ -650,6 +650,32 @@ fn pca_initialisation(
     Ok((centroid, rotation, axes))
 }
 
+/// The ellipsoid circumscribing the principal-axes bounding box of `points`: centred on the
+/// box, along the covariance's eigenvectors, with semi-axes `sqrt(3)` times the box's
+/// half-extents (so it contains the box's corners, hence every point), each at least a
+/// quarter of the largest (a partial view shows little of an object's depth).
+///
+/// A safe, if loose, stand-in for a fit that a partial view left ill-conditioned (two
+/// perpendicular faces of a box are fitted as well by an ellipsoid far bigger than the box).
+/// Errors as the fits do for too few, non-finite, coincident or collinear points.
+pub fn bounding_ellipsoid(points: &[Vector3<f64>]) -> Result<Ellipsoid> {
+    let (centroid, rotation, _) = pca_initialisation(points)?;
+    let (lo, hi) = points.iter().fold(
+        (
+            Vector3::repeat(f64::INFINITY),
+            Vector3::repeat(f64::NEG_INFINITY),
+        ),
+        |(lo, hi), p| {
+            let q = rotation.tr_mul(&(p - centroid));
+            (lo.inf(&q), hi.sup(&q))
+        },
+    );
+    let half = (hi - lo) / 2.0;
+    let floor = 0.25 * half.max();
+    let center = centroid + rotation * ((hi + lo) / 2.0);
+    Ellipsoid::new(center, half.map(|h| 3f64.sqrt() * h.max(floor)), rotation)
+}
+
 /// Runs the stages of the fit (see the module documentation) and returns the model, the
 /// inlier flags and the residuals at the model.
 fn fit_model<S: LocalShape, const N: usize>(

@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Vector3};
 
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
-use crate::geometry::fit::{EllipsoidFit, FitOptions, fit_ellipsoid};
+use crate::geometry::fit::{EllipsoidFit, FitOptions, bounding_ellipsoid, fit_ellipsoid};
 use crate::perception::cloud::PointCloud;
 use crate::perception::dilation::{EndEffectorBox, dilate};
 use crate::perception::plane::TablePlane;
@@ -83,6 +83,29 @@ pub struct Perception {
     pub labels: Vec<u32>,
 }
 
+/// The fit of eq. (11), unless a partial view left it ill-conditioned: the ellipsoid
+/// circumscribing the points' principal-axes bounding box ([`bounding_ellipsoid`]) contains
+/// every point; a fitted ellipsoid whose centre lies outside that bound grown by half, or
+/// whose largest semi-axis is more than twice the bound's, is replaced by the bound (the
+/// obstacle stays covered). The residual is then that of the replacement.
+fn plausible_fit(points: &[Vector3<f64>], options: &FitOptions) -> Result<EllipsoidFit> {
+    let fit = fit_ellipsoid(points, options)?;
+    let bound = bounding_ellipsoid(points)?;
+    let e = &fit.ellipsoid;
+    if bound.inside_outside(&e.center) <= 1.5 * 1.5
+        && e.semi_axes.max() <= 2.0 * bound.semi_axes.max()
+    {
+        return Ok(fit);
+    }
+    let distances: Vec<f64> = points.iter().map(|p| bound.signed_distance(p)).collect();
+    let residual = (distances.iter().map(|d| d * d).sum::<f64>() / points.len() as f64).sqrt();
+    Ok(EllipsoidFit {
+        ellipsoid: bound,
+        residual,
+        inliers: points.len(),
+    })
+}
+
 /// Perceives the table and the obstacles in `cloud` (in the camera frame; NaN allowed).
 /// Results are in the world frame when `options.camera_pose` is set.
 pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perception> {
@@ -101,10 +124,10 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         .enumerate()
     {
         let sampled = strided(voxels, options.max_fit_points);
-        let raw = fit_ellipsoid(&sampled, &options.fit)
+        let raw = plausible_fit(&sampled, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} fit"), e.to_string()))?;
         let dilated = strided(&dilate(&sampled, &ee, voxel)?, options.max_fit_points);
-        let unified = fit_ellipsoid(&dilated, &options.fit)
+        let unified = plausible_fit(&dilated, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
         obstacles.push(PerceivedObstacle {
             ellipsoid: to_world(&unified.ellipsoid, &pose)?,
