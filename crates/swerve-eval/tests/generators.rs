@@ -4,8 +4,8 @@
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 use swerve_eval::scenario::{
-    LATERAL_RANGE, MULTI_OBSTACLES, SEMI_AXIS_RANGE, Scenario, Variant, X_MARGIN, max_lambda1,
-    scenario,
+    LATERAL_RANGE, MULTI_OBSTACLES, REQUIRED_CLEARANCE, SEMI_AXIS_RANGE, Scenario, Variant,
+    X_MARGIN, max_lambda1, scenario, straight_path_clearance,
 };
 
 const BASELINES: [f64; 4] = [0.5, 1.0, 1.5, 2.0];
@@ -40,6 +40,12 @@ fn check(s: &Scenario, variant: Variant, baseline: f64) {
         }
         assert!(e.signed_distance(&s.start) > 0.0 && e.signed_distance(&s.goal) > 0.0);
     }
+    // Every scenario needs the action level: the straight path comes within Delta of one.
+    assert!(
+        s.obstacles
+            .iter()
+            .any(|e| straight_path_clearance(&s.start, &s.goal, e) < REQUIRED_CLEARANCE)
+    );
 }
 
 #[test]
@@ -65,7 +71,8 @@ fn every_sample_of_every_variant_keeps_the_protocol() {
 
 #[test]
 fn the_samples_cover_the_ranges() {
-    // Uniform sampling: over 2,000 draws each range is nearly covered at both ends.
+    // Uniform sampling (less the draws that need no modulation): over 2,000 draws each range
+    // is nearly covered at both ends.
     let all: Vec<_> = (0..2000)
         .map(|i| scenario(Variant::Paper, 1.0, 5, i).unwrap().obstacles[0])
         .collect();
@@ -79,7 +86,7 @@ fn the_samples_cover_the_ranges() {
     let (lo, hi) = span(&|e| e.semi_axes.y);
     assert!(lo < 0.03 && hi > 0.245, "{lo} {hi}");
     let (lo, hi) = span(&|e| e.center.z);
-    assert!(lo < -0.39 && hi > 0.39, "{lo} {hi}");
+    assert!(lo < -0.35 && hi > 0.35, "{lo} {hi}");
     let mean_y = all.iter().map(|e| e.center.y).sum::<f64>() / all.len() as f64;
     assert!(mean_y.abs() < 0.03, "{mean_y}");
 }

@@ -128,11 +128,12 @@ pub struct PlannerOptions {
     /// Add heading guidance only where the route differs from the reactive side (default on);
     /// off guides every engaged obstacle towards its route, as the paper's composition does.
     pub guide_only_needed: bool,
-    /// Describe each obstacle by its equivalent centred section (default on): the section
-    /// the sweep trained on is centred on the baseline, so an obstacle whose centre lies off
-    /// it is described by the centred section with the same top along the route, and the
-    /// avoidance term acts on that section's centre. Off: the paper's reading, the section
-    /// through the obstacle's own centre, acted on at that centre.
+    /// Describe a single engaged obstacle by its equivalent centred section (default on): the
+    /// section the sweep trained on is centred on the baseline, so an obstacle whose centre
+    /// lies off it is described by the centred section with the same top along the route, and
+    /// the avoidance term acts on that section's centre. With several engaged obstacles (the
+    /// system leaves the baseline at the first detour) and when off: the paper's reading, the
+    /// section through each obstacle's own centre, acted on at that centre.
     pub equivalent_section: bool,
 }
 
@@ -393,7 +394,12 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 );
                 let score = score(&per, clearance, metrics.convergence);
                 let better = best.as_ref().is_none_or(|(_, s)| score > *s);
+                // Kept: every clearance at least (about) Delta, the engaged ones not much more
+                // (a wide detour costs length and convergence), and the goal reached.
                 let satisfied = per.iter().all(|&c| c >= clearance * 0.98)
+                    && engaged
+                        .iter()
+                        .all(|e| per[e.index] <= clearance * 1.2 + 0.005)
                     && metrics.convergence <= CONVERGENCE_TOLERANCE;
                 for (i, &c) in per.iter().enumerate() {
                     if !engaged_set[i] && c < clearance {
@@ -458,6 +464,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             guide_from[k] = previous;
             previous = routes[k].detour;
         }
+        // The equivalent centred section stands on the baseline, which the system follows
+        // only up to its first detour: with several engaged obstacles each is acted on at its
+        // own centre.
+        let single = indices.len() == 1;
         indices
             .iter()
             .zip(routes)
@@ -469,7 +479,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 // along it: the plane is spanned by the baseline direction and the route.
                 let x = Vector3::x();
                 let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &u)?;
-                let (centre, descriptor) = if self.options.equivalent_section {
+                let (centre, descriptor) = if self.options.equivalent_section && single {
                     // The sweep's obstacle is centred on the baseline; this one's top along
                     // the route stands `height` above it. The equivalent centred section has
                     // the same length and the same top, and the avoidance acts on its centre.
