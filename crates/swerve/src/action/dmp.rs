@@ -174,6 +174,9 @@ pub struct Dmp {
     forcing: ForcingTerm,
     duration: f64,
     demo_length: f64,
+    /// `f(k(t_n))` (unscaled) at every step of the nominal duration at `tau = 1`, the pace
+    /// every time-scaled rollout runs at: a movement then only scales it.
+    nominal: Vec<Vector3<f64>>,
 }
 
 impl Dmp {
@@ -209,12 +212,16 @@ impl Dmp {
             })
             .collect();
         let forcing = ForcingTerm::learn(&times, &targets, params.n_basis, params.alpha_k)?;
-        Ok(Self {
+        let mut dmp = Self {
             params,
             forcing,
             duration: demo.duration(),
             demo_length: goal.x,
-        })
+            nominal: Vec::new(),
+        };
+        let steps = dmp.steps_for(dmp.duration)?;
+        dmp.nominal = dmp.tabulate(steps, params.alpha_k);
+        Ok(dmp)
     }
 
     /// The DMP of the default demonstration: a minimum-jerk straight line of
@@ -277,17 +284,30 @@ impl Dmp {
             steps,
             forcing: Vec::with_capacity(steps),
         };
+        movement.forcing = if tau == 1.0 {
+            self.nominal.iter().map(|f| f * movement.scale).collect()
+        } else {
+            self.tabulate(steps, movement.phase_rate)
+                .into_iter()
+                .map(|f| f * movement.scale)
+                .collect()
+        };
+        Ok(movement)
+    }
+
+    /// `f(k(t_n))` (eqs 3-5, unscaled) for `n < steps`, with the phase decaying at
+    /// `phase_rate = alpha_k / tau`.
+    fn tabulate(&self, steps: usize, phase_rate: f64) -> Vec<Vector3<f64>> {
         // Consecutive phases have neighbouring peaks: each search starts at the last one.
         let mut peak = 0;
-        movement.forcing = (0..steps)
+        (0..steps)
             .map(|n| {
-                let k = movement.phase(n as f64 * self.params.dt); // eq 5
+                let k = (-phase_rate * (n as f64 * self.params.dt)).exp(); // eq 5
                 let (f, at) = self.forcing.evaluate_near(k, peak); // eqs 3-4
                 peak = at;
-                f * movement.scale
+                f
             })
-            .collect();
-        Ok(movement)
+            .collect()
     }
 
     /// `s f(k(t_n))` (eqs 3-5) at step `n`, `t_n = n dt`.
