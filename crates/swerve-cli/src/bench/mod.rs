@@ -8,6 +8,7 @@ mod action;
 mod geometry;
 mod learn;
 mod perception;
+mod planner;
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -94,5 +95,6 @@ pub fn run(args: Args) -> crate::CliResult {
     geometry::run(&mut report)?;
     perception::run(&mut report)?;
     learn::run(&mut report)?;
+    planner::run(&mut report)?;
     Ok(())
 }
