@@ -261,6 +261,19 @@ pub fn ellipsoid_to_local(frame: &LocalFrame, e: &Ellipsoid) -> Ellipsoid {
     }
 }
 
+/// The minimum exact signed distance from `points` to `e`. The exact distance is skipped
+/// where the lower bound `|p - c| - lambda_max` cannot beat the minimum found so far.
+pub fn min_signed_distance(points: &[Vector3<f64>], e: &Ellipsoid) -> f64 {
+    let reach = e.semi_axes.max();
+    points.iter().fold(f64::INFINITY, |best, p| {
+        if (p - e.center).norm() - reach >= best {
+            best
+        } else {
+            best.min(e.signed_distance(p))
+        }
+    })
+}
+
 /// Metrics of `traj` against `obstacles` (world frame).
 pub fn path_metrics(
     traj: &Trajectory,
@@ -270,12 +283,7 @@ pub fn path_metrics(
 ) -> (PathMetrics, Vec<f64>) {
     let per: Vec<f64> = obstacles
         .iter()
-        .map(|e| {
-            traj.positions
-                .iter()
-                .map(|p| e.signed_distance(p))
-                .fold(f64::INFINITY, f64::min)
-        })
+        .map(|e| min_signed_distance(&traj.positions, e))
         .collect();
     let length = traj
         .positions
@@ -1308,6 +1316,28 @@ mod tests {
         std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"empty.xyz\"\n").unwrap();
         assert!(SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).is_err());
         std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn the_bounded_minimum_distance_is_the_brute_force_one() {
+        let e = Ellipsoid::new(
+            Vector3::new(0.4, 0.1, -0.05),
+            Vector3::new(0.12, 0.05, 0.2),
+            Rotation3::from_euler_angles(0.4, -0.3, 1.2).into_inner(),
+        )
+        .unwrap();
+        let points: Vec<Vector3<f64>> = (0..2000)
+            .map(|i| {
+                let t = i as f64 / 2000.0;
+                Vector3::new(t, 0.3 * (7.0 * t).sin(), 0.25 * (11.0 * t).cos())
+            })
+            .collect();
+        let brute = points
+            .iter()
+            .map(|p| e.signed_distance(p))
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(min_signed_distance(&points, &e), brute);
+        assert_eq!(min_signed_distance(&[], &e), f64::INFINITY);
     }
 
     #[test]
