@@ -16,7 +16,7 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::pipeline::{PerceptionOptions, perceive};
 use swerve::perception::synthetic::{
-    Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
+    Solid, SyntheticCamera, SyntheticFrame, SyntheticScene, TableTop, render, tabletop_view,
 };
 use swerve::planner::{ParameterPredictor, Plan, PlanRequest, Planner, PlannerOptions};
 
@@ -42,6 +42,40 @@ pub struct TabletopTask {
     pub clearance: f64,
     /// Camera noise seed.
     pub seed: u64,
+}
+
+impl TabletopTask {
+    /// The frame the synthetic camera sees from [`tabletop_view`].
+    pub fn render(&self) -> Result<SyntheticFrame> {
+        let pose = tabletop_view()?;
+        Ok(render(
+            &self.scene,
+            &SyntheticCamera::kinect(pose, self.seed),
+        )?)
+    }
+
+    /// Perception of `frame` (table and unified ellipsoids, world frame) as the request for
+    /// this task's reach; the end-effector's half-height is the table margin.
+    pub fn perceive(&self, frame: &SyntheticFrame) -> Result<PlanRequest> {
+        let mut perception = PerceptionOptions {
+            camera_pose: Some(frame.camera_pose),
+            ..PerceptionOptions::default()
+        };
+        perception.end_effector = EndEffectorBox::axis_aligned(self.end_effector);
+        let seen = perceive(&frame.cloud, &perception)?;
+        let table = seen
+            .table
+            .map(|t| TableConstraint::new(t.normal, t.offset, self.end_effector.z))
+            .transpose()?;
+        Ok(PlanRequest {
+            start: self.start,
+            goal: self.goal,
+            clearance: self.clearance,
+            obstacles: seen.obstacles.iter().map(|o| o.ellipsoid).collect(),
+            table,
+            workspace: None,
+        })
+    }
 }
 
 /// The demo's task.
@@ -106,26 +140,8 @@ pub fn run_tabletop<P: ParameterPredictor + ?Sized>(
     predictor: &P,
     options: PlannerOptions,
 ) -> Result<TabletopOutcome> {
-    let pose = tabletop_view()?;
-    let frame = render(&task.scene, &SyntheticCamera::kinect(pose, task.seed))?;
-    let mut perception = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..PerceptionOptions::default()
-    };
-    perception.end_effector = EndEffectorBox::axis_aligned(task.end_effector);
-    let seen = perceive(&frame.cloud, &perception)?;
-    let table = seen
-        .table
-        .map(|t| TableConstraint::new(t.normal, t.offset, task.end_effector.z))
-        .transpose()?;
-    let request = PlanRequest {
-        start: task.start,
-        goal: task.goal,
-        clearance: task.clearance,
-        obstacles: seen.obstacles.iter().map(|o| o.ellipsoid).collect(),
-        table,
-        workspace: None,
-    };
+    let frame = task.render()?;
+    let request = task.perceive(&frame)?;
     let plan = Planner {
         dmp,
         predictor,

@@ -36,14 +36,7 @@ pub fn surface_samples(solid: &Solid, spacing: f64) -> Vec<Vector3<f64>> {
         Solid::Ellipsoid(e) => {
             let area = 4.0 * std::f64::consts::PI * e.semi_axes.max().powi(2);
             let n = ((area / (spacing * spacing)) as usize).clamp(200, 200_000);
-            let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-            for i in 0..n {
-                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-                let r = (1.0 - z * z).sqrt();
-                let phi = golden * i as f64;
-                let unit = Vector3::new(r * phi.cos(), r * phi.sin(), z);
-                out.push(e.center + e.rotation * unit.component_mul(&e.semi_axes));
-            }
+            out = e.surface_samples(n);
         }
         Solid::Cylinder {
             center,

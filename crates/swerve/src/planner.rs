@@ -829,25 +829,11 @@ pub struct SceneWorld {
     pub perceptions: Vec<Perception>,
 }
 
-/// Points on the surface of an ellipsoid (a Fibonacci lattice on the unit sphere, mapped).
-fn surface_samples(e: &Ellipsoid, n: usize) -> Vec<Vector3<f64>> {
-    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
-    (0..n)
-        .map(|i| {
-            let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-            let r = (1.0 - z * z).sqrt();
-            let phi = golden * i as f64;
-            let unit = Vector3::new(r * phi.cos(), r * phi.sin(), z);
-            e.center + e.rotation * unit.component_mul(&e.semi_axes)
-        })
-        .collect()
-}
-
 /// The unified system-obstacle ellipsoid of an ellipsoidal obstacle (Sec. IV-B): its surface,
 /// dilated by the end-effector's box, fitted again, exactly as a perceived cloud is.
 pub fn dilate_ellipsoid(e: &Ellipsoid, end_effector: &EndEffectorBox) -> Result<Ellipsoid> {
     let voxel = (e.semi_axes.min() / 10.0).clamp(1e-3, 5e-3);
-    let dilated = dilate(&surface_samples(e, 2000), end_effector, voxel)?;
+    let dilated = dilate(&e.surface_samples(2000), end_effector, voxel)?;
     Ok(fit_ellipsoid(&dilated, &FitOptions::default())?.ellipsoid)
 }
 
@@ -1284,7 +1270,7 @@ mod tests {
 
         // A cloud obstacle: a sampled sphere written as PLY, perceived and fitted.
         let dir = temp_dir("cloud");
-        let sphere_points = surface_samples(&sphere([0.5, 0.0, 0.0], 0.08), 3000);
+        let sphere_points = sphere([0.5, 0.0, 0.0], 0.08).surface_samples(3000);
         let ply = io::ply::write(
             &crate::perception::PointCloud::new(sphere_points),
             io::ply::PlyEncoding::BinaryLittleEndian,

@@ -5,11 +5,8 @@
 
 use nalgebra::Vector3;
 use swerve::action::dmp::{Dmp, DmpParams};
-use swerve::decision::cost_rings::TableConstraint;
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::perception::pipeline::{PerceptionOptions, perceive};
-use swerve::perception::synthetic::{SyntheticCamera, render, tabletop_view};
 use swerve::planner::{PlanRequest, Planner, PlannerOptions};
 
 use super::Report;
@@ -56,35 +53,13 @@ pub fn run(report: &mut Report) -> crate::CliResult {
     });
 
     let task = swerve_eval::demo::demo_task();
-    let pose = tabletop_view()?;
-    let frame = render(&task.scene, &SyntheticCamera::kinect(pose, task.seed))?;
-    let mut options = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..PerceptionOptions::default()
-    };
-    options.end_effector =
-        swerve::perception::dilation::EndEffectorBox::axis_aligned(task.end_effector);
+    let frame = task.render()?;
     report.time(
         "plan_depth_frame_640x480",
         "ms",
         2,
         11,
-        || -> swerve::Result<usize> {
-            let seen = perceive(&frame.cloud, &options)?;
-            let table = seen
-                .table
-                .map(|t| TableConstraint::new(t.normal, t.offset, task.end_effector.z))
-                .transpose()?;
-            let request = PlanRequest {
-                start: task.start,
-                goal: task.goal,
-                clearance: task.clearance,
-                obstacles: seen.obstacles.iter().map(|o| o.ellipsoid).collect(),
-                table,
-                workspace: None,
-            };
-            Ok(planner.plan(&request)?.rollouts)
-        },
+        || -> swerve_eval::Result<usize> { Ok(planner.plan(&task.perceive(&frame)?)?.rollouts) },
     );
     Ok(())
 }

@@ -158,6 +158,21 @@ impl Ellipsoid {
         }
     }
 
+    /// `n` points on the surface, evenly spread: a Fibonacci lattice on the unit sphere
+    /// mapped onto the ellipsoid.
+    pub fn surface_samples(&self, n: usize) -> Vec<Vector3<f64>> {
+        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+        (0..n)
+            .map(|i| {
+                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+                let r = (1.0 - z * z).max(0.0).sqrt();
+                let phi = golden * i as f64;
+                let unit = Vector3::new(r * phi.cos(), r * phi.sin(), z);
+                self.center + self.rotation * unit.component_mul(&self.semi_axes)
+            })
+            .collect()
+    }
+
     /// The support value `h(n) = max_p n . (p - c) = sqrt(n^T S n)`: the half-width of the
     /// ellipsoid along the unit vector `n`.
     pub fn half_width(&self, n: &Vector3<f64>) -> f64 {
@@ -180,6 +195,15 @@ mod tests {
         assert!((s - Vector3::new(1.0, 2.2, 3.0)).norm() < 1e-15);
         assert!((e.half_width(&Vector3::z()) - 0.1).abs() < 1e-15);
         assert!((e.inside_outside(&s) - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn surface_samples_lie_on_the_surface() {
+        let e = Ellipsoid::axis_aligned(Vector3::new(0.1, 0.2, 0.3), Vector3::new(0.3, 0.2, 0.1))
+            .unwrap();
+        let s = e.surface_samples(500);
+        assert_eq!(s.len(), 500);
+        assert!(s.iter().all(|p| (e.inside_outside(p) - 1.0).abs() < 1e-12));
     }
 
     #[test]

@@ -129,3 +129,54 @@ pub(crate) fn checked_size(
         Ok(value)
     }
 }
+
+/// The text lines of a file header (PCD, PLY), read one at a time from the start of the
+/// bytes: each trimmed, numbered from 1, and the byte offset just past it known, so the
+/// reader knows where the data starts.
+pub(crate) struct HeaderLines<'a> {
+    bytes: &'a [u8],
+    /// Offset of the next line.
+    pub pos: usize,
+    /// Number of the last line returned.
+    pub line_no: usize,
+    format: &'static str,
+}
+
+impl<'a> HeaderLines<'a> {
+    /// Lines of `bytes`, errors naming `format`.
+    pub(crate) fn new(bytes: &'a [u8], format: &'static str) -> Self {
+        Self {
+            bytes,
+            pos: 0,
+            line_no: 0,
+            format,
+        }
+    }
+
+    /// `header line N`, for errors.
+    pub(crate) fn origin(&self) -> String {
+        format!("header line {}", self.line_no)
+    }
+
+    /// The next line, trimmed; `missing` says what the header lacks when the bytes end.
+    pub(crate) fn next_line(&mut self, missing: &str) -> Result<&'a str> {
+        if self.pos >= self.bytes.len() {
+            return Err(Error::format(
+                self.format,
+                "header",
+                format!("ends before {missing}"),
+            ));
+        }
+        let rest = &self.bytes[self.pos..];
+        let end = rest
+            .iter()
+            .position(|&b| b == b'\n')
+            .map_or(rest.len(), |e| e);
+        self.line_no += 1;
+        let line = std::str::from_utf8(&rest[..end])
+            .map_err(|_| Error::format(self.format, self.origin(), "not text"))?
+            .trim();
+        self.pos = (self.pos + end + 1).min(self.bytes.len());
+        Ok(line)
+    }
+}

@@ -10,6 +10,7 @@
 
 use nalgebra::Vector3;
 
+use super::HeaderLines;
 use super::{checked_size, lzf};
 use crate::error::{Error, Result};
 use crate::perception::cloud::PointCloud;
@@ -310,22 +311,11 @@ fn parse_header(bytes: &[u8]) -> Result<Header> {
     let mut kinds: Vec<Kind> = Vec::new();
     let mut counts: Option<Vec<usize>> = None;
     let (mut width, mut height, mut points) = (None, None, None);
-    let mut pos = 0;
-    let mut line_no = 0;
+    let mut lines = HeaderLines::new(bytes, FMT);
     loop {
-        if pos >= bytes.len() {
-            return Err(Error::format(FMT, "header", "ends before its DATA line"));
-        }
-        let end = bytes[pos..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |e| pos + e);
-        line_no += 1;
+        let line = lines.next_line("its DATA line")?;
+        let (pos, line_no) = (lines.pos, lines.line_no);
         let origin = || format!("header line {line_no}");
-        let line = std::str::from_utf8(&bytes[pos..end])
-            .map_err(|_| Error::format(FMT, origin(), "not text"))?
-            .trim();
-        pos = (end + 1).min(bytes.len());
         if line.is_empty() || line.starts_with('#') {
             continue;
         }

@@ -8,6 +8,7 @@
 
 use nalgebra::Vector3;
 
+use super::HeaderLines;
 use super::checked_size;
 use crate::error::{Error, Result};
 use crate::perception::cloud::PointCloud;
@@ -283,24 +284,13 @@ fn read_vertices(element: &Element, values: &mut Values) -> Result<PointCloud> {
 }
 
 fn parse_header(bytes: &[u8]) -> Result<(PlyEncoding, Vec<Element>, usize)> {
-    let mut pos = 0;
-    let mut line_no = 0;
+    let mut lines = HeaderLines::new(bytes, FMT);
     let mut encoding = None;
     let mut elements: Vec<Element> = Vec::new();
     loop {
-        if pos >= bytes.len() {
-            return Err(Error::format(FMT, "header", "ends before `end_header`"));
-        }
-        let end = bytes[pos..]
-            .iter()
-            .position(|&b| b == b'\n')
-            .map_or(bytes.len(), |e| pos + e);
-        line_no += 1;
+        let line = lines.next_line("`end_header`")?;
+        let (pos, line_no) = (lines.pos, lines.line_no);
         let origin = || format!("header line {line_no}");
-        let line = std::str::from_utf8(&bytes[pos..end])
-            .map_err(|_| Error::format(FMT, origin(), "not text"))?
-            .trim();
-        pos = (end + 1).min(bytes.len());
         let words: Vec<&str> = line.split_ascii_whitespace().collect();
         match words.as_slice() {
             ["ply"] if line_no == 1 => {}
