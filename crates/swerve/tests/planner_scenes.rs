@@ -65,3 +65,78 @@ fn three_obstacles_in_a_row_all_keep_the_clearance() {
         );
     }
 }
+
+/// A scene file with a depth frame: a synthetic table-top view written as a 16-bit PNG in
+/// millimetres, perceived through the scene's intrinsics and camera pose, then planned.
+#[test]
+fn a_depth_frame_scene_is_perceived_and_planned() {
+    use swerve::perception::synthetic::{SyntheticCamera, SyntheticScene, render, tabletop_view};
+    use swerve::planner::SceneWorld;
+    use swerve::scene::Scene;
+
+    let pose = tabletop_view().unwrap();
+    let camera = SyntheticCamera::kinect(pose, 11);
+    let frame = render(&SyntheticScene::tabletop(), &camera).unwrap();
+    let k = camera.intrinsics;
+    let depth: Vec<u8> = frame
+        .cloud
+        .points()
+        .iter()
+        .flat_map(|p| {
+            let mm = if p.z.is_finite() {
+                (p.z * 1000.0).round() as u16
+            } else {
+                0
+            };
+            mm.to_be_bytes()
+        })
+        .collect();
+    let dir = std::env::temp_dir().join(format!("swerve-depth-scene-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = std::fs::File::create(dir.join("frame.png")).unwrap();
+    let mut encoder = png::Encoder::new(
+        std::io::BufWriter::new(file),
+        k.width as u32,
+        k.height as u32,
+    );
+    encoder.set_color(png::ColorType::Grayscale);
+    encoder.set_depth(png::BitDepth::Sixteen);
+    encoder
+        .write_header()
+        .unwrap()
+        .write_image_data(&depth)
+        .unwrap();
+
+    let q = pose.rotation;
+    let t = pose.translation.vector;
+    let scene = format!(
+        r#"{{"start": [-0.35, -0.15, 0.2], "goal": [0.4, 0.15, 0.2], "clearance": 0.08,
+            "end_effector": {{"size": [0.06, 0.06, 0.08]}},
+            "depth": {{"path": "frame.png",
+                      "intrinsics": {{"width": {}, "height": {}, "fx": {}, "fy": {}, "cx": {}, "cy": {}}},
+                      "camera_pose": {{"position": [{}, {}, {}], "rotation": {{"w": {}, "x": {}, "y": {}, "z": {}}}}}}}}}"#,
+        k.width, k.height, k.fx, k.fy, k.cx, k.cy, t.x, t.y, t.z, q.w, q.i, q.j, q.k
+    );
+    std::fs::write(dir.join("scene.json"), scene).unwrap();
+    let world = SceneWorld::from_scene(&Scene::from_path(dir.join("scene.json")).unwrap()).unwrap();
+    // The three objects of the table-top scene, and the table (its top at z = 0, normal up).
+    assert_eq!(world.request.obstacles.len(), 3);
+    let table = world.request.table.unwrap();
+    assert!(table.normal.z > 0.999, "{:?}", table.normal);
+    assert!(table.height(&Vector3::zeros()).abs() < 0.005);
+    let chain = RegressorChain::embedded_default().unwrap();
+    let planner = Planner {
+        dmp: &world.dmp,
+        predictor: &chain,
+        options: PlannerOptions::default(),
+    };
+    let plan = planner.plan(&world.request).unwrap();
+    assert_eq!(plan.metrics.collisions, 0);
+    assert!(
+        plan.modulated
+            .positions
+            .iter()
+            .all(|p| table.height(p) > 0.0)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
