@@ -14,7 +14,8 @@
 //!    its centre spanned by the baseline direction and `u` (the plane the avoidance then acts
 //!    in: with the obstacle ahead and the heading deflected towards `u`, it is the P-plane of
 //!    eq. 8) gives `lambda' = (lambda'_1, lambda'_2)`, the half-extents along the motion and
-//!    across it.
+//!    across it. A single engaged obstacle whose centre lies off the baseline is described
+//!    by its equivalent centred section ([`PlannerOptions::equivalent_section`]).
 //! 3. **Parameters** (Sec. IV-C): the regressor chain predicts `(alpha, psi, kappa)` from
 //!    `lambda'` and `Delta`.
 //! 4. **Coupling** (Sec. III-C): per obstacle the dead-zone-free term (eq. 8) with `u` as its
@@ -29,9 +30,11 @@
 //!
 //! Beyond the paper, [`PlannerOptions::refinement`] closes the loop at plan time: the rollout
 //! is cheap (tens of microseconds), so after it each engaged obstacle whose clearance missed
-//! `Delta` gets its requested clearance corrected by the miss and its parameters predicted
-//! again, a few times; the plan that best keeps every clearance is kept. With
-//! `refinement = 0` the planner is the paper's open-loop method.
+//! `Delta` (by falling short, or by exceeding it by more than a fifth) gets its requested
+//! clearance corrected by the miss and its parameters predicted again, a few times; the plan
+//! that best keeps every clearance and reaches the goal is kept. Obstacles the modulated
+//! path passes too close join the engaged ones. [`PlannerOptions::paper`] is the paper's
+//! open-loop method.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
