@@ -287,3 +287,47 @@ fn a_face_on_box_keeps_a_plausible_ellipsoid() {
         box_points.len()
     );
 }
+
+/// The whole pipeline on the four mOSD scenes: the table and one unified ellipsoid per
+/// object of the scene's description (2 boxes, 3 boxes, 5 and 4 cylinders), each covering
+/// the points of its object.
+#[test]
+fn the_mosd_scenes_run_through_the_whole_pipeline() {
+    for (name, objects) in [
+        ("learn0", 2),
+        ("learn13", 3),
+        ("learn33", 5),
+        ("learn38", 4),
+    ] {
+        let cloud = load(&format!("mosd/{name}.pcd"));
+        let seen = perceive(&cloud, &PerceptionOptions::default()).unwrap();
+        assert!(seen.table.is_some(), "{name}");
+        assert_eq!(seen.obstacles.len(), objects, "{name}");
+        for (k, o) in seen.obstacles.iter().enumerate() {
+            assert!(
+                o.ellipsoid
+                    .semi_axes
+                    .iter()
+                    .all(|a| a.is_finite() && *a < 0.5),
+                "{name}: {o:?}"
+            );
+            // The unified ellipsoid covers its object: (nearly) all of its points are inside.
+            let own: Vec<_> = cloud
+                .points()
+                .iter()
+                .zip(&seen.labels)
+                .filter(|(_, l)| **l == 2 + k as u32)
+                .map(|(p, _)| *p)
+                .collect();
+            let inside = own
+                .iter()
+                .filter(|p| o.ellipsoid.inside_outside(p) <= 1.0)
+                .count();
+            assert!(
+                inside as f64 >= 0.95 * own.len() as f64,
+                "{name}: object {k}: {inside} of {} points inside",
+                own.len()
+            );
+        }
+    }
+}

@@ -86,16 +86,20 @@ pub struct Perception {
 /// The fit of eq. (11), unless a partial view left it ill-conditioned: the ellipsoid
 /// circumscribing the points' principal-axes bounding box ([`bounding_ellipsoid`]) contains
 /// every point; a fitted ellipsoid whose centre lies outside that bound grown by half, or
-/// whose largest semi-axis is more than twice the bound's, is replaced by the bound (the
-/// obstacle stays covered). The residual is then that of the replacement.
+/// whose largest semi-axis is more than twice the bound's, or a fit that failed (its
+/// semi-axis ran away), is replaced by the bound (the obstacle stays covered). The residual
+/// is then that of the replacement. Points that bound no shape at all (too few, coincident,
+/// collinear) are an error.
 fn plausible_fit(points: &[Vector3<f64>], options: &FitOptions) -> Result<EllipsoidFit> {
-    let fit = fit_ellipsoid(points, options)?;
+    let fit = fit_ellipsoid(points, options);
     let bound = bounding_ellipsoid(points)?;
-    let e = &fit.ellipsoid;
-    if bound.inside_outside(&e.center) <= 1.5 * 1.5
-        && e.semi_axes.max() <= 2.0 * bound.semi_axes.max()
-    {
-        return Ok(fit);
+    if let Ok(fit) = &fit {
+        let e = &fit.ellipsoid;
+        if bound.inside_outside(&e.center) <= 1.5 * 1.5
+            && e.semi_axes.max() <= 2.0 * bound.semi_axes.max()
+        {
+            return Ok(*fit);
+        }
     }
     let distances: Vec<f64> = points.iter().map(|p| bound.signed_distance(p)).collect();
     let residual = (distances.iter().map(|d| d * d).sum::<f64>() / points.len() as f64).sqrt();
