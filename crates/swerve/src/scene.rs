@@ -37,6 +37,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::decision::cost_rings::Workspace;
 use crate::error::{Error, Result, ensure_finite};
+use crate::geometry::ensure_rotation;
 use crate::perception::PinholeIntrinsics;
 
 fn default_clearance() -> f64 {
@@ -148,13 +149,7 @@ impl RotationSpec {
                 let flat: Vec<f64> = rows.iter().flatten().copied().collect();
                 ensure_finite(what, &flat)?;
                 let m = Matrix3::from_row_slice(&flat);
-                let err = (m.transpose() * m - Matrix3::identity()).abs().max();
-                if err > 1e-6 || m.determinant() < 0.0 {
-                    return Err(Error::invalid(
-                        what,
-                        "must be a rotation matrix (orthonormal, determinant +1)",
-                    ));
-                }
+                ensure_rotation(what, &m)?;
                 Ok(m)
             }
             RotationSpec::Quaternion { w, x, y, z } => {

@@ -31,22 +31,13 @@ impl Ellipsoid {
     ) -> Result<Self> {
         ensure_finite("ellipsoid centre", center.as_slice())?;
         ensure_finite("ellipsoid semi-axes", semi_axes.as_slice())?;
-        ensure_finite("ellipsoid rotation", rotation.as_slice())?;
         if semi_axes.iter().any(|&a| a <= 0.0) {
             return Err(Error::invalid(
                 "ellipsoid semi-axes",
                 format!("must be positive, got {semi_axes:?}"),
             ));
         }
-        let orthonormality = (rotation.transpose() * rotation - Matrix3::identity())
-            .abs()
-            .max();
-        if orthonormality > 1e-6 || rotation.determinant() < 0.0 {
-            return Err(Error::invalid(
-                "ellipsoid rotation",
-                "must be a proper rotation (orthonormal columns, determinant +1)",
-            ));
-        }
+        super::ensure_rotation("ellipsoid rotation", &rotation)?;
         Ok(Self {
             center,
             semi_axes,

@@ -17,6 +17,7 @@ use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result, ensure_finite};
+use crate::geometry::ensure_rotation;
 use crate::perception::voxel::VoxelGrid;
 
 /// The end-effector's approximating box: half-extents along its axes, and the axes (columns
@@ -44,22 +45,13 @@ impl EndEffectorBox {
             "end-effector box half-extents",
             self.half_extents.as_slice(),
         )?;
-        ensure_finite("end-effector box rotation", self.rotation.as_slice())?;
         if self.half_extents.iter().any(|&h| h < 0.0) {
             return Err(Error::invalid(
                 "end-effector box half-extents",
                 format!("must be >= 0, got {:?}", self.half_extents.as_slice()),
             ));
         }
-        let orthonormality = (self.rotation.transpose() * self.rotation - Matrix3::identity())
-            .abs()
-            .max();
-        if orthonormality > 1e-6 || self.rotation.determinant() < 0.0 {
-            return Err(Error::invalid(
-                "end-effector box rotation",
-                "must be a proper rotation (orthonormal columns, determinant +1)",
-            ));
-        }
+        ensure_rotation("end-effector box rotation", &self.rotation)?;
         Ok(())
     }
 

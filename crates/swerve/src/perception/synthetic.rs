@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::ensure_rotation;
 use crate::perception::camera::PinholeIntrinsics;
 use crate::perception::cloud::PointCloud;
 use crate::perception::rng::SplitMix64;
@@ -234,17 +235,10 @@ pub fn render(scene: &SyntheticScene, camera: &SyntheticCamera) -> Result<Synthe
 }
 
 fn validate(scene: &SyntheticScene) -> Result<()> {
-    let rotation_ok = |what: &str, r: &Matrix3<f64>| -> Result<()> {
-        ensure_finite(what, r.as_slice())?;
-        if (r.transpose() * r - Matrix3::identity()).abs().max() > 1e-6 || r.determinant() < 0.0 {
-            return Err(Error::invalid(what, "must be a proper rotation"));
-        }
-        Ok(())
-    };
     if let Some(t) = &scene.table {
         ensure_finite("table centre", t.center.as_slice())?;
         ensure_finite("table half-extents", t.half_extents.as_slice())?;
-        rotation_ok("table rotation", &t.rotation)?;
+        ensure_rotation("table rotation", &t.rotation)?;
     }
     for (k, solid) in scene.objects.iter().enumerate() {
         let what = format!("objects[{k}]");
@@ -259,7 +253,7 @@ fn validate(scene: &SyntheticScene) -> Result<()> {
                 if half_extents.iter().any(|&h| h <= 0.0) {
                     return Err(Error::invalid(what, "box half-extents must be positive"));
                 }
-                rotation_ok(&what, rotation)?;
+                ensure_rotation(&what, rotation)?;
             }
             Solid::Ellipsoid(e) => {
                 Ellipsoid::new(e.center, e.semi_axes, e.rotation)?;
@@ -278,7 +272,7 @@ fn validate(scene: &SyntheticScene) -> Result<()> {
                         "cylinder radius and half-height must be positive",
                     ));
                 }
-                rotation_ok(&what, rotation)?;
+                ensure_rotation(&what, rotation)?;
             }
         }
     }
