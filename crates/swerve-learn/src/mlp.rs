@@ -11,6 +11,8 @@ use rand_chacha::ChaCha8Rng;
 use swerve::decision::model::{Activation, DenseLayer, MAX_LAYERS, MAX_WIDTH, Network};
 use swerve::{Error, Result};
 
+use crate::lm::LeastSquares;
+
 /// The architecture: input width, hidden widths, one output.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Mlp {
@@ -169,6 +171,45 @@ impl Mlp {
             });
         }
         Network { layers }
+    }
+}
+
+/// The least-squares problem of fitting `mlp` to samples: normalised inputs (row-major,
+/// `mlp.inputs()` per sample) and targets; the residual of sample `i` is the network's output
+/// minus its target, and back-propagation gives its Jacobian row.
+pub struct Regression<'a> {
+    /// The network.
+    pub mlp: &'a Mlp,
+    /// Inputs, row-major.
+    pub inputs: &'a [f64],
+    /// Targets, one per sample.
+    pub targets: &'a [f64],
+}
+
+impl Regression<'_> {
+    fn input(&self, i: usize) -> &[f64] {
+        let d = self.mlp.inputs();
+        &self.inputs[i * d..(i + 1) * d]
+    }
+}
+
+impl LeastSquares for Regression<'_> {
+    type Scratch = Scratch;
+
+    fn n_params(&self) -> usize {
+        self.mlp.n_params()
+    }
+
+    fn scratch(&self) -> Scratch {
+        self.mlp.scratch()
+    }
+
+    fn residual(&self, p: &[f64], i: usize, s: &mut Scratch) -> f64 {
+        self.mlp.output(p, self.input(i), s) - self.targets[i]
+    }
+
+    fn residual_gradient(&self, p: &[f64], i: usize, row: &mut [f64], s: &mut Scratch) -> f64 {
+        self.mlp.output_and_gradient(p, self.input(i), row, s) - self.targets[i]
     }
 }
 

@@ -37,8 +37,8 @@ use swerve::{Error, Result};
 
 use crate::dataset::Dataset;
 use crate::grid::Spacing;
-use crate::lm::{LeastSquares, LmOptions, LmReport, levenberg_marquardt, mean_squared_error};
-use crate::mlp::{Mlp, Scratch};
+use crate::lm::{LmOptions, LmReport, levenberg_marquardt, mean_squared_error};
+use crate::mlp::{Mlp, Regression};
 
 /// How the training samples are chosen from the sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -204,37 +204,6 @@ fn to3<T>(v: Vec<T>) -> Result<[T; 3]> {
         .map_err(|_| Error::invalid("regressor chain", "three regressors expected"))
 }
 
-/// One network's least-squares problem: normalised inputs (row-major) and targets.
-struct Fit<'a> {
-    mlp: &'a Mlp,
-    x: &'a [f64],
-    t: &'a [f64],
-}
-
-impl LeastSquares for Fit<'_> {
-    type Scratch = Scratch;
-
-    fn n_params(&self) -> usize {
-        self.mlp.n_params()
-    }
-
-    fn scratch(&self) -> Scratch {
-        self.mlp.scratch()
-    }
-
-    fn residual(&self, p: &[f64], i: usize, s: &mut Scratch) -> f64 {
-        let d = self.mlp.inputs();
-        self.mlp.output(p, &self.x[i * d..(i + 1) * d], s) - self.t[i]
-    }
-
-    fn residual_gradient(&self, p: &[f64], i: usize, row: &mut [f64], s: &mut Scratch) -> f64 {
-        let d = self.mlp.inputs();
-        self.mlp
-            .output_and_gradient(p, &self.x[i * d..(i + 1) * d], row, s)
-            - self.t[i]
-    }
-}
-
 fn quantity(name: &str, scale: Scale, values: &[f64]) -> Result<Quantity> {
     let (min, max) = values
         .iter()
@@ -323,10 +292,10 @@ pub fn train_chain(
         let t: Vec<f64> = values.iter().map(|&v| out.target(v)).collect();
         let mlp = Mlp::new(d, &options.hidden)?;
         let mut rng = ChaCha8Rng::seed_from_u64(options.seed.wrapping_add(1 + k as u64));
-        let problem = Fit {
+        let problem = Regression {
             mlp: &mlp,
-            x: &x,
-            t: &t,
+            inputs: &x,
+            targets: &t,
         };
         let (p, report) = levenberg_marquardt(
             &problem,

@@ -4,12 +4,12 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use swerve_learn::lm::{
-    LeastSquares, LmOptions, StopReason, levenberg_marquardt, mean_squared_error, normal_equations,
+    LmOptions, StopReason, levenberg_marquardt, mean_squared_error, normal_equations,
 };
-use swerve_learn::mlp::{Mlp, Scratch};
+use swerve_learn::mlp::{Mlp, Regression};
 
 /// Fit `u(x) = 0.1 + 0.8 sin(x)` on `[0, pi]` (inside the logistic output's range), input
-/// mapped to `[-1, 1]`.
+/// mapped to `[-1, 1]`: the training's own least-squares problem ([`Regression`]).
 struct Sine {
     mlp: Mlp,
     x: Vec<f64>,
@@ -31,34 +31,27 @@ impl Sine {
         }
     }
 
+    fn problem(&self) -> Regression<'_> {
+        Regression {
+            mlp: &self.mlp,
+            inputs: &self.x,
+            targets: &self.t,
+        }
+    }
+
     fn nmse(&self, p: &[f64], samples: &[usize]) -> f64 {
         let mean = self.t.iter().sum::<f64>() / self.t.len() as f64;
         let var = self.t.iter().map(|t| (t - mean).powi(2)).sum::<f64>() / self.t.len() as f64;
-        mean_squared_error(self, p, samples) / var
-    }
-}
-
-impl LeastSquares for Sine {
-    type Scratch = Scratch;
-    fn n_params(&self) -> usize {
-        self.mlp.n_params()
-    }
-    fn scratch(&self) -> Scratch {
-        self.mlp.scratch()
-    }
-    fn residual(&self, p: &[f64], i: usize, s: &mut Scratch) -> f64 {
-        self.mlp.output(p, &self.x[i..i + 1], s) - self.t[i]
-    }
-    fn residual_gradient(&self, p: &[f64], i: usize, row: &mut [f64], s: &mut Scratch) -> f64 {
-        self.mlp.output_and_gradient(p, &self.x[i..i + 1], row, s) - self.t[i]
+        mean_squared_error(&self.problem(), p, samples) / var
     }
 }
 
 #[test]
 fn lm_fits_a_sine_and_beats_gradient_descent() {
-    let problem = Sine::new(200);
+    let sine = Sine::new(200);
+    let problem = sine.problem();
     let all: Vec<usize> = (0..200).collect();
-    let start = problem
+    let start = sine
         .mlp
         .initial_parameters(&mut ChaCha8Rng::seed_from_u64(5));
     let budget = 200;
@@ -68,7 +61,7 @@ fn lm_fits_a_sine_and_beats_gradient_descent() {
         ..LmOptions::default()
     };
     let (p, report) = levenberg_marquardt(&problem, start.clone(), &all, &[], &options);
-    let nmse_lm = problem.nmse(&p, &all);
+    let nmse_lm = sine.nmse(&p, &all);
     assert!(nmse_lm < 1e-6, "LM NMSE {nmse_lm:e} ({report:?})");
     assert!(report.epochs <= budget);
 
@@ -83,7 +76,7 @@ fn lm_fits_a_sine_and_beats_gradient_descent() {
                     *v -= rate * g / all.len() as f64;
                 }
             }
-            problem.nmse(&q, &all)
+            sine.nmse(&q, &all)
         })
         .filter(|v| v.is_finite())
         .fold(f64::INFINITY, f64::min);
@@ -96,10 +89,11 @@ fn lm_fits_a_sine_and_beats_gradient_descent() {
 
 #[test]
 fn early_stopping_returns_the_best_validation_parameters_and_is_thread_independent() {
-    let problem = Sine::new(120);
+    let sine = Sine::new(120);
+    let problem = sine.problem();
     let train: Vec<usize> = (0..120).filter(|i| i % 4 != 0).collect();
     let validation: Vec<usize> = (0..120).filter(|i| i % 4 == 0).collect();
-    let start = problem
+    let start = sine
         .mlp
         .initial_parameters(&mut ChaCha8Rng::seed_from_u64(9));
     let options = LmOptions {
@@ -124,5 +118,5 @@ fn early_stopping_returns_the_best_validation_parameters_and_is_thread_independe
             | StopReason::MaxMu
             | StopReason::MinGradient
     ));
-    assert!(problem.nmse(&p1, &validation) < 1e-3);
+    assert!(sine.nmse(&p1, &validation) < 1e-3);
 }
