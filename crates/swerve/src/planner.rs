@@ -368,7 +368,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .iter()
             .map(|&c| !self.options.engage_only_needed || c < clearance)
             .collect();
-        let mut best: Option<(Plan, f64)> = None;
+        let mut best: Option<Candidate> = None;
         let mut rollouts = 0;
         let mut requested: Vec<f64> = vec![clearance; local.len()];
         // Outer loop: obstacles the modulated path passes too close join the engaged set;
@@ -390,21 +390,8 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     .rollout_time_scaled(&start, &goal, tau, &coupling)?;
                 rollouts += 1;
                 let (metrics, per) = path_metrics(&modulated, &request.obstacles, &goal, clearance);
-                let plan = self.assemble(
-                    &frame,
-                    request,
-                    tau,
-                    &preplanned,
-                    preplanned_metrics,
-                    &pre_per,
-                    modulated,
-                    metrics,
-                    &per,
-                    &engaged,
-                    &requested,
-                );
                 let score = score(&per, clearance, metrics.convergence);
-                let better = best.as_ref().is_none_or(|(_, s)| score > *s);
+                let better = best.as_ref().is_none_or(|b| score > b.score);
                 // Kept: every clearance at least (about) Delta, the engaged ones not much more
                 // (a wide detour costs length and convergence), and the goal reached.
                 let satisfied = per.iter().all(|&c| c >= clearance * 0.98)
@@ -418,26 +405,43 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                         newly_engaged = true;
                     }
                 }
+                let stop = satisfied || newly_engaged;
+                if !stop {
+                    // Correct each engaged obstacle's request by its miss.
+                    for e in &engaged {
+                        let miss = clearance - per[e.index];
+                        requested[e.index] = (requested[e.index] + miss)
+                            .clamp(0.5 * clearance, clearance + MAX_CORRECTION);
+                    }
+                }
                 if better {
-                    best = Some((plan, score));
+                    best = Some(Candidate {
+                        tau,
+                        modulated,
+                        metrics,
+                        per,
+                        engaged,
+                        score,
+                    });
                 }
-                if satisfied || newly_engaged {
+                if stop {
                     break;
-                }
-                // Correct each engaged obstacle's request by its miss.
-                for e in &engaged {
-                    let miss = clearance - per[e.index];
-                    requested[e.index] = (requested[e.index] + miss)
-                        .clamp(0.5 * clearance, clearance + MAX_CORRECTION);
                 }
             }
             if !newly_engaged {
                 break;
             }
         }
-        let (mut plan, _) = best.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
-        plan.rollouts = rollouts;
-        Ok(plan)
+        let best = best.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
+        Ok(assemble(
+            &frame,
+            request,
+            preplanned,
+            preplanned_metrics,
+            &pre_per,
+            best,
+            rollouts,
+        ))
     }
 
     /// Steps 1-3 of the module docs for the engaged obstacles.
@@ -572,54 +576,59 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         }
         Ok((tau, coupling))
     }
+}
 
-    #[allow(clippy::too_many_arguments)]
-    fn assemble(
-        &self,
-        frame: &LocalFrame,
-        request: &PlanRequest,
-        tau: f64,
-        preplanned: &Trajectory,
-        preplanned_metrics: PathMetrics,
-        pre_per: &[f64],
-        modulated: Trajectory,
-        metrics: PathMetrics,
-        per: &[f64],
-        engaged: &[Engaged],
-        requested: &[f64],
-    ) -> Plan {
-        let obstacles = request
-            .obstacles
-            .iter()
-            .enumerate()
-            .map(|(i, e)| {
-                let d = engaged.iter().find(|x| x.index == i);
-                ObstacleDecision {
-                    ellipsoid: *e,
-                    engaged: d.is_some(),
-                    route: d.map(|d| d.route.clone()),
-                    section: d.map(|d| d.section),
-                    descriptor: d.map(|d| d.descriptor),
-                    requested_clearance: d.map_or(requested[i], |d| d.requested),
-                    parameters: d.map(|d| d.parameters),
-                    guided: d.is_some_and(|d| d.guided),
-                    clearance: per[i],
-                    preplanned_clearance: pre_per[i],
-                }
-            })
-            .collect();
-        Plan {
-            frame: *frame,
-            tau,
-            clearance: request.clearance,
-            preplanned: preplanned.clone(),
-            modulated,
-            obstacles,
-            preplanned_metrics,
-            metrics,
-            rollouts: 0,
-            table: request.table,
-        }
+/// The best rollout of a plan's loop, with what made it.
+struct Candidate {
+    tau: f64,
+    modulated: Trajectory,
+    metrics: PathMetrics,
+    per: Vec<f64>,
+    engaged: Vec<Engaged>,
+    score: f64,
+}
+
+/// The plan of the chosen candidate.
+fn assemble(
+    frame: &LocalFrame,
+    request: &PlanRequest,
+    preplanned: Trajectory,
+    preplanned_metrics: PathMetrics,
+    pre_per: &[f64],
+    best: Candidate,
+    rollouts: usize,
+) -> Plan {
+    let obstacles = request
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let d = best.engaged.iter().find(|x| x.index == i);
+            ObstacleDecision {
+                ellipsoid: *e,
+                engaged: d.is_some(),
+                route: d.map(|d| d.route.clone()),
+                section: d.map(|d| d.section),
+                descriptor: d.map(|d| d.descriptor),
+                requested_clearance: d.map_or(request.clearance, |d| d.requested),
+                parameters: d.map(|d| d.parameters),
+                guided: d.is_some_and(|d| d.guided),
+                clearance: best.per[i],
+                preplanned_clearance: pre_per[i],
+            }
+        })
+        .collect();
+    Plan {
+        frame: *frame,
+        tau: best.tau,
+        clearance: request.clearance,
+        preplanned,
+        modulated: best.modulated,
+        obstacles,
+        preplanned_metrics,
+        metrics: best.metrics,
+        rollouts,
+        table: request.table,
     }
 }
 
