@@ -20,6 +20,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3, Vector4};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::planner::min_signed_distance;
 
 use crate::error::{Error, Result};
 
@@ -40,9 +41,10 @@ pub const REQUIRED_CLEARANCE: f64 = 0.15;
 /// The minimum signed distance from the straight path `start -> goal` to `e` (dense samples
 /// of the segment, exact distance at each).
 pub fn straight_path_clearance(start: &Vector3<f64>, goal: &Vector3<f64>, e: &Ellipsoid) -> f64 {
-    (0..=400)
-        .map(|i| e.signed_distance(&(start + (goal - start) * (i as f64 / 400.0))))
-        .fold(f64::INFINITY, f64::min)
+    let samples: Vec<Vector3<f64>> = (0..=400)
+        .map(|i| start + (goal - start) * (i as f64 / 400.0))
+        .collect();
+    min_signed_distance(&samples, e)
 }
 
 /// Which kind of scenario.

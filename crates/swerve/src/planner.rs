@@ -724,10 +724,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             ticks: 0,
             duration_ticks: 0,
         };
-        let engaged = online.redecide(&frame, &Vector3::zeros())?;
-        let (tau, _) = online
-            .planner
-            .couple(&frame, &online.request.goal, &engaged)?;
+        let tau = online.redecide(&frame, &Vector3::zeros())?;
         let params = online.planner.dmp.params();
         online.duration_ticks = (tau * online.planner.dmp.duration() / params.dt).round() as usize;
         Ok(online)
@@ -800,7 +797,8 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
 
     /// Decides for the current obstacles from `here` (local frame) and installs the coupling.
     /// Obstacles engaged: those within the clearance of the straight remainder `here -> goal`.
-    fn redecide(&mut self, frame: &LocalFrame, here: &Vector3<f64>) -> Result<Vec<Engaged>> {
+    /// Returns the time scaling the decided coupling calls for.
+    fn redecide(&mut self, frame: &LocalFrame, here: &Vector3<f64>) -> Result<f64> {
         let local: Vec<Ellipsoid> = self
             .request
             .obstacles
@@ -808,24 +806,21 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             .map(|e| ellipsoid_to_local(frame, e))
             .collect();
         let goal = frame.to_local_point(&self.request.goal);
+        let ahead: Vec<Vector3<f64>> = (0..=64)
+            .map(|i| here + (goal - here) * (i as f64 / 64.0))
+            .collect();
         let engaged_set: Vec<bool> = local
             .iter()
-            .map(|e| {
-                let ahead = (0..=64).map(|i| here + (goal - here) * (i as f64 / 64.0));
-                ahead
-                    .map(|p| e.signed_distance(&p))
-                    .fold(f64::INFINITY, f64::min)
-                    < self.request.clearance
-            })
+            .map(|e| min_signed_distance(&ahead, e) < self.request.clearance)
             .collect();
         let requested = vec![self.request.clearance; local.len()];
         let engaged =
             self.planner
                 .decide(frame, &self.request, &local, &engaged_set, &requested, here)?;
-        let (_, coupling) = self.planner.couple(frame, &self.request.goal, &engaged)?;
+        let (tau, coupling) = self.planner.couple(frame, &self.request.goal, &engaged)?;
         self.coupling.replace(coupling.terms().iter().copied())?;
         self.decisions += 1;
-        Ok(engaged)
+        Ok(tau)
     }
 }
 
