@@ -116,6 +116,14 @@ pub fn print_plan(name: &str, plan: &Plan) {
     }
     let m = &plan.metrics;
     let p = &plan.preplanned_metrics;
+    for (i, o) in plan.obstacles.iter().enumerate() {
+        if o.route.as_ref().is_some_and(|r| r.constrained_everywhere()) {
+            println!(
+                "  warning: every route round obstacle {i} meets the table or leaves the workspace; \
+                 the least bad one is taken"
+            );
+        }
+    }
     println!("                 clearance [m]  convergence [m]  collisions  below clearance");
     println!(
         "  pre-planned   {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
