@@ -35,7 +35,7 @@
 //! 0.87 mm with 20 % outliers (full / partial); geometric 0.08, 0.19, 0.08 and 0.95 mm;
 //! eq. (11) with the robust loss 0.14, 1.02, 0.15 and 0.63 mm.
 
-use nalgebra::{DMatrixView, Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
+use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
 use super::ellipsoid::Ellipsoid;
@@ -445,8 +445,6 @@ struct Stage<'a> {
     scale_floor: f64,
     residuals: Vec<f64>,
     buffer: Vec<f64>,
-    /// Scratch for the weighted Jacobian rows.
-    rows: Vec<f64>,
     /// Per point: the last exact-distance root, to warm-start the next (geometric cost).
     roots: Vec<f64>,
 }
@@ -469,11 +467,10 @@ impl Stage<'_> {
         const { assert!(N == Model::<S>::PARAMETERS) };
         let mut row = [0.0; N];
         let mut rhs = SVector::<f64, N>::zeros();
+        // The lower triangle of J^T W J, accumulated point after point.
+        let mut lower = [[0.0; N]; N];
         let mut loss = 0.0;
         self.residuals.clear();
-        // The rows `sqrt(rho'') J_i`, point after point, for one matrix product at the end.
-        self.rows.resize(self.points.len() * N, 0.0);
-        let mut count = 0;
         for (p, root) in self.points.iter().zip(self.roots.iter_mut()) {
             let r = model.jacobian_row(p, self.cost, &mut row, root);
             self.residuals.push(r);
@@ -482,27 +479,16 @@ impl Stage<'_> {
             if w == 0.0 {
                 continue;
             }
-            let root = curvature.sqrt();
             let wr = w * r;
             for (a, &j) in row.iter().enumerate() {
                 rhs[a] += wr * j;
+                let weighted = curvature * j;
+                for (slot, &k) in lower[a][..=a].iter_mut().zip(&row) {
+                    *slot += weighted * k;
+                }
             }
-            let start = count * N;
-            for (slot, &j) in self.rows[start..start + N].iter_mut().zip(&row) {
-                *slot = root * j;
-            }
-            count += 1;
         }
-        let mut normal = SMatrix::<f64, N, N>::zeros();
-        if count > 0 {
-            // J^T W J = A A^T with A = [rows] (N x count, column-major) and A^T a strided
-            // view of the same memory: a blocked product instead of a rank-one update per
-            // point.
-            let rows = &self.rows[..count * N];
-            let a = DMatrixView::from_slice(rows, N, count);
-            let a_t = DMatrixView::from_slice_with_strides(rows, count, N, N, 1);
-            normal.gemm(1.0, &a, &a_t, 0.0);
-        }
+        let normal = SMatrix::<f64, N, N>::from_fn(|a, b| lower[a.max(b)][a.min(b)]);
         (loss, Linearisation { normal, rhs })
     }
 
@@ -526,12 +512,14 @@ impl Stage<'_> {
     /// Levenberg-Marquardt with Marquardt's diagonal scaling from `model`. Each trial step's
     /// pass also linearises at the trial model, which is the next linearisation point when
     /// the step is accepted (most steps): one pass over the points per iteration. The robust
-    /// scale is `scale` if given, else estimated from the residuals at `model`.
+    /// scale is `scale` if given, else estimated from the residuals at `model`; `damping` is
+    /// the initial damping ([`DAMPING_FROM_START`] or [`DAMPING_FROM_FIT`]).
     fn run<S: LocalShape, const N: usize>(
         &mut self,
         mut model: Model<S>,
         scale: Option<f64>,
         max_iterations: usize,
+        mut damping: f64,
     ) -> Model<S> {
         let mut sigma = match scale {
             Some(sigma) => sigma,
@@ -543,7 +531,6 @@ impl Stage<'_> {
             }
         };
         let (mut loss, mut lin) = self.linearise::<S, N>(&model, sigma);
-        let mut damping = 1e-6;
         let mut previous = Vec::with_capacity(self.points.len());
         for _ in 0..max_iterations {
             let normal = lin.normal;
@@ -591,6 +578,14 @@ impl Stage<'_> {
         model
     }
 }
+
+/// Initial damping (relative to the normal matrix's diagonal) from the PCA start, which is
+/// far from the fit: a Gauss-Newton step from it mostly overshoots, and each rejected step is
+/// a pass over the points.
+const DAMPING_FROM_START: f64 = 1e-1;
+
+/// Initial damping from the fit of a previous stage, which is close: Gauss-Newton steps.
+const DAMPING_FROM_FIT: f64 = 1e-6;
 
 /// Stop when an accepted step lowers the loss by less than this fraction...
 const STOP_DECREASE: f64 = 1e-8;
@@ -701,11 +696,10 @@ fn fit_model<S: LocalShape, const N: usize>(
         scale_floor,
         residuals: Vec::with_capacity(points.len()),
         buffer: Vec::new(),
-        rows: Vec::with_capacity(points.len() * N),
         roots: vec![f64::NAN; points.len()],
     };
     if !options.robust {
-        let model = stage.run::<S, N>(initial, None, options.max_iterations);
+        let model = stage.run::<S, N>(initial, None, options.max_iterations, DAMPING_FROM_START);
         return bounded_model(model, extent)
             .map(|m| (m, vec![true; points.len()], stage.residuals));
     }
@@ -724,19 +718,18 @@ fn fit_model<S: LocalShape, const N: usize>(
         weighting: Weighting::Cauchy,
         residuals: Vec::with_capacity(coarse.len()),
         buffer: Vec::new(),
-        rows: Vec::with_capacity(coarse.len() * N),
         roots: vec![f64::NAN; coarse.len()],
         ..stage
     };
-    let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations);
+    let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations, DAMPING_FROM_START);
     coarse_stage.weighting = Weighting::Tukey;
-    let model = coarse_stage.run::<S, N>(model, None, options.max_iterations);
+    let model = coarse_stage.run::<S, N>(model, None, options.max_iterations, DAMPING_FROM_FIT);
     // The scale of the converged coarse fit serves the full stage (no extra pass; the radial
     // and the geometric residuals have nearly the same scale at a good fit).
     let sigma = coarse_stage.scale();
     stage.weighting = Weighting::Tukey;
     let model = bounded_model(
-        stage.run::<S, N>(model, Some(sigma), options.max_iterations),
+        stage.run::<S, N>(model, Some(sigma), options.max_iterations, DAMPING_FROM_FIT),
         extent,
     )?;
     let sigma = robust_scale(&stage.residuals, &mut stage.buffer, scale_floor);
@@ -799,10 +792,17 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
         model.shape.semi_axes(),
         model.orthonormal_rotation(),
     )?;
-    // The geometric residuals are already the exact distances.
-    let distance = |i: usize, p: &Vector3<f64>| match options.cost {
+    // The geometric residuals are already the exact distances; otherwise each point's root
+    // finding is warm-started by the previous point's multiplier (a scan's consecutive points
+    // are neighbours).
+    let mut root = f64::NAN;
+    let mut distance = |i: usize, p: &Vector3<f64>| match options.cost {
         FitCost::Geometric => residuals[i],
-        _ => ellipsoid.signed_distance(p),
+        _ => {
+            ellipsoid
+                .closest_in_own_frame(&ellipsoid.to_local(p), &mut root)
+                .1
+        }
     };
     let (sum, count) = points
         .iter()
