@@ -11,6 +11,9 @@ use crate::kernel::SweepScene;
 /// The requested clearances of Fig. 7 (m).
 pub const FIG7_CLEARANCES: [f64; 5] = [0.05, 0.10, 0.15, 0.20, 0.25];
 
+/// A rollout converges when it ends within this of the goal (m): the bound of Fig. 7.
+pub const CONVERGED: f64 = 0.03;
+
 /// Rollouts of one chain's predictions for one request.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct RolloutCheck {
@@ -20,6 +23,8 @@ pub struct RolloutCheck {
     pub runs: usize,
     /// Rollouts that touched the ellipse.
     pub collisions: usize,
+    /// Collision-free rollouts that end farther than [`CONVERGED`] from the goal.
+    pub unconverged: usize,
     /// Mean clearance (m).
     pub mean_clearance: f64,
     /// Smallest clearance (m).
@@ -54,6 +59,10 @@ pub fn check_chain(
         requested,
         runs: outcomes.len(),
         collisions: outcomes.iter().filter(|o| o.collided).count(),
+        unconverged: outcomes
+            .iter()
+            .filter(|o| !o.collided && o.convergence > CONVERGED)
+            .count(),
         mean_clearance: outcomes.iter().map(|o| o.clearance).sum::<f64>() / n,
         min_clearance: outcomes
             .iter()

@@ -7,8 +7,8 @@
 //! parameter set (the paper's NMSE for `kappa` and `psi` is about 0.25).
 //! [`Recipe::ShortestPath`] and [`Recipe::BestConvergence`] make the targets a function of
 //! the inputs: per section and clearance bin (`clearance_bin` wide) they keep one rollout,
-//! the one with the shortest path among those that converge (`convergence <=
-//! max_convergence`), or the one that converges best. For `RC(lambda')` (no clearance input)
+//! the one with the shortest path or the one that converges best, among those that converge
+//! (`convergence <= max_convergence`). For `RC(lambda')` (no clearance input)
 //! they keep the same samples, but only those whose clearance lies in `section_band` (the
 //! clearance an unconstrained request gets). The input clearance is the rollout's own.
 //!
@@ -48,7 +48,8 @@ pub enum Recipe {
     Paper,
     /// One rollout per section and clearance bin: the shortest converging path.
     ShortestPath,
-    /// One rollout per section and clearance bin: the best convergence.
+    /// One rollout per section and clearance bin: the best convergence (among those that
+    /// converge).
     BestConvergence,
 }
 
@@ -69,7 +70,7 @@ pub struct TrainOptions {
     pub lm: LmOptions,
     /// Width of the clearance bins of [`Recipe::ShortestPath`] (m).
     pub clearance_bin: f64,
-    /// Largest `|y(end) - g|` a [`Recipe::ShortestPath`] sample may have (m).
+    /// Largest `|y(end) - g|` a sample of the per-bin recipes may have (m).
     pub max_convergence: f64,
     /// Clearance band `[lo, hi)` of the `RC(lambda')` samples of the per-bin recipes (m).
     pub section_band: (f64, f64),
@@ -87,7 +88,7 @@ impl Default for TrainOptions {
                 ..LmOptions::default()
             },
             clearance_bin: 0.005,
-            max_convergence: 0.01,
+            max_convergence: 0.03,
             section_band: (0.10, 0.15),
         }
     }
@@ -108,10 +109,13 @@ pub struct Samples {
 
 impl Samples {
     fn push(&mut self, ds: &Dataset, row: usize, with_clearance: bool) {
+        self.push_as(ds, row, with_clearance.then(|| ds.clearance[row]));
+    }
+
+    /// The targets of `row` for the descriptor of its section and `clearance` (if any).
+    fn push_as(&mut self, ds: &Dataset, row: usize, clearance: Option<f64>) {
         let mut h = vec![ds.lambda1[row], ds.lambda2[row]];
-        if with_clearance {
-            h.push(ds.clearance[row]);
-        }
+        h.extend(clearance);
         self.h.push(h);
         self.kappa.push(ds.kappa[row]);
         self.psi.push(ds.psi[row]);
@@ -156,7 +160,12 @@ pub fn samples(
                 _ => ds.convergence[r] < ds.convergence[than],
             };
             for r in 0..ds.len() {
-                if recipe == Recipe::ShortestPath && ds.convergence[r] > options.max_convergence {
+                // Both keep only rollouts that converge: a bin whose best rollout ends far
+                // from the goal (a clearance the section's start and goal leave no room for,
+                // e.g. Delta = 0.25 m with the start 0.26 m from the ellipse) gets no sample,
+                // so the chain answers such a request with the parameters of the nearest
+                // feasible clearance instead of a detour that never reaches the goal.
+                if ds.convergence[r] > options.max_convergence {
                     continue;
                 }
                 let in_band =
@@ -171,6 +180,25 @@ pub fn samples(
                 }
             }
             best.values().for_each(|&r| out.push(ds, r, with_clearance));
+            if with_clearance {
+                // Saturation: a request above the largest clearance a converging rollout of
+                // the section reaches gets that rollout's parameters (one sample per bin up
+                // to the sweep's largest clearance), so the chain answers it with the nearest
+                // feasible clearance rather than extrapolating.
+                let top_bin = (0..ds.len())
+                    .map(|r| (ds.clearance[r] / options.clearance_bin).floor() as i64)
+                    .max()
+                    .unwrap_or(0);
+                let mut highest: std::collections::BTreeMap<u32, (i64, usize)> = Default::default();
+                for (&(ellipse, bin), &r) in &best {
+                    highest.insert(ellipse, (bin, r));
+                }
+                for &(bin, r) in highest.values() {
+                    for b in bin + 1..=top_bin {
+                        out.push_as(ds, r, Some((b as f64 + 0.5) * options.clearance_bin));
+                    }
+                }
+            }
         }
     }
     out

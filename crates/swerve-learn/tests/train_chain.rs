@@ -47,38 +47,57 @@ fn small_dataset(name: &str) -> Dataset {
 }
 
 #[test]
-fn best_convergence_keeps_the_best_row_of_each_bin() {
+fn best_convergence_keeps_the_best_converging_row_of_each_bin_and_saturates() {
     let ds = small_dataset("recipes");
     let options = TrainOptions::default();
     let s = samples(&ds, Recipe::BestConvergence, true, &options);
-    // the best convergence per (ellipse, bin), computed independently
+    let bin_of = |c: f64| (c / options.clearance_bin).floor() as i64;
+    // The best convergence per (ellipse, bin) among converging rows, computed independently.
     let mut best: BTreeMap<(u32, i64), f64> = BTreeMap::new();
-    for r in 0..ds.len() {
-        let key = (
-            ds.ellipse[r],
-            (ds.clearance[r] / options.clearance_bin).floor() as i64,
-        );
-        let e = best.entry(key).or_insert(f64::INFINITY);
+    for r in (0..ds.len()).filter(|&r| ds.convergence[r] <= options.max_convergence) {
+        let e = best
+            .entry((ds.ellipse[r], bin_of(ds.clearance[r])))
+            .or_insert(f64::INFINITY);
         *e = e.min(ds.convergence[r]);
     }
-    assert_eq!(s.len(), best.len());
-    for i in 0..s.len() {
+    assert!(!best.is_empty() && best.len() < s.len());
+    let row_of = |i: usize, clearance: Option<f64>| {
         let h = &s.h[i];
-        let r = (0..ds.len())
+        (0..ds.len())
             .find(|&r| {
                 ds.lambda1[r] == h[0]
                     && ds.lambda2[r] == h[1]
-                    && ds.clearance[r] == h[2]
+                    && clearance.is_none_or(|c| ds.clearance[r] == c)
                     && ds.kappa[r] == s.kappa[i]
                     && ds.psi[r] == s.psi[i]
                     && ds.alpha[r] == s.alpha[i]
             })
-            .expect("every sample is a sweep row");
-        let key = (
-            ds.ellipse[r],
-            (ds.clearance[r] / options.clearance_bin).floor() as i64,
+            .expect("every sample's targets are a sweep row's")
+    };
+    for i in 0..best.len() {
+        let r = row_of(i, Some(s.h[i][2]));
+        assert_eq!(
+            ds.convergence[r],
+            best[&(ds.ellipse[r], bin_of(ds.clearance[r]))]
         );
-        assert_eq!(ds.convergence[r], best[&key]);
+    }
+    // Saturation samples: above the highest converging bin of their ellipse, up to the sweep's
+    // largest clearance, with that bin's parameters.
+    let top = (0..ds.len())
+        .map(|r| bin_of(ds.clearance[r]))
+        .max()
+        .unwrap();
+    let mut highest: BTreeMap<u32, i64> = BTreeMap::new();
+    for &(e, b) in best.keys() {
+        highest.insert(e, b);
+    }
+    let expected: i64 = highest.values().map(|&b| top - b).sum();
+    assert_eq!(s.len() - best.len(), expected as usize);
+    for i in best.len()..s.len() {
+        let r = row_of(i, None);
+        let (e, b) = (ds.ellipse[r], bin_of(ds.clearance[r]));
+        assert_eq!(highest[&e], b, "sample {i}: not the highest converging bin");
+        assert!(s.h[i][2] > ds.clearance[r] && bin_of(s.h[i][2]) <= top);
     }
     let all = samples(&ds, Recipe::Paper, true, &options);
     assert_eq!(all.len(), ds.len());

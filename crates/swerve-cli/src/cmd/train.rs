@@ -54,9 +54,11 @@ struct RecipeResult {
 }
 
 impl RecipeResult {
-    /// Collisions over all checks, then the mean clearance error of the requests.
-    fn score(&self) -> (usize, f64) {
+    /// Collisions over all checks, then the rollouts that do not converge, then the mean
+    /// clearance error of the requests.
+    fn score(&self) -> (usize, usize, f64) {
         let collisions = self.checks.iter().map(|c| c.collisions).sum();
+        let unconverged = self.checks.iter().map(|c| c.unconverged).sum();
         let errors: Vec<f64> = self
             .checks
             .iter()
@@ -64,6 +66,7 @@ impl RecipeResult {
             .collect();
         (
             collisions,
+            unconverged,
             errors.iter().sum::<f64>() / errors.len().max(1) as f64,
         )
     }
@@ -209,22 +212,32 @@ pub fn run(args: Args) -> CliResult {
         scenes.len()
     );
     println!(
-        "{:<14} {:<9} {:>10} {:>10} {:>10} {:>10} {:>10}",
-        "recipe", "Delta", "collisions", "clearance", "|err| mean", "|err| max", "converg."
+        "{:<14} {:<9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "recipe",
+        "Delta",
+        "collisions",
+        "unconv.",
+        "clearance",
+        "|err| mean",
+        "|err| max",
+        "conv. mean",
+        "conv. max"
     );
     for r in &results {
         for c in &r.checks {
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
             println!(
-                "{:<14} {:<9} {:>10} {:>10.4} {:>10} {:>10} {:>10.4}",
+                "{:<14} {:<9} {:>10} {:>10} {:>10.4} {:>10} {:>10} {:>10.4} {:>10.4}",
                 recipe_name(r.recipe),
                 c.requested
                     .map_or("none".to_string(), |d| format!("{d:.2}")),
                 c.collisions,
+                c.unconverged,
                 c.mean_clearance,
                 fmt(c.mean_abs_error),
                 fmt(c.max_abs_error),
-                c.mean_convergence
+                c.mean_convergence,
+                c.max_convergence
             );
         }
     }
@@ -232,13 +245,15 @@ pub fn run(args: Args) -> CliResult {
         .iter()
         .min_by(|a, b| {
             let (sa, sb) = (a.score(), b.score());
-            sa.0.cmp(&sb.0).then(sa.1.total_cmp(&sb.1))
+            sa.0.cmp(&sb.0)
+                .then(sa.1.cmp(&sb.1))
+                .then(sa.2.total_cmp(&sb.2))
         })
         .ok_or("no recipe trained")?;
     let mut model = best.model.clone();
     model.training = json!({
         "chosen_recipe": best.recipe,
-        "choice": "fewest collisions over the rollout checks, then the smallest mean |clearance - Delta|",
+        "choice": "fewest collisions over the rollout checks, then fewest rollouts ending over 3 cm from the goal, then the smallest mean |clearance - Delta|",
         "options": options,
         "seconds": started.elapsed().as_secs_f64(),
         "recipes": results.iter().map(|r| r.metrics()).collect::<Vec<_>>(),
