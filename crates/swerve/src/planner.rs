@@ -31,8 +31,10 @@
 //! Beyond the paper, [`PlannerOptions::refinement`] closes the loop at plan time: the rollout
 //! is cheap (tens of microseconds), so after it each engaged obstacle whose clearance missed
 //! `Delta` (by falling short, or by exceeding it by more than a fifth) gets its requested
-//! clearance corrected by the miss and its parameters predicted again, a few times; the plan
-//! that best keeps every clearance and reaches the goal is kept. Obstacles the modulated
+//! clearance corrected by the miss and its parameters predicted again, a few times; a
+//! collision-free rollout that does not reach the goal (an obstacle near the start
+//! or the goal leaves no room for `Delta` there) lowers the requests instead. The plan that
+//! best keeps every clearance and reaches the goal is kept. Obstacles the modulated
 //! path passes too close join the engaged ones. [`PlannerOptions::paper`] is the paper's
 //! open-loop method.
 
@@ -67,6 +69,13 @@ pub const CONVERGENCE_TOLERANCE: f64 = 0.02;
 
 /// The largest correction the refinement adds to a requested clearance (m).
 pub const MAX_CORRECTION: f64 = 0.1;
+
+/// The factor the refinement scales a request by when a collision-free rollout does not
+/// reach the goal...
+pub const BACK_OFF: f64 = 0.6;
+
+/// ... down to this fraction of `Delta`.
+pub const MIN_REQUEST: f64 = 0.1;
 
 /// The smallest section half-extent given to the predictor (the sweep's smallest).
 pub const MIN_DESCRIPTOR: f64 = 0.025;
@@ -407,11 +416,20 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 }
                 let stop = satisfied || newly_engaged;
                 if !stop {
-                    // Correct each engaged obstacle's request by its miss.
+                    let free = per.iter().all(|&c| c > 0.0);
                     for e in &engaged {
-                        let miss = clearance - per[e.index];
-                        requested[e.index] = (requested[e.index] + miss)
-                            .clamp(0.5 * clearance, clearance + MAX_CORRECTION);
+                        requested[e.index] = if free && metrics.convergence > CONVERGENCE_TOLERANCE
+                        {
+                            // Collision-free but the goal is not reached: an obstacle near the
+                            // start or the goal leaves no room for `Delta` there, so ask for
+                            // less (the score weighs the shortfall against arriving).
+                            (requested[e.index] * BACK_OFF).max(MIN_REQUEST * clearance)
+                        } else {
+                            // Correct each engaged obstacle's request by its miss.
+                            let miss = clearance - per[e.index];
+                            (requested[e.index] + miss)
+                                .clamp(0.5 * clearance, clearance + MAX_CORRECTION)
+                        };
                     }
                 }
                 if better {
@@ -638,10 +656,12 @@ fn local_to_world(frame: &LocalFrame) -> Isometry3<f64> {
     Isometry3::from_parts(Translation3::from(*frame.origin()), rotation)
 }
 
-/// How well a rollout keeps `Delta` and reaches the goal: a collision is worst; then the
-/// largest shortfall of clearance, and convergence beyond [`CONVERGENCE_TOLERANCE`], each
-/// relative to its tolerance; among rollouts that keep both, the one whose clearances are
-/// closest to `Delta` (the shortest detour) wins.
+/// How well a rollout keeps `Delta` and reaches the goal: a collision is worst; otherwise
+/// the shortfall of the smallest clearance below `Delta` and the convergence beyond
+/// [`CONVERGENCE_TOLERANCE`] are penalised, each relative to its tolerance (so a path that
+/// keeps `Delta` but stops short of the goal can lose to one that gives up a little clearance
+/// and arrives), and, with a quarter of that weight, the clearances' mean excess over
+/// `Delta` (a wide detour costs length). Continuous in all three.
 fn score(per: &[f64], clearance: f64, convergence: f64) -> f64 {
     let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
     let delta = clearance.max(1e-3);
@@ -649,20 +669,20 @@ fn score(per: &[f64], clearance: f64, convergence: f64) -> f64 {
         return -1e3 + worst / delta;
     }
     let late = (convergence - CONVERGENCE_TOLERANCE).max(0.0) / CONVERGENCE_TOLERANCE;
-    let kept = if !worst.is_finite() {
-        1.0
-    } else if worst >= clearance {
-        let excess: f64 = per
-            .iter()
-            .map(|&c| (c - clearance).min(clearance))
-            .sum::<f64>()
-            / per.len() as f64;
-        1.0 - excess / delta
-    } else {
-        (worst - clearance) / delta
-    };
-    kept - late
+    if !worst.is_finite() {
+        return -late;
+    }
+    let shortfall = (clearance - worst).max(0.0) / delta;
+    let excess = per
+        .iter()
+        .map(|&c| (c - clearance).clamp(0.0, clearance))
+        .sum::<f64>()
+        / (per.len() as f64 * delta);
+    -shortfall - EXCESS_WEIGHT * excess - late
 }
+
+/// The weight of the clearances' excess over `Delta` in [`score`], relative to a shortfall.
+const EXCESS_WEIGHT: f64 = 0.25;
 
 /// The planner's decisions fed to the step-wise [`Controller`], for obstacles that appear,
 /// move or vanish during the motion.
