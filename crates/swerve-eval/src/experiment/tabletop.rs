@@ -4,7 +4,8 @@
 //! Each scene (a regular box, an irregular pile of bottles, six obstacles in clutter) stands
 //! on the table of [`SyntheticScene::tabletop`] (top at `z = 0`) in front of the camera of
 //! [`swerve::perception::synthetic::tabletop_view`]; the end-effector reaches from
-//! `(-0.45, 0, 0.12)` to `(0.45, 0, 0.12)`, a straight pre-planned path through the objects.
+//! `(-0.45, 0, 0.12)` to `(0.45, 0, 0.12)` (the clutter: `(-0.55, 0, 0.12)` to
+//! `(0.55, 0, 0.12)`), a straight pre-planned path through the objects.
 //! [`run_tabletop`] renders one noisy, occluded frame, runs the perception pipeline (table,
 //! clusters, dilation by the end-effector's box, ellipsoid fits of eq. 11), plans, and measures
 //! the end-effector box along both paths against the TRUE solids ([`crate::truth`]). Both the
@@ -67,7 +68,21 @@ fn task(name: &str, objects: Vec<Solid>, seed: u64) -> TabletopTask {
     }
 }
 
-/// The three tasks of Table III: (name, the paper's figure, task).
+impl TabletopTask {
+    /// The task with the end-effector reaching from `(-x, 0, 0.12)` to `(x, 0, 0.12)`.
+    fn reaching(self, x: f64) -> Self {
+        Self {
+            start: Vector3::new(-x, 0.0, self.start.z),
+            goal: Vector3::new(x, 0.0, self.goal.z),
+            ..self
+        }
+    }
+}
+
+/// The three tasks of Table III: (name, the paper's figure, task). Every object keeps at
+/// least 0.2 m from the end-effector box at the start and at the goal, so that `Delta` can be
+/// kept along the whole motion: the clutter spans 0.5 m, and its motion reaches 0.1 m
+/// further on each side than the other two.
 pub fn tasks(seed: u64) -> Vec<(&'static str, &'static str, TabletopTask)> {
     let lying =
         Rotation3::from_axis_angle(&Vector3::y_axis(), std::f64::consts::FRAC_PI_2).into_inner();
@@ -107,15 +122,16 @@ pub fn tasks(seed: u64) -> Vec<(&'static str, &'static str, TabletopTask)> {
             task(
                 "multi-obs",
                 vec![
-                    cuboid([-0.28, 0.03, 0.06], [0.04, 0.05, 0.06]),
-                    bottle(-0.14, -0.12, 0.03, 0.2),
+                    cuboid([-0.18, 0.03, 0.06], [0.04, 0.05, 0.06]),
+                    bottle(-0.1, -0.12, 0.03, 0.2),
                     cuboid([-0.02, 0.14, 0.05], [0.05, 0.04, 0.05]),
                     bottle(0.06, -0.02, 0.035, 0.24),
-                    cuboid([0.22, -0.12, 0.07], [0.05, 0.06, 0.07]),
-                    bottle(0.3, 0.12, 0.03, 0.14),
+                    cuboid([0.16, -0.12, 0.07], [0.05, 0.06, 0.07]),
+                    bottle(0.2, 0.12, 0.03, 0.14),
                 ],
                 seed.wrapping_add(2),
-            ),
+            )
+            .reaching(0.55),
         ),
     ]
 }

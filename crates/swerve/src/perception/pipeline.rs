@@ -35,12 +35,18 @@ pub struct PerceptionOptions {
     /// its dilation): the fit's cost grows with the points, its accuracy barely beyond a few
     /// hundred.
     pub max_fit_points: usize,
+    /// Grow each unified ellipsoid about its centre until it contains every point of the
+    /// dilated object ([`contain`]): a surface fit (eq. 11) leaves the parts of an object
+    /// that an ellipsoid does not follow (the top of the tallest bottle in a pile, a box's
+    /// corners) outside, where the avoidance would not keep them clear.
+    pub contain_points: bool,
 }
 
 impl Default for PerceptionOptions {
     /// [`SegmentationOptions::default`], a 5 cm cube as the end-effector's box (half-extents
     /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`] without the
-    /// robust stages, fits on at most 150 points. The segmentation has already removed what
+    /// robust stages, fits on at most 150 points, unified ellipsoids grown to contain their
+    /// points. The segmentation has already removed what
     /// is not the object: on the mOSD objects the robust fit leaves the RMS distance of all
     /// points to the surface unchanged (within 0.1 mm) at several times the cost, and 150
     /// points fit as well as all of them.
@@ -54,6 +60,7 @@ impl Default for PerceptionOptions {
                 ..FitOptions::default()
             },
             max_fit_points: 150,
+            contain_points: true,
         }
     }
 }
@@ -131,8 +138,11 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         let raw = plausible_fit(&sampled, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} fit"), e.to_string()))?;
         let dilated = strided(&dilate(&sampled, &ee, voxel)?, options.max_fit_points);
-        let unified = plausible_fit(&dilated, &options.fit)
+        let mut unified = plausible_fit(&dilated, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
+        if options.contain_points {
+            unified.ellipsoid = contain(&unified.ellipsoid, &dilated)?;
+        }
         obstacles.push(PerceivedObstacle {
             ellipsoid: to_world(&unified.ellipsoid, &pose)?,
             raw: EllipsoidFit {
@@ -156,6 +166,18 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         obstacles,
         labels: segmentation.labels,
     })
+}
+
+/// `e` scaled about its centre by the smallest factor `s >= 1` that puts every point inside
+/// or on it: `s = max(1, max_i sqrt(F(p_i)))` (eq. 10 with unit exponents, `F` scaling as
+/// `1 / s^2`).
+pub fn contain(e: &Ellipsoid, points: &[Vector3<f64>]) -> Result<Ellipsoid> {
+    let s = points
+        .iter()
+        .map(|p| e.inside_outside(p))
+        .fold(1.0, f64::max)
+        .sqrt();
+    Ellipsoid::new(e.center, e.semi_axes * s, e.rotation)
 }
 
 /// Every k-th point, the smallest k leaving at most `max` (all points when `max` is 0).
