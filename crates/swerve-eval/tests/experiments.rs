@@ -9,9 +9,10 @@ use swerve::planner::SectionOnly;
 use swerve_eval::experiment::familiar::{Model, familiar_sections, run_one};
 use swerve_eval::experiment::novel::{BASELINES, Method, runs};
 use swerve_eval::experiment::readme::run_all;
-use swerve_eval::experiment::{Context, Experiment, deadzone, table1};
+use swerve_eval::experiment::{Context, Experiment, deadzone, table1, tabletop};
 use swerve_eval::progress::Silent;
 use swerve_eval::scenario::Variant;
+use swerve_eval::truth::{box_clearance, surface_samples};
 use swerve_learn::kernel::SweepScene;
 
 fn chain() -> RegressorChain {
@@ -144,13 +145,43 @@ fn routes_and_tabletop_meet_their_route_and_collision_targets() {
             .collect();
         assert_eq!(preplanned.len(), 3);
         assert!(preplanned.iter().all(|c| c.passed), "{preplanned:?}");
-        // The refined modulated paths never enter a true solid.
-        for c in tabletop
+        // The refined modulated paths keep Delta from every true solid, above the table.
+        let refined: Vec<_> = tabletop
             .checks
             .iter()
             .filter(|c| c.target.contains("refined"))
-        {
-            assert!(c.measured.contains(" 0 collisions"), "{c:?}");
+            .collect();
+        assert_eq!(refined.len(), 3);
+        for c in refined {
+            assert!(c.passed && c.measured.contains(" 0 collisions"), "{c:?}");
+        }
+    });
+}
+
+/// Every Table III task leaves room for Delta at its ends: the end-effector box at the
+/// start and at the goal keeps 0.2 m from every true solid.
+#[test]
+fn tabletop_tasks_leave_room_for_delta_at_start_and_goal() {
+    for (name, _, task) in tabletop::tasks(2019) {
+        for solid in &task.scene.objects {
+            let samples = surface_samples(solid, 0.004);
+            for end in [task.start, task.goal] {
+                let d = box_clearance(&[end], solid, &samples, &task.end_effector);
+                assert!(d >= 0.2 - 1e-9, "{name}: {end:?} is {d} m from {solid:?}");
+            }
+        }
+    }
+}
+
+/// Fig. 7's convergence target: with time scaling, every familiar run at Delta = 0.25 m ends
+/// within 3 cm of the goal, collision-free (a request a section leaves no room for gets the
+/// nearest feasible clearance: the recipe's saturation).
+#[test]
+fn familiar_set_at_delta_025_converges_with_time_scaling() {
+    with_context("familiar25", 0, |ctx| {
+        for &s in &ctx.familiar {
+            let r = run_one(ctx, s, Model::SectionClearance(0.25), true).unwrap();
+            assert!(!r.collided() && r.convergence <= 0.03, "{r:?}");
         }
     });
 }

@@ -1064,6 +1064,49 @@ mod tests {
         assert!(highest > 0.2, "{highest}");
     }
 
+    /// An obstacle 0.14 m before the goal, too close for `Delta = 0.15` to hold there: the
+    /// paper's open-loop plan keeps the clearance and stops far from the goal; the refinement
+    /// lowers the request until the motion arrives, still collision-free.
+    #[test]
+    fn the_refinement_gives_up_clearance_rather_than_the_goal() {
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let chain = RegressorChain::embedded_default().unwrap();
+        let e = Ellipsoid::new(
+            Vector3::new(1.24, -0.13, 0.05),
+            Vector3::new(0.174, 0.236, 0.174),
+            Matrix3::identity(),
+        )
+        .unwrap();
+        let request = PlanRequest {
+            goal: Vector3::new(1.5, 0.0, 0.0),
+            ..request(vec![e])
+        };
+        let plan = |options| {
+            Planner {
+                dmp: &dmp,
+                predictor: &chain,
+                options,
+            }
+            .plan(&request)
+            .unwrap()
+        };
+        let paper = plan(PlannerOptions::paper());
+        let refined = plan(PlannerOptions::default());
+        assert!(paper.metrics.convergence > 0.1, "{:?}", paper.metrics);
+        assert_eq!(refined.metrics.collisions, 0);
+        assert!(
+            refined.metrics.convergence <= 1.5 * CONVERGENCE_TOLERANCE,
+            "{:?}",
+            refined.metrics
+        );
+        assert!(
+            refined.metrics.clearance > 0.08 && refined.metrics.clearance < 0.15,
+            "{:?}",
+            refined.metrics
+        );
+        assert!(refined.obstacles[0].requested_clearance < 0.15);
+    }
+
     #[test]
     fn an_obstacle_the_path_already_clears_is_not_engaged() {
         let dmp = Dmp::straight_line(DmpParams::default()).unwrap();

@@ -198,3 +198,31 @@ fn to_world(e: &Ellipsoid, pose: &Isometry3<f64>) -> Result<Ellipsoid> {
         pose.rotation.to_rotation_matrix().into_inner() * e.rotation,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Rotation3;
+
+    #[test]
+    fn contain_grows_an_ellipsoid_just_enough() {
+        let e = Ellipsoid::new(
+            Vector3::new(0.1, -0.2, 0.3),
+            Vector3::new(0.3, 0.2, 0.1),
+            *Rotation3::from_euler_angles(0.3, -0.2, 0.9).matrix(),
+        )
+        .unwrap();
+        // Points inside: unchanged.
+        let inside = [
+            e.center,
+            e.center + e.rotation * Vector3::new(0.1, 0.05, 0.0),
+        ];
+        assert_eq!(contain(&e, &inside).unwrap(), e);
+        // A point at twice the first semi-axis: the ellipsoid doubles, the point on it.
+        let far = e.center + e.rotation * Vector3::new(0.6, 0.0, 0.0);
+        let grown = contain(&e, &[inside[1], far]).unwrap();
+        assert!((grown.semi_axes - 2.0 * e.semi_axes).norm() < 1e-12);
+        assert!((grown.inside_outside(&far) - 1.0).abs() < 1e-12);
+        assert_eq!((grown.center, grown.rotation), (e.center, e.rotation));
+    }
+}
