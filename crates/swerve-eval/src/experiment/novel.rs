@@ -157,6 +157,24 @@ pub fn runs(
         .collect()
 }
 
+/// Removes the scene files (`*.json`) an earlier run left in `dir`, so that the folder holds
+/// this run's collisions only.
+fn remove_stale_scenes(dir: &std::path::Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries {
+        let path = entry
+            .map_err(|e| Error::Experiment(format!("{}: {e}", dir.display())))?
+            .path();
+        if path.extension().is_some_and(|x| x == "json") {
+            std::fs::remove_file(&path)
+                .map_err(|e| Error::Experiment(format!("{}: {e}", path.display())))?;
+        }
+    }
+    Ok(())
+}
+
 /// The scene file of a scenario (replayable with `swerve plan`).
 pub fn scene_file(s: &Scenario) -> Scene {
     Scene {
@@ -192,6 +210,7 @@ pub fn scene_file(s: &Scenario) -> Scene {
 /// Runs Table II, its extensions and Fig. 8.
 pub fn run(ctx: &Context) -> Result<Outcome> {
     let mut out = Outcome::new(Experiment::Novel);
+    remove_stale_scenes(&ctx.out.join("novel/collisions"))?;
     let n = ctx.novel_scenarios;
     let header = [
         "baseline [m]",
