@@ -77,6 +77,10 @@ pub const BACK_OFF: f64 = 0.6;
 /// ... down to this fraction of `Delta`.
 pub const MIN_REQUEST: f64 = 0.1;
 
+/// The factor the refinement lengthens the time scaling `tau` by after a rollout that does
+/// not reach the goal.
+pub const MORE_TIME: f64 = 1.2;
+
 /// The smallest section half-extent given to the predictor (the sweep's smallest).
 pub const MIN_DESCRIPTOR: f64 = 0.025;
 
@@ -380,6 +384,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let mut best: Option<Candidate> = None;
         let mut rollouts = 0;
         let mut requested: Vec<f64> = vec![clearance; local.len()];
+        let mut tau_floor = 0.0f64;
         // Outer loop: obstacles the modulated path passes too close join the engaged set;
         // inner loop: refinement of the requested clearances.
         for _ in 0..=local.len() {
@@ -394,6 +399,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     &Vector3::zeros(),
                 )?;
                 let (tau, coupling) = self.couple(&frame, &goal, &engaged)?;
+                let tau = tau.max(tau_floor);
                 let modulated = self
                     .dmp
                     .rollout_time_scaled(&start, &goal, tau, &coupling)?;
@@ -416,6 +422,12 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 }
                 let stop = satisfied || newly_engaged;
                 if !stop {
+                    if self.options.time_scaling && metrics.convergence > CONVERGENCE_TOLERANCE {
+                        // Not arrived: the next rollouts get more time (a detour close to the goal
+                        // is made at the primitive's slow end, which the polyline of Sec. IV-E
+                        // does not see).
+                        tau_floor = tau_floor.max(tau * MORE_TIME);
+                    }
                     let free = per.iter().all(|&c| c > 0.0);
                     for e in &engaged {
                         requested[e.index] = if free && metrics.convergence > CONVERGENCE_TOLERANCE
