@@ -191,7 +191,7 @@ impl<L: Lane> DeadZoneFreeLanes<L> {
         }
         let a = self.obstacle - *y;
         let d_sq = a.norm_squared();
-        let (theta, r, r_norm) = angle_between(&a, ydot, lane::atan);
+        let (theta, r, r_norm) = angle_between(&a, ydot);
         let regular = (r_norm * r_norm)
             .greater(L::splat(PARALLEL_TOLERANCE * PARALLEL_TOLERANCE) * d_sq * speed_sq);
         let mut turn = rotate_quarter_turn(&r, r_norm, ydot);

@@ -121,7 +121,7 @@ impl CouplingTerm for HeadingGuidance {
             return Vector3::zeros();
         }
         let (v, heading) = (Vec3::from(*ydot), Vec3::from(self.desired_heading));
-        let (theta_hat, r, r_norm) = angle_between(&v, &heading, f64::atan);
+        let (theta_hat, r, r_norm) = angle_between(&v, &heading);
         // |ydot_d| = 1, so the parallel test is |r'| <= 1e-12 |ydot|.
         let turn = if r_norm * r_norm > PARALLEL_TOLERANCE * PARALLEL_TOLERANCE * speed_sq {
             rotate_quarter_turn(&r, r_norm, &v)

@@ -74,7 +74,7 @@ impl CouplingTerm for Hoffmann {
         }
         let a = self.obstacle - y;
         let v = Vec3::from(*ydot);
-        let (theta, r, r_norm) = angle_between(&Vec3::from(a), &v, f64::atan);
+        let (theta, r, r_norm) = angle_between(&Vec3::from(a), &v);
         if r_norm <= PARALLEL_TOLERANCE * a.norm() * speed {
             return Vector3::zeros();
         }

@@ -14,12 +14,9 @@
 //! turn of a degenerate heading, the flush of tiny forces) is written over
 //! [`crate::lane::Lane`] with branches as per-lane selections, and eq (8) as a whole is
 //! [`DeadZoneFreeLanes`]: the runtime evaluates it with `f64` lanes, the offline parameter
-//! sweep with vectors of lanes, and both get the same bits. Eq (8) takes its angle from the
-//! crate's own [`crate::lane::atan`] and uses the crate's own [`crate::lane::exp`] (within
-//! 1 ulp of the standard library's, which cannot be evaluated in lanes: a rollout that
-//! circles the obstacle amplifies a 1-ulp difference to micrometres, so the two must be the
-//! same functions); eqs (6)-(7) and (9), which the sweep does not run, keep the standard
-//! library's faster scalar `atan` and `exp`.
+//! sweep with vectors of lanes, and both get the same bits. The angle uses the crate's own
+//! [`crate::lane::atan`] and eq (8) the crate's own [`crate::lane::exp`] (within 1 ulp of the
+//! standard library's, which cannot be evaluated in lanes).
 //!
 //! - [`Hoffmann`] (eqs 6-7): the baseline, with its dead zone.
 //! - [`DeadZoneFree`] (eq 8): obstacle avoidance that reacts most for a heading straight at
@@ -43,7 +40,7 @@ pub use hoffmann::Hoffmann;
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result, ensure_finite};
-use crate::lane::{Lane, Mask, Vec3};
+use crate::lane::{self, Lane, Mask, Vec3};
 
 /// An acceleration added to eq (1), a function of the position and the physical velocity in
 /// the frame the DMP runs in.
@@ -93,25 +90,24 @@ pub const MIN_SPEED: f64 = 1e-12;
 pub const PARALLEL_TOLERANCE: f64 = 1e-12;
 
 /// The angle between `a` and `b` in `[0, pi]` as `atan2(|a x b|, a . b)` (exact near `0` and
-/// `pi`, unlike `acos`), with the cross product `a x b` and its norm; `atan` is the
-/// arctangent used ([`lane::atan`] for eq (8), `f64::atan` for the scalar-only terms).
+/// `pi`, unlike `acos`), with the cross product `a x b` and its norm.
 #[inline(always)]
-fn angle_between<L: Lane>(a: &Vec3<L>, b: &Vec3<L>, atan: impl Fn(L) -> L) -> (L, Vec3<L>, L) {
+fn angle_between<L: Lane>(a: &Vec3<L>, b: &Vec3<L>) -> (L, Vec3<L>, L) {
     let cross = a.cross(b);
     let norm = cross.norm();
-    (atan2_upper(norm, a.dot(b), atan), cross, norm)
+    (atan2_upper(norm, a.dot(b)), cross, norm)
 }
 
-/// `atan2(s, c)` for `s >= 0`, in `[0, pi]`, from `atan` of a ratio in `[0, 1]`: the
+/// `atan2(s, c)` for `s >= 0`, in `[0, pi]`, from [`lane::atan`] of a ratio in `[0, 1]`: the
 /// same value to a few units in the last place, at about two thirds of the cost of the
 /// general `atan2` (which also handles the lower half-plane and infinities). `(0, 0)` gives
 /// 0. Branch-free (the octant is selected per lane).
 #[inline(always)]
-fn atan2_upper<L: Lane>(s: L, c: L, atan: impl Fn(L) -> L) -> L {
+fn atan2_upper<L: Lane>(s: L, c: L) -> L {
     use std::f64::consts::{FRAC_PI_2, PI};
     let abs_c = c.abs();
     let steep = !s.less_eq(abs_c);
-    let base = atan(L::select(steep, abs_c, s) / L::select(steep, s, abs_c));
+    let base = lane::atan(L::select(steep, abs_c, s) / L::select(steep, s, abs_c));
     // |c| >= s: base from the c axis (0 for (0, 0)); s > |c|: from the s axis
     let flat = L::select(
         c.greater(L::splat(0.0)),
@@ -223,7 +219,6 @@ fn check_direction(what: &str, v: &Vector3<f64>) -> Result<Vector3<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lane;
 
     #[test]
     fn quarter_turn_keeps_the_length_and_is_orthogonal() {
@@ -254,37 +249,32 @@ mod tests {
 
     #[test]
     fn atan2_upper_matches_the_standard_atan2() {
-        let mut worst = [0.0f64; 2];
+        let mut worst: f64 = 0.0;
         for i in 0..=4000 {
             let phi = std::f64::consts::PI * i as f64 / 4000.0;
             for r in [1e-8, 0.3, 1.0, 7e5] {
                 let (s, c) = (r * phi.sin().abs(), r * phi.cos());
                 let exact = s.atan2(c);
-                let ours = atan2_upper(s, c, lane::atan);
-                for (k, value) in [ours, atan2_upper(s, c, f64::atan)].into_iter().enumerate() {
-                    let error = (value - exact).abs() / exact.max(f64::MIN_POSITIVE);
-                    worst[k] = worst[k].max(error);
-                }
+                let error = (atan2_upper::<f64>(s, c) - exact).abs() / exact.max(f64::MIN_POSITIVE);
+                worst = worst.max(error);
             }
         }
         assert!(
-            worst.iter().all(|&w| w <= 4.0 * f64::EPSILON),
-            "worst relative errors {worst:?}"
+            worst <= 4.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
         );
-        for atan in [lane::atan::<f64>, f64::atan] {
-            assert_eq!(atan2_upper(0.0f64, 0.0, atan), 0.0);
-            assert_eq!(atan2_upper(0.0f64, -2.0, atan), std::f64::consts::PI);
-            assert_eq!(atan2_upper(3.0f64, 0.0, atan), std::f64::consts::FRAC_PI_2);
-        }
+        assert_eq!(atan2_upper(0.0f64, 0.0), 0.0);
+        assert_eq!(atan2_upper(0.0f64, -2.0), std::f64::consts::PI);
+        assert_eq!(atan2_upper(3.0f64, 0.0), std::f64::consts::FRAC_PI_2);
     }
 
     #[test]
     fn angle_is_accurate_near_zero() {
         let a = Vec3::new(1.0, 0.0, 0.0);
         let b = Vec3::new(1.0, 1e-10, 0.0);
-        let (theta, _, _) = angle_between(&a, &b, lane::atan);
+        let (theta, _, _) = angle_between(&a, &b);
         assert!((theta - 1e-10).abs() < 1e-24);
-        let (pi, _, _) = angle_between(&a, &(Vec3::zeros() - b), lane::atan);
+        let (pi, _, _) = angle_between(&a, &(Vec3::zeros() - b));
         assert!((pi - (std::f64::consts::PI - 1e-10)).abs() < 1e-15);
     }
 
