@@ -16,7 +16,6 @@ pub mod action;
 pub mod decision;
 pub mod error;
 pub mod geometry;
-pub mod lane;
 pub mod perception;
 pub mod planner;
 pub mod scene;

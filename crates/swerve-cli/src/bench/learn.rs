@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use swerve_learn::grid::{ParameterGrid, sample_sections};
-use swerve_learn::kernel::{Outcome, SweepScene, Workspace};
+use swerve_learn::kernel::{LANES, Outcome, SweepScene};
 
 use super::Report;
 
@@ -29,18 +29,23 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         let sweep = || {
             jobs.par_iter()
                 .map(|&(s, a)| {
-                    let params: Vec<CouplingParameters> = (0..grid.psi.count)
-                        .flat_map(|p| {
-                            (0..grid.kappa.count).map(move |k| CouplingParameters {
+                    let mut traces: Vec<Vec<_>> = (0..LANES).map(|_| Vec::new()).collect();
+                    let mut out = [Outcome::UNSET; LANES];
+                    let mut kept = 0usize;
+                    for p in 0..grid.psi.count {
+                        let params: Vec<CouplingParameters> = (0..grid.kappa.count)
+                            .map(|k| CouplingParameters {
                                 alpha: grid.alpha.value(a),
                                 psi: grid.psi.value(p),
                                 kappa: grid.kappa.value(k),
                             })
-                        })
-                        .collect();
-                    let mut out = vec![Outcome::UNSET; params.len()];
-                    scenes[s].rollouts(&params, &mut Workspace::default(), &mut out)?;
-                    Ok(out.iter().filter(|o| !o.collided).count())
+                            .collect();
+                        for lanes in params.chunks(LANES) {
+                            scenes[s].rollout_lanes(lanes, &mut traces, &mut out)?;
+                            kept += out[..lanes.len()].iter().filter(|o| !o.collided).count();
+                        }
+                    }
+                    Ok(kept)
                 })
                 .sum::<swerve::Result<usize>>()
         };

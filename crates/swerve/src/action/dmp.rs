@@ -1,7 +1,6 @@
 //! The Dynamic Movement Primitive (eqs 1-5) in its local frame (Sec. II-A).
 //!
-//! The formulation, fixed for the whole project (the training sweep runs the same step in
-//! lanes, [`Dmp::step_lanes`]):
+//! The formulation, fixed for the whole project (the training sweep re-implements it):
 //!
 //! - **Transformation systems**, one per DoF of the local frame, one shared canonical system:
 //!   `tau zdot = alpha_z (beta_z (g - y) - z) + s f(k) + C(y, ydot)` (eq 1), `tau ydot = z`
@@ -30,13 +29,12 @@
 
 use nalgebra::Vector3;
 
-use crate::action::coupling::{CouplingTerm, DeadZoneFreeLanes};
+use crate::action::coupling::CouplingTerm;
 use crate::action::demonstration::{DEFAULT_SAMPLES, Demonstration};
 use crate::action::forcing::{ForcingTerm, MAX_BASIS};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
 use crate::error::{Error, Result, ensure_finite};
-use crate::lane::{Lane, Vec3};
 
 /// The most integration steps one rollout may ask for (its trajectory is allocated up front).
 pub const MAX_STEPS: usize = 10_000_000;
@@ -166,30 +164,6 @@ impl Movement {
     /// The scaled forcing term `s f(k(t_n))` tabulated for the steps of the nominal duration.
     pub fn forcing(&self) -> &[Vector3<f64>] {
         &self.forcing
-    }
-}
-
-/// A coupling term evaluated in lanes: `C(y, ydot)` of eq (1) for every lane of
-/// [`Dmp::step_lanes`].
-pub trait LaneCoupling<L: Lane> {
-    /// The coupling acceleration of every lane.
-    fn acceleration(&self, y: &Vec3<L>, ydot: &Vec3<L>) -> Vec3<L>;
-}
-
-impl<L: Lane> LaneCoupling<L> for DeadZoneFreeLanes<L> {
-    #[inline(always)]
-    fn acceleration(&self, y: &Vec3<L>, ydot: &Vec3<L>) -> Vec3<L> {
-        DeadZoneFreeLanes::acceleration(self, y, ydot)
-    }
-}
-
-/// A [`CouplingTerm`] as the coupling of one `f64` lane.
-struct OneLane<'a, C: ?Sized>(&'a C);
-
-impl<C: CouplingTerm + ?Sized> LaneCoupling<f64> for OneLane<'_, C> {
-    #[inline(always)]
-    fn acceleration(&self, y: &Vec3<f64>, ydot: &Vec3<f64>) -> Vec3<f64> {
-        self.0.acceleration(&(*y).into(), &(*ydot).into()).into()
     }
 }
 
@@ -358,23 +332,14 @@ impl Dmp {
         Ok(steps as usize)
     }
 
-    /// The scaled forcing term `s f(k(t_n))` of step `n`: from the movement's table within the
-    /// nominal duration, evaluated (eqs 3-5) past it. What [`Dmp::step`] adds to eq (1).
-    #[inline]
-    pub fn forcing_at(&self, movement: &Movement, n: usize) -> Vector3<f64> {
-        match movement.forcing.get(n) {
-            Some(f) => *f,
-            None => self.scaled_forcing(movement, n),
-        }
-    }
-
     /// Step `n` of the DMP, from `t_n = n dt` to `t_{n+1}`: eqs (1)-(5) integrated by
-    /// semi-implicit Euler (`z += dt zdot`, then `y += dt z / tau`), with the forcing term
-    /// ([`Dmp::forcing_at`]) and coupling term evaluated at `t_n`. Returns the physical
-    /// acceleration `yddot = zdot / tau` of the step.
+    /// semi-implicit Euler (`z += dt zdot`, then `y += dt z / tau`), with the forcing and
+    /// coupling terms evaluated at `t_n` (the forcing term from the movement's table within
+    /// the nominal duration, evaluated past it). Returns the physical acceleration
+    /// `yddot = zdot / tau` of the step.
     ///
-    /// The one integrator of the crate: rollouts and the step-wise controller both call it,
-    /// and it is [`Dmp::step_lanes`] with `f64` lanes. Does not allocate.
+    /// The one integrator of the crate: rollouts and the step-wise controller both call it.
+    /// Does not allocate.
     #[inline]
     pub fn step<C: CouplingTerm + ?Sized>(
         &self,
@@ -383,44 +348,23 @@ impl Dmp {
         n: usize,
         coupling: &C,
     ) -> Vector3<f64> {
-        let f = Vec3::from(self.forcing_at(movement, n));
-        let (mut y, mut z) = (Vec3::from(state.y), Vec3::from(state.z));
-        let yddot = self.step_lanes(movement, &mut y, &mut z, &f, &OneLane(coupling));
-        state.y = y.into();
-        state.z = z.into();
-        yddot.into()
-    }
-
-    /// [`Dmp::step`] for [`Lane::WIDTH`] independent states `(y, z)` of one movement at once
-    /// (lane `i` of every vector is one state), with the scaled forcing term `f` of the step
-    /// and the coupling term `coupling.acceleration(y, ydot)` evaluated on the physical velocity
-    /// `ydot = z / tau` (eq 2):
-    /// `zdot = (alpha_z (beta_z (g - y) - z) + f + C) / tau` (eq 1), `z += zdot dt`,
-    /// `y += z dt / tau`. Returns `zdot / tau`. Each lane performs exactly the operations of
-    /// the `f64` instance, in the same order.
-    #[inline(always)]
-    pub fn step_lanes<L: Lane>(
-        &self,
-        movement: &Movement,
-        y: &mut Vec3<L>,
-        z: &mut Vec3<L>,
-        f: &Vec3<L>,
-        coupling: &impl LaneCoupling<L>,
-    ) -> Vec3<L> {
         let DmpParams {
             alpha_z,
             beta_z,
             dt,
             ..
         } = self.params;
-        let inv_tau = L::splat(movement.inv_tau);
-        let ydot = z.scale(inv_tau); // eq 2
-        let c = coupling.acceleration(y, &ydot);
-        let spring = (Vec3::splat(&movement.goal) - *y).scale(L::splat(beta_z)) - *z;
-        let zdot = (spring.scale(L::splat(alpha_z)) + *f + c).scale(inv_tau); // eq 1
-        *z = *z + zdot.scale(L::splat(dt));
-        *y = *y + z.scale(L::splat(movement.position_rate)); // eq 2
-        zdot.scale(inv_tau)
+        let f = match movement.forcing.get(n) {
+            Some(f) => *f,
+            None => self.scaled_forcing(movement, n),
+        };
+        let ydot = movement.velocity(state);
+        let c = coupling.acceleration(&state.y, &ydot);
+        let zdot =
+            (alpha_z * (beta_z * (movement.goal - state.y) - state.z) + f + c) * movement.inv_tau; // eq 1
+        state.z += zdot * dt;
+        state.y += state.z * movement.position_rate; // eq 2
+        zdot * movement.inv_tau
     }
 
     /// A whole rollout from `start` to `goal` (world frame in and out) lasting `tau T`, with

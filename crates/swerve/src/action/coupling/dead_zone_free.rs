@@ -4,19 +4,16 @@ use nalgebra::Vector3;
 
 use super::{
     CouplingTerm, MIN_SPEED, PARALLEL_TOLERANCE, angle_between, check_direction, check_parameter,
-    check_vector, fallback_turn, is_tiny, rotate_quarter_turn,
+    check_vector, fallback_turn, flush_tiny, rotate_quarter_turn,
 };
 use crate::error::Result;
-use crate::lane::{self, Lane, Mask, Vec3};
 
 /// `C_OA = R ydot alpha sign(theta) exp(-theta^2 / psi^2) exp(-kappa d^2)` (eq 8).
 ///
 /// `a = o - y` (o: the obstacle's centre), `d = |a|`, `theta = atan2(|a x ydot|, a . ydot)` in
 /// `[0, pi]`, so `sign(theta)` is taken as `+1` (including `theta = 0`, where the term must act
 /// most). `R ydot = unit(r) x ydot`, `r = a x ydot`: `ydot` turned by `pi/2` in the P-plane,
-/// away from the obstacle. The two Gaussians are evaluated as one exponential (the crate's
-/// own [`crate::lane::exp`]; `theta` from [`crate::lane::atan`]), by [`DeadZoneFreeLanes`]
-/// with one `f64` lane.
+/// away from the obstacle. The two Gaussians are evaluated as one exponential.
 ///
 /// **Degenerate heading** (`|r| <= 1e-12 |a| |ydot|`: `ydot` parallel to `o - y`, `theta` at `0`
 /// or `pi`, or the system on the centre): `r` is undefined, so the turn goes towards the part
@@ -116,17 +113,21 @@ impl DeadZoneFree {
         ydot: &Vector3<f64>,
         preferred: Option<&Vector3<f64>>,
     ) -> Vector3<f64> {
-        let lanes = DeadZoneFreeLanes {
-            obstacle: Vec3::from(self.obstacle),
-            alpha: self.alpha,
-            inv_psi_sq: self.inv_psi_sq,
-            kappa: self.kappa,
-            preferred: Vec3::from(preferred.copied().unwrap_or_else(Vector3::zeros)),
-            has_preferred: preferred.is_some(),
+        let speed_sq = ydot.norm_squared();
+        if speed_sq < MIN_SPEED * MIN_SPEED {
+            return Vector3::zeros();
+        }
+        let a = self.obstacle - y;
+        let d_sq = a.norm_squared();
+        let (theta, r, r_norm) = angle_between(&a, ydot);
+        let turn = if r_norm * r_norm > PARALLEL_TOLERANCE * PARALLEL_TOLERANCE * d_sq * speed_sq {
+            rotate_quarter_turn(&r, r_norm, ydot)
+        } else {
+            fallback_turn(ydot, preferred)
         };
-        lanes
-            .acceleration(&Vec3::from(*y), &Vec3::from(*ydot))
-            .into()
+        flush_tiny(
+            turn * (self.alpha * (-(theta * theta * self.inv_psi_sq + self.kappa * d_sq)).exp()),
+        )
     }
 }
 
@@ -134,74 +135,6 @@ impl CouplingTerm for DeadZoneFree {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         self.acceleration_towards(y, ydot, self.guidance_direction.as_ref())
-    }
-}
-
-/// Eq (8) for [`Lane::WIDTH`] dead-zone-free terms at once, one per lane: the one
-/// implementation of eq (8), which [`DeadZoneFree`] evaluates with `f64` lanes, so a lane of
-/// a wider evaluation is bit-for-bit [`DeadZoneFree::acceleration`] of its term.
-#[derive(Debug, Clone, Copy)]
-pub struct DeadZoneFreeLanes<L: Lane> {
-    obstacle: Vec3<L>,
-    alpha: L,
-    inv_psi_sq: L,
-    kappa: L,
-    preferred: Vec3<L>,
-    has_preferred: L::Mask,
-}
-
-impl<L: Lane> DeadZoneFreeLanes<L> {
-    /// Lane `i` evaluates `terms[i]` (with its guidance direction as the tie-breaker); lanes
-    /// past the end of `terms` repeat its last term. `None` if `terms` is empty or longer than
-    /// the lanes.
-    pub fn new(terms: &[DeadZoneFree]) -> Option<Self> {
-        if terms.is_empty() || terms.len() > L::WIDTH {
-            return None;
-        }
-        let term = |i: usize| &terms[i.min(terms.len() - 1)];
-        let gather = |f: &dyn Fn(&DeadZoneFree) -> f64| L::from_fn(|i| f(term(i)));
-        let gather3 = |f: &dyn Fn(&DeadZoneFree) -> Vector3<f64>| {
-            Vec3::new(
-                gather(&|t| f(t).x),
-                gather(&|t| f(t).y),
-                gather(&|t| f(t).z),
-            )
-        };
-        let preferred = |t: &DeadZoneFree| t.guidance_direction.unwrap_or_else(Vector3::zeros);
-        let has = gather(&|t| f64::from(u8::from(t.guidance_direction.is_some())));
-        Some(Self {
-            obstacle: gather3(&|t| t.obstacle),
-            alpha: gather(&|t| t.alpha),
-            inv_psi_sq: gather(&|t| t.inv_psi_sq),
-            kappa: gather(&|t| t.kappa),
-            preferred: gather3(&preferred),
-            has_preferred: has.greater(L::splat(0.0)),
-        })
-    }
-
-    /// Eq (8) in every lane: `R ydot alpha exp(-(theta^2 / psi^2 + kappa d^2))` (see
-    /// [`DeadZoneFree`]), zero where `|ydot| < MIN_SPEED`, the fallback turn where the heading
-    /// is degenerate, flushed to zero below [`super::MIN_FORCE`].
-    #[inline(always)]
-    pub fn acceleration(&self, y: &Vec3<L>, ydot: &Vec3<L>) -> Vec3<L> {
-        let speed_sq = ydot.norm_squared();
-        let moving = !speed_sq.less(L::splat(MIN_SPEED * MIN_SPEED));
-        if !moving.any() {
-            return Vec3::zeros();
-        }
-        let a = self.obstacle - *y;
-        let d_sq = a.norm_squared();
-        let (theta, r, r_norm) = angle_between(&a, ydot);
-        let regular = (r_norm * r_norm)
-            .greater(L::splat(PARALLEL_TOLERANCE * PARALLEL_TOLERANCE) * d_sq * speed_sq);
-        let mut turn = rotate_quarter_turn(&r, r_norm, ydot);
-        if !regular.all() {
-            let fallback = fallback_turn(ydot, &self.preferred, self.has_preferred);
-            turn = Vec3::select(regular, &turn, &fallback);
-        }
-        let gain = self.alpha * lane::exp(-(theta * theta * self.inv_psi_sq + self.kappa * d_sq));
-        let c = turn.scale(gain);
-        Vec3::select(moving & !is_tiny(&c), &c, &Vec3::zeros())
     }
 }
 

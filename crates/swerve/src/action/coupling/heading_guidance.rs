@@ -7,7 +7,6 @@ use super::{
     check_vector, fallback_turn, flush_tiny, rotate_quarter_turn,
 };
 use crate::error::{Result, ensure_finite};
-use crate::lane::Vec3;
 
 /// `C_HG = R' ydot alpha thetahat w(d)` (eq 9), a temporary pull of the heading towards a
 /// desired direction `ydot_d`, for one obstacle.
@@ -120,18 +119,17 @@ impl CouplingTerm for HeadingGuidance {
         if y.x >= self.active_until_x() || speed_sq < MIN_SPEED * MIN_SPEED {
             return Vector3::zeros();
         }
-        let (v, heading) = (Vec3::from(*ydot), Vec3::from(self.desired_heading));
-        let (theta_hat, r, r_norm) = angle_between(&v, &heading);
+        let (theta_hat, r, r_norm) = angle_between(ydot, &self.desired_heading);
         // |ydot_d| = 1, so the parallel test is |r'| <= 1e-12 |ydot|.
         let turn = if r_norm * r_norm > PARALLEL_TOLERANCE * PARALLEL_TOLERANCE * speed_sq {
-            rotate_quarter_turn(&r, r_norm, &v)
+            rotate_quarter_turn(&r, r_norm, ydot)
         } else if ydot.dot(&self.desired_heading) > 0.0 {
             return Vector3::zeros();
         } else {
-            fallback_turn(&v, &Vec3::zeros(), false)
+            fallback_turn(ydot, None)
         };
         let w = -(-self.kappa * (self.obstacle - y).norm_squared()).exp_m1();
-        flush_tiny(turn.scale(self.alpha * theta_hat * w)).into()
+        flush_tiny(turn * (self.alpha * theta_hat * w))
     }
 }
 

@@ -7,7 +7,6 @@ use super::{
     flush_tiny, rotate_quarter_turn,
 };
 use crate::error::Result;
-use crate::lane::Vec3;
 
 /// `C = gamma R ydot theta exp(-beta theta)` (eqs 6-7 combined) for a point obstacle `o`.
 ///
@@ -73,16 +72,14 @@ impl CouplingTerm for Hoffmann {
             return Vector3::zeros();
         }
         let a = self.obstacle - y;
-        let v = Vec3::from(*ydot);
-        let (theta, r, r_norm) = angle_between(&Vec3::from(a), &v);
+        let (theta, r, r_norm) = angle_between(&a, ydot);
         if r_norm <= PARALLEL_TOLERANCE * a.norm() * speed {
             return Vector3::zeros();
         }
         flush_tiny(
-            rotate_quarter_turn(&r, r_norm, &v)
-                .scale(self.gamma * theta * (-self.beta * theta).exp()),
+            rotate_quarter_turn(&r, r_norm, ydot)
+                * (self.gamma * theta * (-self.beta * theta).exp()),
         )
-        .into()
     }
 }
 
