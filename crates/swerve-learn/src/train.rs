@@ -258,6 +258,74 @@ fn variance(values: impl Iterator<Item = f64> + Clone) -> f64 {
     values.map(|v| (v - mean).powi(2)).sum::<f64>() / n
 }
 
+/// The training and test sets of `n` samples (indices) under `seed`: a seeded permutation,
+/// its first 70 % for training (the validation set of early stopping is taken from them),
+/// the rest for testing. [`train_chain`] and [`chain_nmse`] split alike.
+pub fn split(n: usize, seed: u64) -> (Vec<usize>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+    let test = order.split_off((n * 7).div_ceil(10));
+    (order, test)
+}
+
+/// Table I recomputed for a stored chain: the NMSE of each regressor of `model` on the
+/// training and test sets ([`split`] under `seed`) of `samples`, each `Y_i` given the true
+/// values of the previous targets, as in training; on the normalised targets (log scale for
+/// log-swept parameters), as [`train_chain`] reports them.
+///
+/// Errors: fewer than 10 samples, or descriptors of a length the chain does not take.
+pub fn chain_nmse(model: &ChainModel, samples: &Samples, seed: u64) -> Result<[Nmse; 3]> {
+    let n = samples.len();
+    if n < 10 {
+        return Err(Error::degenerate(
+            "samples",
+            format!("{n} samples; an NMSE needs at least 10"),
+        ));
+    }
+    let (train, test) = split(n, seed);
+    let regressors = [&model.kappa, &model.psi, &model.alpha];
+    let targets = [&samples.kappa, &samples.psi, &samples.alpha];
+    let mut nmse = Vec::with_capacity(3);
+    for (k, regressor) in regressors.into_iter().enumerate() {
+        let inputs = samples.h[0].len() + k;
+        if regressor.inputs.len() != inputs || samples.h.iter().any(|h| h.len() + k != inputs) {
+            return Err(Error::invalid(
+                "samples",
+                format!(
+                    "the regressor of `{}` takes {} inputs, the samples give {inputs}",
+                    regressor.target.name,
+                    regressor.inputs.len()
+                ),
+            ));
+        }
+        let normalisers: Vec<_> = regressor.inputs.iter().map(|q| q.normaliser()).collect();
+        let out = regressor.target.normaliser();
+        let mut x = vec![0.0; inputs];
+        let (errors, normalised): (Vec<f64>, Vec<f64>) = (0..n)
+            .map(|i| {
+                let values = samples.h[i]
+                    .iter()
+                    .copied()
+                    .chain(targets[..k].iter().map(|t| t[i]));
+                for ((slot, v), q) in x.iter_mut().zip(values).zip(&normalisers) {
+                    *slot = q.input(v).0;
+                }
+                let t = out.target(targets[k][i]);
+                (regressor.network.forward(&x) - t, t)
+            })
+            .unzip();
+        let nmse_of = |set: &[usize]| {
+            let mse = set.iter().map(|&i| errors[i] * errors[i]).sum::<f64>() / set.len() as f64;
+            mse / variance(set.iter().map(|&i| normalised[i]))
+        };
+        nmse.push(Nmse {
+            train: nmse_of(&train),
+            test: nmse_of(&test),
+        });
+    }
+    to3(nmse)
+}
+
 /// Trains one chain on `samples`; `h_names` names the descriptor, `scales` gives the scale
 /// of `(kappa, psi, alpha)` (from the grid's spacing).
 pub fn train_chain(
@@ -293,13 +361,10 @@ pub fn train_chain(
         ("psi", &samples.psi, scale(spacing[1])),
         ("alpha", &samples.alpha, scale(spacing[0])),
     ];
-    // splits
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut ChaCha8Rng::seed_from_u64(options.seed));
-    let n_train = (n * 7).div_ceil(10);
+    let (train, test) = split(n, options.seed);
+    let (train, test) = (&train[..], &test[..]);
     let n_val = (n * 15) / 100;
-    let (train, test) = order.split_at(n_train);
-    let (validation, fit) = train.split_at(n_val.min(n_train / 2));
+    let (validation, fit) = train.split_at(n_val.min(train.len() / 2));
     let fit = &fit[..fit.len().min(options.max_fit_rows)];
     let validation = &validation[..validation.len().min(options.max_fit_rows / 4)];
 

@@ -15,7 +15,7 @@ use swerve_learn::grid::{ParameterGrid, Spacing, sample_sections};
 use swerve_learn::kernel::{SweepScene, dmp_settings};
 use swerve_learn::lm::LmOptions;
 use swerve_learn::sweep::{self, FORMAT, FORMAT_VERSION, RunOptions, Shard, SweepConfig};
-use swerve_learn::train::{Recipe, TrainOptions, samples, train_chain};
+use swerve_learn::train::{Recipe, TrainOptions, chain_nmse, samples, train_chain};
 
 fn small_dataset(name: &str) -> Dataset {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
@@ -125,13 +125,28 @@ fn trained_chains_make_a_model_file_the_runtime_loads() {
         &options,
     )
     .unwrap();
+    let clearance_samples = samples(&ds, Recipe::BestConvergence, true, &options);
     let section_clearance = train_chain(
-        &samples(&ds, Recipe::BestConvergence, true, &options),
+        &clearance_samples,
         &SECTION_CLEARANCE_INPUTS,
         spacing,
         &options,
     )
     .unwrap();
+    // Table I recomputed from the stored chain and the samples: the NMSE training reported.
+    let recomputed =
+        chain_nmse(&section_clearance.model, &clearance_samples, options.seed).unwrap();
+    for (a, b) in recomputed.iter().zip(&section_clearance.nmse) {
+        for (x, y) in [(a.train, b.train), (a.test, b.test)] {
+            assert!(
+                (x - y).abs() <= 1e-9 * y.abs().max(1e-12),
+                "{recomputed:?} vs {:?}",
+                section_clearance.nmse
+            );
+        }
+    }
+    // A chain of the other descriptor does not fit these samples.
+    assert!(chain_nmse(&section.model, &clearance_samples, options.seed).is_err());
     // alpha given (h, kappa, psi) is nearly a function: it is learned well
     assert!(
         section_clearance.nmse[2].test < 0.1,

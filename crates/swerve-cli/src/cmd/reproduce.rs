@@ -32,6 +32,10 @@ pub struct Args {
     /// Scenarios per baseline of `novel` (the paper: 1,000).
     #[arg(long, default_value_t = 1000)]
     pub scenarios: usize,
+    /// The merged sweep the model was trained on (`swerve sweep --out`): Table I is then
+    /// also recomputed from it.
+    #[arg(long)]
+    pub dataset: Option<PathBuf>,
 }
 
 /// Progress bars on the terminal.
@@ -109,6 +113,7 @@ pub fn run(args: Args) -> CliResult {
         model: Some(chain.model()),
         familiar: familiar_sections(chain.model())?,
         novel_scenarios: args.scenarios,
+        dataset: args.dataset.clone(),
         progress: &bars,
     };
     let started = Instant::now();

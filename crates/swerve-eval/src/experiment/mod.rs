@@ -45,6 +45,8 @@ pub struct Context<'a> {
     pub familiar: Vec<(f64, f64)>,
     /// Scenarios per baseline of the novel-scenario experiment (the paper: 1,000).
     pub novel_scenarios: usize,
+    /// The merged sweep the model was trained on: Table I is then also recomputed from it.
+    pub dataset: Option<PathBuf>,
     /// Where progress goes.
     pub progress: &'a dyn Progress,
 }

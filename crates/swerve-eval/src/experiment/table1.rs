@@ -4,10 +4,17 @@
 //!
 //! The model file keeps, per training recipe, `rc_section` and `rc_section_clearance`, each
 //! with `nmse.{kappa, psi, alpha}.{train, test}`; the recipe named by `chosen_recipe` is the
-//! one shipped. (`Y1` predicts `kappa`, `Y2` `psi`, `Y3` `alpha`.)
+//! one shipped. (`Y1` predicts `kappa`, `Y2` `psi`, `Y3` `alpha`.) With the sweep the model
+//! was trained on (`--dataset`), the table is also recomputed: the shipped recipe's samples
+//! rebuilt from the sweep with the recorded options, the same seeded split, and the stored
+//! networks evaluated on it ([`chain_nmse`]).
+
+use std::path::Path;
 
 use serde_json::Value;
 use swerve::decision::model::ModelFile;
+use swerve_learn::dataset::Dataset;
+use swerve_learn::train::{Recipe, TrainOptions, chain_nmse, samples};
 
 use super::{Context, Experiment, Outcome};
 use crate::error::{Error, Result};
@@ -56,6 +63,57 @@ pub fn recorded_nmse(model: &ModelFile) -> Result<[[(f64, f64); 3]; 2]> {
     Ok(out)
 }
 
+/// [`recorded_nmse`] recomputed from the merged sweep in `dir` (see the module docs).
+pub fn recomputed_nmse(model: &ModelFile, dir: &Path) -> Result<[[(f64, f64); 3]; 2]> {
+    let training = &model.training;
+    let recipe = match training.get("chosen_recipe").and_then(Value::as_str) {
+        Some("paper") => Recipe::Paper,
+        Some("shortest_path") => Recipe::ShortestPath,
+        Some("best_convergence") => Recipe::BestConvergence,
+        other => {
+            return Err(Error::Experiment(format!(
+                "the model file's training record names no known recipe ({other:?})"
+            )));
+        }
+    };
+    let recorded = training.get("options").ok_or_else(|| missing("options"))?;
+    let number = |key: &str| {
+        recorded
+            .get(key)
+            .and_then(Value::as_f64)
+            .ok_or_else(|| missing(&format!("options.{key}")))
+    };
+    let band = recorded
+        .get("section_band")
+        .and_then(Value::as_array)
+        .and_then(|b| Some((b.first()?.as_f64()?, b.get(1)?.as_f64()?)))
+        .ok_or_else(|| missing("options.section_band"))?;
+    let options = TrainOptions {
+        seed: number("seed")? as u64,
+        max_samples: number("max_samples")? as usize,
+        clearance_bin: number("clearance_bin")?,
+        max_convergence: number("max_convergence")?,
+        section_band: band,
+        ..TrainOptions::default()
+    };
+    let ds = Dataset::load(dir)?;
+    let mut out = [[(0.0, 0.0); 3]; 2];
+    for (k, (chain, with_clearance)) in [(&model.section, false), (&model.section_clearance, true)]
+        .into_iter()
+        .enumerate()
+    {
+        let nmse = chain_nmse(
+            chain,
+            &samples(&ds, recipe, with_clearance, &options),
+            options.seed,
+        )?;
+        for (slot, n) in out[k].iter_mut().zip(nmse) {
+            *slot = (n.train, n.test);
+        }
+    }
+    Ok(out)
+}
+
 fn missing(key: &str) -> Error {
     Error::Experiment(format!(
         "the model file's training record has no `{key}`: was it written by `swerve train`?"
@@ -69,6 +127,11 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         Error::Experiment("Table I needs the model file of the regressor chains".into())
     })?;
     let ours = recorded_nmse(model)?;
+    let recomputed = ctx
+        .dataset
+        .as_deref()
+        .map(|dir| recomputed_nmse(model, dir))
+        .transpose()?;
     let mut t = Table::new(
         "Table I: NMSE of every target (Y1: kappa, Y2: psi, Y3: alpha), training and test sets",
         &[
@@ -93,7 +156,10 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         .into_iter()
         .enumerate()
     {
-        for (source, values) in [("swerve", ours[k]), ("paper", PAPER_TABLE1[k])] {
+        let sources = std::iter::once(("swerve", ours[k]))
+            .chain(recomputed.map(|r| ("swerve, recomputed from the sweep", r[k])))
+            .chain(std::iter::once(("paper", PAPER_TABLE1[k])));
+        for (source, values) in sources {
             let mut row = vec![name.to_string(), source.to_string()];
             for (train, test) in values {
                 row.push(fmt(train));
@@ -131,7 +197,18 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         generalises,
     );
     out.notes.push(
-        "NMSE as recorded in the model file by `swerve train` (normalised targets, log scale for log-swept parameters). Recomputing it from a sweep on disk (`--dataset`) is not offered: the learning crate exposes no NMSE evaluation of a stored dataset on this branch.".into(),
+        "NMSE as recorded in the model file by `swerve train` (normalised targets, log scale for log-swept parameters); `swerve reproduce table1 --dataset DIR` also recomputes it from the sweep the model was trained on (`swerve sweep --out DIR`).".into(),
     );
+    if let Some(r) = &recomputed {
+        let same = r.iter().flatten().zip(ours.iter().flatten()).all(|(a, b)| {
+            (a.0 - b.0).abs() <= 1e-6 * b.0.abs().max(1e-9)
+                && (a.1 - b.1).abs() <= 1e-6 * b.1.abs().max(1e-9)
+        });
+        out.check(
+            "NMSE recomputed from the sweep equals the recorded one",
+            if same { "yes" } else { "no" },
+            same,
+        );
+    }
     Ok(out)
 }
