@@ -33,8 +33,10 @@
 //! `Delta` (by falling short, or by exceeding it by more than a fifth) gets its requested
 //! clearance corrected by the miss and its parameters predicted again, a few times; a
 //! collision-free rollout that does not reach the goal (an obstacle near the start
-//! or the goal leaves no room for `Delta` there) lowers the requests instead. The plan that
-//! best keeps every clearance and reaches the goal is kept. Obstacles the modulated
+//! or the goal leaves no room for `Delta` there) lowers the requests instead, and gives the
+//! later rollouts more time (a detour near the goal is made at the primitive's slow end,
+//! which the polyline of the time scaling does not see). The plan that best keeps every
+//! clearance and reaches the goal ([`score`]) is kept. Obstacles the modulated
 //! path passes too close join the engaged ones. [`PlannerOptions::paper`] is the paper's
 //! open-loop method.
 
@@ -1076,7 +1078,7 @@ mod tests {
         assert!(highest > 0.2, "{highest}");
     }
 
-    /// An obstacle 0.14 m before the goal, too close for `Delta = 0.15` to hold there: the
+    /// An obstacle ending 0.09 m before the goal, too close for `Delta = 0.15` to hold: the
     /// paper's open-loop plan keeps the clearance and stops far from the goal; the refinement
     /// lowers the request until the motion arrives, still collision-free.
     #[test]

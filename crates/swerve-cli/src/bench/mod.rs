@@ -32,9 +32,13 @@ impl Report {
         self.filter.as_deref().is_none_or(|f| name.contains(f))
     }
 
-    /// Prints one figure.
+    /// Prints one figure; stops quietly when standard output is closed (`swerve bench |
+    /// head -1`), as there is nobody left to report to.
     pub fn figure(&mut self, name: &str, value: f64, unit: &str) {
-        println!("{name} {value:.4} {unit}");
+        use std::io::Write;
+        if writeln!(std::io::stdout(), "{name} {value:.4} {unit}").is_err() {
+            std::process::exit(0);
+        }
     }
 
     /// Measures `f` and prints its median time per call in nanoseconds (`unit = "ns"`) or
