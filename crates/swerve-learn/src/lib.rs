@@ -17,6 +17,8 @@ pub mod dataset;
 pub mod evaluate;
 pub mod grid;
 pub mod kernel;
+pub mod lane;
+pub mod lane_dynamics;
 pub mod lm;
 pub mod mlp;
 pub mod npy;

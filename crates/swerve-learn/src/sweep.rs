@@ -29,7 +29,7 @@ use swerve::decision::regressor_chain::CouplingParameters;
 use swerve::{Error, Result};
 
 use crate::grid::{Axis, ParameterGrid};
-use crate::kernel::{LANES, Outcome, SweepScene};
+use crate::kernel::{Outcome, SweepScene, Workspace};
 use crate::npy::{Dtype, NpyWriter};
 
 /// Format name of `sweep.json` and `metadata.json`.
@@ -166,34 +166,27 @@ fn compute_unit(config: &SweepConfig, scenes: &[SweepScene], unit: usize) -> Res
     let grid = &config.grid;
     let scene = &scenes[unit / grid.alpha.count];
     let alpha = grid.alpha.value(unit % grid.alpha.count);
-    let mut traces: Vec<Vec<_>> = (0..LANES)
-        .map(|_| Vec::with_capacity(scene.steps() + 1))
-        .collect();
-    let mut rows = Vec::new();
-    let mut params = Vec::with_capacity(LANES);
-    let mut outcomes = [Outcome::UNSET; LANES];
-    for i_psi in 0..grid.psi.count {
-        let psi = grid.psi.value(i_psi);
-        for first in (0..grid.kappa.count).step_by(LANES) {
-            let kappas = first..(first + LANES).min(grid.kappa.count);
-            params.clear();
-            params.extend(kappas.clone().map(|i| CouplingParameters {
+    let params: Vec<CouplingParameters> = (0..grid.psi.count)
+        .flat_map(|i_psi| {
+            (0..grid.kappa.count).map(move |i_kappa| CouplingParameters {
                 alpha,
-                psi,
-                kappa: grid.kappa.value(i),
-            }));
-            scene.rollout_lanes(&params, &mut traces, &mut outcomes)?;
-            for (i_kappa, outcome) in kappas.zip(outcomes) {
-                if !outcome.collided {
-                    rows.push(UnitRow {
-                        i_psi: i_psi as u16,
-                        i_kappa: i_kappa as u16,
-                        outcome,
-                    });
-                }
-            }
-        }
-    }
+                psi: grid.psi.value(i_psi),
+                kappa: grid.kappa.value(i_kappa),
+            })
+        })
+        .collect();
+    let mut outcomes = vec![Outcome::UNSET; params.len()];
+    scene.rollouts(&params, &mut Workspace::default(), &mut outcomes)?;
+    let rows = outcomes
+        .into_iter()
+        .enumerate()
+        .filter(|(_, outcome)| !outcome.collided)
+        .map(|(i, outcome)| UnitRow {
+            i_psi: (i / grid.kappa.count) as u16,
+            i_kappa: (i % grid.kappa.count) as u16,
+            outcome,
+        })
+        .collect();
     Ok(rows)
 }
 

@@ -8,7 +8,7 @@ use rayon::prelude::*;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use swerve_learn::grid::{ParameterGrid, sample_sections};
-use swerve_learn::kernel::{LANES, Outcome, SweepScene};
+use swerve_learn::kernel::{Outcome, SweepScene, Workspace};
 
 use super::Report;
 
@@ -29,23 +29,18 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         let sweep = || {
             jobs.par_iter()
                 .map(|&(s, a)| {
-                    let mut traces: Vec<Vec<_>> = (0..LANES).map(|_| Vec::new()).collect();
-                    let mut out = [Outcome::UNSET; LANES];
-                    let mut kept = 0usize;
-                    for p in 0..grid.psi.count {
-                        let params: Vec<CouplingParameters> = (0..grid.kappa.count)
-                            .map(|k| CouplingParameters {
+                    let params: Vec<CouplingParameters> = (0..grid.psi.count)
+                        .flat_map(|p| {
+                            (0..grid.kappa.count).map(move |k| CouplingParameters {
                                 alpha: grid.alpha.value(a),
                                 psi: grid.psi.value(p),
                                 kappa: grid.kappa.value(k),
                             })
-                            .collect();
-                        for lanes in params.chunks(LANES) {
-                            scenes[s].rollout_lanes(lanes, &mut traces, &mut out)?;
-                            kept += out[..lanes.len()].iter().filter(|o| !o.collided).count();
-                        }
-                    }
-                    Ok(kept)
+                        })
+                        .collect();
+                    let mut out = vec![Outcome::UNSET; params.len()];
+                    scenes[s].rollouts(&params, &mut Workspace::default(), &mut out)?;
+                    Ok(out.iter().filter(|o| !o.collided).count())
                 })
                 .sum::<swerve::Result<usize>>()
         };

@@ -332,6 +332,16 @@ impl Dmp {
         Ok(steps as usize)
     }
 
+    /// The scaled forcing term `s f(k(t_n))` of step `n` of `movement` (tabulated for the
+    /// nominal duration, computed beyond it).
+    #[inline]
+    pub fn forcing_at(&self, movement: &Movement, n: usize) -> Vector3<f64> {
+        match movement.forcing.get(n) {
+            Some(f) => *f,
+            None => self.scaled_forcing(movement, n),
+        }
+    }
+
     /// Step `n` of the DMP, from `t_n = n dt` to `t_{n+1}`: eqs (1)-(5) integrated by
     /// semi-implicit Euler (`z += dt zdot`, then `y += dt z / tau`), with the forcing and
     /// coupling terms evaluated at `t_n` (the forcing term from the movement's table within
@@ -354,10 +364,7 @@ impl Dmp {
             dt,
             ..
         } = self.params;
-        let f = match movement.forcing.get(n) {
-            Some(f) => *f,
-            None => self.scaled_forcing(movement, n),
-        };
+        let f = self.forcing_at(movement, n);
         let ydot = movement.velocity(state);
         let c = coupling.acceleration(&state.y, &ydot);
         let zdot =
