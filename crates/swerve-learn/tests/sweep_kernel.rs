@@ -5,41 +5,12 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use swerve::action::coupling::DeadZoneFree;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::action::time_scaling::polyline_length;
 use swerve::decision::regressor_chain::CouplingParameters;
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::grid::{Axis, ParameterGrid, SEMI_AXIS_RANGE};
 use swerve_learn::kernel::{LANES, Outcome, SweepScene, Workspace, sweep_tau, sweep_term};
-
-/// Clearance, convergence and whether it collided, from the runtime's 3-D rollout.
-fn runtime_rollout(dmp: &Dmp, section: (f64, f64), p: &CouplingParameters) -> (f64, f64, bool) {
-    let mut term = DeadZoneFree::new(Vector3::new(0.5, 0.0, 0.0), p.alpha, p.psi, p.kappa).unwrap();
-    term.set_guidance_direction(Some(Vector3::y())).unwrap();
-    let traj = dmp
-        .rollout_time_scaled(
-            &Vector3::zeros(),
-            &Vector3::x(),
-            sweep_tau(section.1).unwrap(),
-            &term,
-        )
-        .unwrap();
-    let ellipse = Ellipse::new(
-        Vector2::new(0.5, 0.0),
-        Vector2::new(section.0, section.1),
-        0.0,
-    )
-    .unwrap();
-    let positions = &traj.positions;
-    assert!(positions.iter().all(|q| q.z == 0.0), "left the plane z = 0");
-    let clearance = positions
-        .iter()
-        .map(|q| ellipse.signed_distance(&q.xy()))
-        .fold(f64::INFINITY, f64::min);
-    let end = positions[positions.len() - 1];
-    (clearance, (end - Vector3::x()).norm(), clearance <= 0.0)
-}
 
 #[test]
 fn kernel_reproduces_the_runtime_rollout() {
@@ -59,7 +30,12 @@ fn kernel_reproduces_the_runtime_rollout() {
             kappa: pick(&mut rng, &grid.kappa),
         };
         let kernel = scene.rollout(&params).unwrap();
-        let (clearance, convergence, collided) = runtime_rollout(&dmp, section, &params);
+        let Outcome {
+            clearance,
+            convergence,
+            collided,
+            ..
+        } = runtime_outcome(&dmp, section, &params);
         assert_eq!(kernel.collided, collided, "{section:?} {params:?}");
         // Rollouts that do not reach the goal may circle the obstacle, where the 1-ulp
         // difference of the lanes' exp/atan grows (the training drops them).
