@@ -31,7 +31,8 @@ pub trait LeastSquares: Sync {
 }
 
 /// Settings of [`levenberg_marquardt`] (defaults: trainlm's).
-#[derive(Debug, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct LmOptions {
     /// Maximum number of epochs (Jacobian evaluations).
     pub max_epochs: usize,

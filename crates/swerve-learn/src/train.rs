@@ -31,7 +31,7 @@
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use swerve::decision::model::{ChainModel, Quantity, Regressor, Scale};
 use swerve::{Error, Result};
 
@@ -41,7 +41,7 @@ use crate::lm::{LmOptions, LmReport, levenberg_marquardt, mean_squared_error};
 use crate::mlp::{Mlp, Regression};
 
 /// How the training samples are chosen from the sweep.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Recipe {
     /// Every collision-free rollout (Sec. V-A).
@@ -53,8 +53,10 @@ pub enum Recipe {
     BestConvergence,
 }
 
-/// Settings of the training.
-#[derive(Debug, Clone, Serialize)]
+/// Settings of the training (as the model file records them; a missing field takes its
+/// default).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
 pub struct TrainOptions {
     /// Hidden layer widths of every `Y_i`.
     pub hidden: Vec<usize>,

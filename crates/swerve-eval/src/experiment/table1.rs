@@ -66,36 +66,11 @@ pub fn recorded_nmse(model: &ModelFile) -> Result<[[(f64, f64); 3]; 2]> {
 /// [`recorded_nmse`] recomputed from the merged sweep in `dir` (see the module docs).
 pub fn recomputed_nmse(model: &ModelFile, dir: &Path) -> Result<[[(f64, f64); 3]; 2]> {
     let training = &model.training;
-    let recipe = match training.get("chosen_recipe").and_then(Value::as_str) {
-        Some("paper") => Recipe::Paper,
-        Some("shortest_path") => Recipe::ShortestPath,
-        Some("best_convergence") => Recipe::BestConvergence,
-        other => {
-            return Err(Error::Experiment(format!(
-                "the model file's training record names no known recipe ({other:?})"
-            )));
-        }
-    };
-    let recorded = training.get("options").ok_or_else(|| missing("options"))?;
-    let number = |key: &str| {
-        recorded
-            .get(key)
-            .and_then(Value::as_f64)
-            .ok_or_else(|| missing(&format!("options.{key}")))
-    };
-    let band = recorded
-        .get("section_band")
-        .and_then(Value::as_array)
-        .and_then(|b| Some((b.first()?.as_f64()?, b.get(1)?.as_f64()?)))
-        .ok_or_else(|| missing("options.section_band"))?;
-    let options = TrainOptions {
-        seed: number("seed")? as u64,
-        max_samples: number("max_samples")? as usize,
-        clearance_bin: number("clearance_bin")?,
-        max_convergence: number("max_convergence")?,
-        section_band: band,
-        ..TrainOptions::default()
-    };
+    let field = |key: &str| training.get(key).cloned().ok_or_else(|| missing(key));
+    let recipe: Recipe = serde_json::from_value(field("chosen_recipe")?)
+        .map_err(|e| Error::Experiment(format!("the model file's `chosen_recipe`: {e}")))?;
+    let options: TrainOptions = serde_json::from_value(field("options")?)
+        .map_err(|e| Error::Experiment(format!("the model file's training `options`: {e}")))?;
     let ds = Dataset::load(dir)?;
     let mut out = [[(0.0, 0.0); 3]; 2];
     for (k, (chain, with_clearance)) in [(&model.section, false), (&model.section_clearance, true)]
