@@ -183,9 +183,6 @@ pub struct F64s<const N: usize>(pub [f64; N]);
 #[repr(C, align(64))]
 pub struct M64s<const N: usize>([u64; N]);
 
-/// Four lanes.
-pub type F64x4 = F64s<4>;
-
 impl<const N: usize> M64s<N> {
     #[inline(always)]
     fn from_bools(f: impl Fn(usize) -> bool) -> Self {
@@ -480,20 +477,6 @@ impl<L: Lane> Sub for Vec3<L> {
     #[inline(always)]
     fn sub(self, b: Self) -> Self {
         Self::new(self.x - b.x, self.y - b.y, self.z - b.z)
-    }
-}
-
-impl From<Vector3<f64>> for Vec3<f64> {
-    #[inline(always)]
-    fn from(v: Vector3<f64>) -> Self {
-        Self::new(v.x, v.y, v.z)
-    }
-}
-
-impl From<Vec3<f64>> for Vector3<f64> {
-    #[inline(always)]
-    fn from(v: Vec3<f64>) -> Self {
-        Vector3::new(v.x, v.y, v.z)
     }
 }
 

@@ -3,7 +3,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use swerve_learn::lane::{F64s, F64x4, Lane, atan, exp};
+use swerve_learn::lane::{F64s, Lane, atan, exp};
 
 /// Distance in units in the last place between two finite (or equal) values; 0 for two NaNs.
 fn ulps(a: f64, b: f64) -> u64 {
@@ -245,7 +245,7 @@ fn lanes_compute_the_scalar_bits() {
     lanes_match_scalar::<4>(atan, atan);
     lanes_match_scalar::<8>(exp, exp);
     lanes_match_scalar::<8>(atan, atan);
-    let x = F64x4::from_fn(|i| i as f64 - 1.5);
+    let x = F64s::<4>::from_fn(|i| i as f64 - 1.5);
     assert_eq!(x.abs().get(0), 1.5);
     assert_eq!(x.sqrt().get(3), 1.5f64.sqrt());
 }
