@@ -264,7 +264,11 @@ fn rejects_degenerate_clouds() {
     };
     assert!(fit_ellipsoid(&sphere, &bad).is_err());
     let fit = fit_ellipsoid(&sphere, &options).unwrap();
-    assert!((fit.ellipsoid.semi_axes - Vector3::repeat(1.0)).abs().max() < 1e-9);
+    assert!(
+        (fit.ellipsoid.semi_axes - Vector3::repeat(1.0)).abs().max() < 1e-9,
+        "{:?}",
+        fit.ellipsoid.semi_axes
+    );
     assert_eq!(fit.inliers, 100);
     assert!(fit.ellipsoid.rotation.determinant() > 0.0);
 }
@@ -378,4 +382,80 @@ fn eq11_cost_with_the_robust_loss_meets_the_targets() {
     );
     assert!(e[0] <= 1e-5 && e[1] <= 0.2e-3 && e[2] <= 1.5e-3, "{e:?}");
     assert!(e[3] <= 0.5e-3 && e[4] <= 2e-3, "{e:?}");
+}
+
+/// Three faces of a box (what a camera sees of it), 1 mm noise: with the volume floor the
+/// unseen faces come to the points (without it, on the camera's views of
+/// `tests/perception_superquadric.rs`, they recede by centimetres).
+#[test]
+fn a_superquadric_with_the_volume_floor_recovers_a_box_from_three_faces() {
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let rotation = *UnitQuaternion::from_euler_angles(0.4, -0.3, 0.8)
+        .to_rotation_matrix()
+        .matrix();
+    let center = Vector3::new(0.1, -0.2, 0.8);
+    let half = Vector3::new(0.12, 0.055, 0.05);
+    let mut points = Vec::new();
+    for _ in 0..POINTS / 3 {
+        let (s, t) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        for q in [
+            Vector3::new(-half.x, s * half.y, t * half.z),
+            Vector3::new(s * half.x, -half.y, t * half.z),
+            Vector3::new(s * half.x, t * half.y, -half.z),
+        ] {
+            let noise = Vector3::new(gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng));
+            points.push(center + rotation * q + noise * 1e-3);
+        }
+    }
+    // The largest error of the extents, each true axis matched to the most parallel one.
+    let error = |s: &Superquadric| {
+        (0..3)
+            .map(|a| {
+                let axis = rotation.column(a);
+                let b = (0..3)
+                    .max_by(|&i, &j| {
+                        let d = |k: usize| s.rotation.column(k).dot(&axis).abs();
+                        d(i).total_cmp(&d(j))
+                    })
+                    .unwrap();
+                (s.semi_axes[b] - half[a]).abs()
+            })
+            .fold(0.0, f64::max)
+    };
+    let plain = FitOptions {
+        cost: FitCost::SolinaBajcsy,
+        robust: false,
+        ..FitOptions::default()
+    };
+    let floored = FitOptions {
+        volume_floor: 3e-3,
+        ..plain
+    };
+    let without = fit_superquadric(&points, &plain).unwrap().superquadric;
+    let with = fit_superquadric(&points, &floored).unwrap().superquadric;
+    eprintln!(
+        "three faces of a box: semi-axes within {:.1} mm without the floor, {:.1} mm with it",
+        error(&without) * 1e3,
+        error(&with) * 1e3
+    );
+    assert!(error(&without) < 0.005, "{without:?}");
+    assert!(error(&with) < 0.0015, "{with:?}");
+    assert!(with.eps1 < 0.3 && with.eps2 < 0.3, "{with:?}");
+    // The floor is eq. (11)'s and nothing else's, and must be a finite non-negative number.
+    for bad in [
+        FitOptions {
+            cost: FitCost::Radial,
+            ..floored
+        },
+        FitOptions {
+            volume_floor: -1e-3,
+            ..floored
+        },
+        FitOptions {
+            volume_floor: f64::NAN,
+            ..floored
+        },
+    ] {
+        assert!(fit_superquadric(&points, &bad).is_err(), "{bad:?}");
+    }
 }

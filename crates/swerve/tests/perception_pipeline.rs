@@ -210,12 +210,14 @@ fn milk_carton_is_one_obstacle() {
     );
 }
 
-/// The issue's target: every extent of the fitted ellipsoid (2 lambda_i) within 1 cm of the
-/// carton's visible extent, the extent of its points along that axis.
+/// The target as first set: every extent of the fitted ellipsoid (2 lambda_i) within 1 cm of
+/// the carton's visible extent, the extent of its points along that axis. A surface fit
+/// (eq. 11) of a box's faces cannot do it: to follow flat faces an ellipsoid must run past
+/// the box's ends. The superquadric descriptor comes close (`tests/perception_superquadric.rs`).
 #[test]
-#[ignore = "not met: the eq. (11) surface fit of a box-shaped partial view overshoots the \
-            box's ends (measured 2 lambda = 0.384, 0.165, 0.273 m vs visible 0.249, 0.157, \
-            0.121 m)"]
+#[ignore = "not met by an ellipsoid: 2 lambda = 0.384, 0.273, 0.165 m vs visible 0.249, \
+            0.122, 0.157 m; the superquadric descriptor gets 0.112 / 0.097 / 0.249 m vs \
+            0.109 / 0.107 / 0.245 m"]
 fn milk_carton_extents_match_the_visible_extents() {
     let cloud = load("pcl/milk.pcd");
     let mut options = PerceptionOptions::default();

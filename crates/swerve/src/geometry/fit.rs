@@ -1,10 +1,11 @@
 //! Fitting an ellipsoid or a superquadric to a point cloud (Sec. IV-B, eq. 11; DESIGN.md §3).
 //!
-//! Levenberg-Marquardt from a PCA initialisation (centroid, covariance eigenvectors, extents)
-//! over the pose (centre, a rotation increment folded into the rotation after every step) and
-//! the shape, reparametrised so that the bounds hold by construction: `lambda_i = exp(s_i)`,
-//! `eps = eps_min + (eps_max - eps_min) sigmoid(t)` within
-//! [`EXPONENT_RANGE`].
+//! Levenberg-Marquardt over the pose (centre, a rotation increment folded into the rotation
+//! after every step) and the shape, reparametrised so that the bounds hold by construction:
+//! `lambda_i = exp(s_i)`, `eps = eps_min + (eps_max - eps_min) sigmoid(t)` within
+//! `FIT_EXPONENTS`. Ellipsoids start from the PCA (centroid, covariance eigenvectors,
+//! extents), superquadrics from the oriented bounding box (see [`fit_superquadric`]).
+//! Analytic gradients for both.
 //!
 //! Two residuals ([`FitCost`]):
 //! - [`FitCost::SolinaBajcsy`], eq. (11) as DESIGN.md reads it:
@@ -25,6 +26,12 @@
 //! `COARSE_POINTS` evenly strided points, then Tukey on every point. Inliers are the points
 //! with `|r| <= inlier_threshold * scale` at the end.
 //!
+//! Unseen faces: where a partial view shows only flat faces (a box, a cylinder's end), no
+//! point says where the shape ends behind them, and eq. (11)'s size penalty
+//! `sqrt(l1 l2 l3)`, which scales the residuals, fades as they shrink. The floor
+//! [`FitOptions::volume_floor`] keeps it: as if every point kept a residual `sqrt(mu)`, so the
+//! unseen faces come in until they meet the points.
+//!
 //! The normal equations weigh each point by the curvature `rho''` of the loss (clamped at
 //! zero), not by the re-weighting `rho' / r`, which overestimates it and shortens every
 //! step (several times more iterations).
@@ -38,8 +45,9 @@
 use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::bounding_box::OrientedBox;
 use super::ellipsoid::Ellipsoid;
-use super::superquadric::{EXPONENT_RANGE, Superquadric};
+use super::superquadric::Superquadric;
 use crate::error::{Error, Result, ensure_finite};
 
 /// Which residual the least squares minimises (see the module documentation).
@@ -67,6 +75,14 @@ pub struct FitOptions {
     /// Inliers are the points with `|residual| <= inlier_threshold * scale`, the scale being
     /// `1.4826 MAD` of the residuals of the robust stage. Ignored when `robust` is off.
     pub inlier_threshold: f64,
+    /// A floor `mu` on eq. (11)'s mean squared residual, [`FitCost::SolinaBajcsy`] only (0:
+    /// eq. 11 as printed). Eq. (11)'s size penalty `sqrt(l1 l2 l3)` scales the residuals,
+    /// so it fades as they do: on a clean partial view a face that no point sees recedes for
+    /// free (the fit runs away). The floor adds the loss `0.5 n mu l1 l2 l3` (`n` points), as
+    /// if every point kept a residual `sqrt(mu)`, and the unseen faces come in to meet the
+    /// points.
+    #[serde(default)]
+    pub volume_floor: f64,
 }
 
 impl Default for FitOptions {
@@ -76,6 +92,7 @@ impl Default for FitOptions {
             robust: true,
             max_iterations: 100,
             inlier_threshold: 3.0,
+            volume_floor: 0.0,
         }
     }
 }
@@ -236,7 +253,7 @@ impl LocalShape for EllipsoidShape {
 }
 
 /// Superquadric shape: `lambda_i = exp(s_i)`, `eps_j` a sigmoid of `t_j` into
-/// [`EXPONENT_RANGE`]; gradients by central differences (relative accuracy ~1e-8).
+/// the fit's exponent range; analytic gradients.
 #[derive(Debug, Clone, Copy)]
 struct SuperquadricShape {
     log_axes: Vector3<f64>,
@@ -247,7 +264,7 @@ struct SuperquadricShape {
 
 impl SuperquadricShape {
     fn new(log_axes: Vector3<f64>, logits: [f64; 2]) -> Self {
-        let [lo, hi] = EXPONENT_RANGE;
+        let [lo, hi] = FIT_EXPONENTS;
         let [eps1, eps2] = logits.map(|t| lo + (hi - lo) / (1.0 + (-t).exp()));
         Self {
             log_axes,
@@ -298,26 +315,88 @@ impl LocalShape for SuperquadricShape {
         shape_gradient: &mut [f64],
         _root: &mut f64,
     ) -> (f64, Vector3<f64>) {
-        let r = self.residual(q, cost);
-        let h = 1e-6 * (q.norm() + 1e-3);
-        let mut dq = Vector3::zeros();
-        for i in 0..3 {
-            let mut plus = *q;
-            let mut minus = *q;
-            plus[i] += h;
-            minus[i] -= h;
-            dq[i] = (self.residual(&plus, cost) - self.residual(&minus, cost)) / (2.0 * h);
+        let s = &self.local;
+        let (e1, e2) = (s.eps1, s.eps2);
+        // Eq. (10) as F = G^(e2/e1) + C, G = A + B, with A = (|x|/l1)^(2/e2),
+        // B = (|y|/l2)^(2/e2), C = (|z|/l3)^(2/e1); logarithms kept for the exponents'
+        // derivatives (`x ln x -> 0` at zero).
+        let power = |v: f64, axis: f64, exponent: f64| {
+            let ratio = v.abs() / axis;
+            if ratio > 0.0 {
+                let log = exponent * ratio.ln();
+                let value = log.exp();
+                (value, value * log)
+            } else {
+                (0.0, 0.0)
+            }
+        };
+        let (a, a_log_a) = power(q.x, s.semi_axes.x, 2.0 / e2);
+        let (b, b_log_b) = power(q.y, s.semi_axes.y, 2.0 / e2);
+        let (c, c_log_c) = power(q.z, s.semi_axes.z, 2.0 / e1);
+        let g = a + b;
+        let (h, h_over_g, log_g) = if g > 0.0 {
+            let log_g = g.ln();
+            let h = (e2 / e1 * log_g).exp();
+            (h, h / g, log_g)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        let f = h + c;
+        let inverse = |v: f64| if v != 0.0 { v.recip() } else { 0.0 };
+        // dF/dq, dF/ds_i (s_i = ln l_i) and dF/d(e1, e2).
+        let df_dq = Vector3::new(
+            2.0 / e1 * h_over_g * a * inverse(q.x),
+            2.0 / e1 * h_over_g * b * inverse(q.y),
+            2.0 / e1 * c * inverse(q.z),
+        );
+        let df_ds = [
+            -2.0 / e1 * h_over_g * a,
+            -2.0 / e1 * h_over_g * b,
+            -2.0 / e1 * c,
+        ];
+        let df_de2 = if g > 0.0 {
+            h / e1 * (log_g - (a_log_a + b_log_b) / g)
+        } else {
+            0.0
+        };
+        let df_de1 = -h * e2 / (e1 * e1) * log_g - c_log_c / e1;
+        // d eps / d logit of the sigmoid into the fit's range.
+        let [lo, hi] = FIT_EXPONENTS;
+        let de_dt = [e1, e2].map(|e| (e - lo) * (hi - e) / (hi - lo));
+        if f <= 0.0 {
+            shape_gradient[..5].fill(0.0);
+            return (self.residual(q, cost), Vector3::zeros());
         }
-        let step = 1e-6;
-        for (j, g) in shape_gradient[..5].iter_mut().enumerate() {
-            let mut delta = [0.0; 5];
-            delta[j] = step;
-            let plus = self.stepped(&delta).residual(q, cost);
-            delta[j] = -step;
-            let minus = self.stepped(&delta).residual(q, cost);
-            *g = (plus - minus) / (2.0 * step);
+        match cost {
+            FitCost::SolinaBajcsy => {
+                let k = s.semi_axes.product().sqrt();
+                let qf = (e1 * f.ln()).exp(); // F^e1
+                let r = k * (qf - 1.0);
+                let scale = k * e1 * qf / f; // dr/dF
+                for i in 0..3 {
+                    shape_gradient[i] = 0.5 * r + scale * df_ds[i];
+                }
+                shape_gradient[3] = k * qf * (f.ln() + e1 * df_de1 / f) * de_dt[0];
+                shape_gradient[4] = scale * df_de2 * de_dt[1];
+                (r, df_dq * scale)
+            }
+            FitCost::Radial | FitCost::Geometric => {
+                let n = q.norm();
+                if n == 0.0 {
+                    shape_gradient[..5].fill(0.0);
+                    return (0.0, Vector3::zeros());
+                }
+                let p = (-0.5 * e1 * f.ln()).exp(); // F^(-e1/2)
+                let r = n * (1.0 - p);
+                let scale = n * p * 0.5 * e1 / f; // dr/dF
+                for i in 0..3 {
+                    shape_gradient[i] = scale * df_ds[i];
+                }
+                shape_gradient[3] = n * p * (0.5 * f.ln() + 0.5 * e1 * df_de1 / f) * de_dt[0];
+                shape_gradient[4] = scale * df_de2 * de_dt[1];
+                (r, q * ((1.0 - p) / n) + df_dq * scale)
+            }
         }
-        (r, dq)
     }
 
     fn stepped(&self, delta: &[f64]) -> Self {
@@ -447,6 +526,10 @@ struct Stage<'a> {
     buffer: Vec<f64>,
     /// Per point: the last exact-distance root, to warm-start the next (geometric cost).
     roots: Vec<f64>,
+    /// The floor `mu` on the mean squared residual ([`FitOptions::volume_floor`]), if any.
+    floor: Option<f64>,
+    /// The loss at the model the last [`Stage::run`] returned.
+    loss: f64,
 }
 
 /// The weighted normal equations `J^T W J` and `J^T W r` at one model, with its residuals in
@@ -488,8 +571,24 @@ impl Stage<'_> {
                 }
             }
         }
+        if let Some(r) = self.floor_residual(model) {
+            // d r / d s_i = r / 2 for the log semi-axes s_i (parameters 6, 7, 8).
+            loss += 0.5 * r * r;
+            for a in 6..9 {
+                rhs[a] += 0.5 * r * r;
+                for slot in &mut lower[a][6..=a] {
+                    *slot += 0.25 * r * r;
+                }
+            }
+        }
         let normal = SMatrix::<f64, N, N>::from_fn(|a, b| lower[a.max(b)][a.min(b)]);
         (loss, Linearisation { normal, rhs })
+    }
+
+    /// The residual `sqrt(n mu l1 l2 l3)` of the floor, if there is one.
+    fn floor_residual<S: LocalShape>(&self, model: &Model<S>) -> Option<f64> {
+        self.floor
+            .map(|mu| (self.points.len() as f64 * mu * model.shape.semi_axes().product()).sqrt())
     }
 
     /// The scale of the current residuals (1 for the plain least squares).
@@ -502,11 +601,13 @@ impl Stage<'_> {
         }
     }
 
-    fn total_loss(&self, sigma: f64) -> f64 {
+    fn total_loss<S: LocalShape>(&self, model: &Model<S>, sigma: f64) -> f64 {
+        let floor = self.floor_residual(model).map_or(0.0, |r| 0.5 * r * r);
         self.residuals
             .iter()
             .map(|&r| robust_loss(self.weighting, r, sigma).0)
-            .sum()
+            .sum::<f64>()
+            + floor
     }
 
     /// Levenberg-Marquardt with Marquardt's diagonal scaling from `model`. Each trial step's
@@ -537,6 +638,7 @@ impl Stage<'_> {
             let gradient = lin.rhs;
             let diagonal_floor = 1e-12 * normal.diagonal().max();
             let mut accepted = None;
+            let mut nu = 2.0;
             while damping < 1e12 {
                 let mut damped = normal;
                 for a in 0..N {
@@ -546,17 +648,24 @@ impl Stage<'_> {
                     damping *= 4.0;
                     continue;
                 };
+
                 let step = -cholesky.solve(&gradient);
                 let candidate = model.stepped(step.as_slice());
                 std::mem::swap(&mut previous, &mut self.residuals);
                 let (candidate_loss, candidate_lin) = self.linearise::<S, N>(&candidate, sigma);
                 if candidate_loss.is_finite() && candidate_loss < loss {
-                    damping = (damping / 10.0).max(1e-15);
+                    // Nielsen's update: the damping follows the gain ratio, the actual
+                    // decrease over the one the quadratic model predicts.
+                    let predicted = -gradient.dot(&step) - 0.5 * step.dot(&(normal * step));
+                    let gain = (loss - candidate_loss) / predicted.max(f64::MIN_POSITIVE);
+                    damping *= (1.0f64 / 3.0).max(1.0 - (2.0 * gain - 1.0).powi(3));
+                    damping = damping.max(1e-15);
                     accepted = Some((candidate, candidate_loss, candidate_lin, step.norm()));
                     break;
                 }
                 std::mem::swap(&mut previous, &mut self.residuals);
-                damping *= 4.0;
+                damping *= nu;
+                nu *= 2.0;
             }
             let Some((candidate, candidate_loss, candidate_lin, step_norm)) = accepted else {
                 break;
@@ -569,12 +678,13 @@ impl Stage<'_> {
                 // The scale follows the residuals; the next normal equations keep the
                 // weights of the previous scale (iteratively re-weighted, lagged by a step).
                 sigma = self.scale();
-                loss = self.total_loss(sigma);
+                loss = self.total_loss(&model, sigma);
             }
-            if decrease < STOP_DECREASE || step_norm < STOP_STEP {
+            if decrease < STOP_DECREASE || (step_norm < STOP_STEP && damping < STOP_DAMPING) {
                 break;
             }
         }
+        self.loss = loss;
         model
     }
 }
@@ -590,8 +700,13 @@ const DAMPING_FROM_FIT: f64 = 1e-6;
 /// Stop when an accepted step lowers the loss by less than this fraction...
 const STOP_DECREASE: f64 = 1e-8;
 
-/// ... or moves the parameters (metres, radians, log semi-axes) by less than this.
+/// ... or moves the parameters (metres, radians, log semi-axes) by less than this while the
+/// damping is below `STOP_DAMPING` (a nearly Gauss-Newton step: a short damped step says
+/// nothing of the distance to the minimum).
 const STOP_STEP: f64 = 5e-4;
+
+/// See `STOP_STEP`.
+const STOP_DAMPING: f64 = 1e-1;
 
 /// Checks the cloud and returns the PCA initial pose and extents: centroid, covariance
 /// eigenvectors (a proper rotation), semi-axes `sqrt(3 sigma_i^2)` (exact for points spread
@@ -671,20 +786,32 @@ pub fn bounding_ellipsoid(points: &[Vector3<f64>]) -> Result<Ellipsoid> {
     Ellipsoid::new(center, half.map(|h| 3f64.sqrt() * h.max(floor)), rotation)
 }
 
-/// Runs the stages of the fit (see the module documentation) and returns the model, the
-/// inlier flags and the residuals at the model.
+/// What [`fit_model`] found.
+struct Fitted<S> {
+    model: Model<S>,
+    /// Per point: an inlier?
+    inliers: Vec<bool>,
+    /// Per point: the residual at `model`.
+    residuals: Vec<f64>,
+    /// The last stage's loss at `model`.
+    loss: f64,
+}
+
+/// Runs the stages of the fit (see the module documentation) from `initial`.
 fn fit_model<S: LocalShape, const N: usize>(
     points: &[Vector3<f64>],
     initial: Model<S>,
     options: &FitOptions,
-) -> Result<(Model<S>, Vec<bool>, Vec<f64>)> {
+) -> Result<Fitted<S>> {
     if options.inlier_threshold.is_nan()
         || options.inlier_threshold <= 0.0
         || options.max_iterations == 0
+        || !(options.volume_floor >= 0.0 && options.volume_floor.is_finite())
+        || (options.volume_floor > 0.0 && options.cost != FitCost::SolinaBajcsy)
     {
         return Err(Error::invalid(
             "fit options",
-            "inlier_threshold must be positive and max_iterations at least 1",
+            "inlier_threshold must be positive, max_iterations at least 1, volume_floor finite, non-negative and only with the Solina-Bajcsy cost",
         ));
     }
     let extent = initial.shape_extent();
@@ -697,11 +824,17 @@ fn fit_model<S: LocalShape, const N: usize>(
         residuals: Vec::with_capacity(points.len()),
         buffer: Vec::new(),
         roots: vec![f64::NAN; points.len()],
+        floor: (options.volume_floor > 0.0).then_some(options.volume_floor),
+        loss: f64::INFINITY,
     };
     if !options.robust {
         let model = stage.run::<S, N>(initial, None, options.max_iterations, DAMPING_FROM_START);
-        return bounded_model(model, extent)
-            .map(|m| (m, vec![true; points.len()], stage.residuals));
+        return bounded_model(model, extent).map(|model| Fitted {
+            model,
+            inliers: vec![true; points.len()],
+            residuals: stage.residuals,
+            loss: stage.loss,
+        });
     }
     // The soft Cauchy stage brings the PCA start into the basin, the redescending Tukey stage
     // drops the outliers' pull; both first on a strided subset, then Tukey on every point.
@@ -739,8 +872,22 @@ fn fit_model<S: LocalShape, const N: usize>(
         .iter()
         .map(|r| r.abs() <= threshold)
         .collect();
-    Ok((model, inliers, stage.residuals))
+    Ok(Fitted {
+        model,
+        inliers,
+        residuals: stage.residuals,
+        loss: stage.loss,
+    })
 }
+
+/// The exponents the superquadric fit explores: from the box to a little beyond the
+/// ellipsoid. The pinched shapes further towards the octahedron (up to the
+/// [`EXPONENT_RANGE`](super::superquadric::EXPONENT_RANGE) limit 1.9) are no table-top
+/// object, and on partial views they are where the fit ran to.
+const FIT_EXPONENTS: [f64; 2] = [0.1, 1.2];
+
+/// Points on which the superquadric fit's starts compete, at most.
+const START_POINTS: usize = 60;
 
 /// Points of the coarse (Cauchy) stage at most.
 const COARSE_POINTS: usize = 500;
@@ -786,7 +933,12 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
         rotation,
         shape: EllipsoidShape::new(axes.map(f64::ln)),
     };
-    let (model, inliers, residuals) = fit_model::<_, 9>(points, initial, options)?;
+    let Fitted {
+        model,
+        inliers,
+        residuals,
+        ..
+    } = fit_model::<_, 9>(points, initial, options)?;
     let ellipsoid = Ellipsoid::new(
         model.center,
         model.shape.semi_axes(),
@@ -818,9 +970,23 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
     })
 }
 
-/// Fits a superquadric (eq. 10) to `points`: first the ellipsoid of [`fit_ellipsoid`], then
-/// the superquadric's 11 parameters from it (exponents starting at 1), same cost and
-/// robustness. Same errors as [`fit_ellipsoid`].
+/// Fits a superquadric (eq. 10) to `points` by Levenberg-Marquardt on its 11 parameters, from
+/// the points' oriented bounding box ([`OrientedBox::of_points`]) with unit exponents. Each of
+/// the box's three axes is tried as the superquadric's `z` axis (the one `eps1` shapes apart
+/// from the `xy` section: a cylinder needs its axis there); the lowest loss wins.
+///
+/// Measured through the perception (150 voxels per object, [`FitCost::SolinaBajcsy`],
+/// `volume_floor` `3e-3`; `tests/perception_superquadric.rs`) on synthetic partial views
+/// with Kinect-like noise: the extents of 12 boxes (half-extents 3-12 cm) within 3.5 mm of
+/// the truth (median; 7.6 mm at worst), of 12 cylinders within 4.0 / 5.4 mm; without the
+/// floor the boxes' unseen faces recede (41 / 143 mm); the ellipsoid fit of the same points
+/// misses by 11 cm (median). The floor's price is on curved shapes, whose unseen half it
+/// pulls in: about 2 cm on partial views of ellipsoids (2 mm without it). Started from the
+/// ellipsoid fit instead of the box, a fifth of the boxes end in a wrong basin (up to 21 cm
+/// off).
+///
+/// Same errors as [`fit_ellipsoid`], and the geometric cost is refused (a superquadric has
+/// no exact distance here).
 pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
     if options.cost == FitCost::Geometric {
         return Err(Error::invalid(
@@ -828,15 +994,47 @@ pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result
             "the geometric cost needs an exact distance, which only ellipsoids have",
         ));
     }
-    let start = fit_ellipsoid(points, options)?.ellipsoid;
-    let [lo, hi] = EXPONENT_RANGE;
+    let (_, pca, _) = pca_initialisation(points)?;
+    let start = OrientedBox::of_points(points, &pca)?;
+    let floor = 0.01 * start.half_extents.max();
+    let [lo, hi] = FIT_EXPONENTS;
     let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();
-    let initial = Model {
-        center: start.center,
-        rotation: start.rotation,
-        shape: SuperquadricShape::new(start.semi_axes.map(f64::ln), [unit_logit; 2]),
+    // The starts compete on an evenly strided subset; the winner is refined on every point.
+    let stride = points.len().div_ceil(START_POINTS).max(1);
+    let subset: Vec<Vector3<f64>> = points.iter().step_by(stride).copied().collect();
+    let mut best: Option<Fitted<SuperquadricShape>> = None;
+    let mut first_error = None;
+    for turn in 0..3 {
+        // The box's axes cycled (still a proper rotation).
+        let order = [turn, (turn + 1) % 3, (turn + 2) % 3];
+        let initial = Model {
+            center: start.center,
+            rotation: Matrix3::from_columns(&order.map(|k| start.rotation.column(k).into_owned())),
+            shape: SuperquadricShape::new(
+                Vector3::from(order.map(|k| start.half_extents[k].max(floor).ln())),
+                [unit_logit; 2],
+            ),
+        };
+        match fit_model::<_, 11>(&subset, initial, options) {
+            Ok(fitted) if best.as_ref().is_none_or(|b| fitted.loss < b.loss) => best = Some(fitted),
+            Ok(_) => {}
+            Err(e) => {
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    let Some(winner) = best else {
+        // Every start failed: the first one's error (there is one).
+        return Err(first_error.unwrap_or_else(|| Error::NoConvergence {
+            what: "superquadric fit".into(),
+            why: "no start converged".into(),
+        }));
     };
-    let (model, inliers, _) = fit_model::<_, 11>(points, initial, options)?;
+    let Fitted { model, inliers, .. } = if stride > 1 {
+        fit_model::<_, 11>(points, winner.model, options)?
+    } else {
+        winner
+    };
     let fitted = model
         .shape
         .superquadric(model.center, model.orthonormal_rotation());
@@ -942,7 +1140,7 @@ mod tests {
                 [0.3, -0.4],
             ),
         };
-        check_jacobian(model, FitCost::Radial, 1e-5);
-        check_jacobian(model, FitCost::SolinaBajcsy, 1e-5);
+        check_jacobian(model, FitCost::Radial, 1e-7);
+        check_jacobian(model, FitCost::SolinaBajcsy, 1e-7);
     }
 }

@@ -1,6 +1,7 @@
 //! Geometry (Sec. IV-A, IV-B): ellipsoids and superquadrics with a pose, their fit to point
 //! clouds (eq. 11), exact distances, projections and the P-plane section descriptor.
 
+pub mod bounding_box;
 mod distance;
 pub mod ellipse;
 pub mod ellipsoid;

@@ -4,15 +4,20 @@
 //!
 //! Per object: its voxels (the segmentation's down-sampled points; at most `max_fit_points`
 //! of them, evenly strided), the ellipsoid of eq. (11) fitted to them (`raw`, the object
-//! alone), and the ellipsoid fitted to their dilation by the end-effector's box ([`dilate`],
-//! Fig. 5): that second ellipsoid is the descriptor every later step (P-plane section,
-//! regressor chain, cost rings) uses.
+//! alone), the superquadric of eq. (10-11) fitted to them (the raw descriptor of Sec. IV-A,
+//! which keeps a box's or a cylinder's extents), and the ellipsoid fitted to their dilation
+//! by the end-effector's box ([`dilate`], Fig. 5): that last ellipsoid is the descriptor
+//! every later step (P-plane section, regressor chain, cost rings) uses.
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
-use crate::geometry::fit::{EllipsoidFit, FitOptions, bounding_ellipsoid, fit_ellipsoid};
+use crate::geometry::fit::{
+    EllipsoidFit, FitCost, FitOptions, SuperquadricFit, bounding_ellipsoid, fit_ellipsoid,
+    fit_superquadric,
+};
+use crate::geometry::superquadric::Superquadric;
 use crate::perception::cloud::PointCloud;
 use crate::perception::dilation::{EndEffectorBox, dilate};
 use crate::perception::plane::TablePlane;
@@ -40,13 +45,19 @@ pub struct PerceptionOptions {
     /// that an ellipsoid does not follow (the top of the tallest bottle in a pile, a box's
     /// corners) outside, where the avoidance would not keep them clear.
     pub contain_points: bool,
+    /// Options of the superquadric fit (eq. 10-11 with free exponents) to each object's own
+    /// points (the same voxels as `raw`): the raw descriptor of Sec. IV-A, which follows
+    /// boxes and cylinders where an ellipsoid cannot; `None` skips it (about 1 ms per
+    /// object).
+    pub superquadric: Option<FitOptions>,
 }
 
 impl Default for PerceptionOptions {
     /// [`SegmentationOptions::default`], a 5 cm cube as the end-effector's box (half-extents
     /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`] without the
     /// robust stages, fits on at most 150 points, unified ellipsoids grown to contain their
-    /// points. The segmentation has already removed what
+    /// points, superquadrics fitted by eq. (11) with the volume floor `3e-3`
+    /// ([`FitOptions::volume_floor`]). The segmentation has already removed what
     /// is not the object: on the mOSD objects the robust fit leaves the RMS distance of all
     /// points to the surface unchanged (within 0.1 mm) at several times the cost, and 150
     /// points fit as well as all of them.
@@ -61,6 +72,12 @@ impl Default for PerceptionOptions {
             },
             max_fit_points: 150,
             contain_points: true,
+            superquadric: Some(FitOptions {
+                cost: FitCost::SolinaBajcsy,
+                robust: false,
+                volume_floor: 3e-3,
+                ..FitOptions::default()
+            }),
         }
     }
 }
@@ -73,6 +90,9 @@ pub struct PerceivedObstacle {
     pub ellipsoid: Ellipsoid,
     /// The fit to the object's own points (undilated).
     pub raw: EllipsoidFit,
+    /// The superquadric fitted to the object's own points, if
+    /// [`PerceptionOptions::superquadric`] asks for it.
+    pub superquadric: Option<SuperquadricFit>,
     /// Input points of the object.
     pub points: usize,
     /// Residual of the dilated fit (eq. 11's cost).
@@ -143,12 +163,27 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         if options.contain_points {
             unified.ellipsoid = contain(&unified.ellipsoid, &dilated)?;
         }
+        let superquadric = match &options.superquadric {
+            Some(fit) => {
+                let found = fit_superquadric(&sampled, fit).map_err(|e| {
+                    Error::degenerate(format!("obstacle {k} superquadric fit"), e.to_string())
+                })?;
+                let s = found.superquadric;
+                let (center, rotation) = posed(&s.center, &s.rotation, &pose);
+                Some(SuperquadricFit {
+                    superquadric: Superquadric::new(center, s.semi_axes, s.eps1, s.eps2, rotation)?,
+                    ..found
+                })
+            }
+            None => None,
+        };
         obstacles.push(PerceivedObstacle {
             ellipsoid: to_world(&unified.ellipsoid, &pose)?,
             raw: EllipsoidFit {
                 ellipsoid: to_world(&raw.ellipsoid, &pose)?,
                 ..raw
             },
+            superquadric,
             points: members.len(),
             residual: unified.residual,
         });
@@ -190,13 +225,22 @@ fn strided(points: &[Vector3<f64>], max: usize) -> Vec<Vector3<f64>> {
     points.iter().step_by(step).copied().collect()
 }
 
+/// A centre and a rotation moved by `pose`.
+fn posed(
+    center: &Vector3<f64>,
+    rotation: &Matrix3<f64>,
+    pose: &Isometry3<f64>,
+) -> (Vector3<f64>, Matrix3<f64>) {
+    (
+        pose.transform_point(&(*center).into()).coords,
+        pose.rotation.to_rotation_matrix().into_inner() * rotation,
+    )
+}
+
 /// An ellipsoid moved by `pose`.
 fn to_world(e: &Ellipsoid, pose: &Isometry3<f64>) -> Result<Ellipsoid> {
-    Ellipsoid::new(
-        pose.transform_point(&e.center.into()).coords,
-        e.semi_axes,
-        pose.rotation.to_rotation_matrix().into_inner() * e.rotation,
-    )
+    let (center, rotation) = posed(&e.center, &e.rotation, pose);
+    Ellipsoid::new(center, e.semi_axes, rotation)
 }
 
 #[cfg(test)]

@@ -1,0 +1,259 @@
+//! The oriented bounding box of a point cloud: the box-shaped start of a superquadric fit
+//! (Sec. IV-A) on the partial views of box-like objects, where a surface fit started from
+//! the covariance's axes falls into the wrong basin.
+//!
+//! The box is a local minimum of the volume over orientations: from the covariance's
+//! eigenvectors, each axis in turn is kept and the two others are turned to the minimum-area
+//! rectangle of the points projected on their plane (the convex hull's edge directions,
+//! O'Rourke's observation that one side of that rectangle lies on a hull edge), until the
+//! volume stops falling. On the points of a box (even two or three of its faces) it finds
+//! the box's own axes.
+
+use nalgebra::{Matrix3, Vector2, Vector3};
+
+use crate::error::{Error, Result};
+
+/// A box with a pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrientedBox {
+    /// Centre in the parent frame.
+    pub center: Vector3<f64>,
+    /// Half-extents along the columns of `rotation`, non-negative.
+    pub half_extents: Vector3<f64>,
+    /// Columns are the box's axes in the parent frame (a proper rotation).
+    pub rotation: Matrix3<f64>,
+}
+
+/// Sweeps of the three axes at most.
+const MAX_SWEEPS: usize = 4;
+
+impl OrientedBox {
+    /// The oriented bounding box of `points` (see the module documentation), starting from
+    /// the axes `start` (a proper rotation, e.g. the covariance's eigenvectors).
+    ///
+    /// Errors: no point, or a non-finite coordinate.
+    pub fn of_points(points: &[Vector3<f64>], start: &Matrix3<f64>) -> Result<Self> {
+        if points.is_empty() {
+            return Err(Error::degenerate(
+                "point cloud",
+                "no points: no bounding box",
+            ));
+        }
+        if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+            return Err(Error::invalid(
+                format!("point {i}"),
+                format!("must be finite, got {:?}", points[i].as_slice()),
+            ));
+        }
+        let mut rotation = *start;
+        let mut volume = Self::aligned(points, &rotation).volume();
+        let mut plane = Vec::with_capacity(points.len());
+        for _ in 0..MAX_SWEEPS {
+            let before = volume;
+            for axis in 0..3 {
+                let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+                let (cu, cv) = (
+                    rotation.column(u).into_owned(),
+                    rotation.column(v).into_owned(),
+                );
+                plane.clear();
+                plane.extend(points.iter().map(|p| Vector2::new(cu.dot(p), cv.dot(p))));
+                let angle = min_area_angle(&mut plane);
+                let (s, c) = angle.sin_cos();
+                let turned = [cu * c + cv * s, cv * c - cu * s];
+                let mut candidate = rotation;
+                candidate.set_column(u, &turned[0]);
+                candidate.set_column(v, &turned[1]);
+                let candidate_volume = Self::aligned(points, &candidate).volume();
+                if candidate_volume < volume {
+                    rotation = candidate;
+                    volume = candidate_volume;
+                }
+            }
+            if volume >= before * (1.0 - 1e-9) {
+                break;
+            }
+        }
+        Ok(Self::aligned(points, &rotation))
+    }
+
+    /// The box of `points` with the axes `rotation`.
+    fn aligned(points: &[Vector3<f64>], rotation: &Matrix3<f64>) -> Self {
+        let (lo, hi) = points.iter().fold(
+            (
+                Vector3::repeat(f64::INFINITY),
+                Vector3::repeat(f64::NEG_INFINITY),
+            ),
+            |(lo, hi), p| {
+                let q = rotation.tr_mul(p);
+                (lo.inf(&q), hi.sup(&q))
+            },
+        );
+        Self {
+            center: rotation * ((hi + lo) / 2.0),
+            half_extents: (hi - lo) / 2.0,
+            rotation: *rotation,
+        }
+    }
+
+    /// The box's volume.
+    pub fn volume(&self) -> f64 {
+        8.0 * self.half_extents.product()
+    }
+}
+
+/// The angle by which to turn the plane's axes so that the points' axis-aligned bounding
+/// rectangle has the least area: a hull edge's direction (the points are reordered).
+fn min_area_angle(points: &mut [Vector2<f64>]) -> f64 {
+    let hull = convex_hull(points);
+    if hull.len() < 3 {
+        return 0.0;
+    }
+    let mut best = (f64::INFINITY, 0.0);
+    for (k, a) in hull.iter().enumerate() {
+        let edge = hull[(k + 1) % hull.len()] - a;
+        let length = edge.norm();
+        if length == 0.0 {
+            continue;
+        }
+        let (e, n) = (edge / length, Vector2::new(-edge.y, edge.x) / length);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in &hull {
+            for (slot, d) in [e.dot(p), n.dot(p)].into_iter().enumerate() {
+                lo[slot] = lo[slot].min(d);
+                hi[slot] = hi[slot].max(d);
+            }
+        }
+        let area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+        if area < best.0 {
+            // Turning the axes by the edge's angle folded into [-pi/4, pi/4] (a rectangle
+            // is the same after a quarter turn).
+            let angle = e.y.atan2(e.x);
+            let quarter = std::f64::consts::FRAC_PI_2;
+            best = (area, angle - quarter * (angle / quarter).round());
+        }
+    }
+    best.1
+}
+
+/// The convex hull (Andrew's monotone chain), counter-clockwise, without collinear points;
+/// `points` is sorted in place.
+fn convex_hull(points: &mut [Vector2<f64>]) -> Vec<Vector2<f64>> {
+    points.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
+    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
+        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
+    };
+    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(64);
+    // Pushes `p`, popping the points that would make a clockwise (or no) turn above `floor`.
+    let push = |hull: &mut Vec<Vector2<f64>>, p: &Vector2<f64>, floor: usize| {
+        while hull.len() >= floor + 2
+            && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
+        {
+            hull.pop();
+        }
+        hull.push(*p);
+    };
+    for p in points.iter() {
+        push(&mut hull, p, 0);
+    }
+    // The upper chain back from the last point, kept above the lower chain.
+    let floor = hull.len() - 1;
+    for p in points.iter().rev().skip(1) {
+        push(&mut hull, p, floor);
+    }
+    hull.pop();
+    hull
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Rotation3;
+
+    #[test]
+    fn hull_of_a_square_with_inner_points() {
+        let mut points = vec![
+            Vector2::new(0.0, 0.0),
+            Vector2::new(1.0, 0.0),
+            Vector2::new(1.0, 1.0),
+            Vector2::new(0.0, 1.0),
+            Vector2::new(0.5, 0.5),
+            Vector2::new(0.5, 0.0),
+            Vector2::new(0.2, 0.7),
+        ];
+        let hull = convex_hull(&mut points);
+        assert_eq!(hull.len(), 4, "{hull:?}");
+        let area: f64 = (0..4)
+            .map(|k| {
+                let (a, b) = (hull[k], hull[(k + 1) % 4]);
+                a.x * b.y - a.y * b.x
+            })
+            .sum::<f64>()
+            / 2.0;
+        assert!((area - 1.0).abs() < 1e-12, "counter-clockwise area {area}");
+    }
+
+    #[test]
+    fn finds_a_turned_rectangle() {
+        let angle: f64 = 0.5;
+        let (s, c) = angle.sin_cos();
+        let mut points: Vec<Vector2<f64>> = (0..40)
+            .flat_map(|i| {
+                let t = i as f64 / 39.0;
+                [
+                    (t * 2.0 - 1.0, -0.3),
+                    (t * 2.0 - 1.0, 0.3),
+                    (-1.0, 0.6 * t - 0.3),
+                    (1.0, 0.6 * t - 0.3),
+                ]
+            })
+            .map(|(x, y)| Vector2::new(c * x - s * y, s * x + c * y))
+            .collect();
+        let found = min_area_angle(&mut points);
+        // The rectangle's sides are at 0.5 rad, or a quarter turn from it.
+        let folded = (found - angle).rem_euclid(std::f64::consts::FRAC_PI_2);
+        assert!(
+            folded < 1e-9 || std::f64::consts::FRAC_PI_2 - folded < 1e-9,
+            "{found}"
+        );
+    }
+
+    /// Two faces and the top of a turned box (what a camera sees): the box itself.
+    #[test]
+    fn recovers_a_box_from_three_of_its_faces() {
+        let truth = OrientedBox {
+            center: Vector3::new(0.1, -0.2, 0.8),
+            half_extents: Vector3::new(0.12, 0.055, 0.05),
+            rotation: *Rotation3::from_euler_angles(0.4, -0.3, 0.8).matrix(),
+        };
+        let h = truth.half_extents;
+        let mut points = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                let (s, t) = (i as f64 / 29.0 * 2.0 - 1.0, j as f64 / 29.0 * 2.0 - 1.0);
+                points.push(Vector3::new(-h.x, s * h.y, t * h.z));
+                points.push(Vector3::new(s * h.x, -h.y, t * h.z));
+                points.push(Vector3::new(s * h.x, t * h.y, -h.z));
+            }
+        }
+        let points: Vec<_> = points
+            .iter()
+            .map(|q| truth.center + truth.rotation * q)
+            .collect();
+        // A poor start: the identity.
+        let found = OrientedBox::of_points(&points, &Matrix3::identity()).unwrap();
+        assert!((found.center - truth.center).norm() < 1e-9, "{found:?}");
+        let mut sorted: Vec<f64> = found.half_extents.iter().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        assert!((sorted[0] - 0.05).abs() < 1e-9 && (sorted[1] - 0.055).abs() < 1e-9);
+        assert!((sorted[2] - 0.12).abs() < 1e-9, "{found:?}");
+        assert!((found.volume() - truth.volume()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rejects_empty_and_non_finite_clouds() {
+        assert!(OrientedBox::of_points(&[], &Matrix3::identity()).is_err());
+        let bad = [Vector3::new(0.0, f64::NAN, 1.0)];
+        assert!(OrientedBox::of_points(&bad, &Matrix3::identity()).is_err());
+    }
+}
