@@ -1,12 +1,14 @@
-//! Speed figures of the geometry code: the ellipsoid fit (eq. 11) to a noisy partial view and
-//! the exact point-ellipsoid and point-ellipse distances.
+//! Speed figures of the geometry code: the ellipsoid fit (eq. 11) to a noisy partial view,
+//! the superquadric fit the perception runs on each object, and the exact point-ellipsoid
+//! and point-ellipse distances.
 
 use std::hint::black_box;
 
 use nalgebra::{Rotation3, Vector2, Vector3};
 use swerve::geometry::ellipse::Ellipse;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::geometry::fit::{FitOptions, fit_ellipsoid};
+use swerve::geometry::fit::{FitCost, FitOptions, fit_ellipsoid, fit_superquadric};
+use swerve::perception::PerceptionOptions;
 
 use super::Report;
 
@@ -63,6 +65,28 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         fit_ellipsoid(&points, &options)?;
         report.time("fit_ellipsoid_5k", "ms", 5, 11, || {
             fit_ellipsoid(black_box(&points), &options).map(|fit| fit.residual)
+        });
+    }
+    if report.wants("fit_superquadric_150") {
+        // What the perception fits per object: 150 points, its superquadric options.
+        let all = partial_view(&ellipsoid);
+        let points: Vec<Vector3<f64>> = all
+            .iter()
+            .step_by(all.len() / 150)
+            .take(150)
+            .copied()
+            .collect();
+        let options = PerceptionOptions::default()
+            .superquadric
+            .unwrap_or(FitOptions {
+                cost: FitCost::SolinaBajcsy,
+                robust: false,
+                volume_floor: 3e-3,
+                ..FitOptions::default()
+            });
+        fit_superquadric(&points, &options)?;
+        report.time("fit_superquadric_150", "ms", 5, 11, || {
+            fit_superquadric(black_box(&points), &options).map(|fit| fit.residual)
         });
     }
     // Queries inside, near and far, in a box three times the ellipsoid's size.

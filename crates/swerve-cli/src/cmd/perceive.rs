@@ -1,10 +1,12 @@
 //! `swerve perceive`: the perception pipeline (Sec. V-D) on a point-cloud file, printed as
-//! JSON, optionally drawn.
+//! JSON, optionally drawn. Per obstacle: the unified (dilated) ellipsoid every later step
+//! uses (`center`, `semi_axes`, `rotation`, `residual`), the ellipsoid of the object alone
+//! (`raw`) and its superquadric (`superquadric`, with `exponents` `[eps1, eps2]`).
 
 use std::io::Write;
 use std::path::PathBuf;
 
-use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde_json::json;
 use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::{PerceptionOptions, PinholeIntrinsics, io, perceive};
@@ -33,7 +35,8 @@ pub struct Args {
     /// Seed of the RANSAC sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Draw the segmented cloud and the ellipsoids (top and side views) into this PNG.
+    /// Draw the segmented cloud, the unified ellipsoids and (dashed) the superquadrics (top
+    /// and side views) into this PNG.
     #[arg(long, value_name = "out.png")]
     pub plot: Option<PathBuf>,
 }
@@ -51,6 +54,11 @@ fn numbers(what: &str, text: &str, n: usize) -> CliResult<Vec<f64>> {
         );
     }
     Ok(values)
+}
+
+/// A 3x3 matrix as its rows.
+fn rows(m: &Matrix3<f64>) -> Vec<[f64; 3]> {
+    (0..3).map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]).collect()
 }
 
 /// Runs `swerve perceive`.
@@ -83,14 +91,31 @@ pub fn run(args: Args) -> CliResult {
         .obstacles
         .iter()
         .map(|o| {
-            let r = o.ellipsoid.rotation;
-            json!({
+            let e = &o.raw.ellipsoid;
+            let mut obstacle = json!({
                 "center": o.ellipsoid.center.as_slice(),
                 "semi_axes": o.ellipsoid.semi_axes.as_slice(),
-                "rotation": (0..3).map(|i| [r[(i, 0)], r[(i, 1)], r[(i, 2)]]).collect::<Vec<_>>(),
+                "rotation": rows(&o.ellipsoid.rotation),
                 "points": o.points,
                 "residual": o.residual,
-            })
+                "raw": {
+                    "center": e.center.as_slice(),
+                    "semi_axes": e.semi_axes.as_slice(),
+                    "rotation": rows(&e.rotation),
+                    "residual": o.raw.residual,
+                },
+            });
+            if let Some(fit) = &o.superquadric {
+                let s = &fit.superquadric;
+                obstacle["superquadric"] = json!({
+                    "center": s.center.as_slice(),
+                    "semi_axes": s.semi_axes.as_slice(),
+                    "exponents": [s.eps1, s.eps2],
+                    "rotation": rows(&s.rotation),
+                    "residual": fit.residual,
+                });
+            }
+            obstacle
         })
         .collect();
     let table = perception
@@ -117,11 +142,18 @@ pub fn run(args: Args) -> CliResult {
             (None, None) => -Vector3::y(),
         };
         let ellipsoids: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
+        // Drawn only when every obstacle has one (the colours follow the obstacles' order).
+        let superquadrics: Option<Vec<_>> = perception
+            .obstacles
+            .iter()
+            .map(|o| o.superquadric.map(|fit| fit.superquadric))
+            .collect();
         swerve_eval::plot::cloud::draw_segmented_cloud(
             path,
             world.points(),
             &perception.labels,
             &ellipsoids,
+            superquadrics.as_deref().unwrap_or(&[]),
             &up,
             (1400, 700),
         )?;

@@ -1,12 +1,14 @@
 //! The perception figure: a segmented point cloud seen from the top and from the side, points
 //! coloured by cluster, with the outlines of the fitted ellipsoids (their orthographic
-//! projections, exact ellipses).
+//! projections, exact ellipses) and, dashed, of the fitted superquadrics (traced by their
+//! support points).
 
 use std::path::Path;
 
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::geometry::superquadric::Superquadric;
 
 use super::init_fonts;
 
@@ -34,15 +36,17 @@ pub fn label_color(label: u32) -> RGBColor {
     }
 }
 
-/// Draws `points` (NaN skipped) coloured by `labels` and the outlines of `ellipsoids`
-/// (coloured as cluster `2 + index`) into a PNG of `width x height` pixels: on the left the
-/// top view (looking down `-up`), on the right the side view (horizontal axis the top view's
-/// first axis, vertical axis `up`). `up` is e.g. the world's z or the table normal.
+/// Draws `points` (NaN skipped) coloured by `labels`, the outlines of `ellipsoids` and,
+/// dashed, of `superquadrics` (each coloured as cluster `2 + index`) into a PNG of
+/// `width x height` pixels: on the left the top view (looking down `-up`), on the right the
+/// side view (horizontal axis the top view's first axis, vertical axis `up`). `up` is e.g.
+/// the world's z or the table normal.
 pub fn draw_segmented_cloud(
     path: &Path,
     points: &[Vector3<f64>],
     labels: &[u32],
     ellipsoids: &[Ellipsoid],
+    superquadrics: &[Superquadric],
     up: &Vector3<f64>,
     size: (u32, u32),
 ) -> PlotResult {
@@ -73,10 +77,14 @@ pub fn draw_segmented_cloud(
             .iter()
             .map(|e| outline(e, &frame, axes))
             .collect();
+        let dashed: Vec<Vec<(f64, f64)>> = superquadrics
+            .iter()
+            .map(|s| support_outline(s, &frame, axes))
+            .collect();
         let (lo, hi) = projected
             .iter()
             .map(|&(a, b, _)| (a, b))
-            .chain(outlines.iter().flatten().copied())
+            .chain(outlines.iter().chain(&dashed).flatten().copied())
             .fold(
                 (
                     (f64::INFINITY, f64::INFINITY),
@@ -107,6 +115,10 @@ pub fn draw_segmented_cloud(
         for (k, line) in outlines.into_iter().enumerate() {
             let color = label_color(2 + k as u32);
             chart.draw_series(LineSeries::new(line, color.stroke_width(2)))?;
+        }
+        for (k, line) in dashed.into_iter().enumerate() {
+            let color = label_color(2 + k as u32);
+            chart.draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(2)))?;
         }
     }
     root.present()?;
@@ -152,6 +164,19 @@ fn outline(e: &Ellipsoid, frame: &Matrix3<f64>, axes: [usize; 2]) -> Vec<(f64, f
         .collect()
 }
 
+/// The outline of the orthographic projection of the (convex) superquadric `s` on the view
+/// axes `axes` of `frame`: its support point in each direction of the view plane, projected.
+fn support_outline(s: &Superquadric, frame: &Matrix3<f64>, axes: [usize; 2]) -> Vec<(f64, f64)> {
+    let (u, v) = (frame.column(axes[0]), frame.column(axes[1]));
+    (0..=192)
+        .map(|k| {
+            let t = k as f64 / 192.0 * std::f64::consts::TAU;
+            let p = s.support(&(u * t.cos() + v * t.sin()));
+            (u.dot(&p), v.dot(&p))
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -185,6 +210,23 @@ mod tests {
     }
 
     #[test]
+    fn outline_of_a_box_like_superquadric_spans_the_box() {
+        // Semi-axes 0.3, 0.2, 0.1, turned 90 degrees about z, nearly a box: the top view spans
+        // 0.2 along x and 0.3 along y, and reaches the corner's diagonal.
+        let r = Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let c = Vector3::new(1.0, 2.0, 3.0);
+        let s = Superquadric::new(c, Vector3::new(0.3, 0.2, 0.1), 0.1, 0.1, r).unwrap();
+        let top = support_outline(&s, &Matrix3::identity(), [0, 1]);
+        let max =
+            |f: &dyn Fn(&(f64, f64)) -> f64| top.iter().map(f).fold(f64::NEG_INFINITY, f64::max);
+        assert!((max(&|q| q.0) - 1.2).abs() < 1e-6 && (max(&|q| -q.0) + 0.8).abs() < 1e-6);
+        assert!((max(&|q| q.1) - 2.3).abs() < 1e-6);
+        // Near the corner (0.2, 0.3) from the centre: well beyond the inscribed ellipse.
+        let corner = max(&|q| (q.0 - 1.0) / 0.2 + (q.1 - 2.0) / 0.3);
+        assert!(corner > 1.9, "{corner}");
+    }
+
+    #[test]
     fn draws_a_png() {
         let dir = std::env::temp_dir().join(format!("swerve-cloud-plot-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -195,17 +237,29 @@ mod tests {
             Vector3::repeat(f64::NAN),
         ];
         let e = Ellipsoid::sphere(Vector3::new(0.1, 0.0, 0.05), 0.02).unwrap();
-        draw_segmented_cloud(&path, &points, &[1, 2, 0], &[e], &Vector3::z(), (400, 200)).unwrap();
+        let s = Superquadric::new(e.center, e.semi_axes, 0.3, 0.5, e.rotation).unwrap();
+        draw_segmented_cloud(
+            &path,
+            &points,
+            &[1, 2, 0],
+            &[e],
+            &[s],
+            &Vector3::z(),
+            (400, 200),
+        )
+        .unwrap();
         let bytes = std::fs::read(&path).unwrap();
         assert!(bytes.starts_with(b"\x89PNG"));
         assert!(
-            draw_segmented_cloud(&path, &points, &[1], &[], &Vector3::z(), (400, 200)).is_err()
+            draw_segmented_cloud(&path, &points, &[1], &[], &[], &Vector3::z(), (400, 200))
+                .is_err()
         );
         assert!(
             draw_segmented_cloud(
                 &path,
                 &points,
                 &[1, 2, 0],
+                &[],
                 &[],
                 &Vector3::zeros(),
                 (400, 200)
