@@ -9,7 +9,7 @@ use swerve::planner::SectionOnly;
 use swerve_eval::experiment::familiar::{Model, familiar_sections, run_one};
 use swerve_eval::experiment::novel::{BASELINES, Method, runs};
 use swerve_eval::experiment::readme::run_all;
-use swerve_eval::experiment::{Context, Experiment, deadzone, table1, tabletop};
+use swerve_eval::experiment::{Context, Experiment, deadzone, perception, table1, tabletop};
 use swerve_eval::progress::Silent;
 use swerve_eval::scenario::Variant;
 use swerve_eval::truth::{box_clearance, surface_samples};
@@ -40,6 +40,10 @@ fn with_context<T>(name: &str, novel: usize, f: impl FnOnce(&Context) -> T) -> T
         familiar: familiar.into_iter().take(20).collect(),
         novel_scenarios: novel,
         dataset: None,
+        scans: Some(PathBuf::from(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../../shared/data"
+        ))),
         progress: &Silent,
     };
     let r = f(&ctx);
@@ -211,6 +215,38 @@ fn all_writes_every_file_its_readme_links() {
             for f in o.written() {
                 assert!(readme.contains(&format!("]({f})")), "{f} is not linked");
             }
+        }
+    });
+}
+
+/// The perception experiment on the real scans: the 14 mOSD objects and the milk carton are
+/// all measured, its synthetic and mOSD targets are met, each scan has its figure, and the
+/// superquadric beats the ellipsoid on every scanned object.
+#[test]
+fn perception_measures_every_scanned_object() {
+    with_context("perception", 0, |ctx| {
+        let outcome = Experiment::Perception.run(ctx).unwrap();
+        let scans = &outcome
+            .tables
+            .iter()
+            .find(|(stem, _)| stem.ends_with("scans"))
+            .expect("the scans table")
+            .1;
+        let csv = scans.to_csv();
+        assert_eq!(csv.lines().count(), 1 + 15, "{csv}");
+        assert_eq!(outcome.figures.len(), perception::SCANS.len());
+        for check in &outcome.checks {
+            if !check.target.starts_with("milk") {
+                assert!(check.passed, "{check:?}");
+            }
+        }
+        for line in csv.lines().skip(1) {
+            let cells: Vec<&str> = line.split(',').collect();
+            let (sq, el) = (
+                cells[5].parse::<f64>().unwrap(),
+                cells[8].parse::<f64>().unwrap(),
+            );
+            assert!(sq < el, "{line}");
         }
     });
 }

@@ -4,7 +4,7 @@
 use std::collections::BTreeMap;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::geometry::bounding_box::trimmed_extents;
 use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::synthetic::{
     Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
@@ -16,20 +16,6 @@ const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/")
 fn load(name: &str) -> PointCloud {
     io::read_path(format!("{DATA}{name}"), &PinholeIntrinsics::default())
         .unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-/// The extents (max - min) of `points` along the axes of `e`.
-fn extents_along_axes(e: &Ellipsoid, points: &[Vector3<f64>]) -> Vector3<f64> {
-    Vector3::from_fn(|a, _| {
-        let axis = e.rotation.column(a);
-        let (lo, hi) = points
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
-                let t = axis.dot(&(p - e.center));
-                (lo.min(t), hi.max(t))
-            });
-        hi - lo
-    })
 }
 
 #[test]
@@ -225,7 +211,7 @@ fn milk_carton_extents_match_the_visible_extents() {
     let e = perceive(&cloud, &options).unwrap().obstacles[0]
         .raw
         .ellipsoid;
-    let visible = extents_along_axes(&e, cloud.points());
+    let visible = trimmed_extents(cloud.points(), &e.rotation, 0.0);
     for a in 0..3 {
         assert!(
             (2.0 * e.semi_axes[a] - visible[a]).abs() < 0.01,

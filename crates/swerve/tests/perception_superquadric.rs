@@ -6,6 +6,7 @@
 use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use swerve::geometry::bounding_box::trimmed_extents;
 use swerve::geometry::superquadric::Superquadric;
 use swerve::perception::synthetic::{
     Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
@@ -24,25 +25,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// The extents of `points` along the columns of `axes` from `center`, without the `trim`
-/// fraction of the points at either end (the flying pixels a depth camera leaves along an
-/// object's silhouette, interpolated between the object and the background).
-fn extents(
-    axes: &Matrix3<f64>,
-    center: &Vector3<f64>,
-    points: &[Vector3<f64>],
-    trim: f64,
-) -> Vector3<f64> {
-    Vector3::from_fn(|a, _| {
-        let mut t: Vec<f64> = points
-            .iter()
-            .map(|p| axes.column(a).dot(&(p - center)))
-            .collect();
-        t.sort_by(f64::total_cmp);
-        let last = t.len() - 1;
-        let k = (trim * last as f64).round() as usize;
-        t[last - k] - t[k]
-    })
+/// The extents along `axes` of `points` without 0.1 % flying pixels at either end.
+fn extents(axes: &Matrix3<f64>, points: &[Vector3<f64>]) -> Vector3<f64> {
+    trimmed_extents(points, axes, 0.001)
 }
 
 /// The largest difference between the full extents `2 h` along the columns of `truth` and the
@@ -218,7 +203,7 @@ fn the_mosd_objects_get_their_extents() {
                 .map(|(p, _)| *p)
                 .collect();
             let s = o.superquadric.unwrap().superquadric;
-            let visible = extents(&s.rotation, &s.center, &own, 0.001);
+            let visible = extents(&s.rotation, &own);
             let error = (2.0 * s.semi_axes - visible).abs().max();
             eprintln!(
                 "{name} object {k}: superquadric 2a {:.3?} vs {:.3?} (eps {:.2} {:.2})",
@@ -234,7 +219,7 @@ fn the_mosd_objects_get_their_extents() {
             );
             errors.push(error);
             let e = o.raw.ellipsoid;
-            let visible = extents(&e.rotation, &e.center, &own, 0.001);
+            let visible = extents(&e.rotation, &own);
             baseline.push((2.0 * e.semi_axes - visible).abs().max());
         }
     }
@@ -262,7 +247,7 @@ fn milk_carton_superquadric_keeps_the_cartons_extents() {
     options.segmentation.detect_table = false;
     let perception = perceive(&cloud, &options).unwrap();
     let s = perception.obstacles[0].superquadric.unwrap().superquadric;
-    let visible = extents(&s.rotation, &s.center, cloud.points(), 0.001);
+    let visible = extents(&s.rotation, cloud.points());
     let length = visible.imax();
     eprintln!(
         "milk: superquadric 2a {:.3?} (eps {:.2} {:.2}) vs visible {:.3?}",
@@ -279,7 +264,7 @@ fn milk_carton_superquadric_keeps_the_cartons_extents() {
         );
     }
     let e = perception.obstacles[0].raw.ellipsoid;
-    let visible = extents(&e.rotation, &e.center, cloud.points(), 0.001);
+    let visible = extents(&e.rotation, cloud.points());
     let length = visible.imax();
     assert!(
         2.0 * e.semi_axes[length] - visible[length] > 0.08,

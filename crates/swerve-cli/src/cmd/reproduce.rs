@@ -18,7 +18,7 @@ use crate::CliResult;
 /// Arguments of `swerve reproduce`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// deadzone, table1, familiar, novel, routes, tabletop or all.
+    /// deadzone, table1, familiar, novel, routes, tabletop, perception or all.
     pub experiment: String,
     /// Output folder.
     #[arg(long, default_value = "reports")]
@@ -36,6 +36,10 @@ pub struct Args {
     /// also recomputed from it.
     #[arg(long)]
     pub dataset: Option<PathBuf>,
+    /// The folder of the real scans (`mosd/learn*.pcd`, `pcl/milk.pcd`) that `perception`
+    /// measures; without it, `perception` runs its synthetic views only.
+    #[arg(long)]
+    pub scans: Option<PathBuf>,
 }
 
 /// Progress bars on the terminal.
@@ -92,7 +96,7 @@ pub fn run(args: Args) -> CliResult {
         "all" => None,
         name => Some(Experiment::from_name(name).ok_or_else(|| {
             format!(
-                "unknown experiment `{name}`: expected deadzone, table1, familiar, novel, routes, tabletop or all"
+                "unknown experiment `{name}`: expected deadzone, table1, familiar, novel, routes, tabletop, perception or all"
             )
         })?),
     };
@@ -114,6 +118,7 @@ pub fn run(args: Args) -> CliResult {
         familiar: familiar_sections(chain.model())?,
         novel_scenarios: args.scenarios,
         dataset: args.dataset.clone(),
+        scans: args.scans.clone(),
         progress: &bars,
     };
     let started = Instant::now();

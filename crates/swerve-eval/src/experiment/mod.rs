@@ -8,6 +8,7 @@
 pub mod deadzone;
 pub mod familiar;
 pub mod novel;
+pub mod perception;
 pub mod readme;
 pub mod routes;
 pub mod table1;
@@ -47,6 +48,8 @@ pub struct Context<'a> {
     pub novel_scenarios: usize,
     /// The merged sweep the model was trained on: Table I is then also recomputed from it.
     pub dataset: Option<PathBuf>,
+    /// The folder of the real scans (`mosd/`, `pcl/`): the perception experiment reads them.
+    pub scans: Option<PathBuf>,
     /// Where progress goes.
     pub progress: &'a dyn Progress,
 }
@@ -66,17 +69,20 @@ pub enum Experiment {
     Routes,
     /// Table III: table-top scenes through the synthetic depth camera.
     Tabletop,
+    /// The superquadric and ellipsoid descriptors of real scans and of synthetic views.
+    Perception,
 }
 
 impl Experiment {
     /// All, in the order of the paper.
-    pub const ALL: [Experiment; 6] = [
+    pub const ALL: [Experiment; 7] = [
         Experiment::Deadzone,
         Experiment::Table1,
         Experiment::Familiar,
         Experiment::Novel,
         Experiment::Routes,
         Experiment::Tabletop,
+        Experiment::Perception,
     ];
 
     /// The command-line name, also the sub-folder of its outputs.
@@ -88,6 +94,7 @@ impl Experiment {
             Experiment::Novel => "novel",
             Experiment::Routes => "routes",
             Experiment::Tabletop => "tabletop",
+            Experiment::Perception => "perception",
         }
     }
 
@@ -100,6 +107,7 @@ impl Experiment {
             Experiment::Novel => "Novel scenarios (Table II, Fig. 8)",
             Experiment::Routes => "Route selection (Figs 4 and 6)",
             Experiment::Tabletop => "Table-top scenes through a depth camera (Table III)",
+            Experiment::Perception => "Object descriptors of real scans (Sec. IV-A, IV-B)",
         }
     }
 
@@ -118,6 +126,7 @@ impl Experiment {
             Experiment::Novel => novel::run(ctx),
             Experiment::Routes => routes::run(ctx),
             Experiment::Tabletop => tabletop::run(ctx),
+            Experiment::Perception => perception::run(ctx),
         }?;
         outcome.seconds = started.elapsed().as_secs_f64();
         Ok(outcome)

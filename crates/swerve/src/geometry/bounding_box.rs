@@ -33,18 +33,7 @@ impl OrientedBox {
     ///
     /// Errors: no point, or a non-finite coordinate.
     pub fn of_points(points: &[Vector3<f64>], start: &Matrix3<f64>) -> Result<Self> {
-        if points.is_empty() {
-            return Err(Error::degenerate(
-                "point cloud",
-                "no points: no bounding box",
-            ));
-        }
-        if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
-            return Err(Error::invalid(
-                format!("point {i}"),
-                format!("must be finite, got {:?}", points[i].as_slice()),
-            ));
-        }
+        check_points(points)?;
         let mut rotation = *start;
         let mut volume = Self::aligned(points, &rotation).volume();
         let mut plane = Vec::with_capacity(points.len());
@@ -77,6 +66,35 @@ impl OrientedBox {
         Ok(Self::aligned(points, &rotation))
     }
 
+    /// The bounding box of `points` with one axis along `up` (the third), the two others those
+    /// of the minimum-area rectangle of the points projected on the plane across it: the box
+    /// of an object resting on a table whose normal is `up`. The rectangle is the global
+    /// minimum (one of its sides lies on a hull edge).
+    ///
+    /// Errors: no point, a non-finite coordinate, or an `up` that is zero or not finite.
+    pub fn upright(points: &[Vector3<f64>], up: &Vector3<f64>) -> Result<Self> {
+        let z = up
+            .try_normalize(1e-12)
+            .filter(|z| z.iter().all(|v| v.is_finite()))
+            .ok_or_else(|| Error::invalid("up direction", "must be finite and non-zero"))?;
+        let seed = if z.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let x = (seed - z * z.dot(&seed)).normalize();
+        let start = Matrix3::from_columns(&[x, z.cross(&x), z]);
+        check_points(points)?;
+        let (u, v) = (start.column(0), start.column(1));
+        let mut plane: Vec<Vector2<f64>> = points
+            .iter()
+            .map(|p| Vector2::new(u.dot(p), v.dot(p)))
+            .collect();
+        let (s, c) = min_area_angle(&mut plane).sin_cos();
+        let turned = Matrix3::from_columns(&[u * c + v * s, v * c - u * s, z]);
+        Ok(Self::aligned(points, &turned))
+    }
+
     /// The box of `points` with the axes `rotation`.
     fn aligned(points: &[Vector3<f64>], rotation: &Matrix3<f64>) -> Self {
         let (lo, hi) = points.iter().fold(
@@ -100,6 +118,43 @@ impl OrientedBox {
     pub fn volume(&self) -> f64 {
         8.0 * self.half_extents.product()
     }
+}
+
+/// Some points, all finite.
+fn check_points(points: &[Vector3<f64>]) -> Result<()> {
+    if points.is_empty() {
+        return Err(Error::degenerate(
+            "point cloud",
+            "no points: no bounding box",
+        ));
+    }
+    if let Some(i) = points.iter().position(|p| !p.iter().all(|v| v.is_finite())) {
+        return Err(Error::invalid(
+            format!("point {i}"),
+            format!("must be finite, got {:?}", points[i].as_slice()),
+        ));
+    }
+    Ok(())
+}
+
+/// The extents of `points` along the columns of `axes` (through any point: only differences
+/// count), without the fraction `trim` of the points at either end of each axis: the flying
+/// pixels a depth camera leaves along an object's silhouette, interpolated between the object
+/// and what lies behind it, are no part of the object (`trim = 0`: the full extents). A
+/// measure of what a camera saw of an object; zero for no points.
+pub fn trimmed_extents(points: &[Vector3<f64>], axes: &Matrix3<f64>, trim: f64) -> Vector3<f64> {
+    if points.is_empty() {
+        return Vector3::zeros();
+    }
+    let mut along = Vec::with_capacity(points.len());
+    Vector3::from_fn(|a, _| {
+        along.clear();
+        along.extend(points.iter().map(|p| axes.column(a).dot(p)));
+        along.sort_by(f64::total_cmp);
+        let last = along.len() - 1;
+        let k = ((trim.clamp(0.0, 0.5) * last as f64).round() as usize).min(last / 2);
+        along[last - k] - along[k]
+    })
 }
 
 /// The angle by which to turn the plane's axes so that the points' axis-aligned bounding
@@ -248,6 +303,63 @@ mod tests {
         assert!((sorted[0] - 0.05).abs() < 1e-9 && (sorted[1] - 0.055).abs() < 1e-9);
         assert!((sorted[2] - 0.12).abs() < 1e-9, "{found:?}");
         assert!((found.volume() - truth.volume()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn trimmed_extents_drop_the_stray_points() {
+        // 1,000 points evenly along x in [0, 1], and 2 strays at x = 5: the full extent
+        // reaches them, a 0.5 % trim does not.
+        let mut points: Vec<Vector3<f64>> = (0..1000)
+            .map(|i| Vector3::new(i as f64 / 999.0, 0.0, 0.0))
+            .collect();
+        points.extend([Vector3::new(5.0, 0.0, 0.0); 2]);
+        let axes = Matrix3::identity();
+        assert!((trimmed_extents(&points, &axes, 0.0).x - 5.0).abs() < 1e-12);
+        let trimmed = trimmed_extents(&points, &axes, 0.005);
+        assert!(
+            (trimmed.x - 0.99).abs() < 0.002 && trimmed.y == 0.0,
+            "{trimmed:?}"
+        );
+        assert_eq!(trimmed_extents(&[], &axes, 0.01), Vector3::zeros());
+    }
+
+    /// A box resting on a tilted table, seen on three faces: its upright box is the box.
+    #[test]
+    fn the_upright_box_of_a_resting_box() {
+        let up = Vector3::new(0.1, -0.2, 1.0).normalize();
+        let x = Vector3::x().cross(&up).normalize();
+        let turn = 0.7f64;
+        let (a, b) = (x, up.cross(&x));
+        let rotation = Matrix3::from_columns(&[
+            a * turn.cos() + b * turn.sin(),
+            b * turn.cos() - a * turn.sin(),
+            up,
+        ]);
+        let half = Vector3::new(0.09, 0.04, 0.12);
+        let points: Vec<Vector3<f64>> = (0..400)
+            .flat_map(|k| {
+                let (s, t) = (
+                    (k % 20) as f64 / 19.0 * 2.0 - 1.0,
+                    (k / 20) as f64 / 19.0 * 2.0 - 1.0,
+                );
+                [
+                    Vector3::new(-half.x, s * half.y, t * half.z),
+                    Vector3::new(s * half.x, -half.y, t * half.z),
+                    Vector3::new(s * half.x, t * half.y, half.z),
+                ]
+            })
+            .map(|q| Vector3::new(0.3, 0.1, 0.9) + rotation * q)
+            .collect();
+        let found = OrientedBox::upright(&points, &up).unwrap();
+        assert!((found.rotation.column(2) - up).norm() < 1e-12);
+        let mut sorted: Vec<f64> = found.half_extents.iter().copied().collect();
+        sorted.sort_by(f64::total_cmp);
+        assert!(
+            (sorted[0] - 0.04).abs() < 1e-9 && (sorted[1] - 0.09).abs() < 1e-9,
+            "{found:?}"
+        );
+        assert!((found.half_extents.z - 0.12).abs() < 1e-9);
+        assert!(OrientedBox::upright(&points, &Vector3::zeros()).is_err());
     }
 
     #[test]

@@ -988,14 +988,37 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
 /// Same errors as [`fit_ellipsoid`], and the geometric cost is refused (a superquadric has
 /// no exact distance here).
 pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
+    let (_, pca, _) = pca_initialisation(points)?;
+    fit_superquadric_from(points, &OrientedBox::of_points(points, &pca)?, options)
+}
+
+/// [`fit_superquadric`] from the box `start` (e.g. [`OrientedBox::upright`] for an object
+/// resting on a table) instead of the points' oriented bounding box. Same errors.
+pub fn fit_superquadric_from(
+    points: &[Vector3<f64>],
+    start: &OrientedBox,
+    options: &FitOptions,
+) -> Result<SuperquadricFit> {
     if options.cost == FitCost::Geometric {
         return Err(Error::invalid(
             "fit options",
             "the geometric cost needs an exact distance, which only ellipsoids have",
         ));
     }
-    let (_, pca, _) = pca_initialisation(points)?;
-    let start = OrientedBox::of_points(points, &pca)?;
+    // The checks of every fit (enough finite, non-degenerate points).
+    pca_initialisation(points)?;
+    crate::geometry::ensure_rotation("start box rotation", &start.rotation)?;
+    ensure_finite("start box centre", start.center.as_slice())?;
+    ensure_finite("start box half-extents", start.half_extents.as_slice())?;
+    if start.half_extents.min() < 0.0 || start.half_extents.max() <= 0.0 {
+        return Err(Error::invalid(
+            "start box half-extents",
+            format!(
+                "must be non-negative and not all zero, got {:?}",
+                start.half_extents.as_slice()
+            ),
+        ));
+    }
     let floor = 0.01 * start.half_extents.max();
     let [lo, hi] = FIT_EXPONENTS;
     let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();

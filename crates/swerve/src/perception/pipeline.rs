@@ -12,10 +12,11 @@
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
 use crate::error::{Error, Result};
+use crate::geometry::bounding_box::OrientedBox;
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::fit::{
     EllipsoidFit, FitCost, FitOptions, SuperquadricFit, bounding_ellipsoid, fit_ellipsoid,
-    fit_superquadric,
+    fit_superquadric, fit_superquadric_from,
 };
 use crate::geometry::superquadric::Superquadric;
 use crate::perception::cloud::PointCloud;
@@ -165,7 +166,13 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         }
         let superquadric = match &options.superquadric {
             Some(fit) => {
-                let found = fit_superquadric(&sampled, fit).map_err(|e| {
+                // An object on the table rests on it: its box starts upright.
+                let found = match &segmentation.table {
+                    Some(table) => OrientedBox::upright(&sampled, &table.normal)
+                        .and_then(|start| fit_superquadric_from(&sampled, &start, fit)),
+                    None => fit_superquadric(&sampled, fit),
+                }
+                .map_err(|e| {
                     Error::degenerate(format!("obstacle {k} superquadric fit"), e.to_string())
                 })?;
                 let s = found.superquadric;

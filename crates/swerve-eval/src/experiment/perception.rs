@@ -1,0 +1,355 @@
+//! Perception of real depth scans (Sec. IV-A, IV-B, V-D): the raw descriptor of each object
+//! (the superquadric of eq. 10-11, with its exponents free) against the ellipsoid of eq. (11),
+//! on the four mOSD table-top scans and PCL's milk carton, and on synthetic partial views of
+//! boxes and cylinders with a known truth.
+//!
+//! The real scans have no true solids: each fit is measured against the extents of its
+//! object's points along the fit's own axes, trimmed of 0.1 % of the points at either end
+//! (the flying pixels along a silhouette; [`trimmed_extents`]). The synthetic views are
+//! measured against the true extents. The scans are read from [`Context::scans`] (the
+//! folder holding `mosd/` and `pcl/`); without it this experiment runs the synthetic part
+//! only.
+
+use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use swerve::geometry::bounding_box::trimmed_extents;
+use swerve::perception::synthetic::{
+    Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
+};
+use swerve::perception::{
+    Perception, PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive,
+};
+
+use super::{Context, Experiment, Outcome, max, median};
+use crate::error::{Error, Result};
+use crate::plot::cloud::draw_segmented_cloud;
+use crate::report::Table;
+
+/// The real scans: file (under [`Context::scans`]) and whether a table is in view.
+pub const SCANS: [(&str, bool); 5] = [
+    ("mosd/learn0.pcd", true),
+    ("mosd/learn13.pcd", true),
+    ("mosd/learn33.pcd", true),
+    ("mosd/learn38.pcd", true),
+    ("pcl/milk.pcd", false),
+];
+
+/// The fraction of points trimmed at either end of an extent.
+pub const TRIM: f64 = 0.001;
+
+/// Synthetic objects per shape.
+pub const SYNTHETIC: usize = 12;
+
+/// One perceived object of a real scan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScanObject {
+    /// Scan and object index.
+    pub name: String,
+    /// Points of the object.
+    pub points: usize,
+    /// The superquadric's extents `2 lambda_1..3` (m) and exponents.
+    pub superquadric: Vector3<f64>,
+    /// `(eps1, eps2)`.
+    pub exponents: (f64, f64),
+    /// The object's trimmed extents along the superquadric's axes (m).
+    pub superquadric_visible: Vector3<f64>,
+    /// The raw ellipsoid's extents `2 lambda_1..3` (m).
+    pub ellipsoid: Vector3<f64>,
+    /// The object's trimmed extents along the ellipsoid's axes (m).
+    pub ellipsoid_visible: Vector3<f64>,
+}
+
+impl ScanObject {
+    /// The largest extent error of the superquadric (m).
+    pub fn superquadric_error(&self) -> f64 {
+        (self.superquadric - self.superquadric_visible).abs().max()
+    }
+
+    /// The largest extent error of the ellipsoid (m).
+    pub fn ellipsoid_error(&self) -> f64 {
+        (self.ellipsoid - self.ellipsoid_visible).abs().max()
+    }
+}
+
+/// The objects `perception` found in `cloud`, measured.
+pub fn scan_objects(name: &str, cloud: &PointCloud, perception: &Perception) -> Vec<ScanObject> {
+    perception
+        .obstacles
+        .iter()
+        .enumerate()
+        .filter_map(|(k, o)| {
+            let own: Vec<Vector3<f64>> = cloud
+                .points()
+                .iter()
+                .zip(&perception.labels)
+                .filter(|(_, l)| **l == 2 + k as u32)
+                .map(|(p, _)| *p)
+                .collect();
+            let s = o.superquadric?.superquadric;
+            let e = o.raw.ellipsoid;
+            Some(ScanObject {
+                name: format!("{name} #{k}"),
+                points: own.len(),
+                superquadric: 2.0 * s.semi_axes,
+                exponents: (s.eps1, s.eps2),
+                superquadric_visible: trimmed_extents(&own, &s.rotation, TRIM),
+                ellipsoid: 2.0 * e.semi_axes,
+                ellipsoid_visible: trimmed_extents(&own, &e.rotation, TRIM),
+            })
+        })
+        .collect()
+}
+
+/// The extent errors against the truth on synthetic views of one shape: per object, the
+/// superquadric's, the superquadric's without the volume floor, and the raw ellipsoid's (m).
+pub fn synthetic_errors(cylinders: bool, seed: u64) -> Result<Vec<[f64; 3]>> {
+    let pose = tabletop_view()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ if cylinders { 0xC1 } else { 0xB0 });
+    let with = PerceptionOptions {
+        camera_pose: Some(pose),
+        ..PerceptionOptions::default()
+    };
+    let mut without = with.clone();
+    if let Some(fit) = without.superquadric.as_mut() {
+        fit.volume_floor = 0.0;
+    }
+    (0..SYNTHETIC)
+        .map(|k| {
+            let rotation =
+                *Rotation3::from_euler_angles(0.0, 0.0, rng.random_range(0.0..3.1)).matrix();
+            let (half, object) = if cylinders {
+                let (r, h) = (rng.random_range(0.03..0.08), rng.random_range(0.03..0.12));
+                let center = Vector3::new(
+                    rng.random_range(-0.15..0.15),
+                    rng.random_range(-0.1..0.1),
+                    h,
+                );
+                let solid = Solid::Cylinder {
+                    center,
+                    radius: r,
+                    half_height: h,
+                    rotation,
+                };
+                (Vector3::new(r, r, h), solid)
+            } else {
+                let half = Vector3::from_fn(|_, _| rng.random_range(0.03..0.12));
+                let center = Vector3::new(
+                    rng.random_range(-0.15..0.15),
+                    rng.random_range(-0.1..0.1),
+                    half.z,
+                );
+                let solid = Solid::Cuboid {
+                    center,
+                    half_extents: half,
+                    rotation,
+                };
+                (half, solid)
+            };
+            let scene = SyntheticScene {
+                table: Some(TableTop {
+                    center: Vector3::zeros(),
+                    half_extents: Vector2::new(0.6, 0.4),
+                    rotation: Matrix3::identity(),
+                }),
+                objects: vec![object],
+            };
+            let frame = render(&scene, &SyntheticCamera::kinect(pose, seed + k as u64))?;
+            let mut errors = [f64::NAN; 3];
+            for (slot, options) in [(0, &with), (1, &without)] {
+                let seen = perceive(&frame.cloud, options)?;
+                let Some(o) = seen.obstacles.first() else {
+                    continue;
+                };
+                if let Some(fit) = o.superquadric {
+                    let s = fit.superquadric;
+                    errors[slot] = extent_error(&rotation, &half, &s.rotation, &s.semi_axes);
+                }
+                if slot == 0 {
+                    let e = o.raw.ellipsoid;
+                    errors[2] = extent_error(&rotation, &half, &e.rotation, &e.semi_axes);
+                }
+            }
+            Ok(errors)
+        })
+        .collect()
+}
+
+/// The largest difference between the extents `2 half` along the columns of `truth` and the
+/// extents `2 semi` along the columns of `axes`, each true axis matched to the most parallel.
+fn extent_error(
+    truth: &Matrix3<f64>,
+    half: &Vector3<f64>,
+    axes: &Matrix3<f64>,
+    semi: &Vector3<f64>,
+) -> f64 {
+    (0..3)
+        .map(|a| {
+            let along = truth.column(a);
+            let parallel = |k: usize| axes.column(k).dot(&along).abs();
+            let b = (0..3)
+                .max_by(|&i, &j| parallel(i).total_cmp(&parallel(j)))
+                .unwrap_or(a);
+            2.0 * (semi[b] - half[a]).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+fn extents(v: &Vector3<f64>) -> String {
+    format!("{:.3} / {:.3} / {:.3}", v.x, v.y, v.z)
+}
+
+fn mm(v: f64) -> String {
+    if v.is_nan() {
+        "-".into()
+    } else {
+        format!("{:.1}", v * 1e3)
+    }
+}
+
+/// Runs the experiment.
+pub fn run(ctx: &Context) -> Result<Outcome> {
+    let mut outcome = Outcome::new(Experiment::Perception);
+    // Synthetic views with a known truth.
+    let mut summary = Table::new(
+        "Synthetic partial views: largest extent error against the truth (mm), median / worst",
+        &[
+            "shape",
+            "objects",
+            "superquadric",
+            "superquadric, no volume floor",
+            "ellipsoid (eq. 11)",
+        ],
+    );
+    for (cylinders, shape) in [(false, "boxes"), (true, "cylinders")] {
+        let errors = synthetic_errors(cylinders, ctx.seed)?;
+        let column = |i: usize| {
+            let v: Vec<f64> = errors
+                .iter()
+                .map(|e| e[i])
+                .filter(|e| e.is_finite())
+                .collect();
+            format!("{} / {}", mm(median(&v)), mm(max(&v)))
+        };
+        let sq: Vec<f64> = errors.iter().map(|e| e[0]).collect();
+        outcome.check(
+            format!(
+                "{shape}: superquadric extents within 5 mm of the truth (median), 15 mm at worst"
+            ),
+            format!("{} / {} mm", mm(median(&sq)), mm(max(&sq))),
+            median(&sq) <= 0.005 && max(&sq) <= 0.015,
+        );
+        summary.push(vec![
+            shape.into(),
+            errors.len().to_string(),
+            column(0),
+            column(1),
+            column(2),
+        ]);
+    }
+    outcome.table(ctx, "synthetic", summary)?;
+    // The real scans.
+    let Some(folder) = &ctx.scans else {
+        outcome
+            .notes
+            .push("No scan folder given (`--scans DIR`): the real scans were skipped.".into());
+        return Ok(outcome);
+    };
+    let mut table = Table::new(
+        "Real scans: extents (m) of each object's fits against its points' (trimmed 0.1 %)",
+        &[
+            "object",
+            "points",
+            "superquadric 2 lambda",
+            "eps1 / eps2",
+            "visible",
+            "error (mm)",
+            "ellipsoid 2 lambda",
+            "visible",
+            "error (mm)",
+        ],
+    );
+    let mut objects = Vec::new();
+    for (file, table_in_view) in SCANS {
+        let cloud = io::read_path(folder.join(file), &PinholeIntrinsics::default())?;
+        let mut options = PerceptionOptions::default();
+        options.segmentation.detect_table = table_in_view;
+        let perception = perceive(&cloud, &options)?;
+        let name = file.trim_end_matches(".pcd");
+        let stem = name.replace('/', "_");
+        let up = match &perception.table {
+            Some(t) => t.normal,
+            None => -Vector3::y(),
+        };
+        let unified: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
+        let superquadrics: Vec<_> = perception
+            .obstacles
+            .iter()
+            .filter_map(|o| o.superquadric.map(|f| f.superquadric))
+            .collect();
+        let path = outcome.figure(ctx, &format!("{stem}.png"));
+        draw_segmented_cloud(
+            &path,
+            cloud.points(),
+            &perception.labels,
+            &unified,
+            &superquadrics,
+            &up,
+            (1400, 700),
+        )
+        .map_err(|e| Error::Plot {
+            path: path.display().to_string(),
+            why: e.to_string(),
+        })?;
+        objects.extend(scan_objects(name, &cloud, &perception));
+    }
+    for o in &objects {
+        table.push(vec![
+            o.name.clone(),
+            o.points.to_string(),
+            extents(&o.superquadric),
+            format!("{:.2} / {:.2}", o.exponents.0, o.exponents.1),
+            extents(&o.superquadric_visible),
+            mm(o.superquadric_error()),
+            extents(&o.ellipsoid),
+            extents(&o.ellipsoid_visible),
+            mm(o.ellipsoid_error()),
+        ]);
+    }
+    outcome.table(ctx, "scans", table)?;
+    let mosd: Vec<&ScanObject> = objects
+        .iter()
+        .filter(|o| o.name.starts_with("mosd"))
+        .collect();
+    let sq: Vec<f64> = mosd.iter().map(|o| o.superquadric_error()).collect();
+    let el: Vec<f64> = mosd.iter().map(|o| o.ellipsoid_error()).collect();
+    outcome.check(
+        "mOSD objects: superquadric extents within 1 cm of the visible ones (median)",
+        format!(
+            "{} mm (worst {} mm; the ellipsoid's {} mm)",
+            mm(median(&sq)),
+            mm(max(&sq)),
+            mm(median(&el))
+        ),
+        median(&sq) <= 0.01,
+    );
+    if let Some(milk) = objects.iter().find(|o| o.name.starts_with("pcl/milk")) {
+        outcome.check(
+            "milk carton: every extent within 1 cm of the visible one",
+            format!(
+                "superquadric {} vs {} m; ellipsoid {} vs {} m",
+                extents(&milk.superquadric),
+                extents(&milk.superquadric_visible),
+                extents(&milk.ellipsoid),
+                extents(&milk.ellipsoid_visible)
+            ),
+            milk.superquadric_error() <= 0.01,
+        );
+    }
+    outcome.notes.push(
+        "Dashed in the figures: the superquadrics; solid: the unified (dilated, grown to \
+         contain) ellipsoids every later step uses."
+            .into(),
+    );
+    Ok(outcome)
+}
