@@ -6,8 +6,11 @@
 use nalgebra::{UnitQuaternion, Vector3, Vector4};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use swerve::geometry::bounding_box::OrientedBox;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::geometry::fit::{FitCost, FitOptions, fit_ellipsoid, fit_superquadric};
+use swerve::geometry::fit::{
+    FitCost, FitOptions, fit_ellipsoid, fit_superquadric, fit_superquadric_from,
+};
 use swerve::geometry::superquadric::Superquadric;
 
 const SEMI_AXES: [f64; 3] = [0.12, 0.08, 0.05];
@@ -457,5 +460,40 @@ fn a_superquadric_with_the_volume_floor_recovers_a_box_from_three_faces() {
         },
     ] {
         assert!(fit_superquadric(&points, &bad).is_err(), "{bad:?}");
+    }
+}
+
+/// A start box that is no box (no size, a reflection, NaN) is an error, not a fit.
+#[test]
+fn a_bad_start_box_is_an_error() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let points: Vec<Vector3<f64>> = (0..200)
+        .map(|_| unit_vector(&mut rng).component_mul(&Vector3::new(0.1, 0.07, 0.05)))
+        .collect();
+    let good = OrientedBox {
+        center: Vector3::zeros(),
+        half_extents: Vector3::new(0.1, 0.07, 0.05),
+        rotation: nalgebra::Matrix3::identity(),
+    };
+    let options = FitOptions::default();
+    assert!(fit_superquadric_from(&points, &good, &options).is_ok());
+    for bad in [
+        OrientedBox {
+            half_extents: Vector3::zeros(),
+            ..good
+        },
+        OrientedBox {
+            rotation: nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0)),
+            ..good
+        },
+        OrientedBox {
+            center: Vector3::new(f64::NAN, 0.0, 0.0),
+            ..good
+        },
+    ] {
+        assert!(
+            fit_superquadric_from(&points, &bad, &options).is_err(),
+            "{bad:?}"
+        );
     }
 }

@@ -101,14 +101,19 @@ pub fn scan_objects(name: &str, cloud: &PointCloud, perception: &Perception) -> 
         .collect()
 }
 
-/// The extent errors against the truth on synthetic views of one shape: per object, the
-/// superquadric's, the superquadric's without the volume floor, and the raw ellipsoid's (m).
-pub fn synthetic_errors(cylinders: bool, seed: u64) -> Result<Vec<[f64; 3]>> {
+/// The extent errors against the truth on synthetic views of one shape, perceived with
+/// `options` (its camera pose replaced by the view's): per object, the superquadric's, the
+/// superquadric's without the volume floor, and the raw ellipsoid's (m).
+pub fn synthetic_errors(
+    cylinders: bool,
+    seed: u64,
+    options: &PerceptionOptions,
+) -> Result<Vec<[f64; 3]>> {
     let pose = tabletop_view()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ if cylinders { 0xC1 } else { 0xB0 });
     let with = PerceptionOptions {
         camera_pose: Some(pose),
-        ..PerceptionOptions::default()
+        ..options.clone()
     };
     let mut without = with.clone();
     if let Some(fit) = without.superquadric.as_mut() {
@@ -222,7 +227,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ],
     );
     for (cylinders, shape) in [(false, "boxes"), (true, "cylinders")] {
-        let errors = synthetic_errors(cylinders, ctx.seed)?;
+        let errors = synthetic_errors(cylinders, ctx.seed, &PerceptionOptions::default())?;
         let column = |i: usize| {
             let v: Vec<f64> = errors
                 .iter()

@@ -889,6 +889,11 @@ const FIT_EXPONENTS: [f64; 2] = [0.1, 1.2];
 /// Points on which the superquadric fit's starts compete, at most.
 const START_POINTS: usize = 60;
 
+/// Iterations of each start at most: enough to show the basin it falls into (on the
+/// synthetic and mOSD objects of `tests/perception_superquadric.rs` the same winners as
+/// with no limit).
+const START_ITERATIONS: usize = 20;
+
 /// Points of the coarse (Cauchy) stage at most.
 const COARSE_POINTS: usize = 500;
 
@@ -979,7 +984,7 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
 /// `volume_floor` `3e-3`; `tests/perception_superquadric.rs`) on synthetic partial views
 /// with Kinect-like noise: the extents of 12 boxes (half-extents 3-12 cm) within 3.5 mm of
 /// the truth (median; 7.6 mm at worst), of 12 cylinders within 4.0 / 5.4 mm; without the
-/// floor the boxes' unseen faces recede (41 / 143 mm); the ellipsoid fit of the same points
+/// floor the boxes' unseen faces recede (53 / 142 mm); the ellipsoid fit of the same points
 /// misses by 11 cm (median). The floor's price is on curved shapes, whose unseen half it
 /// pulls in: about 2 cm on partial views of ellipsoids (2 mm without it). Started from the
 /// ellipsoid fit instead of the box, a fifth of the boxes end in a wrong basin (up to 21 cm
@@ -1022,7 +1027,8 @@ pub fn fit_superquadric_from(
     let floor = 0.01 * start.half_extents.max();
     let [lo, hi] = FIT_EXPONENTS;
     let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();
-    // The starts compete on an evenly strided subset; the winner is refined on every point.
+    // The starts compete on an evenly strided subset (a few iterations each); the winner is
+    // refined on every point.
     let stride = points.len().div_ceil(START_POINTS).max(1);
     let subset: Vec<Vector3<f64>> = points.iter().step_by(stride).copied().collect();
     let mut best: Option<Fitted<SuperquadricShape>> = None;
@@ -1038,7 +1044,11 @@ pub fn fit_superquadric_from(
                 [unit_logit; 2],
             ),
         };
-        match fit_model::<_, 11>(&subset, initial, options) {
+        let start_options = FitOptions {
+            max_iterations: options.max_iterations.min(START_ITERATIONS),
+            ..*options
+        };
+        match fit_model::<_, 11>(&subset, initial, &start_options) {
             Ok(fitted) if best.as_ref().is_none_or(|b| fitted.loss < b.loss) => best = Some(fitted),
             Ok(_) => {}
             Err(e) => {
