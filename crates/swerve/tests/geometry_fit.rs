@@ -389,7 +389,7 @@ fn eq11_cost_with_the_robust_loss_meets_the_targets() {
 
 /// Three faces of a box (what a camera sees of it), 1 mm noise: with the volume floor the
 /// unseen faces come to the points (without it, on the camera's views of
-/// `tests/perception_superquadric.rs`, they recede by centimetres).
+/// `swerve-eval/tests/perception.rs`, they recede by centimetres).
 #[test]
 fn a_superquadric_with_the_volume_floor_recovers_a_box_from_three_faces() {
     let mut rng = ChaCha8Rng::seed_from_u64(21);

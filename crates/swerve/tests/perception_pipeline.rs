@@ -199,7 +199,7 @@ fn milk_carton_is_one_obstacle() {
 /// The target as first set: every extent of the fitted ellipsoid (2 lambda_i) within 1 cm of
 /// the carton's visible extent, the extent of its points along that axis. A surface fit
 /// (eq. 11) of a box's faces cannot do it: to follow flat faces an ellipsoid must run past
-/// the box's ends. The superquadric descriptor comes close (`tests/perception_superquadric.rs`).
+/// the box's ends. The superquadric descriptor comes close (`swerve reproduce perception`).
 #[test]
 #[ignore = "not met by an ellipsoid: 2 lambda = 0.384, 0.273, 0.165 m vs visible 0.249, \
             0.122, 0.157 m; the superquadric descriptor gets 0.112 / 0.097 / 0.249 m vs \

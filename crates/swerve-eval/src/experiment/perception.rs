@@ -14,6 +14,7 @@ use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use swerve::geometry::bounding_box::trimmed_extents;
+use swerve::geometry::superquadric::Superquadric;
 use swerve::perception::synthetic::{
     Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
 };
@@ -101,14 +102,27 @@ pub fn scan_objects(name: &str, cloud: &PointCloud, perception: &Perception) -> 
         .collect()
 }
 
-/// The extent errors against the truth on synthetic views of one shape, perceived with
-/// `options` (its camera pose replaced by the view's): per object, the superquadric's, the
-/// superquadric's without the volume floor, and the raw ellipsoid's (m).
-pub fn synthetic_errors(
+/// One synthetic view of a single object on the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SyntheticView {
+    /// The object.
+    pub truth: Solid,
+    /// Its superquadric as perceived (world frame), if one was fitted.
+    pub superquadric: Option<Superquadric>,
+    /// The largest extent errors against the truth (m) of the superquadric, of the
+    /// superquadric without the volume floor, and of the raw ellipsoid (NaN where none).
+    pub errors: [f64; 3],
+}
+
+/// [`SYNTHETIC`] views of random boxes (half-extents 3-12 cm) or upright cylinders (radius
+/// 3-8 cm, half-height 3-12 cm) at random headings on the table, seen by the Kinect-like
+/// camera of [`tabletop_view`] (noise included) and perceived with `options` (its camera
+/// pose replaced by the view's), seeded by `seed`.
+pub fn synthetic_views(
     cylinders: bool,
     seed: u64,
     options: &PerceptionOptions,
-) -> Result<Vec<[f64; 3]>> {
+) -> Result<Vec<SyntheticView>> {
     let pose = tabletop_view()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ if cylinders { 0xC1 } else { 0xB0 });
     let with = PerceptionOptions {
@@ -123,7 +137,7 @@ pub fn synthetic_errors(
         .map(|k| {
             let rotation =
                 *Rotation3::from_euler_angles(0.0, 0.0, rng.random_range(0.0..3.1)).matrix();
-            let (half, object) = if cylinders {
+            let (half, truth) = if cylinders {
                 let (r, h) = (rng.random_range(0.03..0.08), rng.random_range(0.03..0.12));
                 let center = Vector3::new(
                     rng.random_range(-0.15..0.15),
@@ -157,10 +171,14 @@ pub fn synthetic_errors(
                     half_extents: Vector2::new(0.6, 0.4),
                     rotation: Matrix3::identity(),
                 }),
-                objects: vec![object],
+                objects: vec![truth],
             };
             let frame = render(&scene, &SyntheticCamera::kinect(pose, seed + k as u64))?;
-            let mut errors = [f64::NAN; 3];
+            let mut view = SyntheticView {
+                truth,
+                superquadric: None,
+                errors: [f64::NAN; 3],
+            };
             for (slot, options) in [(0, &with), (1, &without)] {
                 let seen = perceive(&frame.cloud, options)?;
                 let Some(o) = seen.obstacles.first() else {
@@ -168,14 +186,17 @@ pub fn synthetic_errors(
                 };
                 if let Some(fit) = o.superquadric {
                     let s = fit.superquadric;
-                    errors[slot] = extent_error(&rotation, &half, &s.rotation, &s.semi_axes);
+                    view.errors[slot] = extent_error(&rotation, &half, &s.rotation, &s.semi_axes);
+                    if slot == 0 {
+                        view.superquadric = Some(s);
+                    }
                 }
                 if slot == 0 {
                     let e = o.raw.ellipsoid;
-                    errors[2] = extent_error(&rotation, &half, &e.rotation, &e.semi_axes);
+                    view.errors[2] = extent_error(&rotation, &half, &e.rotation, &e.semi_axes);
                 }
             }
-            Ok(errors)
+            Ok(view)
         })
         .collect()
 }
@@ -227,7 +248,8 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ],
     );
     for (cylinders, shape) in [(false, "boxes"), (true, "cylinders")] {
-        let errors = synthetic_errors(cylinders, ctx.seed, &PerceptionOptions::default())?;
+        let views = synthetic_views(cylinders, ctx.seed, &PerceptionOptions::default())?;
+        let errors: Vec<[f64; 3]> = views.iter().map(|v| v.errors).collect();
         let column = |i: usize| {
             let v: Vec<f64> = errors
                 .iter()

@@ -11,6 +11,7 @@
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 
+use super::hull::convex_hull;
 use crate::error::{Error, Result};
 
 /// A box with a pose.
@@ -47,7 +48,7 @@ impl OrientedBox {
                 );
                 plane.clear();
                 plane.extend(points.iter().map(|p| Vector2::new(cu.dot(p), cv.dot(p))));
-                let angle = min_area_angle(&mut plane);
+                let angle = min_area_angle(&plane);
                 let (s, c) = angle.sin_cos();
                 let turned = [cu * c + cv * s, cv * c - cu * s];
                 let mut candidate = rotation;
@@ -86,11 +87,11 @@ impl OrientedBox {
         let start = Matrix3::from_columns(&[x, z.cross(&x), z]);
         check_points(points)?;
         let (u, v) = (start.column(0), start.column(1));
-        let mut plane: Vec<Vector2<f64>> = points
+        let plane: Vec<Vector2<f64>> = points
             .iter()
             .map(|p| Vector2::new(u.dot(p), v.dot(p)))
             .collect();
-        let (s, c) = min_area_angle(&mut plane).sin_cos();
+        let (s, c) = min_area_angle(&plane).sin_cos();
         let turned = Matrix3::from_columns(&[u * c + v * s, v * c - u * s, z]);
         Ok(Self::aligned(points, &turned))
     }
@@ -158,8 +159,8 @@ pub fn trimmed_extents(points: &[Vector3<f64>], axes: &Matrix3<f64>, trim: f64) 
 }
 
 /// The angle by which to turn the plane's axes so that the points' axis-aligned bounding
-/// rectangle has the least area: a hull edge's direction (the points are reordered).
-fn min_area_angle(points: &mut [Vector2<f64>]) -> f64 {
+/// rectangle has the least area: a hull edge's direction.
+fn min_area_angle(points: &[Vector2<f64>]) -> f64 {
     let hull = convex_hull(points);
     if hull.len() < 3 {
         return 0.0;
@@ -191,68 +192,16 @@ fn min_area_angle(points: &mut [Vector2<f64>]) -> f64 {
     best.1
 }
 
-/// The convex hull (Andrew's monotone chain), counter-clockwise, without collinear points;
-/// `points` is sorted in place.
-fn convex_hull(points: &mut [Vector2<f64>]) -> Vec<Vector2<f64>> {
-    points.sort_unstable_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
-        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
-    };
-    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(64);
-    // Pushes `p`, popping the points that would make a clockwise (or no) turn above `floor`.
-    let push = |hull: &mut Vec<Vector2<f64>>, p: &Vector2<f64>, floor: usize| {
-        while hull.len() >= floor + 2
-            && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
-        {
-            hull.pop();
-        }
-        hull.push(*p);
-    };
-    for p in points.iter() {
-        push(&mut hull, p, 0);
-    }
-    // The upper chain back from the last point, kept above the lower chain.
-    let floor = hull.len() - 1;
-    for p in points.iter().rev().skip(1) {
-        push(&mut hull, p, floor);
-    }
-    hull.pop();
-    hull
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use nalgebra::Rotation3;
 
     #[test]
-    fn hull_of_a_square_with_inner_points() {
-        let mut points = vec![
-            Vector2::new(0.0, 0.0),
-            Vector2::new(1.0, 0.0),
-            Vector2::new(1.0, 1.0),
-            Vector2::new(0.0, 1.0),
-            Vector2::new(0.5, 0.5),
-            Vector2::new(0.5, 0.0),
-            Vector2::new(0.2, 0.7),
-        ];
-        let hull = convex_hull(&mut points);
-        assert_eq!(hull.len(), 4, "{hull:?}");
-        let area: f64 = (0..4)
-            .map(|k| {
-                let (a, b) = (hull[k], hull[(k + 1) % 4]);
-                a.x * b.y - a.y * b.x
-            })
-            .sum::<f64>()
-            / 2.0;
-        assert!((area - 1.0).abs() < 1e-12, "counter-clockwise area {area}");
-    }
-
-    #[test]
     fn finds_a_turned_rectangle() {
         let angle: f64 = 0.5;
         let (s, c) = angle.sin_cos();
-        let mut points: Vec<Vector2<f64>> = (0..40)
+        let points: Vec<Vector2<f64>> = (0..40)
             .flat_map(|i| {
                 let t = i as f64 / 39.0;
                 [
@@ -264,7 +213,7 @@ mod tests {
             })
             .map(|(x, y)| Vector2::new(c * x - s * y, s * x + c * y))
             .collect();
-        let found = min_area_angle(&mut points);
+        let found = min_area_angle(&points);
         // The rectangle's sides are at 0.5 rad, or a quarter turn from it.
         let folded = (found - angle).rem_euclid(std::f64::consts::FRAC_PI_2);
         assert!(

@@ -890,8 +890,8 @@ const FIT_EXPONENTS: [f64; 2] = [0.1, 1.2];
 const START_POINTS: usize = 60;
 
 /// Iterations of each start at most: enough to show the basin it falls into (on the
-/// synthetic and mOSD objects of `tests/perception_superquadric.rs` the same winners as
-/// with no limit).
+/// synthetic and mOSD objects of `swerve reproduce perception` the same winners as with no
+/// limit).
 const START_ITERATIONS: usize = 20;
 
 /// Points of the coarse (Cauchy) stage at most.
@@ -981,14 +981,14 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
 /// from the `xy` section: a cylinder needs its axis there); the lowest loss wins.
 ///
 /// Measured through the perception (150 voxels per object, [`FitCost::SolinaBajcsy`],
-/// `volume_floor` `3e-3`; `tests/perception_superquadric.rs`) on synthetic partial views
-/// with Kinect-like noise: the extents of 12 boxes (half-extents 3-12 cm) within 3.5 mm of
-/// the truth (median; 7.6 mm at worst), of 12 cylinders within 4.0 / 5.4 mm; without the
-/// floor the boxes' unseen faces recede (53 / 142 mm); the ellipsoid fit of the same points
-/// misses by 11 cm (median). The floor's price is on curved shapes, whose unseen half it
-/// pulls in: about 2 cm on partial views of ellipsoids (2 mm without it). Started from the
-/// ellipsoid fit instead of the box, a fifth of the boxes end in a wrong basin (up to 21 cm
-/// off).
+/// `volume_floor` `3e-3`, the upright box as the start; `swerve reproduce perception`) on
+/// synthetic partial views with Kinect-like noise: the extents of 12 boxes (half-extents
+/// 3-12 cm) within 4.7 mm of the truth (median; 5.7 mm at worst), of 12 cylinders within
+/// 3.9 / 8.2 mm; without the floor the boxes' unseen faces recede (9.1 / 235 mm); the
+/// ellipsoid fit of the same points misses by 12 cm (median). The floor's price is on curved
+/// shapes, whose unseen half it pulls in: about 2 cm on partial views of ellipsoids (2 mm
+/// without it). Started from the ellipsoid fit instead of a box, a fifth of the boxes end in
+/// a wrong basin (up to 21 cm off).
 ///
 /// Same errors as [`fit_ellipsoid`], and the geometric cost is refused (a superquadric has
 /// no exact distance here).

@@ -6,6 +6,7 @@ mod distance;
 pub mod ellipse;
 pub mod ellipsoid;
 pub mod fit;
+pub mod hull;
 pub mod plane;
 mod projection;
 pub mod section;

@@ -28,6 +28,7 @@
 use nalgebra::{Vector2, Vector3};
 
 use crate::error::{Error, Result};
+use crate::geometry::hull::convex_hull;
 use crate::perception::cluster::{ClusterOptions, euclidean_clusters};
 use crate::perception::plane::{RansacOptions, TablePlane, ransac, refine};
 use crate::perception::rng::SplitMix64;
@@ -170,12 +171,11 @@ pub fn segment(
     let hulls: Vec<Vec<Vector2<f64>>> = voxel_clusters
         .iter()
         .map(|members| {
-            convex_hull(
-                members
-                    .iter()
-                    .map(|&m| frame.project(&above_points[m as usize]))
-                    .collect(),
-            )
+            let footprint: Vec<Vector2<f64>> = members
+                .iter()
+                .map(|&m| frame.project(&above_points[m as usize]))
+                .collect();
+            convex_hull(&footprint)
         })
         .collect();
     let merged = merge_container_parts(&hulls, &tops, options);
@@ -376,7 +376,7 @@ fn merge_container_parts(
     }
     Merged {
         of,
-        hulls: members.into_iter().map(convex_hull).collect(),
+        hulls: members.iter().map(|m| convex_hull(m)).collect(),
     }
 }
 
@@ -493,37 +493,6 @@ impl PlaneFrame {
     }
 }
 
-/// The convex hull (Andrew's monotone chain), counter-clockwise, without collinear points.
-fn convex_hull(mut pts: Vec<Vector2<f64>>) -> Vec<Vector2<f64>> {
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return pts;
-    }
-    let cross = |o: &Vector2<f64>, a: &Vector2<f64>, b: &Vector2<f64>| {
-        (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x)
-    };
-    let mut hull: Vec<Vector2<f64>> = Vec::with_capacity(pts.len() + 1);
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &Vector2<f64>>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for p in iter {
-            while hull.len() >= start + 2
-                && cross(&hull[hull.len() - 2], &hull[hull.len() - 1], p) <= 0.0
-            {
-                hull.pop();
-            }
-            hull.push(*p);
-        }
-        hull.pop();
-    }
-    hull
-}
-
 /// The largest signed distance of `q` to the edge lines of the counter-clockwise convex
 /// polygon `hull`, positive outwards: `<= 0` inside (or on) it, and outside a lower bound of
 /// the distance to it (exact off the corners).
@@ -544,7 +513,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn hull_of_a_square_with_inner_points() {
+    fn outside_distance_of_a_square() {
         let mut pts = vec![
             Vector2::new(0.0, 0.0),
             Vector2::new(1.0, 0.0),
@@ -554,7 +523,7 @@ mod tests {
             Vector2::new(0.5, 0.0),
         ];
         pts.push(pts[0]);
-        let hull = convex_hull(pts);
+        let hull = convex_hull(&pts);
         assert_eq!(hull.len(), 4);
         assert!((outside_distance(&hull, &Vector2::new(0.3, 0.9)) + 0.1).abs() < 1e-12);
         assert!(outside_distance(&hull, &Vector2::new(1.0, 0.5)).abs() < 1e-12);
