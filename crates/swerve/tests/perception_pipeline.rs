@@ -319,3 +319,24 @@ fn the_mosd_scenes_run_through_the_whole_pipeline() {
         }
     }
 }
+
+/// Invalid fit options are an error before any work, and switching the superquadrics off
+/// leaves every obstacle without one (and its ellipsoids as they were).
+#[test]
+fn superquadric_options_are_checked_and_optional() {
+    let cloud = load("pcl/milk.pcd");
+    let mut options = PerceptionOptions::default();
+    options.segmentation.detect_table = false;
+    let with = perceive(&cloud, &options).unwrap();
+    let mut bad = options.clone();
+    if let Some(fit) = bad.superquadric.as_mut() {
+        fit.cost = swerve::geometry::fit::FitCost::Radial;
+    }
+    let err = perceive(&cloud, &bad).unwrap_err().to_string();
+    assert!(err.contains("volume_floor"), "{err}");
+    options.superquadric = None;
+    let without = perceive(&cloud, &options).unwrap();
+    assert!(without.obstacles.iter().all(|o| o.superquadric.is_none()));
+    assert!(with.obstacles.iter().all(|o| o.superquadric.is_some()));
+    assert_eq!(with.obstacles[0].ellipsoid, without.obstacles[0].ellipsoid);
+}

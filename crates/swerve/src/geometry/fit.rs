@@ -85,6 +85,25 @@ pub struct FitOptions {
     pub volume_floor: f64,
 }
 
+impl FitOptions {
+    /// Checks the options: a positive inlier threshold, at least one iteration, a finite,
+    /// non-negative volume floor, and that only with the Solina-Bajcsy cost.
+    pub fn validate(&self) -> Result<()> {
+        if self.inlier_threshold.is_nan()
+            || self.inlier_threshold <= 0.0
+            || self.max_iterations == 0
+            || !(self.volume_floor >= 0.0 && self.volume_floor.is_finite())
+            || (self.volume_floor > 0.0 && self.cost != FitCost::SolinaBajcsy)
+        {
+            return Err(Error::invalid(
+                "fit options",
+                "inlier_threshold must be positive, max_iterations at least 1, volume_floor finite, non-negative and only with the Solina-Bajcsy cost",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Default for FitOptions {
     fn default() -> Self {
         Self {
@@ -803,17 +822,7 @@ fn fit_model<S: LocalShape, const N: usize>(
     initial: Model<S>,
     options: &FitOptions,
 ) -> Result<Fitted<S>> {
-    if options.inlier_threshold.is_nan()
-        || options.inlier_threshold <= 0.0
-        || options.max_iterations == 0
-        || !(options.volume_floor >= 0.0 && options.volume_floor.is_finite())
-        || (options.volume_floor > 0.0 && options.cost != FitCost::SolinaBajcsy)
-    {
-        return Err(Error::invalid(
-            "fit options",
-            "inlier_threshold must be positive, max_iterations at least 1, volume_floor finite, non-negative and only with the Solina-Bajcsy cost",
-        ));
-    }
+    options.validate()?;
     let extent = initial.shape_extent();
     let scale_floor = 1e-9 * extent;
     let mut stage = Stage {

@@ -92,7 +92,7 @@ pub struct PerceivedObstacle {
     /// The fit to the object's own points (undilated).
     pub raw: EllipsoidFit,
     /// The superquadric fitted to the object's own points, if
-    /// [`PerceptionOptions::superquadric`] asks for it.
+    /// [`PerceptionOptions::superquadric`] asks for it and the points bound one.
     pub superquadric: Option<SuperquadricFit>,
     /// Input points of the object.
     pub points: usize,
@@ -140,8 +140,15 @@ fn plausible_fit(points: &[Vector3<f64>], options: &FitOptions) -> Result<Ellips
 
 /// Perceives the table and the obstacles in `cloud` (in the camera frame; NaN allowed).
 /// Results are in the world frame when `options.camera_pose` is set.
+///
+/// Errors: invalid options (the end-effector's box, the fit options), a cloud the
+/// segmentation cannot take, an object whose points bound no ellipsoid.
 pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perception> {
     options.end_effector.validate()?;
+    options.fit.validate()?;
+    if let Some(fit) = &options.superquadric {
+        fit.validate()?;
+    }
     let segmentation = segment(cloud.points(), &Vector3::zeros(), &options.segmentation)?;
     let pose = options.camera_pose.unwrap_or_else(Isometry3::identity);
     let rotation = pose.rotation.to_rotation_matrix().into_inner();
@@ -164,17 +171,19 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         if options.contain_points {
             unified.ellipsoid = contain(&unified.ellipsoid, &dilated)?;
         }
-        let superquadric = match &options.superquadric {
-            Some(fit) => {
-                // An object on the table rests on it: its box starts upright.
-                let found = match &segmentation.table {
-                    Some(table) => OrientedBox::upright(&sampled, &table.normal)
-                        .and_then(|start| fit_superquadric_from(&sampled, &start, fit)),
-                    None => fit_superquadric(&sampled, fit),
-                }
-                .map_err(|e| {
-                    Error::degenerate(format!("obstacle {k} superquadric fit"), e.to_string())
-                })?;
+        // An object on the table rests on it: its box starts upright. Points that bound no
+        // superquadric (a flat patch, too few) leave the object without one; its ellipsoids
+        // stand.
+        let found = options.superquadric.as_ref().and_then(|fit| {
+            match &segmentation.table {
+                Some(table) => OrientedBox::upright(&sampled, &table.normal)
+                    .and_then(|start| fit_superquadric_from(&sampled, &start, fit)),
+                None => fit_superquadric(&sampled, fit),
+            }
+            .ok()
+        });
+        let superquadric = match found {
+            Some(found) => {
                 let s = found.superquadric;
                 let (center, rotation) = posed(&s.center, &s.rotation, &pose);
                 Some(SuperquadricFit {
