@@ -7,7 +7,9 @@
 //! rectangle of the points projected on their plane (the convex hull's edge directions,
 //! O'Rourke's observation that one side of that rectangle lies on a hull edge), until the
 //! volume stops falling. On the points of a box (even two or three of its faces) it finds
-//! the box's own axes.
+//! the box's own axes. For an object resting on a table, [`OrientedBox::upright`] keeps one
+//! axis along the table's normal and finds the footprint's minimum-area rectangle, a global
+//! minimum.
 
 use nalgebra::{Matrix3, Vector2, Vector3};
 
@@ -32,9 +34,10 @@ impl OrientedBox {
     /// The oriented bounding box of `points` (see the module documentation), starting from
     /// the axes `start` (a proper rotation, e.g. the covariance's eigenvectors).
     ///
-    /// Errors: no point, or a non-finite coordinate.
+    /// Errors: no point, a non-finite coordinate, or a `start` that is no proper rotation.
     pub fn of_points(points: &[Vector3<f64>], start: &Matrix3<f64>) -> Result<Self> {
         check_points(points)?;
+        super::ensure_rotation("bounding box start axes", start)?;
         let mut rotation = *start;
         let mut volume = Self::aligned(points, &rotation).volume();
         let mut plane = Vec::with_capacity(points.len());
@@ -316,5 +319,8 @@ mod tests {
         assert!(OrientedBox::of_points(&[], &Matrix3::identity()).is_err());
         let bad = [Vector3::new(0.0, f64::NAN, 1.0)];
         assert!(OrientedBox::of_points(&bad, &Matrix3::identity()).is_err());
+        let good = [Vector3::new(0.0, 1.0, 1.0), Vector3::new(1.0, 0.0, 2.0)];
+        let reflection = Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, -1.0));
+        assert!(OrientedBox::of_points(&good, &reflection).is_err());
     }
 }

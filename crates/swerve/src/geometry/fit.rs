@@ -1033,7 +1033,7 @@ pub fn fit_superquadric_from(
             ),
         ));
     }
-    let floor = 0.01 * start.half_extents.max();
+    let thinnest = 0.01 * start.half_extents.max();
     let [lo, hi] = FIT_EXPONENTS;
     let unit_logit = -((hi - lo) / (1.0 - lo) - 1.0).ln();
     // The starts compete on an evenly strided subset (a few iterations each); the winner is
@@ -1049,7 +1049,7 @@ pub fn fit_superquadric_from(
             center: start.center,
             rotation: Matrix3::from_columns(&order.map(|k| start.rotation.column(k).into_owned())),
             shape: SuperquadricShape::new(
-                Vector3::from(order.map(|k| start.half_extents[k].max(floor).ln())),
+                Vector3::from(order.map(|k| start.half_extents[k].max(thinnest).ln())),
                 [unit_logit; 2],
             ),
         };
