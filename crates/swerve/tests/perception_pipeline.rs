@@ -9,7 +9,9 @@ use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::synthetic::{
     Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
 };
-use swerve::perception::{PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive};
+use swerve::perception::{
+    Perception, PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive,
+};
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
 
@@ -42,7 +44,7 @@ fn synthetic_table_top_in_the_world_frame() {
     let truth = frame.cloud.labels().unwrap();
     let world = frame.cloud.transformed(&pose);
     for (k, obstacle) in perception.obstacles.iter().enumerate() {
-        let label = 2 + k as u32;
+        let label = Perception::obstacle_label(k);
         let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
         for (i, &l) in perception.labels.iter().enumerate() {
             if l == label {
@@ -88,7 +90,7 @@ fn synthetic_table_top_in_the_world_frame() {
                 .labels
                 .iter()
                 .zip(truth)
-                .any(|(&l, &t)| l == 2 + k as u32 && t == 3)
+                .any(|(&l, &t)| l == Perception::obstacle_label(k) && t == 3)
         })
         .unwrap();
     let raw = perception.obstacles[k].raw.ellipsoid;
@@ -159,9 +161,10 @@ fn finds_the_mug() {
     assert_eq!(perception.obstacles.len(), 1, "{:?}", perception.obstacles);
     let mug = &perception.obstacles[0];
     assert!(mug.points > 10_000, "{}", mug.points);
-    let heights: Vec<f64> = (0..cloud.len())
-        .filter(|&i| perception.labels[i] == 2)
-        .map(|i| table.signed_distance(&cloud.points()[i]))
+    let heights: Vec<f64> = perception
+        .points_of(0, cloud.points())
+        .iter()
+        .map(|p| table.signed_distance(p))
         .collect();
     let top = heights.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     assert!(top > 0.08 && top < 0.14, "mug top {top}");
@@ -300,13 +303,7 @@ fn the_mosd_scenes_run_through_the_whole_pipeline() {
                 "{name}: {o:?}"
             );
             // The unified ellipsoid covers its object: (nearly) all of its points are inside.
-            let own: Vec<_> = cloud
-                .points()
-                .iter()
-                .zip(&seen.labels)
-                .filter(|(_, l)| **l == 2 + k as u32)
-                .map(|(p, _)| *p)
-                .collect();
+            let own = seen.points_of(k, cloud.points());
             let inside = own
                 .iter()
                 .filter(|p| o.ellipsoid.inside_outside(p) <= 1.0)

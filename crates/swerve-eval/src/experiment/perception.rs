@@ -80,13 +80,7 @@ pub fn scan_objects(name: &str, cloud: &PointCloud, perception: &Perception) -> 
         .iter()
         .enumerate()
         .filter_map(|(k, o)| {
-            let own: Vec<Vector3<f64>> = cloud
-                .points()
-                .iter()
-                .zip(&perception.labels)
-                .filter(|(_, l)| **l == 2 + k as u32)
-                .map(|(p, _)| *p)
-                .collect();
+            let own = perception.points_of(k, cloud.points());
             let s = o.superquadric?.superquadric;
             let e = o.raw.ellipsoid;
             Some(ScanObject {

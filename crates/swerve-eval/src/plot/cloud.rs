@@ -9,6 +9,7 @@ use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::geometry::superquadric::Superquadric;
+use swerve::perception::Perception;
 
 use super::init_fonts;
 
@@ -113,11 +114,11 @@ pub fn draw_segmented_cloud(
                 .map(|&(a, b, l)| Pixel::new((a, b), label_color(l))),
         )?;
         for (k, line) in outlines.into_iter().enumerate() {
-            let color = label_color(2 + k as u32);
+            let color = label_color(Perception::obstacle_label(k));
             chart.draw_series(LineSeries::new(line, color.stroke_width(2)))?;
         }
         for (k, line) in dashed.into_iter().enumerate() {
-            let color = label_color(2 + k as u32);
+            let color = label_color(Perception::obstacle_label(k));
             chart.draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(2)))?;
         }
     }

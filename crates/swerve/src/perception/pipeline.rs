@@ -22,7 +22,7 @@ use crate::geometry::superquadric::Superquadric;
 use crate::perception::cloud::PointCloud;
 use crate::perception::dilation::{EndEffectorBox, dilate};
 use crate::perception::plane::TablePlane;
-use crate::perception::segmentation::{SegmentationOptions, segment};
+use crate::perception::segmentation::{FIRST_OBJECT, SegmentationOptions, segment};
 
 /// Options of [`perceive`].
 #[derive(Debug, Clone)]
@@ -109,6 +109,25 @@ pub struct Perception {
     pub obstacles: Vec<PerceivedObstacle>,
     /// One label per input point: 0 none, 1 table, `2 + k` for `obstacles[k]`.
     pub labels: Vec<u32>,
+}
+
+impl Perception {
+    /// The label of the points of `obstacles[k]`.
+    pub fn obstacle_label(k: usize) -> u32 {
+        FIRST_OBJECT + k as u32
+    }
+
+    /// The points of `obstacles[k]` among `points`, the cloud this perception labelled (in
+    /// its frame, e.g. `cloud.points()`).
+    pub fn points_of(&self, k: usize, points: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        let label = Self::obstacle_label(k);
+        points
+            .iter()
+            .zip(&self.labels)
+            .filter(|(_, l)| **l == label)
+            .map(|(p, _)| *p)
+            .collect()
+    }
 }
 
 /// The fit of eq. (11), unless a partial view left it ill-conditioned: the ellipsoid
