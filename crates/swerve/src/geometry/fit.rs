@@ -1003,7 +1003,7 @@ pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<El
 /// no exact distance here).
 pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
     let (_, pca, _) = pca_initialisation(points)?;
-    fit_superquadric_from(points, &OrientedBox::of_points(points, &pca)?, options)
+    fit_superquadric_checked(points, &OrientedBox::of_points(points, &pca)?, options)
 }
 
 /// [`fit_superquadric`] from the box `start` (e.g. [`OrientedBox::upright`] for an object
@@ -1013,12 +1013,6 @@ pub fn fit_superquadric_from(
     start: &OrientedBox,
     options: &FitOptions,
 ) -> Result<SuperquadricFit> {
-    if options.cost == FitCost::Geometric {
-        return Err(Error::invalid(
-            "fit options",
-            "the geometric cost needs an exact distance, which only ellipsoids have",
-        ));
-    }
     // The checks of every fit (enough finite, non-degenerate points).
     pca_initialisation(points)?;
     crate::geometry::ensure_rotation("start box rotation", &start.rotation)?;
@@ -1031,6 +1025,21 @@ pub fn fit_superquadric_from(
                 "must be non-negative and not all zero, got {:?}",
                 start.half_extents.as_slice()
             ),
+        ));
+    }
+    fit_superquadric_checked(points, start, options)
+}
+
+/// [`fit_superquadric_from`] on points and a start box already checked.
+fn fit_superquadric_checked(
+    points: &[Vector3<f64>],
+    start: &OrientedBox,
+    options: &FitOptions,
+) -> Result<SuperquadricFit> {
+    if options.cost == FitCost::Geometric {
+        return Err(Error::invalid(
+            "fit options",
+            "the geometric cost needs an exact distance, which only ellipsoids have",
         ));
     }
     let thinnest = 0.01 * start.half_extents.max();
