@@ -8,6 +8,7 @@ use std::path::Path;
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::geometry::frame_around;
 use swerve::geometry::superquadric::Superquadric;
 use swerve::perception::Perception;
 
@@ -54,7 +55,7 @@ pub fn draw_segmented_cloud(
     if labels.len() != points.len() {
         return Err(format!("{} labels for {} points", labels.len(), points.len()).into());
     }
-    let frame = view_frame(up).ok_or("the up direction must be a finite non-zero vector")?;
+    let frame = frame_around(up).ok_or("the up direction must be a finite non-zero vector")?;
     init_fonts();
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE)?;
@@ -124,21 +125,6 @@ pub fn draw_segmented_cloud(
     }
     root.present()?;
     Ok(())
-}
-
-/// Columns: two horizontal axes and `up`, orthonormal; `None` for a degenerate `up`.
-fn view_frame(up: &Vector3<f64>) -> Option<Matrix3<f64>> {
-    let z = up.try_normalize(1e-12)?;
-    if !z.iter().all(|c| c.is_finite()) {
-        return None;
-    }
-    let seed_axis = if z.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let x = (seed_axis - z * z.dot(&seed_axis)).normalize();
-    Some(Matrix3::from_columns(&[x, z.cross(&x), z]))
 }
 
 /// The outline of the orthographic projection of `e` on the view axes `axes` of `frame`: the

@@ -77,25 +77,16 @@ impl OrientedBox {
     ///
     /// Errors: no point, a non-finite coordinate, or an `up` that is zero or not finite.
     pub fn upright(points: &[Vector3<f64>], up: &Vector3<f64>) -> Result<Self> {
-        let z = up
-            .try_normalize(1e-12)
-            .filter(|z| z.iter().all(|v| v.is_finite()))
+        let start = super::frame_around(up)
             .ok_or_else(|| Error::invalid("up direction", "must be finite and non-zero"))?;
-        let seed = if z.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let x = (seed - z * z.dot(&seed)).normalize();
-        let start = Matrix3::from_columns(&[x, z.cross(&x), z]);
         check_points(points)?;
-        let (u, v) = (start.column(0), start.column(1));
+        let (u, v, z) = (start.column(0), start.column(1), start.column(2));
         let plane: Vec<Vector2<f64>> = points
             .iter()
             .map(|p| Vector2::new(u.dot(p), v.dot(p)))
             .collect();
         let (s, c) = min_area_angle(&plane).sin_cos();
-        let turned = Matrix3::from_columns(&[u * c + v * s, v * c - u * s, z]);
+        let turned = Matrix3::from_columns(&[u * c + v * s, v * c - u * s, z.into_owned()]);
         Ok(Self::aligned(points, &turned))
     }
 

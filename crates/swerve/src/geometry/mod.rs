@@ -12,9 +12,25 @@ mod projection;
 pub mod section;
 pub mod superquadric;
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{Error, Result, ensure_finite};
+
+/// A right-handed orthonormal frame whose third axis is `z` normalised (the first two span
+/// the plane across it, the first from the world's x, or y when `z` is nearly along x);
+/// `None` for a zero or non-finite `z`.
+pub fn frame_around(z: &Vector3<f64>) -> Option<Matrix3<f64>> {
+    let z = z
+        .try_normalize(1e-12)
+        .filter(|z| z.iter().all(|v| v.is_finite()))?;
+    let seed = if z.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let x = (seed - z * z.dot(&seed)).normalize();
+    Some(Matrix3::from_columns(&[x, z.cross(&x), z]))
+}
 
 /// Checks that `r` is a proper rotation: finite, orthonormal columns (to 1e-6) and
 /// determinant +1. `what` names the input in the error.

@@ -25,9 +25,10 @@
 //!
 //! Every input point then takes the label of its voxel.
 
-use nalgebra::{Vector2, Vector3};
+use nalgebra::{Matrix3, Vector2, Vector3};
 
 use crate::error::{Error, Result};
+use crate::geometry::frame_around;
 use crate::geometry::hull::convex_hull;
 use crate::perception::cluster::{ClusterOptions, euclidean_clusters};
 use crate::perception::plane::{RansacOptions, TablePlane, ransac, refine};
@@ -478,14 +479,12 @@ struct PlaneFrame {
 
 impl PlaneFrame {
     fn new(plane: &TablePlane) -> Self {
-        let n = plane.normal;
-        let seed_axis = if n.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let u = n.cross(&seed_axis).normalize();
-        Self { u, v: n.cross(&u) }
+        // A fitted plane's normal is a finite unit vector.
+        let frame = frame_around(&plane.normal).unwrap_or_else(Matrix3::identity);
+        Self {
+            u: frame.column(0).into_owned(),
+            v: frame.column(1).into_owned(),
+        }
     }
 
     fn project(&self, p: &Vector3<f64>) -> Vector2<f64> {
