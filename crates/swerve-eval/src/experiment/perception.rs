@@ -168,29 +168,31 @@ pub fn synthetic_views(
                 objects: vec![truth],
             };
             let frame = render(&scene, &SyntheticCamera::kinect(pose, seed + k as u64))?;
-            let mut view = SyntheticView {
-                truth,
-                superquadric: None,
-                errors: [f64::NAN; 3],
-            };
-            for (slot, options) in [(0, &with), (1, &without)] {
+            // The first obstacle's superquadric and raw ellipsoid under `options`.
+            let fits = |options: &PerceptionOptions| -> Result<_> {
                 let seen = perceive(&frame.cloud, options)?;
-                let Some(o) = seen.obstacles.first() else {
-                    continue;
-                };
-                if let Some(fit) = o.superquadric {
-                    let s = fit.superquadric;
-                    view.errors[slot] = extent_error(&rotation, &half, &s.rotation, &s.semi_axes);
-                    if slot == 0 {
-                        view.superquadric = Some(s);
-                    }
-                }
-                if slot == 0 {
-                    let e = o.raw.ellipsoid;
-                    view.errors[2] = extent_error(&rotation, &half, &e.rotation, &e.semi_axes);
-                }
-            }
-            Ok(view)
+                Ok(seen
+                    .obstacles
+                    .first()
+                    .map(|o| (o.superquadric.map(|f| f.superquadric), o.raw.ellipsoid)))
+            };
+            let error = |axes: &Matrix3<f64>, semi: &Vector3<f64>| {
+                extent_error(&rotation, &half, axes, semi)
+            };
+            let (superquadric, ellipsoid) = fits(&with)?.unzip();
+            let superquadric = superquadric.flatten();
+            let unfloored = fits(&without)?.and_then(|(s, _)| s);
+            let of =
+                |s: Option<Superquadric>| s.map_or(f64::NAN, |s| error(&s.rotation, &s.semi_axes));
+            Ok(SyntheticView {
+                truth,
+                superquadric,
+                errors: [
+                    of(superquadric),
+                    of(unfloored),
+                    ellipsoid.map_or(f64::NAN, |e| error(&e.rotation, &e.semi_axes)),
+                ],
+            })
         })
         .collect()
 }
