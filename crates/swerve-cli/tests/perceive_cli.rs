@@ -72,7 +72,7 @@ fn a_file_that_is_no_cloud_is_a_clear_error() {
     assert!(!output.status.success());
     let message = String::from_utf8_lossy(&output.stderr);
     assert!(
-        message.to_lowercase().contains("cloud") || message.contains("Cargo.toml"),
+        message.contains("Cargo.toml") && message.contains("known format"),
         "{message}"
     );
     assert!(output.stdout.is_empty());
