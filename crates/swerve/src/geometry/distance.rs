@@ -17,7 +17,9 @@
 //! `t + e_last^2`; the shifted variable `w` keeps full relative precision when the root is
 //! tiny (queries near the longest axis, inside). The root is found by Newton's method on
 //! `(G + 1)^(-1/2) = 1` (linear in `w` for a single term) safeguarded by bisection on the
-//! bracket `[max(z_last, max_i r_i z_i - r_i + 1), 1]` (inside) or `[.., |r z|]` (outside):
+//! bracket `[max(z_last, max_i r_i z_i - r_i + 1), 1]` (inside) or `[.., |r z|]` (outside),
+//! from a nearby query's root or else the root of `G`'s tangent at `w = 1` (a lower bound,
+//! close to the root near the surface: a third off the exact distances of a fitted cloud):
 //! about 3 iterations on average (up to ~10 for 100:1 shapes) instead of Eberly's ~60
 //! bisections. Valid for axis ratios up to ~1e150 (beyond, `r_i` overflows and the result is
 //! NaN, never a panic).
@@ -84,7 +86,24 @@ fn lagrange_closest<const N: usize>(
     } else {
         robust_norm(&rz)
     };
-    let mut w = if *root > lo && *root < hi { *root } else { lo };
+    // Without a usable warm start: the root of G's tangent at w = 1 (the query's own
+    // multiplier were it on the surface), `1 + g / (2 sum z_i^2 / r_i)`, a lower bound of the
+    // root since G is convex and decreasing, and close to it near the surface.
+    let mut w = if *root > lo && *root < hi {
+        *root
+    } else {
+        let mut curvature = 0.0;
+        for i in 0..N {
+            let inverse_ratio = e[N - 1] / e[i];
+            curvature += (z[i] * inverse_ratio) * (z[i] * inverse_ratio);
+        }
+        let tangent_root = 1.0 + 0.5 * g / curvature;
+        if tangent_root > lo && tangent_root < hi {
+            tangent_root
+        } else {
+            lo
+        }
+    };
     for _ in 0..MAX_ITERATIONS {
         let mut sum = 0.0;
         let mut slope = 0.0;

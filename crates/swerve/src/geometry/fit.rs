@@ -39,7 +39,7 @@
 //! Measured on synthetic ellipsoids (0.12 / 0.08 / 0.05 m, 5,000 points, 2 mm noise; mean
 //! distance of the true surface to the fitted one, median of 20 poses; see
 //! `tests/geometry_fit.rs`): radial about 0.08 mm full view, 1.27 mm partial view, 0.11 /
-//! 0.87 mm with 20 % outliers (full / partial); geometric 0.08, 0.19, 0.08 and 0.95 mm;
+//! 0.86 mm with 20 % outliers (full / partial); geometric 0.08, 0.18, 0.09 and 0.98 mm;
 //! eq. (11) with the robust loss 0.14, 1.02, 0.15 and 0.63 mm.
 
 use nalgebra::{Matrix3, Rotation3, SMatrix, SVector, SymmetricEigen, Vector3};
@@ -632,15 +632,16 @@ impl Stage<'_> {
     /// Levenberg-Marquardt with Marquardt's diagonal scaling from `model`. Each trial step's
     /// pass also linearises at the trial model, which is the next linearisation point when
     /// the step is accepted (most steps): one pass over the points per iteration. The robust
-    /// scale is `scale` if given, else estimated from the residuals at `model`; `damping` is
-    /// the initial damping ([`DAMPING_FROM_START`] or [`DAMPING_FROM_FIT`]).
+    /// scale is `scale` if given, else estimated from the residuals at `model`; `start` says
+    /// how far `model` is from the fit (see [`Start`]).
     fn run<S: LocalShape, const N: usize>(
         &mut self,
         mut model: Model<S>,
         scale: Option<f64>,
         max_iterations: usize,
-        mut damping: f64,
+        start: Start,
     ) -> Model<S> {
+        let mut damping = start.damping();
         let mut sigma = match scale {
             Some(sigma) => sigma,
             None => {
@@ -652,6 +653,8 @@ impl Stage<'_> {
         };
         let (mut loss, mut lin) = self.linearise::<S, N>(&model, sigma);
         let mut previous = Vec::with_capacity(self.points.len());
+        // (Zero: no ratio before the second step.)
+        let mut previous_step = 0.0;
         for _ in 0..max_iterations {
             let normal = lin.normal;
             let gradient = lin.rhs;
@@ -699,7 +702,17 @@ impl Stage<'_> {
                 sigma = self.scale();
                 loss = self.total_loss(&model, sigma);
             }
-            if decrease < STOP_DECREASE || (step_norm < STOP_STEP && damping < STOP_DAMPING) {
+            // From a previous fit: the steps still to come, were they to keep shrinking at
+            // the ratio of the last two (Gauss-Newton converges linearly where residuals
+            // remain). From afar a ratio says nothing: a step can be short by chance.
+            let ratio = step_norm / previous_step;
+            previous_step = step_norm;
+            let remaining = match start {
+                Start::FromFit if ratio < 1.0 => step_norm * ratio / (1.0 - ratio),
+                _ => f64::INFINITY,
+            };
+            let short = step_norm.min(remaining) < STOP_STEP;
+            if decrease < STOP_DECREASE || (short && damping < STOP_DAMPING) {
                 break;
             }
         }
@@ -708,13 +721,27 @@ impl Stage<'_> {
     }
 }
 
-/// Initial damping (relative to the normal matrix's diagonal) from the PCA start, which is
-/// far from the fit: a Gauss-Newton step from it mostly overshoots, and each rejected step is
-/// a pass over the points.
-const DAMPING_FROM_START: f64 = 1e-1;
+/// Where a least-squares stage starts.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Start {
+    /// The PCA or box start, far from the fit: a Gauss-Newton step from it mostly
+    /// overshoots, and each rejected step is a pass over the points. Initial damping (relative
+    /// to the normal matrix's diagonal) `1e-1`; stops on a short step only.
+    Afar,
+    /// The fit of a previous stage, which is close: Gauss-Newton steps (damping `1e-6`), and
+    /// a stop as soon as the steps still to come, extrapolated from the last two, are short
+    /// (one pass over the points fewer on the full stage of a robust fit).
+    FromFit,
+}
 
-/// Initial damping from the fit of a previous stage, which is close: Gauss-Newton steps.
-const DAMPING_FROM_FIT: f64 = 1e-6;
+impl Start {
+    fn damping(self) -> f64 {
+        match self {
+            Start::Afar => 1e-1,
+            Start::FromFit => 1e-6,
+        }
+    }
+}
 
 /// Stop when an accepted step lowers the loss by less than this fraction...
 const STOP_DECREASE: f64 = 1e-8;
@@ -837,7 +864,7 @@ fn fit_model<S: LocalShape, const N: usize>(
         loss: f64::INFINITY,
     };
     if !options.robust {
-        let model = stage.run::<S, N>(initial, None, options.max_iterations, DAMPING_FROM_START);
+        let model = stage.run::<S, N>(initial, None, options.max_iterations, Start::Afar);
         return bounded_model(model, extent).map(|model| Fitted {
             model,
             inliers: vec![true; points.len()],
@@ -863,15 +890,15 @@ fn fit_model<S: LocalShape, const N: usize>(
         roots: vec![f64::NAN; coarse.len()],
         ..stage
     };
-    let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations, DAMPING_FROM_START);
+    let model = coarse_stage.run::<S, N>(initial, None, options.max_iterations, Start::Afar);
     coarse_stage.weighting = Weighting::Tukey;
-    let model = coarse_stage.run::<S, N>(model, None, options.max_iterations, DAMPING_FROM_FIT);
+    let model = coarse_stage.run::<S, N>(model, None, options.max_iterations, Start::FromFit);
     // The scale of the converged coarse fit serves the full stage (no extra pass; the radial
     // and the geometric residuals have nearly the same scale at a good fit).
     let sigma = coarse_stage.scale();
     stage.weighting = Weighting::Tukey;
     let model = bounded_model(
-        stage.run::<S, N>(model, Some(sigma), options.max_iterations, DAMPING_FROM_FIT),
+        stage.run::<S, N>(model, Some(sigma), options.max_iterations, Start::FromFit),
         extent,
     )?;
     let sigma = robust_scale(&stage.residuals, &mut stage.buffer, scale_floor);
