@@ -3,9 +3,10 @@
 //! known truth, the mOSD scans' objects and PCL's milk carton. The ellipsoid of the same
 //! points is the baseline: a surface fit of a box's faces overshoots its ends.
 
+use nalgebra::Vector3;
 use swerve::perception::{PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive};
 use swerve_eval::experiment::perception::{
-    ScanObject, SyntheticView, scan_objects, synthetic_views,
+    CARTON, ScanObject, SyntheticView, scan_objects, synthetic_views, whole_box_fits,
 };
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
@@ -131,4 +132,30 @@ fn milk_carton_superquadric_keeps_the_cartons_extents() {
         milk.ellipsoid[length] - milk.ellipsoid_visible[length] > 0.08,
         "{milk:?}"
     );
+}
+
+/// Nothing missing, nothing noisy: the whole surface of a box of the carton's size. The
+/// superquadric is the box within 2 mm; both ellipsoids overshoot the length by 6 cm or more
+/// (an ellipsoid that follows flat faces runs past them to reach the corners; the analytic
+/// case is `an_ellipsoid_fitted_to_a_whole_cube_overshoots_its_extents_by_a_third`), so no
+/// fitted ellipsoid can give the carton's extents within 1 cm.
+#[test]
+fn a_whole_carton_sized_box_is_a_superquadric_not_an_ellipsoid() {
+    let size = Vector3::from(CARTON);
+    let fits = whole_box_fits(&size, &PerceptionOptions::default()).unwrap();
+    eprintln!("{fits:?}");
+    assert_eq!(fits.len(), 3);
+    for (name, extents, error) in &fits {
+        if name.starts_with("ellipsoid") {
+            assert!(*error > 0.06, "{name}: {extents:?}, {error}");
+            // Longer than the box along every axis.
+            let mut sorted = *extents;
+            sorted.as_mut_slice().sort_by(f64::total_cmp);
+            let mut target = size;
+            target.as_mut_slice().sort_by(f64::total_cmp);
+            assert!((sorted - target).min() > 0.02, "{name}: {extents:?}");
+        } else {
+            assert!(*error < 0.002, "{name}: {extents:?}, {error}");
+        }
+    }
 }

@@ -497,3 +497,53 @@ fn a_bad_start_box_is_an_error() {
         );
     }
 }
+
+/// Why no fitted ellipsoid matches a box's extents, even on perfect data. On the whole
+/// surface of a cube of half-side `a`, sampled evenly, both costs fit a sphere (the cube's
+/// symmetry), and its radius is fixed by the faces' radial profile `|p| = a sqrt(1 + u^2 + v^2)`,
+/// `u, v` uniform in `[-1, 1]`:
+/// - the radial distance `|p| - r` gives `r = E|p| = 1.2808 a`;
+/// - eq. (11), `r^(3/2) (|p|^2 / r^2 - 1)`, gives `r^2 = t a^2` with
+///   `1.5 t^2 - (5/3) t - 133/90 = 0` (`E|p|^2 = 5/3 a^2`, `E|p|^4 = 133/45 a^4`), so
+///   `r = 1.3012 a`.
+///
+/// The extents overshoot by 28-30 %, e.g. 3 cm on a 10.7 cm milk carton: an ellipsoid that
+/// follows a box's faces runs past them at its poles to reach the corners.
+#[test]
+fn an_ellipsoid_fitted_to_a_whole_cube_overshoots_its_extents_by_a_third() {
+    let a = 0.05;
+    let center = Vector3::new(0.2, -0.1, 0.7);
+    let rotation = *UnitQuaternion::from_euler_angles(0.3, 0.5, -0.2)
+        .to_rotation_matrix()
+        .matrix();
+    let grid = 40;
+    let mut points = Vec::new();
+    for i in 0..grid {
+        for j in 0..grid {
+            let u = a * (-1.0 + (2 * i + 1) as f64 / grid as f64);
+            let v = a * (-1.0 + (2 * j + 1) as f64 / grid as f64);
+            for side in [-a, a] {
+                for q in [
+                    Vector3::new(side, u, v),
+                    Vector3::new(u, side, v),
+                    Vector3::new(u, v, side),
+                ] {
+                    points.push(center + rotation * q);
+                }
+            }
+        }
+    }
+    for (cost, ratio) in [(FitCost::Radial, 1.2808), (FitCost::SolinaBajcsy, 1.3012)] {
+        let options = FitOptions {
+            cost,
+            robust: false,
+            ..FitOptions::default()
+        };
+        let fit = fit_ellipsoid(&points, &options).unwrap().ellipsoid;
+        assert!((fit.center - center).norm() < 1e-6, "{cost:?}: {fit:?}");
+        for axis in fit.semi_axes.iter() {
+            // The midpoint grid's moments are within 0.02 % of the continuous ones.
+            assert!((axis / a - ratio).abs() < 1e-3, "{cost:?}: {fit:?}");
+        }
+    }
+}

@@ -202,7 +202,11 @@ fn milk_carton_is_one_obstacle() {
 /// The target as first set: every extent of the fitted ellipsoid (2 lambda_i) within 1 cm of
 /// the carton's visible extent, the extent of its points along that axis. A surface fit
 /// (eq. 11) of a box's faces cannot do it: to follow flat faces an ellipsoid must run past
-/// the box's ends. The superquadric descriptor comes close (`swerve reproduce perception`).
+/// the box's ends, by 6-9 cm on the whole surface of a perfect box of the carton's size and
+/// by about 30 % of a cube's side (`swerve reproduce perception`'s `whole_box` table; the
+/// tests `a_whole_carton_sized_box_is_a_superquadric_not_an_ellipsoid` and
+/// `an_ellipsoid_fitted_to_a_whole_cube_overshoots_its_extents_by_a_third`). The superquadric
+/// descriptor comes close.
 #[test]
 #[ignore = "not met by an ellipsoid: 2 lambda = 0.384, 0.273, 0.165 m vs visible 0.249, \
             0.122, 0.157 m; the superquadric descriptor gets 0.112 / 0.097 / 0.249 m vs \

@@ -1,7 +1,8 @@
 //! Perception of real depth scans (Sec. IV-A, IV-B, V-D): the raw descriptor of each object
 //! (the superquadric of eq. 10-11, with its exponents free) against the ellipsoid of eq. (11),
-//! on the four mOSD table-top scans and PCL's milk carton, and on synthetic partial views of
-//! boxes and cylinders with a known truth.
+//! on the four mOSD table-top scans and PCL's milk carton, on synthetic partial views of
+//! boxes and cylinders with a known truth, and on the whole surface of a perfect box of the
+//! carton's size (what each fit makes of a box when nothing is missing).
 //!
 //! The real scans have no true solids: each fit is measured against the extents of its
 //! object's points along the fit's own axes, trimmed of 0.1 % of the points at either end
@@ -14,6 +15,7 @@ use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use swerve::geometry::bounding_box::trimmed_extents;
+use swerve::geometry::fit::{FitCost, FitOptions, fit_ellipsoid, fit_superquadric};
 use swerve::geometry::superquadric::Superquadric;
 use swerve::perception::synthetic::{
     Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
@@ -197,6 +199,68 @@ pub fn synthetic_views(
         .collect()
 }
 
+/// The size (m) of the milk carton as its points show it, for [`whole_box_fits`].
+pub const CARTON: [f64; 3] = [0.109, 0.107, 0.245];
+
+/// Spacing (m) of the grid [`whole_box_fits`] samples a box's faces on.
+const FACE_SPACING: f64 = 0.0025;
+
+/// The fits to the whole surface of a box of extents `size` (every face, evenly sampled, no
+/// noise), each with its extents `2 lambda` and its largest extent error (m): the ellipsoid
+/// of the perception's raw fit (`options.fit`), the ellipsoid of eq. (11) as printed, and the
+/// superquadric of `options.superquadric` (if any). What a fit makes of a box when nothing
+/// is missing: the ellipsoids overshoot the faces to reach the corners.
+pub fn whole_box_fits(
+    size: &Vector3<f64>,
+    options: &PerceptionOptions,
+) -> Result<Vec<(&'static str, Vector3<f64>, f64)>> {
+    let half = size / 2.0;
+    let mut points = Vec::new();
+    for axis in 0..3 {
+        let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+        let steps = |k: usize| (size[k] / FACE_SPACING).ceil().max(1.0) as usize;
+        let (nu, nv) = (steps(u), steps(v));
+        for i in 0..nu {
+            for j in 0..nv {
+                for side in [-1.0, 1.0] {
+                    let mut p = Vector3::zeros();
+                    p[axis] = side * half[axis];
+                    p[u] = half[u] * (-1.0 + (2 * i + 1) as f64 / nu as f64);
+                    p[v] = half[v] * (-1.0 + (2 * j + 1) as f64 / nv as f64);
+                    points.push(p);
+                }
+            }
+        }
+    }
+    let identity = Matrix3::identity();
+    let row = |name, axes: &Matrix3<f64>, semi: &Vector3<f64>| {
+        (name, 2.0 * semi, extent_error(&identity, &half, axes, semi))
+    };
+    let mut rows = Vec::new();
+    let raw = fit_ellipsoid(&points, &options.fit)?.ellipsoid;
+    rows.push(row(
+        "ellipsoid (the raw fit)",
+        &raw.rotation,
+        &raw.semi_axes,
+    ));
+    let eq11 = FitOptions {
+        cost: FitCost::SolinaBajcsy,
+        robust: false,
+        ..FitOptions::default()
+    };
+    let printed = fit_ellipsoid(&points, &eq11)?.ellipsoid;
+    rows.push(row(
+        "ellipsoid (eq. 11 as printed)",
+        &printed.rotation,
+        &printed.semi_axes,
+    ));
+    if let Some(fit) = &options.superquadric {
+        let s = fit_superquadric(&points, fit)?.superquadric;
+        rows.push(row("superquadric", &s.rotation, &s.semi_axes));
+    }
+    Ok(rows)
+}
+
 /// The largest difference between the extents `2 half` along the columns of `truth` and the
 /// extents `2 semi` along the columns of `axes`, each true axis matched to the most parallel.
 fn extent_error(
@@ -271,6 +335,19 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ]);
     }
     outcome.table(ctx, "synthetic", summary)?;
+    // A whole, perfect box of the carton's size.
+    let carton = Vector3::from(CARTON);
+    let mut whole = Table::new(
+        format!(
+            "A whole box of the milk carton's size ({} m; every face, no noise): extents of each fit",
+            extents(&carton)
+        ),
+        &["fit", "2 lambda", "largest extent error (mm)"],
+    );
+    for (name, fitted, error) in whole_box_fits(&carton, &PerceptionOptions::default())? {
+        whole.push(vec![name.into(), extents(&fitted), mm(error)]);
+    }
+    outcome.table(ctx, "whole_box", whole)?;
     // The real scans.
     let Some(folder) = &ctx.scans else {
         outcome
@@ -358,7 +435,8 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     );
     if let Some(milk) = objects.iter().find(|o| o.name.starts_with("pcl/milk")) {
         outcome.check(
-            "milk carton: every extent within 1 cm of the visible one",
+            "milk carton: every superquadric extent within 1 cm of the visible one (no fitted \
+             ellipsoid can: it overshoots even a whole, perfect box of this size by 6 cm)",
             format!(
                 "superquadric {} vs {} m; ellipsoid {} vs {} m",
                 extents(&milk.superquadric),
