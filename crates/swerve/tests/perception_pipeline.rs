@@ -322,7 +322,8 @@ fn the_mosd_scenes_run_through_the_whole_pipeline() {
 }
 
 /// Invalid fit options are an error before any work, and switching the superquadrics off
-/// leaves every obstacle without one (and its ellipsoids as they were).
+/// leaves every obstacle without one, its raw ellipsoid as it was and its unified one as
+/// without the superquadric's completion of the unseen side.
 #[test]
 fn superquadric_options_are_checked_and_optional() {
     let cloud = load("pcl/milk.pcd");
@@ -335,9 +336,110 @@ fn superquadric_options_are_checked_and_optional() {
     }
     let err = perceive(&cloud, &bad).unwrap_err().to_string();
     assert!(err.contains("volume_floor"), "{err}");
+    let uncompleted = perceive(
+        &cloud,
+        &PerceptionOptions {
+            complete_unseen: false,
+            ..options.clone()
+        },
+    )
+    .unwrap();
     options.superquadric = None;
     let without = perceive(&cloud, &options).unwrap();
     assert!(without.obstacles.iter().all(|o| o.superquadric.is_none()));
     assert!(with.obstacles.iter().all(|o| o.superquadric.is_some()));
-    assert_eq!(with.obstacles[0].ellipsoid, without.obstacles[0].ellipsoid);
+    assert_eq!(with.obstacles[0].raw, without.obstacles[0].raw);
+    assert_eq!(
+        uncompleted.obstacles[0].ellipsoid,
+        without.obstacles[0].ellipsoid
+    );
+    assert_ne!(with.obstacles[0].ellipsoid, without.obstacles[0].ellipsoid);
+}
+
+/// For each of `count` boxes of random size and heading on the table (seeded), seen by the
+/// Kinect-like camera: how far the farthest corner of the true box dilated by the
+/// end-effector's box (the Minkowski sum's corners above the table) lies outside the unified
+/// ellipsoid (m; negative: all inside), and the ellipsoid's volume (m^3).
+fn uncovered_corners(count: u64, options: &PerceptionOptions) -> Vec<(f64, f64)> {
+    let pose = tabletop_view().unwrap();
+    let options = PerceptionOptions {
+        camera_pose: Some(pose),
+        ..options.clone()
+    };
+    let ee = options.end_effector.half_extents;
+    let sign = |bits: usize, axis: usize| if bits >> axis & 1 == 1 { 1.0 } else { -1.0 };
+    let corner = |bits: usize, half: &Vector3<f64>| {
+        Vector3::new(
+            sign(bits, 0) * half.x,
+            sign(bits, 1) * half.y,
+            sign(bits, 2) * half.z,
+        )
+    };
+    (0..count)
+        .map(|k| {
+            // A deterministic spread of sizes (3-12 cm half-extents), places and headings.
+            let spread = |a: f64| ((k as f64 + 0.5) * a).fract();
+            let half = Vector3::new(spread(0.618), spread(0.755), spread(0.570)) * 0.09
+                + Vector3::repeat(0.03);
+            let center = Vector3::new(
+                0.3 * spread(0.412) - 0.15,
+                0.2 * spread(0.339) - 0.1,
+                half.z,
+            );
+            let rotation = *UnitQuaternion::from_euler_angles(0.0, 0.0, 3.1 * spread(0.281))
+                .to_rotation_matrix()
+                .matrix();
+            let scene = SyntheticScene {
+                table: Some(TableTop {
+                    center: Vector3::zeros(),
+                    half_extents: nalgebra::Vector2::new(0.6, 0.4),
+                    rotation: nalgebra::Matrix3::identity(),
+                }),
+                objects: vec![Solid::Cuboid {
+                    center,
+                    half_extents: half,
+                    rotation,
+                }],
+            };
+            let frame = render(&scene, &SyntheticCamera::kinect(pose, 100 + k)).unwrap();
+            let seen = perceive(&frame.cloud, &options).unwrap();
+            assert_eq!(seen.obstacles.len(), 1, "box {k}");
+            let unified = seen.obstacles[0].ellipsoid;
+            let outside = (0..64)
+                .map(|bits| center + rotation * corner(bits, &half) + corner(bits >> 3, &ee))
+                .filter(|c| c.z >= 0.0)
+                .map(|c| unified.signed_distance(&c))
+                .fold(f64::NEG_INFINITY, f64::max);
+            let volume = 4.0 / 3.0 * std::f64::consts::PI * unified.semi_axes.product();
+            (outside, volume)
+        })
+        .collect()
+}
+
+/// A camera sees a box's near side only. The unified ellipsoid of the dilated points leaves
+/// the far corners of the dilated box out by about a centimetre at the median and 3 cm at
+/// worst; fitted to the dilated points and superquadric (`complete_unseen`, the default), it
+/// leaves them out by less, 2 cm at worst, and is smaller.
+#[test]
+fn the_unified_ellipsoid_covers_the_side_the_camera_did_not_see() {
+    let stats = |options: &PerceptionOptions| {
+        let (mut outside, mut volume): (Vec<f64>, Vec<f64>) =
+            uncovered_corners(24, options).into_iter().unzip();
+        outside.sort_by(f64::total_cmp);
+        volume.sort_by(f64::total_cmp);
+        (outside[12], outside[23], volume[12])
+    };
+    let with = stats(&PerceptionOptions::default());
+    let without = stats(&PerceptionOptions {
+        complete_unseen: false,
+        ..PerceptionOptions::default()
+    });
+    eprintln!(
+        "corners outside (median / worst) and median volume: with the superquadric \
+         {:.4} / {:.4} m, {:.5} m^3; without {:.4} / {:.4} m, {:.5} m^3",
+        with.0, with.1, with.2, without.0, without.1, without.2
+    );
+    assert!(with.0 < without.0 && with.1 <= 0.02, "{with:?} {without:?}");
+    assert!(without.1 >= 0.025, "{without:?}");
+    assert!(with.2 < 0.9 * without.2, "{with:?} {without:?}");
 }

@@ -152,13 +152,9 @@ impl Ellipsoid {
     /// `n` points on the surface, evenly spread: a Fibonacci lattice on the unit sphere
     /// mapped onto the ellipsoid.
     pub fn surface_samples(&self, n: usize) -> Vec<Vector3<f64>> {
-        let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
         (0..n)
             .map(|i| {
-                let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
-                let r = (1.0 - z * z).max(0.0).sqrt();
-                let phi = golden * i as f64;
-                let unit = Vector3::new(r * phi.cos(), r * phi.sin(), z);
+                let unit = super::fibonacci_direction(i, n);
                 self.center + self.rotation * unit.component_mul(&self.semi_axes)
             })
             .collect()

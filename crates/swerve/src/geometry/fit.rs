@@ -16,7 +16,11 @@
 //!   distance that costs the same as the algebraic one.
 //! - [`FitCost::Geometric`] (ellipsoids): the exact signed distance (its coarse stages use the
 //!   radial one; each point's multiplier warm-starts its next distance). The most accurate on
-//!   partial views, at about 1.4 times the time of the radial cost.
+//!   partial views of curved shapes, at about 1.4 times the time of the radial cost. Flat
+//!   faces are another matter: they are followed best by an ellipsoid much bigger than the
+//!   object (on PCL's milk carton, 25 cm long, it fits one 2.9 m long), which the algebraic
+//!   costs' bias toward small shapes holds back (the radial one: 36 cm). A box wants the
+//!   superquadric.
 //!
 //! Robustness to outliers (`robust`, default on): the loss is robust at the scale
 //! `1.4826 MAD` of the residuals. A soft Cauchy stage (scale re-estimated after every step)

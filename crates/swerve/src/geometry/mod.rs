@@ -32,6 +32,16 @@ pub fn frame_around(z: &Vector3<f64>) -> Option<Matrix3<f64>> {
     Some(Matrix3::from_columns(&[x, z.cross(&x), z]))
 }
 
+/// The `i`-th of `n` points of the Fibonacci lattice on the unit sphere: evenly spread, in
+/// bands of equal area from `z = 1` to `z = -1`.
+pub fn fibonacci_direction(i: usize, n: usize) -> Vector3<f64> {
+    let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
+    let z = 1.0 - 2.0 * (i as f64 + 0.5) / n as f64;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = golden * i as f64;
+    Vector3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
 /// Checks that `r` is a proper rotation: finite, orthonormal columns (to 1e-6) and
 /// determinant +1. `what` names the input in the error.
 pub fn ensure_rotation(what: &str, r: &Matrix3<f64>) -> Result<()> {

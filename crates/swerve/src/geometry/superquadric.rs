@@ -162,6 +162,21 @@ impl Superquadric {
         self.center + self.rotation * local
     }
 
+    /// `n` points on the surface: the Fibonacci lattice of the unit sphere scaled by the
+    /// semi-axes (an ellipsoid's [`Ellipsoid::surface_samples`]), each projected along its
+    /// ray from the centre onto the surface (`q F(q)^(-eps1/2)`, `F^(eps1/2)` being
+    /// homogeneous of degree one). Evenly spread for round shapes, denser towards the faces'
+    /// centres for boxes.
+    pub fn surface_samples(&self, n: usize) -> Vec<Vector3<f64>> {
+        (0..n)
+            .map(|i| {
+                let q = super::fibonacci_direction(i, n).component_mul(&self.semi_axes);
+                let gauge = self.inside_outside_local(&q).powf(-0.5 * self.eps1);
+                self.center + self.rotation * (q * gauge)
+            })
+            .collect()
+    }
+
     /// The conjugate exponents `(p1, p2)` of `2/eps1` and `2/eps2`.
     #[inline]
     fn dual_exponents(&self) -> (f64, f64) {
@@ -184,6 +199,35 @@ mod tests {
         let n = Vector3::new(0.3, -0.5, 0.8);
         assert!((s.support(&n) - e.support(&n)).norm() < 1e-14);
         assert!((s.half_width(&n.normalize()) - e.half_width(&n.normalize())).abs() < 1e-14);
+    }
+
+    #[test]
+    fn surface_samples_lie_on_the_surface_and_are_the_ellipsoids_for_unit_exponents() {
+        let r = *nalgebra::Rotation3::from_euler_angles(0.3, 0.2, -0.4).matrix();
+        let e =
+            Ellipsoid::new(Vector3::new(0.1, 0.2, 0.3), Vector3::new(0.3, 0.2, 0.1), r).unwrap();
+        let round = Superquadric::from_ellipsoid(&e).surface_samples(200);
+        for (s, t) in round.iter().zip(e.surface_samples(200)) {
+            assert!((s - t).norm() < 1e-15);
+        }
+        let boxy = Superquadric::new(e.center, e.semi_axes, 0.1, 0.3, r).unwrap();
+        let samples = boxy.surface_samples(500);
+        assert_eq!(samples.len(), 500);
+        for p in &samples {
+            assert!((boxy.inside_outside(p) - 1.0).abs() < 1e-9, "{p:?}");
+        }
+        // Every face is reached: the extents along the axes are the box's within 2 %.
+        for k in 0..3 {
+            let axis = r.column(k);
+            let reach = samples
+                .iter()
+                .map(|p| axis.dot(&(p - e.center)))
+                .fold(0.0, f64::max);
+            assert!(
+                (reach / e.semi_axes[k] - 1.0).abs() < 0.02,
+                "axis {k}: {reach}"
+            );
+        }
     }
 
     #[test]

@@ -5,9 +5,12 @@
 //! Per object: its voxels (the segmentation's down-sampled points; at most `max_fit_points`
 //! of them, evenly strided), the ellipsoid of eq. (11) fitted to them (`raw`, the object
 //! alone), the superquadric of eq. (10-11) fitted to them (the raw descriptor of Sec. IV-A,
-//! which keeps a box's or a cylinder's extents), and the ellipsoid fitted to their dilation
-//! by the end-effector's box ([`dilate`], Fig. 5): that last ellipsoid is the descriptor
-//! every later step (P-plane section, regressor chain, cost rings) uses.
+//! which keeps a box's or a cylinder's extents), and the ellipsoid fitted to the dilation
+//! by the end-effector's box ([`dilate`], Fig. 5) of the voxels and the superquadric's
+//! surface, which stands for the side the camera did not see
+//! ([`PerceptionOptions::complete_unseen`]), grown to contain that dilation: that last
+//! ellipsoid is the descriptor every later step (P-plane section, regressor chain, cost
+//! rings) uses.
 
 use nalgebra::{Isometry3, Matrix3, Vector3};
 
@@ -46,6 +49,17 @@ pub struct PerceptionOptions {
     /// that an ellipsoid does not follow (the top of the tallest bottle in a pile, a box's
     /// corners) outside, where the avoidance would not keep them clear.
     pub contain_points: bool,
+    /// Dilate each object together with its superquadric's surface
+    /// ([`Superquadric::surface_samples`], as many as the object's points), not its points
+    /// alone. A camera sees an object's near side only; the superquadric (a box's faces
+    /// within millimetres, `swerve reproduce perception`) says where the far side is. On 24
+    /// synthetic boxes (`tests/perception_pipeline.rs`) the corners of the true dilated box
+    /// lie 11.5 mm outside the unified ellipsoid of the points alone at the median, 29.5 mm
+    /// at worst; 9.3 / 18.8 mm with the superquadric, for 15 % less volume (the fit sees the
+    /// whole object, not one side of it). Skipped without a superquadric, with one its points
+    /// do not bear out (its centre or size beyond their bound), or one they are more than
+    /// 1 cm away from on average (a cluster of several objects).
+    pub complete_unseen: bool,
     /// Options of the superquadric fit (eq. 10-11 with free exponents) to each object's own
     /// points (the same voxels as `raw`): the raw descriptor of Sec. IV-A, which follows
     /// boxes and cylinders where an ellipsoid cannot; `None` skips it (about 1 ms per
@@ -56,8 +70,9 @@ pub struct PerceptionOptions {
 impl Default for PerceptionOptions {
     /// [`SegmentationOptions::default`], a 5 cm cube as the end-effector's box (half-extents
     /// of a parallel gripper's palm), no camera pose, [`FitOptions::default`] without the
-    /// robust stages, fits on at most 150 points, unified ellipsoids grown to contain their
-    /// points, superquadrics fitted by eq. (11) with the volume floor `3e-3`
+    /// robust stages, fits on at most 150 points, objects completed by their superquadrics
+    /// before the dilation, unified ellipsoids grown to contain their dilated points,
+    /// superquadrics fitted by eq. (11) with the volume floor `3e-3`
     /// ([`FitOptions::volume_floor`]). The segmentation has already removed what
     /// is not the object: on the mOSD objects the robust fit leaves the RMS distance of all
     /// points to the surface unchanged (within 0.1 mm) at several times the cost, and 150
@@ -73,6 +88,7 @@ impl Default for PerceptionOptions {
             },
             max_fit_points: 150,
             contain_points: true,
+            complete_unseen: true,
             superquadric: Some(FitOptions {
                 cost: FitCost::SolinaBajcsy,
                 robust: false,
@@ -133,28 +149,43 @@ impl Perception {
 /// The fit of eq. (11), unless a partial view left it ill-conditioned: the ellipsoid
 /// circumscribing the points' principal-axes bounding box ([`bounding_ellipsoid`]) contains
 /// every point; a fitted ellipsoid whose centre lies outside that bound grown by half, or
-/// whose largest semi-axis is more than twice the bound's, or a fit that failed (its
-/// semi-axis ran away), is replaced by the bound (the obstacle stays covered). The residual
-/// is then that of the replacement. Points that bound no shape at all (too few, coincident,
-/// collinear) are an error.
-fn plausible_fit(points: &[Vector3<f64>], options: &FitOptions) -> Result<EllipsoidFit> {
+/// whose largest semi-axis is more than twice the bound's ([`plausible`]), or a fit that
+/// failed (its semi-axis ran away), is replaced by the bound (the obstacle stays covered).
+/// The residual is then that of the replacement. Returns the fit and the bound. Points that
+/// bound no shape at all (too few, coincident, collinear) are an error.
+fn plausible_fit(
+    points: &[Vector3<f64>],
+    options: &FitOptions,
+) -> Result<(EllipsoidFit, Ellipsoid)> {
     let fit = fit_ellipsoid(points, options);
     let bound = bounding_ellipsoid(points)?;
     if let Ok(fit) = &fit {
         let e = &fit.ellipsoid;
-        if bound.inside_outside(&e.center) <= 1.5 * 1.5
-            && e.semi_axes.max() <= 2.0 * bound.semi_axes.max()
-        {
-            return Ok(*fit);
+        if plausible(&bound, &e.center, &e.semi_axes) {
+            return Ok((*fit, bound));
         }
     }
     let distances: Vec<f64> = points.iter().map(|p| bound.signed_distance(p)).collect();
     let residual = (distances.iter().map(|d| d * d).sum::<f64>() / points.len() as f64).sqrt();
-    Ok(EllipsoidFit {
+    let fit = EllipsoidFit {
         ellipsoid: bound,
         residual,
         inliers: points.len(),
-    })
+    };
+    Ok((fit, bound))
+}
+
+/// The largest RMS distance (m) of an object's points to its superquadric for the
+/// superquadric to stand for the side the camera did not see
+/// ([`PerceptionOptions::complete_unseen`]): single objects, real or synthetic, fit within
+/// 1-5 mm; a cluster of several (a pile of bottles) about 2 cm.
+const COMPLETION_RESIDUAL: f64 = 0.01;
+
+/// Whether a shape of centre `center` and semi-axes `semi_axes` fitted to points is one they
+/// bear out: its centre inside their `bound` ([`bounding_ellipsoid`]) grown by half, its
+/// largest semi-axis at most twice the bound's.
+fn plausible(bound: &Ellipsoid, center: &Vector3<f64>, semi_axes: &Vector3<f64>) -> bool {
+    bound.inside_outside(center) <= 1.5 * 1.5 && semi_axes.max() <= 2.0 * bound.semi_axes.max()
 }
 
 /// Perceives the table and the obstacles in `cloud` (in the camera frame; NaN allowed).
@@ -182,14 +213,8 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         .enumerate()
     {
         let sampled = strided(voxels, options.max_fit_points);
-        let raw = plausible_fit(&sampled, &options.fit)
+        let (raw, bound) = plausible_fit(&sampled, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} fit"), e.to_string()))?;
-        let dilated = strided(&dilate(&sampled, &ee, voxel)?, options.max_fit_points);
-        let mut unified = plausible_fit(&dilated, &options.fit)
-            .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
-        if options.contain_points {
-            unified.ellipsoid = contain(&unified.ellipsoid, &dilated)?;
-        }
         // An object on the table rests on it: its box starts upright. Points that bound no
         // superquadric (a flat patch, too few) leave the object without one; its ellipsoids
         // stand.
@@ -201,6 +226,21 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
             }
             .ok()
         });
+        // The object as the dilation takes it: its points and, where the camera did not look,
+        // the surface of a superquadric its points bear out.
+        let mut object = sampled.clone();
+        if let (true, Some(found)) = (options.complete_unseen, &found) {
+            let s = &found.superquadric;
+            if found.residual <= COMPLETION_RESIDUAL && plausible(&bound, &s.center, &s.semi_axes) {
+                object.extend(s.surface_samples(sampled.len()));
+            }
+        }
+        let dilated = strided(&dilate(&object, &ee, voxel)?, options.max_fit_points);
+        let (mut unified, _) = plausible_fit(&dilated, &options.fit)
+            .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
+        if options.contain_points {
+            unified.ellipsoid = contain(&unified.ellipsoid, &dilated)?;
+        }
         let superquadric = match found {
             Some(found) => {
                 let s = found.superquadric;
