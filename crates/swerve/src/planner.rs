@@ -37,8 +37,10 @@
 //! later rollouts more time (a detour near the goal is made at the primitive's slow end,
 //! which the polyline of the time scaling does not see). The plan that best keeps every
 //! clearance and reaches the goal ([`score`]) is kept. Obstacles the modulated
-//! path passes too close join the engaged ones. [`PlannerOptions::paper`] is the paper's
-//! open-loop method.
+//! path passes too close join the engaged ones. A route that still leads into an obstacle
+//! (eq. 12's ring sees one obstacle at a time, not the neighbours a side leads into) is
+//! retried round another side of that obstacle's ring ([`PlannerOptions::route_retries`]).
+//! [`PlannerOptions::paper`] is the paper's open-loop method.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -52,7 +54,7 @@ use crate::action::frame::LocalFrame;
 use crate::action::time_scaling::time_scaling;
 use crate::action::trajectory::Trajectory;
 use crate::decision::cost_rings::{
-    CostRings, DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace,
+    CostRings, DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace, angular_distance,
 };
 use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use crate::error::{Error, Result, ensure_finite};
@@ -82,6 +84,10 @@ pub const MIN_REQUEST: f64 = 0.1;
 /// The factor the refinement lengthens the time scaling `tau` by after a rollout that does
 /// not reach the goal.
 pub const MORE_TIME: f64 = 1.2;
+
+/// How far (rad) a retried route's direction lies at least from every side tried before
+/// ([`PlannerOptions::route_retries`]): another side, not a nudge of the same one.
+pub const ROUTE_SPREAD: f64 = std::f64::consts::FRAC_PI_2;
 
 /// The smallest section half-extent given to the predictor (the sweep's smallest).
 pub const MIN_DESCRIPTOR: f64 = 0.025;
@@ -153,6 +159,11 @@ pub struct PlannerOptions {
     /// system leaves the baseline at the first detour) and when off: the paper's reading, the
     /// section through each obstacle's own centre, acted on at that centre.
     pub equivalent_section: bool,
+    /// Plan-time route retries (default 2; 0 = the paper's one route per obstacle): while the
+    /// best rollout still enters an obstacle, that obstacle is passed round another side of
+    /// its cost ring (the cheapest direction at least [`ROUTE_SPREAD`] from the sides tried)
+    /// and the refinement runs again; the best plan is kept.
+    pub route_retries: usize,
 }
 
 impl Default for PlannerOptions {
@@ -164,19 +175,21 @@ impl Default for PlannerOptions {
             engage_only_needed: true,
             guide_only_needed: true,
             equivalent_section: true,
+            route_retries: 2,
         }
     }
 }
 
 impl PlannerOptions {
     /// The paper's method as published: every obstacle engaged and guided, described by
-    /// its section through its centre, no plan-time refinement.
+    /// its section through its centre, no plan-time refinement or route retries.
     pub fn paper() -> Self {
         Self {
             refinement: 0,
             engage_only_needed: false,
             guide_only_needed: false,
             equivalent_section: false,
+            route_retries: 0,
             ..Self::default()
         }
     }
@@ -243,7 +256,7 @@ pub struct Plan {
     pub preplanned_metrics: PathMetrics,
     /// Metrics of the modulated path.
     pub metrics: PathMetrics,
-    /// Rollouts made (1 + refinements).
+    /// Rollouts made (1 + refinements, and those of the route retries).
     pub rollouts: usize,
     /// The table the plan kept off, if any.
     pub table: Option<TableConstraint>,
@@ -383,6 +396,78 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .iter()
             .map(|&c| !self.options.engage_only_needed || c < clearance)
             .collect();
+        let mut routes: Vec<Option<f64>> = vec![None; local.len()];
+        let (mut best, mut rollouts) =
+            self.search(&frame, request, &local, &mut engaged_set, &routes)?;
+        // Route retries: while the best rollout still enters an obstacle, that obstacle goes
+        // round another side of its ring (the cheapest direction at least ROUTE_SPREAD from
+        // every side tried), the others keep theirs, and the search runs again.
+        let mut tried: Vec<Vec<f64>> = vec![Vec::new(); local.len()];
+        for _ in 0..self.options.route_retries {
+            let mut changed = false;
+            for e in best.engaged.iter().filter(|e| best.per[e.index] <= 0.0) {
+                if !tried[e.index].contains(&e.route.omega) {
+                    tried[e.index].push(e.route.omega);
+                }
+                let fresh = e
+                    .route
+                    .ring
+                    .iter()
+                    .filter(|c| {
+                        tried[e.index]
+                            .iter()
+                            .all(|&t| angular_distance(c.omega, t) >= ROUTE_SPREAD - 1e-9)
+                    })
+                    .min_by(|a, b| a.total().total_cmp(&b.total()));
+                if let Some(c) = fresh {
+                    routes[e.index] = Some(c.omega);
+                    tried[e.index].push(c.omega);
+                    changed = true;
+                }
+            }
+            if !changed {
+                break;
+            }
+            let (candidate, made) =
+                self.search(&frame, request, &local, &mut engaged_set, &routes)?;
+            rollouts += made;
+            if candidate.score > best.score {
+                best = candidate;
+            }
+            if best.per.iter().all(|&c| c > 0.0) {
+                break;
+            }
+        }
+        Ok(assemble(
+            &frame,
+            request,
+            preplanned,
+            preplanned_metrics,
+            &pre_per,
+            best,
+            rollouts,
+        ))
+    }
+
+    /// The refinement loop of the module docs (`1 + refinement` rollouts at most per round of
+    /// engagement) for the routes `routes` (per obstacle, a ring direction `omega` to take
+    /// instead of the ring's choice), the obstacles the rollouts pass too close joining
+    /// `engaged_set`. Returns the best candidate and the rollouts made.
+    fn search(
+        &self,
+        frame: &LocalFrame,
+        request: &PlanRequest,
+        local: &[Ellipsoid],
+        engaged_set: &mut [bool],
+        routes: &[Option<f64>],
+    ) -> Result<(Candidate, usize)> {
+        let PlanRequest {
+            start,
+            goal,
+            clearance,
+            ..
+        } = request;
+        let clearance = *clearance;
         let mut best: Option<Candidate> = None;
         let mut rollouts = 0;
         let mut requested: Vec<f64> = vec![clearance; local.len()];
@@ -392,21 +477,17 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         for _ in 0..=local.len() {
             let mut newly_engaged = false;
             for _ in 0..=self.options.refinement {
-                let engaged = self.decide(
-                    &frame,
-                    request,
-                    &local,
-                    &engaged_set,
-                    &requested,
-                    &Vector3::zeros(),
-                )?;
-                let (tau, coupling) = self.couple(&frame, &goal, &engaged)?;
+                let asks = Asks {
+                    engaged: engaged_set,
+                    requested: &requested,
+                    routes,
+                };
+                let engaged = self.decide(frame, request, local, asks, &Vector3::zeros())?;
+                let (tau, coupling) = self.couple(frame, goal, &engaged)?;
                 let tau = tau.max(tau_floor);
-                let modulated = self
-                    .dmp
-                    .rollout_time_scaled(&start, &goal, tau, &coupling)?;
+                let modulated = self.dmp.rollout_time_scaled(start, goal, tau, &coupling)?;
                 rollouts += 1;
-                let (metrics, per) = path_metrics(&modulated, &request.obstacles, &goal, clearance);
+                let (metrics, per) = path_metrics(&modulated, &request.obstacles, goal, clearance);
                 let score = score(&per, clearance, metrics.convergence);
                 let better = best.as_ref().is_none_or(|b| score > b.score);
                 // Kept: every clearance at least (about) Delta, the engaged ones not much more
@@ -465,15 +546,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             }
         }
         let best = best.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
-        Ok(assemble(
-            &frame,
-            request,
-            preplanned,
-            preplanned_metrics,
-            &pre_per,
-            best,
-            rollouts,
-        ))
+        Ok((best, rollouts))
     }
 
     /// Steps 1-3 of the module docs for the engaged obstacles.
@@ -482,11 +555,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         frame: &LocalFrame,
         request: &PlanRequest,
         local: &[Ellipsoid],
-        engaged_set: &[bool],
-        requested: &[f64],
+        asks: Asks,
         from: &Vector3<f64>,
     ) -> Result<Vec<Engaged>> {
-        let indices: Vec<usize> = (0..local.len()).filter(|&i| engaged_set[i]).collect();
+        let indices: Vec<usize> = (0..local.len()).filter(|&i| asks.engaged[i]).collect();
         let chosen: Vec<Ellipsoid> = indices.iter().map(|&i| local[i]).collect();
         let rings = CostRings {
             directions: self.options.directions,
@@ -495,7 +567,12 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             local_to_world: local_to_world(frame),
         };
         let goal_local = frame.to_local_point(&request.goal);
-        let routes = rings.decide(&chosen, from, &goal_local, request.clearance)?;
+        let mut routes = rings.decide(&chosen, from, &goal_local, request.clearance)?;
+        for (route, &index) in routes.iter_mut().zip(&indices) {
+            if let Some(omega) = asks.routes[index] {
+                route.take(omega);
+            }
+        }
         // The polyline of guidance runs through the detours in order along the baseline.
         let mut order: Vec<usize> = (0..chosen.len()).collect();
         order.sort_by(|&a, &b| {
@@ -537,7 +614,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 } else {
                     (e.center, (cut.lambda.x, cut.lambda.y))
                 };
-                let parameters = self.predictor.predict(descriptor, requested[index])?;
+                let parameters = self.predictor.predict(descriptor, asks.requested[index])?;
                 // The side the avoidance term takes by itself, coming from the previous
                 // decision point: away from the centre it acts on.
                 let across = centre - guide_from[k];
@@ -557,7 +634,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     descriptor,
                     guided,
                     guide_from: guide_from[k],
-                    requested: requested[index],
+                    requested: asks.requested[index],
                     parameters,
                 })
             })
@@ -608,6 +685,18 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         }
         Ok((tau, coupling))
     }
+}
+
+/// What the planner asks of each obstacle (indexed like the request's obstacles) when it
+/// decides.
+#[derive(Clone, Copy)]
+struct Asks<'a> {
+    /// Whether the obstacle is engaged.
+    engaged: &'a [bool],
+    /// The clearance asked of the predictor (`Delta`, or its refined value).
+    requested: &'a [f64],
+    /// A ring direction `omega` to take instead of the ring's choice (a route retry).
+    routes: &'a [Option<f64>],
 }
 
 /// The best rollout of a plan's loop, with what made it.
@@ -848,9 +937,15 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             .map(|e| min_signed_distance(&ahead, e) < self.request.clearance)
             .collect();
         let requested = vec![self.request.clearance; local.len()];
-        let engaged =
-            self.planner
-                .decide(frame, &self.request, &local, &engaged_set, &requested, here)?;
+        let routes = vec![None; local.len()];
+        let asks = Asks {
+            engaged: &engaged_set,
+            requested: &requested,
+            routes: &routes,
+        };
+        let engaged = self
+            .planner
+            .decide(frame, &self.request, &local, asks, here)?;
         let (tau, coupling) = self.planner.couple(frame, &self.request.goal, &engaged)?;
         self.coupling.replace(coupling.terms().iter().copied())?;
         self.decisions += 1;

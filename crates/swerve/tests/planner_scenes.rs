@@ -140,3 +140,60 @@ fn a_depth_frame_scene_is_perceived_and_planned() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Four obstacles crowding a 1 m baseline (scenario 606 of the multi-obstacle Table II,
+/// rounded to 0.1 mm): the cost rings send the path round the first box at a side that
+/// leads into its neighbours, and no correction of the requested clearances gets it out.
+/// With route retries the colliding obstacle is passed round another side of its ring and
+/// the plan is collision-free, at least 2.5 cm from every obstacle; the paper's one route per
+/// obstacle collides.
+#[test]
+fn a_route_that_collides_is_retried_round_another_side() {
+    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+    let chain = RegressorChain::embedded_default().unwrap();
+    let obstacles: Vec<Ellipsoid> = [
+        ([0.5683, -0.0187, 0.1906], [0.0531, 0.1938, 0.0808]),
+        ([0.5262, 0.0032, -0.3463], [0.1785, 0.1279, 0.082]),
+        ([0.2296, -0.1263, -0.0328], [0.1315, 0.2417, 0.0993]),
+        ([0.5652, -0.0111, -0.383], [0.1664, 0.2419, 0.1042]),
+    ]
+    .iter()
+    .map(|&(c, a)| Ellipsoid::axis_aligned(Vector3::from(c), Vector3::from(a)).unwrap())
+    .collect();
+    let request = request(obstacles, Vector3::new(1.0, 0.0, 0.0), 0.15);
+    let plan = |route_retries| {
+        Planner {
+            dmp: &dmp,
+            predictor: &chain,
+            options: PlannerOptions {
+                route_retries,
+                ..PlannerOptions::default()
+            },
+        }
+        .plan(&request)
+        .unwrap()
+    };
+    let once = plan(0);
+    let retried = plan(2);
+    eprintln!(
+        "one route: clearance {:.3}, {} rollouts; retried: clearance {:.3}, {} rollouts",
+        once.metrics.clearance, once.rollouts, retried.metrics.clearance, retried.rollouts
+    );
+    assert!(once.metrics.collisions > 0, "{:?}", once.metrics);
+    assert_eq!(retried.metrics.collisions, 0, "{:?}", retried.metrics);
+    assert!(retried.metrics.clearance >= 0.025, "{:?}", retried.metrics);
+    assert!(retried.metrics.convergence <= 0.02, "{:?}", retried.metrics);
+    assert!(retried.rollouts > once.rollouts);
+    // The obstacle the first plan entered goes round a side at least 90 degrees away.
+    let entered = once
+        .obstacles
+        .iter()
+        .position(|o| o.clearance <= 0.0)
+        .unwrap();
+    let (a, b) = (
+        once.obstacles[entered].route.as_ref().unwrap().omega,
+        retried.obstacles[entered].route.as_ref().unwrap().omega,
+    );
+    let turn = swerve::decision::cost_rings::angular_distance(a, b);
+    assert!(turn >= std::f64::consts::FRAC_PI_2 - 1e-9, "{a} -> {b}");
+}

@@ -181,6 +181,19 @@ pub struct RouteDecision {
 }
 
 impl RouteDecision {
+    /// Takes the ring's direction nearest `omega` instead of the ring's choice (the ring
+    /// stays as it was computed).
+    pub fn take(&mut self, omega: f64) {
+        let Some(c) = self.ring.iter().min_by(|a, b| {
+            angular_distance(a.omega, omega).total_cmp(&angular_distance(b.omega, omega))
+        }) else {
+            return;
+        };
+        self.omega = c.omega;
+        self.direction = Vector3::new(0.0, c.omega.cos(), c.omega.sin());
+        self.detour = c.detour;
+    }
+
     /// Whether every direction of the ring violated a hard constraint (table or workspace):
     /// the chosen route is then only the least bad.
     pub fn constrained_everywhere(&self) -> bool {
@@ -314,11 +327,7 @@ impl CostRings {
                 0.0
             };
         }
-        let up = std::f64::consts::FRAC_PI_2;
-        let angular_distance_to_up = |omega: f64| {
-            let d = (omega - up).rem_euclid(std::f64::consts::TAU);
-            d.min(std::f64::consts::TAU - d)
-        };
+        let angular_distance_to_up = |omega| angular_distance(omega, std::f64::consts::FRAC_PI_2);
         let best = (0..m)
             .min_by(|&a, &b| {
                 let (ca, cb) = (ring[a].total(), ring[b].total());
@@ -339,6 +348,12 @@ impl CostRings {
             ring,
         }
     }
+}
+
+/// The angle (rad, in `[0, pi]`) between two ring directions `a` and `b`.
+pub fn angular_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(std::f64::consts::TAU);
+    d.min(std::f64::consts::TAU - d)
 }
 
 #[cfg(test)]
@@ -364,6 +379,28 @@ mod tests {
         assert!((d[0].omega - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert!((d[0].detour - Vector3::new(0.5, 0.0, 0.25)).norm() < 1e-12);
         assert_eq!(d[0].ring.len(), DEFAULT_DIRECTIONS);
+    }
+
+    #[test]
+    fn a_route_takes_the_ring_direction_nearest_the_one_asked() {
+        let e = Ellipsoid::axis_aligned(Vector3::new(0.5, 0.0, 0.0), Vector3::new(0.1, 0.3, 0.05))
+            .unwrap();
+        let goal = Vector3::new(1.0, 0.0, 0.0);
+        let mut d = CostRings::default()
+            .decide(&[e], &Vector3::zeros(), &goal, 0.1)
+            .unwrap()
+            .remove(0);
+        let ring = d.ring.clone();
+        // 181 degrees asked: the ring's 180 (local -y), 5 degrees apart.
+        d.take(181f64.to_radians());
+        assert!((d.omega - std::f64::consts::PI).abs() < 1e-12);
+        assert!((d.direction - Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12);
+        assert_eq!(d.detour, ring[DEFAULT_DIRECTIONS / 2].detour);
+        // Round the flat box's side: its half-width 0.3 plus the clearance.
+        assert!((d.detour - Vector3::new(0.5, -0.4, 0.0)).norm() < 1e-12);
+        assert_eq!(d.ring, ring);
+        assert!((angular_distance(0.1, std::f64::consts::TAU - 0.1) - 0.2).abs() < 1e-12);
+        assert!((angular_distance(-3.0, 3.0) - (std::f64::consts::TAU - 6.0)).abs() < 1e-12);
     }
 
     #[test]
