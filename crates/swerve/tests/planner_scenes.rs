@@ -5,7 +5,8 @@ use nalgebra::Vector3;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::planner::{PlanRequest, Planner, PlannerOptions};
+use swerve::planner::{PlanRequest, Planner, PlannerOptions, SceneWorld};
+use swerve::scene::Scene;
 
 fn request(obstacles: Vec<Ellipsoid>, goal: Vector3<f64>, clearance: f64) -> PlanRequest {
     PlanRequest {
@@ -141,8 +142,8 @@ fn a_depth_frame_scene_is_perceived_and_planned() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Four obstacles crowding a 1 m baseline (scenario 606 of the multi-obstacle Table II,
-/// rounded to 0.1 mm): the cost rings send the path round the first box at a side that
+/// Four obstacles crowding a 1 m baseline (`tests/data/crowded_baseline.json`: scenario 606
+/// of the multi-obstacle Table II, rounded to 0.1 mm): the cost rings send the path round the first box at a side that
 /// leads into its neighbours, and no correction of the requested clearances gets it out.
 /// With route retries the colliding obstacle is passed round another side of its ring and
 /// the plan is collision-free, at least 2.5 cm from every obstacle; the paper's one route per
@@ -151,16 +152,13 @@ fn a_depth_frame_scene_is_perceived_and_planned() {
 fn a_route_that_collides_is_retried_round_another_side() {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
     let chain = RegressorChain::embedded_default().unwrap();
-    let obstacles: Vec<Ellipsoid> = [
-        ([0.5683, -0.0187, 0.1906], [0.0531, 0.1938, 0.0808]),
-        ([0.5262, 0.0032, -0.3463], [0.1785, 0.1279, 0.082]),
-        ([0.2296, -0.1263, -0.0328], [0.1315, 0.2417, 0.0993]),
-        ([0.5652, -0.0111, -0.383], [0.1664, 0.2419, 0.1042]),
-    ]
-    .iter()
-    .map(|&(c, a)| Ellipsoid::axis_aligned(Vector3::from(c), Vector3::from(a)).unwrap())
-    .collect();
-    let request = request(obstacles, Vector3::new(1.0, 0.0, 0.0), 0.15);
+    let scene = Scene::from_path(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/crowded_baseline.json"
+    ))
+    .unwrap();
+    let request = SceneWorld::from_scene(&scene).unwrap().request;
+    assert_eq!(request.obstacles.len(), 4);
     let plan = |route_retries| {
         Planner {
             dmp: &dmp,

@@ -31,7 +31,8 @@ impl ModelArgs {
 /// Planner options.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlannerArgs {
-    /// The paper's open-loop method: every obstacle engaged, no plan-time refinement.
+    /// The paper's open-loop method: every obstacle engaged, no plan-time refinement or route
+    /// retries.
     #[arg(long)]
     pub paper: bool,
     /// Do not scale the duration by the detour length (Sec. IV-E).
@@ -40,6 +41,10 @@ pub struct PlannerArgs {
     /// Plan-time corrections of the requested clearance (default 4; 0 = open loop).
     #[arg(long)]
     pub refinement: Option<usize>,
+    /// Plan-time route retries round another side of a colliding obstacle (default 2; 0 = one
+    /// route per obstacle, as eq. 12 picks it).
+    #[arg(long)]
+    pub route_retries: Option<usize>,
     /// Directions of each cost ring (default 72).
     #[arg(long)]
     pub directions: Option<usize>,
@@ -56,6 +61,9 @@ impl PlannerArgs {
         o.time_scaling = !self.no_time_scaling;
         if let Some(r) = self.refinement {
             o.refinement = r;
+        }
+        if let Some(r) = self.route_retries {
+            o.route_retries = r;
         }
         if let Some(d) = self.directions {
             o.directions = d;

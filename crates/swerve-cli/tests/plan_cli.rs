@@ -1,0 +1,58 @@
+//! `swerve plan` end to end: a scene file in, the JSON report out, and the planner options the
+//! flags select.
+
+use std::process::Command;
+
+use serde_json::Value;
+
+/// Four obstacles crowding a 1 m baseline (the library's test scene of route retries).
+const CROWDED: &str = concat!(
+    env!("CARGO_MANIFEST_DIR"),
+    "/../swerve/tests/data/crowded_baseline.json"
+);
+
+fn plan(dir: &std::path::Path, flags: &[&str]) -> Value {
+    let out = dir.join("trajectory.csv");
+    let output = Command::new(env!("CARGO_BIN_EXE_swerve"))
+        .args(["plan", CROWDED, "--json", "--out"])
+        .arg(&out)
+        .args(flags)
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(std::fs::metadata(&out).unwrap().len() > 0);
+    serde_json::from_slice(&output.stdout).unwrap()
+}
+
+/// The default plan retries the route that collides and is collision-free; `--route-retries
+/// 0` (one route per obstacle) and `--paper` collide; a bad value is a clear error.
+#[test]
+fn route_retries_are_on_by_default_and_set_by_the_flag() {
+    let dir = std::env::temp_dir().join(format!("swerve-plan-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let retried = plan(&dir, &[]);
+    let once = plan(&dir, &["--route-retries", "0"]);
+    let paper = plan(&dir, &["--paper"]);
+    assert_eq!(retried["modulated"]["collisions"], 0, "{retried}");
+    assert!(retried["modulated"]["clearance"].as_f64().unwrap() > 0.02);
+    assert!(
+        once["modulated"]["collisions"].as_u64().unwrap() > 0,
+        "{once}"
+    );
+    assert!(
+        paper["modulated"]["collisions"].as_u64().unwrap() > 0,
+        "{paper}"
+    );
+    assert!(retried["rollouts"].as_u64() > once["rollouts"].as_u64());
+    let bad = Command::new(env!("CARGO_BIN_EXE_swerve"))
+        .args(["plan", CROWDED, "--route-retries", "two"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--route-retries"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
