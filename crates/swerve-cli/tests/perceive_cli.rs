@@ -34,6 +34,8 @@ fn prints_the_unified_ellipsoid_the_raw_ellipsoid_and_the_superquadric() {
     assert_eq!(obstacles.len(), 1);
     let o = &obstacles[0];
     assert_eq!(o["points"], 13_704);
+    // One carton, which its superquadric fits within millimetres: it stands for the far side.
+    assert_eq!(o["completed"], true);
     for shape in [o, &o["raw"], &o["superquadric"]] {
         let r = matrix(&shape["rotation"]);
         assert!(

@@ -159,3 +159,33 @@ fn a_whole_carton_sized_box_is_a_superquadric_not_an_ellipsoid() {
         }
     }
 }
+
+/// Table III's scenes through the synthetic camera: a single box or bottle is completed by
+/// its superquadric (`PerceivedObstacle::completed`); the pile of four touching bottles, one
+/// cluster no superquadric fits within 1 cm, keeps its points alone.
+#[test]
+fn single_objects_are_completed_and_a_pile_is_not() {
+    let tasks = swerve_eval::experiment::tabletop::tasks(2019);
+    let seen = |name: &str| {
+        let (_, _, task) = tasks.iter().find(|(n, _, _)| *n == name).unwrap();
+        let frame = task.render().unwrap();
+        let options = PerceptionOptions {
+            camera_pose: Some(frame.camera_pose),
+            ..PerceptionOptions::default()
+        };
+        perceive(&frame.cloud, &options).unwrap().obstacles
+    };
+    for o in seen("irregular").iter().chain(&seen("regular")) {
+        let fit = o.superquadric.as_ref().unwrap();
+        eprintln!(
+            "{} points: superquadric residual {:.4} m, completed {}",
+            o.points, fit.residual, o.completed
+        );
+        assert_eq!(o.completed, fit.residual <= 0.01, "{o:?}");
+    }
+    let regular = seen("regular");
+    assert!(regular.len() == 1 && regular[0].completed);
+    let irregular = seen("irregular");
+    assert!(irregular.iter().any(|o| !o.completed), "{irregular:?}");
+    assert!(irregular.iter().any(|o| o.completed), "{irregular:?}");
+}

@@ -354,6 +354,8 @@ fn superquadric_options_are_checked_and_optional() {
         without.obstacles[0].ellipsoid
     );
     assert_ne!(with.obstacles[0].ellipsoid, without.obstacles[0].ellipsoid);
+    assert!(with.obstacles[0].completed);
+    assert!(!uncompleted.obstacles[0].completed && !without.obstacles[0].completed);
 }
 
 /// For each of `count` boxes of random size and heading on the table (seeded), seen by the

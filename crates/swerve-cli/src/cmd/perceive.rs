@@ -98,6 +98,7 @@ pub fn run(args: Args) -> CliResult {
                 "rotation": rows(&o.ellipsoid.rotation),
                 "points": o.points,
                 "residual": o.residual,
+                "completed": o.completed,
                 "raw": {
                     "center": e.center.as_slice(),
                     "semi_axes": e.semi_axes.as_slice(),

@@ -114,6 +114,10 @@ pub struct PerceivedObstacle {
     pub points: usize,
     /// Residual of the dilated fit (eq. 11's cost).
     pub residual: f64,
+    /// Whether the superquadric's surface stood for the side the camera did not see in the
+    /// dilation ([`PerceptionOptions::complete_unseen`]); false when it was off, or the
+    /// superquadric missing or not borne out by the points (a pile of several objects).
+    pub completed: bool,
 }
 
 /// What the camera saw.
@@ -229,12 +233,16 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         // The object as the dilation takes it: its points and, where the camera did not look,
         // the surface of a superquadric its points bear out.
         let mut object = sampled.clone();
-        if let (true, Some(found)) = (options.complete_unseen, &found) {
+        let completion = found.as_ref().filter(|found| {
             let s = &found.superquadric;
-            if found.residual <= COMPLETION_RESIDUAL && plausible(&bound, &s.center, &s.semi_axes) {
-                object.extend(s.surface_samples(sampled.len()));
-            }
+            options.complete_unseen
+                && found.residual <= COMPLETION_RESIDUAL
+                && plausible(&bound, &s.center, &s.semi_axes)
+        });
+        if let Some(found) = completion {
+            object.extend(found.superquadric.surface_samples(sampled.len()));
         }
+        let completed = completion.is_some();
         let dilated = strided(&dilate(&object, &ee, voxel)?, options.max_fit_points);
         let (mut unified, _) = plausible_fit(&dilated, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
@@ -261,6 +269,7 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
             superquadric,
             points: members.len(),
             residual: unified.residual,
+            completed,
         });
     }
     let table = segmentation.table.map(|t| {
