@@ -39,7 +39,9 @@
 //! clearance and reaches the goal ([`score`]) is kept. Obstacles the modulated
 //! path passes too close join the engaged ones. A route that still leads into an obstacle
 //! (eq. 12's ring sees one obstacle at a time, not the neighbours a side leads into) is
-//! retried round another side of that obstacle's ring ([`PlannerOptions::route_retries`]).
+//! retried round another side of that obstacle's ring, and a plan that still collides or
+//! does not arrive tries all engaged obstacles round one joint side
+//! ([`PlannerOptions::route_retries`]).
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -88,6 +90,10 @@ pub const MORE_TIME: f64 = 1.2;
 /// How far (rad) a retried route's direction lies at least from every side tried before
 /// ([`PlannerOptions::route_retries`]): another side, not a nudge of the same one.
 pub const ROUTE_SPREAD: f64 = std::f64::consts::FRAC_PI_2;
+
+/// The convergence (m) beyond which a plan with several engaged obstacles also tries the
+/// joint route ([`PlannerOptions::route_retries`]): twice [`CONVERGENCE_TOLERANCE`].
+pub const JOINT_ROUTE_CONVERGENCE: f64 = 2.0 * CONVERGENCE_TOLERANCE;
 
 /// The smallest section half-extent given to the predictor (the sweep's smallest).
 pub const MIN_DESCRIPTOR: f64 = 0.025;
@@ -162,7 +168,11 @@ pub struct PlannerOptions {
     /// Plan-time route retries (default 2; 0 = the paper's one route per obstacle): while the
     /// best rollout still enters an obstacle, that obstacle is passed round another side of
     /// its cost ring (the cheapest direction at least [`ROUTE_SPREAD`] from the sides tried)
-    /// and the refinement runs again; the best plan is kept.
+    /// and the refinement runs again. Then, if the plan still collides or ends farther than
+    /// [`JOINT_ROUTE_CONVERGENCE`] from the goal, every engaged obstacle is passed round the
+    /// one side cheapest for all of them together (the sum of their rings' costs): one ring
+    /// at a time, crowded obstacles can get sides that make the path zigzag wide and overshoot
+    /// the goal. The best plan is kept.
     pub route_retries: usize,
 }
 
@@ -438,6 +448,25 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 break;
             }
         }
+        // The joint route: a plan that still collides or stops short of the goal tries every
+        // engaged obstacle round the one side that is cheapest for all of them together.
+        let unsatisfied = best.per.iter().any(|&c| c <= 0.0)
+            || best.metrics.convergence > JOINT_ROUTE_CONVERGENCE;
+        let joint = (self.options.route_retries > 0 && unsatisfied && best.engaged.len() > 1)
+            .then(|| joint_route(&best.engaged))
+            .flatten();
+        if let Some(omega) = joint {
+            let mut routes = vec![None; local.len()];
+            for e in &best.engaged {
+                routes[e.index] = Some(omega);
+            }
+            let (candidate, made) =
+                self.search(&frame, request, &local, &mut engaged_set, &routes)?;
+            rollouts += made;
+            if candidate.score > best.score {
+                best = candidate;
+            }
+        }
         Ok(assemble(
             &frame,
             request,
@@ -685,6 +714,18 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         }
         Ok((tau, coupling))
     }
+}
+
+/// The ring direction `omega` cheapest for all the `engaged` obstacles together (the sum of
+/// their costs of eq. 12 per direction), if their rings have the same directions.
+fn joint_route(engaged: &[Engaged]) -> Option<f64> {
+    let ring = &engaged.first()?.route.ring;
+    if engaged.iter().any(|e| e.route.ring.len() != ring.len()) {
+        return None;
+    }
+    let cost = |j: usize| -> f64 { engaged.iter().map(|e| e.route.ring[j].total()).sum() };
+    let best = (0..ring.len()).min_by(|&a, &b| cost(a).total_cmp(&cost(b)))?;
+    Some(ring[best].omega)
 }
 
 /// What the planner asks of each obstacle (indexed like the request's obstacles) when it

@@ -195,3 +195,54 @@ fn a_route_that_collides_is_retried_round_another_side() {
     let turn = swerve::decision::cost_rings::angular_distance(a, b);
     assert!(turn >= std::f64::consts::FRAC_PI_2 - 1e-9, "{a} -> {b}");
 }
+
+/// Five obstacles along a 1.5 m baseline (`tests/data/zigzag_baseline.json`: scenario 552 of
+/// the multi-obstacle Table II, rounded to 0.1 mm). One ring at a time, the four engaged
+/// obstacles get sides far apart (250, 45, 90 and 290 degrees): the path zigzags wide and
+/// ends 17.6 cm past the goal, collision-free, and no correction of the clearances brings it
+/// back. The joint route (the one side cheapest for all of them together) arrives within
+/// 2 cm, collision-free; without route retries the plan stays the zigzag.
+#[test]
+fn crowded_obstacles_that_zigzag_the_path_share_one_joint_side() {
+    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+    let chain = RegressorChain::embedded_default().unwrap();
+    let scene = Scene::from_path(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/zigzag_baseline.json"
+    ))
+    .unwrap();
+    let request = SceneWorld::from_scene(&scene).unwrap().request;
+    let plan = |route_retries| {
+        Planner {
+            dmp: &dmp,
+            predictor: &chain,
+            options: PlannerOptions {
+                route_retries,
+                ..PlannerOptions::default()
+            },
+        }
+        .plan(&request)
+        .unwrap()
+    };
+    let (once, joint) = (plan(0), plan(2));
+    let sides = |p: &swerve::planner::Plan| -> Vec<f64> {
+        p.obstacles
+            .iter()
+            .filter_map(|o| o.route.as_ref().map(|r| r.omega.to_degrees().round()))
+            .collect()
+    };
+    eprintln!(
+        "one ring at a time: sides {:?}, convergence {:.4}; joint: sides {:?}, convergence {:.4}, clearance {:.3}",
+        sides(&once),
+        once.metrics.convergence,
+        sides(&joint),
+        joint.metrics.convergence,
+        joint.metrics.clearance
+    );
+    assert_eq!(once.metrics.collisions, 0);
+    assert!(once.metrics.convergence > 0.1, "{:?}", once.metrics);
+    assert_eq!(joint.metrics.collisions, 0, "{:?}", joint.metrics);
+    assert!(joint.metrics.convergence <= 0.02, "{:?}", joint.metrics);
+    let joint_sides = sides(&joint);
+    assert!(joint_sides.len() > 1 && joint_sides.iter().all(|&s| s == joint_sides[0]));
+}
