@@ -1,8 +1,9 @@
 //! `swerve perceive` end to end: the JSON it prints for PCL's milk carton, and a clear error
 //! for a file that is not a cloud.
 
-use std::process::Command;
+mod common;
 
+use common::{swerve, swerve_json};
 use serde_json::Value;
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
@@ -19,16 +20,7 @@ fn vector(v: &Value) -> nalgebra::Vector3<f64> {
 
 #[test]
 fn prints_the_unified_ellipsoid_the_raw_ellipsoid_and_the_superquadric() {
-    let output = Command::new(env!("CARGO_BIN_EXE_swerve"))
-        .args(["perceive", &format!("{DATA}pcl/milk.pcd"), "--no-table"])
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    let report: Value = serde_json::from_slice(&output.stdout).unwrap();
+    let report = swerve_json(["perceive", &format!("{DATA}pcl/milk.pcd"), "--no-table"]);
     assert!(report["table"].is_null());
     let obstacles = report["obstacles"].as_array().unwrap();
     assert_eq!(obstacles.len(), 1);
@@ -64,13 +56,10 @@ fn prints_the_unified_ellipsoid_the_raw_ellipsoid_and_the_superquadric() {
 
 #[test]
 fn a_file_that_is_no_cloud_is_a_clear_error() {
-    let output = Command::new(env!("CARGO_BIN_EXE_swerve"))
-        .args([
-            "perceive",
-            concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml"),
-        ])
-        .output()
-        .unwrap();
+    let output = swerve([
+        "perceive",
+        concat!(env!("CARGO_MANIFEST_DIR"), "/Cargo.toml"),
+    ]);
     assert!(!output.status.success());
     let message = String::from_utf8_lossy(&output.stderr);
     assert!(

@@ -1,8 +1,11 @@
 //! `swerve plan` end to end: a scene file in, the JSON report out, and the planner options the
 //! flags select.
 
-use std::process::Command;
+mod common;
 
+use std::ffi::OsString;
+
+use common::{swerve, swerve_json};
 use serde_json::Value;
 
 /// Four obstacles crowding a 1 m baseline (the library's test scene of route retries).
@@ -13,19 +16,14 @@ const CROWDED: &str = concat!(
 
 fn plan(dir: &std::path::Path, flags: &[&str]) -> Value {
     let out = dir.join("trajectory.csv");
-    let output = Command::new(env!("CARGO_BIN_EXE_swerve"))
-        .args(["plan", CROWDED, "--json", "--out"])
-        .arg(&out)
-        .args(flags)
-        .output()
-        .unwrap();
-    assert!(
-        output.status.success(),
-        "{}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    let mut args: Vec<OsString> = ["plan", CROWDED, "--json", "--out"]
+        .map(OsString::from)
+        .into();
+    args.push(out.clone().into());
+    args.extend(flags.iter().map(OsString::from));
+    let report = swerve_json(args);
     assert!(std::fs::metadata(&out).unwrap().len() > 0);
-    serde_json::from_slice(&output.stdout).unwrap()
+    report
 }
 
 /// The default plan retries the route that collides and is collision-free; `--route-retries
@@ -48,10 +46,7 @@ fn route_retries_are_on_by_default_and_set_by_the_flag() {
         "{paper}"
     );
     assert!(retried["rollouts"].as_u64() > once["rollouts"].as_u64());
-    let bad = Command::new(env!("CARGO_BIN_EXE_swerve"))
-        .args(["plan", CROWDED, "--route-retries", "two"])
-        .output()
-        .unwrap();
+    let bad = swerve(["plan", CROWDED, "--route-retries", "two"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--route-retries"));
     std::fs::remove_dir_all(&dir).unwrap();

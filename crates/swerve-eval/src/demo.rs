@@ -9,7 +9,7 @@
 
 use std::path::Path;
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix3, Vector3};
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::ellipsoid::Ellipsoid;
@@ -84,11 +84,7 @@ pub fn demo_task() -> TabletopTask {
     TabletopTask {
         name: "demo".into(),
         scene: SyntheticScene {
-            table: Some(TableTop {
-                center: Vector3::zeros(),
-                half_extents: Vector2::new(0.6, 0.4),
-                rotation: up,
-            }),
+            table: Some(TableTop::level()),
             objects: vec![
                 Solid::Cylinder {
                     center: Vector3::new(-0.22, 0.0, 0.13),

@@ -419,19 +419,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 if !tried[e.index].contains(&e.route.omega) {
                     tried[e.index].push(e.route.omega);
                 }
-                let fresh = e
-                    .route
-                    .ring
-                    .iter()
-                    .filter(|c| {
-                        tried[e.index]
-                            .iter()
-                            .all(|&t| angular_distance(c.omega, t) >= ROUTE_SPREAD - 1e-9)
-                    })
-                    .min_by(|a, b| a.total().total_cmp(&b.total()));
-                if let Some(c) = fresh {
-                    routes[e.index] = Some(c.omega);
-                    tried[e.index].push(c.omega);
+                if let Some(omega) = another_side(&e.route, &tried[e.index]) {
+                    routes[e.index] = Some(omega);
+                    tried[e.index].push(omega);
                     changed = true;
                 }
             }
@@ -714,6 +704,21 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         }
         Ok((tau, coupling))
     }
+}
+
+/// The cheapest direction `omega` of `route`'s ring at least [`ROUTE_SPREAD`] from every
+/// side in `tried` (a route retry), if any is left.
+fn another_side(route: &RouteDecision, tried: &[f64]) -> Option<f64> {
+    route
+        .ring
+        .iter()
+        .filter(|c| {
+            tried
+                .iter()
+                .all(|&t| angular_distance(c.omega, t) >= ROUTE_SPREAD - 1e-9)
+        })
+        .min_by(|a, b| a.total().total_cmp(&b.total()))
+        .map(|c| c.omega)
 }
 
 /// The ring direction `omega` cheapest for all the `engaged` obstacles together (the sum of

@@ -234,11 +234,7 @@ fn milk_carton_extents_match_the_visible_extents() {
 fn a_face_on_box_keeps_a_plausible_ellipsoid() {
     let truth = Vector3::new(0.0, 0.0, 0.07);
     let scene = SyntheticScene {
-        table: Some(TableTop {
-            center: Vector3::zeros(),
-            half_extents: nalgebra::Vector2::new(0.6, 0.4),
-            rotation: nalgebra::Matrix3::identity(),
-        }),
+        table: Some(TableTop::level()),
         objects: vec![Solid::Cuboid {
             center: truth,
             half_extents: Vector3::new(0.05, 0.07, 0.07),
@@ -392,11 +388,7 @@ fn uncovered_corners(count: u64, options: &PerceptionOptions) -> Vec<(f64, f64)>
                 .to_rotation_matrix()
                 .matrix();
             let scene = SyntheticScene {
-                table: Some(TableTop {
-                    center: Vector3::zeros(),
-                    half_extents: nalgebra::Vector2::new(0.6, 0.4),
-                    rotation: nalgebra::Matrix3::identity(),
-                }),
+                table: Some(TableTop::level()),
                 objects: vec![Solid::Cuboid {
                     center,
                     half_extents: half,

@@ -12,14 +12,6 @@ fn count(labels: &[u32], l: u32) -> usize {
     labels.iter().filter(|&&x| x == l).count()
 }
 
-fn table() -> TableTop {
-    TableTop {
-        center: Vector3::zeros(),
-        half_extents: Vector2::new(0.6, 0.4),
-        rotation: Matrix3::identity(),
-    }
-}
-
 fn exact_camera(eye: Vector3<f64>) -> SyntheticCamera {
     SyntheticCamera {
         noise: 0.0,
@@ -51,7 +43,7 @@ fn exact_hits_lie_on_the_true_surfaces() {
         rotation: Matrix3::identity(),
     };
     let scene = SyntheticScene {
-        table: Some(table()),
+        table: Some(TableTop::level()),
         objects: vec![cuboid, Solid::Ellipsoid(ellipsoid), cylinder],
     };
     let frame = render(&scene, &exact_camera(Vector3::new(0.0, 0.9, 0.7))).unwrap();
@@ -97,7 +89,7 @@ fn occluded_objects_are_hidden_and_counts_are_plausible() {
         rotation: Matrix3::identity(),
     };
     let scene = SyntheticScene {
-        table: Some(table()),
+        table: Some(TableTop::level()),
         objects: vec![cube(0.3, 0.05), cube(0.1, 0.02)],
     };
     let eye = Vector3::new(0.0, 0.0, 1.0);
@@ -130,7 +122,7 @@ fn noise_is_seeded_and_grows_with_depth_squared() {
     let scene = SyntheticScene {
         table: Some(TableTop {
             half_extents: Vector2::new(5.0, 5.0),
-            ..table()
+            ..TableTop::level()
         }),
         objects: vec![],
     };

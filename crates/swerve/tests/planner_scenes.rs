@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::planner::{PlanRequest, Planner, PlannerOptions, SceneWorld};
+use swerve::planner::{Plan, PlanRequest, Planner, PlannerOptions, SceneWorld};
 use swerve::scene::Scene;
 
 fn request(obstacles: Vec<Ellipsoid>, goal: Vector3<f64>, clearance: f64) -> PlanRequest {
@@ -142,23 +142,15 @@ fn a_depth_frame_scene_is_perceived_and_planned() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// Four obstacles crowding a 1 m baseline (`tests/data/crowded_baseline.json`: scenario 606
-/// of the multi-obstacle Table II, rounded to 0.1 mm): the cost rings send the path round the first box at a side that
-/// leads into its neighbours, and no correction of the requested clearances gets it out.
-/// With route retries the colliding obstacle is passed round another side of its ring and
-/// the plan is collision-free, at least 2.5 cm from every obstacle; the paper's one route per
-/// obstacle collides.
-#[test]
-fn a_route_that_collides_is_retried_round_another_side() {
+/// The plans of the scene file `tests/data/{file}` with the shipped chain: one route per
+/// obstacle (no route retries), and the default planner's (two retries, then the joint route).
+fn with_and_without_route_retries(file: &str) -> (Plan, Plan) {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
     let chain = RegressorChain::embedded_default().unwrap();
-    let scene = Scene::from_path(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/crowded_baseline.json"
-    ))
-    .unwrap();
-    let request = SceneWorld::from_scene(&scene).unwrap().request;
-    assert_eq!(request.obstacles.len(), 4);
+    let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
+    let request = SceneWorld::from_scene(&Scene::from_path(path).unwrap())
+        .unwrap()
+        .request;
     let plan = |route_retries| {
         Planner {
             dmp: &dmp,
@@ -171,8 +163,20 @@ fn a_route_that_collides_is_retried_round_another_side() {
         .plan(&request)
         .unwrap()
     };
-    let once = plan(0);
-    let retried = plan(2);
+    assert_eq!(PlannerOptions::default().route_retries, 2);
+    (plan(0), plan(2))
+}
+
+/// Four obstacles crowding a 1 m baseline (`tests/data/crowded_baseline.json`: scenario 606
+/// of the multi-obstacle Table II, rounded to 0.1 mm): the cost rings send the path round the first box at a side that
+/// leads into its neighbours, and no correction of the requested clearances gets it out.
+/// With route retries the colliding obstacle is passed round another side of its ring and
+/// the plan is collision-free, at least 2.5 cm from every obstacle; the paper's one route per
+/// obstacle collides.
+#[test]
+fn a_route_that_collides_is_retried_round_another_side() {
+    let (once, retried) = with_and_without_route_retries("crowded_baseline.json");
+    assert_eq!(once.obstacles.len(), 4);
     eprintln!(
         "one route: clearance {:.3}, {} rollouts; retried: clearance {:.3}, {} rollouts",
         once.metrics.clearance, once.rollouts, retried.metrics.clearance, retried.rollouts
@@ -204,28 +208,8 @@ fn a_route_that_collides_is_retried_round_another_side() {
 /// 2 cm, collision-free; without route retries the plan stays the zigzag.
 #[test]
 fn crowded_obstacles_that_zigzag_the_path_share_one_joint_side() {
-    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
-    let chain = RegressorChain::embedded_default().unwrap();
-    let scene = Scene::from_path(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tests/data/zigzag_baseline.json"
-    ))
-    .unwrap();
-    let request = SceneWorld::from_scene(&scene).unwrap().request;
-    let plan = |route_retries| {
-        Planner {
-            dmp: &dmp,
-            predictor: &chain,
-            options: PlannerOptions {
-                route_retries,
-                ..PlannerOptions::default()
-            },
-        }
-        .plan(&request)
-        .unwrap()
-    };
-    let (once, joint) = (plan(0), plan(2));
-    let sides = |p: &swerve::planner::Plan| -> Vec<f64> {
+    let (once, joint) = with_and_without_route_retries("zigzag_baseline.json");
+    let sides = |p: &Plan| -> Vec<f64> {
         p.obstacles
             .iter()
             .filter_map(|o| o.route.as_ref().map(|r| r.omega.to_degrees().round()))

@@ -11,7 +11,7 @@
 //! folder holding `mosd/` and `pcl/`); without it this experiment runs the synthetic part
 //! only.
 
-use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use swerve::geometry::bounding_box::trimmed_extents;
@@ -162,11 +162,7 @@ pub fn synthetic_views(
                 (half, solid)
             };
             let scene = SyntheticScene {
-                table: Some(TableTop {
-                    center: Vector3::zeros(),
-                    half_extents: Vector2::new(0.6, 0.4),
-                    rotation: Matrix3::identity(),
-                }),
+                table: Some(TableTop::level()),
                 objects: vec![truth],
             };
             let frame = render(&scene, &SyntheticCamera::kinect(pose, seed + k as u64))?;

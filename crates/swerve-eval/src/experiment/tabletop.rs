@@ -11,7 +11,7 @@
 //! the end-effector box along both paths against the TRUE solids ([`crate::truth`]). Both the
 //! paper's method and swerve's refined planner are run.
 
-use nalgebra::{Matrix3, Rotation3, Vector2, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use swerve::perception::synthetic::{Solid, SyntheticScene, TableTop};
 use swerve::planner::PlannerOptions;
 
@@ -53,11 +53,7 @@ fn task(name: &str, objects: Vec<Solid>, seed: u64) -> TabletopTask {
     TabletopTask {
         name: name.into(),
         scene: SyntheticScene {
-            table: Some(TableTop {
-                center: Vector3::zeros(),
-                half_extents: Vector2::new(0.6, 0.4),
-                rotation: Matrix3::identity(),
-            }),
+            table: Some(TableTop::level()),
             objects,
         },
         start: Vector3::new(-0.45, 0.0, 0.12),

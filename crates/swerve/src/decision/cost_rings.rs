@@ -190,7 +190,7 @@ impl RouteDecision {
             return;
         };
         self.omega = c.omega;
-        self.direction = Vector3::new(0.0, c.omega.cos(), c.omega.sin());
+        self.direction = ring_direction(c.omega);
         self.detour = c.detour;
     }
 
@@ -288,7 +288,7 @@ impl CostRings {
         let mut ring: Vec<RingCost> = (0..m)
             .map(|j| {
                 let omega = std::f64::consts::TAU * j as f64 / m as f64;
-                let u = Vector3::new(0.0, omega.cos(), omega.sin());
+                let u = ring_direction(omega);
                 // The support value along u, from the baseline (the local x axis), plus the
                 // clearance: the path the avoidance makes in the plane of x and u passes there.
                 let reach_along_u = (e.support(&u).dot(&u) + clearance).max(0.0);
@@ -340,7 +340,7 @@ impl CostRings {
             })
             .unwrap_or(0);
         let omega = ring[best].omega;
-        let direction = Vector3::new(0.0, omega.cos(), omega.sin());
+        let direction = ring_direction(omega);
         RouteDecision {
             omega,
             direction,
@@ -348,6 +348,11 @@ impl CostRings {
             ring,
         }
     }
+}
+
+/// The unit direction `u(omega) = (0, cos omega, sin omega)` of the ring (local frame).
+pub fn ring_direction(omega: f64) -> Vector3<f64> {
+    Vector3::new(0.0, omega.cos(), omega.sin())
 }
 
 /// The angle (rad, in `[0, pi]`) between two ring directions `a` and `b`.

@@ -232,18 +232,23 @@ pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perce
         });
         // The object as the dilation takes it: its points and, where the camera did not look,
         // the surface of a superquadric its points bear out.
-        let mut object = sampled.clone();
         let completion = found.as_ref().filter(|found| {
             let s = &found.superquadric;
             options.complete_unseen
                 && found.residual <= COMPLETION_RESIDUAL
                 && plausible(&bound, &s.center, &s.semi_axes)
         });
-        if let Some(found) = completion {
-            object.extend(found.superquadric.surface_samples(sampled.len()));
-        }
+        let completed_points;
+        let object = match completion {
+            Some(found) => {
+                let unseen = found.superquadric.surface_samples(sampled.len());
+                completed_points = [sampled.as_slice(), &unseen].concat();
+                &completed_points
+            }
+            None => &sampled,
+        };
         let completed = completion.is_some();
-        let dilated = strided(&dilate(&object, &ee, voxel)?, options.max_fit_points);
+        let dilated = strided(&dilate(object, &ee, voxel)?, options.max_fit_points);
         let (mut unified, _) = plausible_fit(&dilated, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
         if options.contain_points {

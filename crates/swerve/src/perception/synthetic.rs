@@ -62,6 +62,18 @@ pub struct TableTop {
     pub rotation: Matrix3<f64>,
 }
 
+impl TableTop {
+    /// A level table top of 1.2 x 0.8 m centred at the origin, its surface the plane z = 0:
+    /// the table of [`SyntheticScene::tabletop`], seen well from [`tabletop_view`].
+    pub fn level() -> Self {
+        Self {
+            center: Vector3::zeros(),
+            half_extents: Vector2::new(0.6, 0.4),
+            rotation: Matrix3::identity(),
+        }
+    }
+}
+
 /// What the camera looks at.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct SyntheticScene {
@@ -77,11 +89,7 @@ impl SyntheticScene {
     /// [`tabletop_view`].
     pub fn tabletop() -> Self {
         Self {
-            table: Some(TableTop {
-                center: Vector3::zeros(),
-                half_extents: Vector2::new(0.6, 0.4),
-                rotation: Matrix3::identity(),
-            }),
+            table: Some(TableTop::level()),
             objects: vec![
                 Solid::Cuboid {
                     center: Vector3::new(-0.2, 0.05, 0.06),
