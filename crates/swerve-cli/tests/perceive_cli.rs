@@ -6,7 +6,7 @@ mod common;
 use common::{swerve, swerve_json};
 use serde_json::Value;
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/");
 
 fn matrix(v: &Value) -> nalgebra::Matrix3<f64> {
     let rows: Vec<Vec<f64>> = serde_json::from_value(v.clone()).unwrap();

@@ -42,7 +42,7 @@ fn with_context<T>(name: &str, novel: usize, f: impl FnOnce(&Context) -> T) -> T
         dataset: None,
         scans: Some(PathBuf::from(concat!(
             env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/data"
+            "/../../data"
         ))),
         progress: &Silent,
     };

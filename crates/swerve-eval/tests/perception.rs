@@ -9,7 +9,7 @@ use swerve_eval::experiment::perception::{
     CARTON, ScanObject, SyntheticView, scan_objects, synthetic_views, whole_box_fits,
 };
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/");
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

@@ -11,10 +11,7 @@ use swerve::perception::synthetic::{SyntheticCamera, SyntheticScene, render, tab
 use swerve::perception::voxel::VoxelGrid;
 use swerve::perception::{PerceptionOptions, PinholeIntrinsics, io, perceive};
 
-const MOSD_FRAME: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../../shared/data/mosd/learn33.pcd"
-);
+const MOSD_FRAME: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/mosd/learn33.pcd");
 
 fn frames(c: &mut Criterion) {
     let options = PerceptionOptions::default();

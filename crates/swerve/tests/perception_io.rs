@@ -40,7 +40,7 @@ fn assert_no_absurd_allocation() {
     assert!(largest < 64 << 20, "an allocation of {largest} bytes");
 }
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/");
 
 /// A 3 x 2 organised cloud with a NaN pixel, colours and labels; coordinates are `f32` values.
 fn sample_cloud() -> PointCloud {

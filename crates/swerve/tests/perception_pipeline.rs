@@ -13,7 +13,7 @@ use swerve::perception::{
     Perception, PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive,
 };
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/");
 
 fn load(name: &str) -> PointCloud {
     io::read_path(format!("{DATA}{name}"), &PinholeIntrinsics::default())

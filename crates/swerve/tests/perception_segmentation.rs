@@ -9,7 +9,7 @@ use swerve::perception::plane::{RansacOptions, TablePlane, ransac};
 use swerve::perception::segmentation::{FIRST_OBJECT, SegmentationOptions, segment};
 use swerve::perception::{PinholeIntrinsics, PointCloud};
 
-const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../../shared/data/");
+const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/");
 
 fn load(name: &str) -> PointCloud {
     io::read_path(format!("{DATA}{name}"), &PinholeIntrinsics::default())

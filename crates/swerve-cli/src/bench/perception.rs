@@ -9,8 +9,8 @@ use swerve::perception::{PerceptionOptions, PinholeIntrinsics, io, perceive};
 
 use super::Report;
 
-/// The real frame, from the shared data next to the checkout (`../shared/data`).
-const MOSD_FRAME: &str = "../shared/data/mosd/learn33.pcd";
+/// The real frame, from the repository's `data/` (see `data/README.md`).
+const MOSD_FRAME: &str = "data/mosd/learn33.pcd";
 
 /// Measures and prints this area's figures.
 pub fn run(report: &mut Report) -> crate::CliResult {

@@ -37,7 +37,8 @@ pub struct Args {
     #[arg(long)]
     pub dataset: Option<PathBuf>,
     /// The folder of the real scans (`mosd/learn*.pcd`, `pcl/milk.pcd`) that `perception`
-    /// measures; without it, `perception` runs its synthetic views only.
+    /// measures [default: the repository's `data/`, when run from its root; without it,
+    /// `perception` runs its synthetic views only].
     #[arg(long)]
     pub scans: Option<PathBuf>,
 }
@@ -90,6 +91,12 @@ fn print(outcome: &Outcome) {
     }
 }
 
+/// The repository's `data/` folder, when `swerve reproduce` runs from the repository's root.
+fn default_scans() -> Option<PathBuf> {
+    let data = PathBuf::from("data");
+    data.join("mosd").is_dir().then_some(data)
+}
+
 /// Runs `swerve reproduce`.
 pub fn run(args: Args) -> CliResult {
     let experiment = match args.experiment.as_str() {
@@ -118,7 +125,7 @@ pub fn run(args: Args) -> CliResult {
         familiar: familiar_sections(chain.model())?,
         novel_scenarios: args.scenarios,
         dataset: args.dataset.clone(),
-        scans: args.scans.clone(),
+        scans: args.scans.clone().or_else(default_scans),
         progress: &bars,
     };
     let started = Instant::now();

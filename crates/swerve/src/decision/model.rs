@@ -1,4 +1,4 @@
-//! The regressor-chain model file (DESIGN.md §4): versioned, self-describing JSON.
+//! The regressor-chain model file (docs/design.md §4): versioned, self-describing JSON.
 //!
 //! A file holds both chains of Sec. IV-C, `RC(lambda')` (inputs `lambda'_1, lambda'_2`) and
 //! `RC(lambda', Delta)` (inputs `lambda'_1, lambda'_2, Delta`), each the ordered chain

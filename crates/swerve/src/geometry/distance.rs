@@ -1,6 +1,6 @@
 //! The exact closest point of an axis-aligned ellipse or ellipsoid to a query point: the robust
 //! root finding on the Lagrange multiplier of D. Eberly, "Distance from a point to an ellipse,
-//! an ellipsoid, or a hyperellipsoid" (DESIGN.md §3).
+//! an ellipsoid, or a hyperellipsoid" (docs/design.md §3).
 //!
 //! Everything here works in the shape's own frame, in the first quadrant / octant: semi-axes
 //! `e` sorted in decreasing order, query `y` with non-negative components (the callers reflect

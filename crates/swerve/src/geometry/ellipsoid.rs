@@ -115,7 +115,7 @@ impl Ellipsoid {
     }
 
     /// The exact signed distance from `p` to the surface: positive outside, negative inside.
-    /// This is the clearance of every metric (DESIGN.md §3).
+    /// This is the clearance of every metric (docs/design.md §3).
     #[inline]
     pub fn signed_distance(&self, p: &Vector3<f64>) -> f64 {
         self.closest_point_and_signed_distance(p).1

@@ -1,4 +1,4 @@
-//! Fitting an ellipsoid or a superquadric to a point cloud (Sec. IV-B, eq. 11; DESIGN.md §3).
+//! Fitting an ellipsoid or a superquadric to a point cloud (Sec. IV-B, eq. 11; docs/design.md §3).
 //!
 //! Levenberg-Marquardt over the pose (centre, a rotation increment folded into the rotation
 //! after every step) and the shape, reparametrised so that the bounds hold by construction:
@@ -8,7 +8,7 @@
 //! Analytic gradients for both.
 //!
 //! Two residuals ([`FitCost`]):
-//! - [`FitCost::SolinaBajcsy`], eq. (11) as DESIGN.md reads it:
+//! - [`FitCost::SolinaBajcsy`], eq. (11) as docs/design.md reads it:
 //!   `sqrt(l1 l2 l3) (F(x_i)^eps1 - 1)`. Algebraic: its magnitude is not a distance (it
 //!   grows with `F` far from the surface), so a robust scale in metres does not apply to it.
 //! - [`FitCost::Radial`] (default): the radial distance `|q| (1 - F(q)^(-eps1/2))`, the signed

@@ -1,4 +1,4 @@
-//! The P-plane section descriptor `lambda'` (Sec. IV-A, IV-B; DESIGN.md §3): the plane
+//! The P-plane section descriptor `lambda'` (Sec. IV-A, IV-B; docs/design.md §3): the plane
 //! through the obstacle's centre spanned by `o - x` and the heading `xdot` cuts the unified
 //! system-obstacle ellipsoid in an ellipse, the 2-D obstacle the regressor chain was trained
 //! on (Sec. V-A).

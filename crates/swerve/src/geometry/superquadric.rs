@@ -1,6 +1,6 @@
 //! The superquadric with a pose (Sec. IV-A, eq. 10): three semi-axes `lambda1..3`, two shape
 //! exponents `eps1 = lambda4`, `eps2 = lambda5`, plus the centre and rotation the paper omits
-//! (DESIGN.md §3). The ellipsoid is the case `eps1 = eps2 = 1`.
+//! (docs/design.md §3). The ellipsoid is the case `eps1 = eps2 = 1`.
 
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
