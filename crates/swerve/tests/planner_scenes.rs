@@ -5,8 +5,8 @@ use nalgebra::Vector3;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::planner::{Plan, PlanRequest, Planner, PlannerOptions, SceneWorld};
-use swerve::scene::Scene;
+use swerve::planner::{Plan, PlanRequest, Planner, PlannerOptions};
+use swerve::scene::{Scene, SceneWorld};
 
 fn request(obstacles: Vec<Ellipsoid>, goal: Vector3<f64>, clearance: f64) -> PlanRequest {
     PlanRequest {
@@ -72,8 +72,8 @@ fn three_obstacles_in_a_row_all_keep_the_clearance() {
 #[test]
 fn a_depth_frame_scene_is_perceived_and_planned() {
     use swerve::perception::synthetic::{SyntheticCamera, SyntheticScene, render, tabletop_view};
-    use swerve::planner::SceneWorld;
     use swerve::scene::Scene;
+    use swerve::scene::SceneWorld;
 
     let pose = tabletop_view().unwrap();
     let camera = SyntheticCamera::kinect(pose, 11);

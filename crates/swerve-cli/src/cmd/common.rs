@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use serde_json::{Value, json};
 use swerve::decision::regressor_chain::RegressorChain;
-use swerve::planner::{Plan, Planner, PlannerOptions, SceneWorld};
-use swerve::scene::Scene;
+use swerve::planner::{Plan, Planner, PlannerOptions};
+use swerve::scene::{Scene, SceneWorld};
 
 use crate::CliResult;
 

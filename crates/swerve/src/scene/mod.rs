@@ -30,6 +30,10 @@
 //! Unknown keys and bad values are errors that name the key. Relative paths are resolved
 //! against the scene file's folder.
 
+pub mod world;
+
+pub use world::{SceneWorld, dilate_ellipsoid};
+
 use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};

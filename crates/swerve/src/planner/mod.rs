@@ -1,0 +1,371 @@
+//! The whole framework (Fig. 1): obstacles -> decisions -> a modulated DMP.
+//!
+//! A [`Planner`] turns a [`PlanRequest`] (start, goal, requested clearance `Delta`, the
+//! unified system-obstacle ellipsoids, an optional table and workspace) into a [`Plan`]: the
+//! pre-planned and the modulated trajectories, and per obstacle its decisions (route,
+//! P-plane section `lambda'`, predicted `(alpha, psi, kappa)`) and metrics. [`OnlineAvoidance`]
+//! does the same one control tick at a time for obstacles that appear or move.
+//!
+//! The decisions, in order, for the obstacles the pre-planned path passes closer than
+//! `Delta` ("engaged"; the others need no modulation and get none):
+//! 1. **Route** (Sec. IV-D): cost rings in the local frame ([`CostRings`]) choose the side
+//!    `u` of each obstacle, in order along the baseline.
+//! 2. **Descriptor** (Sec. IV-B): the section of the obstacle's ellipsoid by the plane through
+//!    its centre spanned by the baseline direction and `u` (the plane the avoidance then acts
+//!    in: with the obstacle ahead and the heading deflected towards `u`, it is the P-plane of
+//!    eq. 8) gives `lambda' = (lambda'_1, lambda'_2)`, the half-extents along the motion and
+//!    across it. A single engaged obstacle whose centre lies off the baseline is described
+//!    by its equivalent centred section ([`PlannerOptions::equivalent_section`]).
+//! 3. **Parameters** (Sec. IV-C): the regressor chain predicts `(alpha, psi, kappa)` from
+//!    `lambda'` and `Delta`.
+//! 4. **Coupling** (Sec. III-C): per obstacle the dead-zone-free term (eq. 8) with `u` as its
+//!    turn for a heading straight at the centre, plus heading guidance (eq. 9) towards the
+//!    detour point when the route is not the side the reactive term would take by itself
+//!    (the obstacle's centre lies off the baseline on the other side: Fig. 6b), active until
+//!    the system passes the obstacle's centre along the baseline.
+//! 5. **Time scaling** (Sec. IV-E): `tau` from the polyline through the detour points, the
+//!    obstacles' extreme points along their routes pushed out by the clearance; the movement
+//!    is given `tau T` (see [`crate::action::time_scaling`] for why the duration, not the
+//!    pace, is scaled).
+//!
+//! Beyond the paper, [`PlannerOptions::refinement`] closes the loop at plan time: the rollout
+//! is cheap (tens of microseconds), so after it each engaged obstacle whose clearance missed
+//! `Delta` (by falling short, or by exceeding it by more than a fifth) gets its requested
+//! clearance corrected by the miss and its parameters predicted again, a few times; a
+//! collision-free rollout that does not reach the goal (an obstacle near the start
+//! or the goal leaves no room for `Delta` there) lowers the requests instead, and gives the
+//! later rollouts more time (a detour near the goal is made at the primitive's slow end,
+//! which the polyline of the time scaling does not see). The plan that best keeps every
+//! clearance and reaches the goal ([`score`]) is kept. Obstacles the modulated
+//! path passes too close join the engaged ones. A route that still leads into an obstacle
+//! (eq. 12's ring sees one obstacle at a time, not the neighbours a side leads into) is
+//! retried round another side of that obstacle's ring, and a plan that still collides or
+//! does not arrive tries all engaged obstacles round one joint side
+//! ([`PlannerOptions::route_retries`]).
+//! [`PlannerOptions::paper`] is the paper's open-loop method.
+
+mod decide;
+mod metrics;
+mod online;
+mod refine;
+mod retries;
+#[cfg(test)]
+mod tests;
+
+pub use decide::{HEADING_STEP, MIN_DESCRIPTOR};
+pub use metrics::{PathMetrics, min_signed_distance, path_metrics};
+pub use online::OnlineAvoidance;
+pub use refine::Tuning;
+
+use nalgebra::Vector3;
+
+use crate::action::coupling::NoCoupling;
+use crate::action::dmp::Dmp;
+use crate::action::frame::LocalFrame;
+use crate::action::trajectory::Trajectory;
+use crate::decision::cost_rings::{DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace};
+use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
+use crate::error::{Error, Result, ensure_finite};
+use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::section::PPlaneSection;
+use refine::Candidate;
+
+/// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
+/// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
+pub trait ParameterPredictor {
+    /// `(alpha, psi, kappa)` for the section half-extents `(lambda'_1, lambda'_2)` and the
+    /// requested clearance.
+    fn predict(&self, section: (f64, f64), clearance: f64) -> Result<CouplingParameters>;
+}
+
+/// `RC(lambda', Delta)`.
+impl ParameterPredictor for RegressorChain {
+    fn predict(&self, section: (f64, f64), clearance: f64) -> Result<CouplingParameters> {
+        RegressorChain::predict(self, section, Some(clearance))
+    }
+}
+
+/// `RC(lambda')`: the chain that ignores the requested clearance.
+pub struct SectionOnly<'a>(pub &'a RegressorChain);
+
+impl ParameterPredictor for SectionOnly<'_> {
+    fn predict(&self, section: (f64, f64), _clearance: f64) -> Result<CouplingParameters> {
+        self.0.predict(section, None)
+    }
+}
+
+/// A request for a plan (world frame).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanRequest {
+    /// Start position.
+    pub start: Vector3<f64>,
+    /// Goal position.
+    pub goal: Vector3<f64>,
+    /// Requested clearance `Delta` (m) between the end-effector and every obstacle.
+    pub clearance: f64,
+    /// The unified system-obstacle ellipsoids (already dilated by the end-effector).
+    pub obstacles: Vec<Ellipsoid>,
+    /// The table, if any.
+    pub table: Option<TableConstraint>,
+    /// The workspace, if any.
+    pub workspace: Option<Workspace>,
+}
+
+/// Options of the planner.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerOptions {
+    /// Directions of each cost ring (default 72).
+    pub directions: usize,
+    /// Scale the duration by the detour length (Sec. IV-E; default on).
+    pub time_scaling: bool,
+    /// Plan-time corrections of the requested clearance (0 = the paper's open loop).
+    pub refinement: usize,
+    /// Engage only obstacles the pre-planned path passes closer than `Delta` (default on);
+    /// off engages every obstacle, as the paper's experiments do.
+    pub engage_only_needed: bool,
+    /// Add heading guidance only where the route differs from the reactive side (default on);
+    /// off guides every engaged obstacle towards its route, as the paper's composition does.
+    pub guide_only_needed: bool,
+    /// Describe a single engaged obstacle by its equivalent centred section (default on): the
+    /// section the sweep trained on is centred on the baseline, so an obstacle whose centre
+    /// lies off it is described by the centred section with the same top along the route, and
+    /// the avoidance term acts on that section's centre. With several engaged obstacles (the
+    /// system leaves the baseline at the first detour) and when off: the paper's reading, the
+    /// section through each obstacle's own centre, acted on at that centre.
+    pub equivalent_section: bool,
+    /// Plan-time route retries (default 2; 0 = the paper's one route per obstacle): while the
+    /// best rollout still enters an obstacle, that obstacle is passed round another side of
+    /// its cost ring (the cheapest direction at least [`Tuning::route_spread`] from the sides tried)
+    /// and the refinement runs again. Then, if the plan still collides or ends farther than
+    /// [`Tuning::joint_route_convergence`] from the goal, every engaged obstacle is passed round the
+    /// one side cheapest for all of them together (the sum of their rings' costs): one ring
+    /// at a time, crowded obstacles can get sides that make the path zigzag wide and overshoot
+    /// the goal. The best plan is kept.
+    pub route_retries: usize,
+    /// The refinement's and the retries' tuning.
+    pub tuning: Tuning,
+}
+
+impl Default for PlannerOptions {
+    fn default() -> Self {
+        Self {
+            directions: DEFAULT_DIRECTIONS,
+            time_scaling: true,
+            refinement: 4,
+            engage_only_needed: true,
+            guide_only_needed: true,
+            equivalent_section: true,
+            route_retries: 2,
+            tuning: Tuning::default(),
+        }
+    }
+}
+
+impl PlannerOptions {
+    /// The paper's method as published: every obstacle engaged and guided, described by
+    /// its section through its centre, no plan-time refinement or route retries.
+    pub fn paper() -> Self {
+        Self {
+            refinement: 0,
+            engage_only_needed: false,
+            guide_only_needed: false,
+            equivalent_section: false,
+            route_retries: 0,
+            ..Self::default()
+        }
+    }
+}
+
+/// The decisions for one obstacle.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObstacleDecision {
+    /// The obstacle (world frame).
+    pub ellipsoid: Ellipsoid,
+    /// Whether the action level modulates the motion for it.
+    pub engaged: bool,
+    /// The route (local frame), for engaged obstacles.
+    pub route: Option<RouteDecision>,
+    /// The P-plane section (local frame) whose half-extents are `lambda'`, for engaged
+    /// obstacles.
+    pub section: Option<PPlaneSection>,
+    /// `lambda'` as given to the predictor (the section's, or its equivalent centred
+    /// section's: see [`PlannerOptions::equivalent_section`]).
+    pub descriptor: Option<(f64, f64)>,
+    /// The clearance asked of the predictor (`Delta`, or its refined value).
+    pub requested_clearance: f64,
+    /// The predicted parameters, for engaged obstacles.
+    pub parameters: Option<CouplingParameters>,
+    /// Whether heading guidance was added.
+    pub guided: bool,
+    /// Minimum signed distance of the modulated path to the obstacle (m).
+    pub clearance: f64,
+    /// Minimum signed distance of the pre-planned path to the obstacle (m).
+    pub preplanned_clearance: f64,
+}
+
+/// A plan: both paths, the decisions and the metrics.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The local frame of start and goal.
+    pub frame: LocalFrame,
+    /// The temporal scaling used.
+    pub tau: f64,
+    /// The requested clearance.
+    pub clearance: f64,
+    /// The unmodulated DMP (world frame).
+    pub preplanned: Trajectory,
+    /// The modulated DMP (world frame).
+    pub modulated: Trajectory,
+    /// Per obstacle, in the order of the request.
+    pub obstacles: Vec<ObstacleDecision>,
+    /// Metrics of the pre-planned path.
+    pub preplanned_metrics: PathMetrics,
+    /// Metrics of the modulated path.
+    pub metrics: PathMetrics,
+    /// Rollouts made (1 + refinements, and those of the route retries).
+    pub rollouts: usize,
+    /// The table the plan kept off, if any.
+    pub table: Option<TableConstraint>,
+}
+
+impl Plan {
+    /// The local-frame height of the table's surface under the start (for side views), if
+    /// there is a table and it is not steeper than ~84 degrees in the local frame.
+    pub fn table_height_under_start(&self) -> Option<f64> {
+        let t = self.table.as_ref()?;
+        let normal = self.frame.to_local_vector(&t.normal);
+        let offset = t.normal.dot(self.frame.origin()) + t.offset;
+        (normal.z.abs() > 0.1).then(|| -offset / normal.z)
+    }
+}
+
+/// The planner: a DMP and a parameter predictor.
+pub struct Planner<'a, P: ParameterPredictor + ?Sized> {
+    /// The movement primitive.
+    pub dmp: &'a Dmp,
+    /// The decision level's predictor.
+    pub predictor: &'a P,
+    /// Options.
+    pub options: PlannerOptions,
+}
+
+/// `e` expressed in `frame`.
+pub fn ellipsoid_to_local(frame: &LocalFrame, e: &Ellipsoid) -> Ellipsoid {
+    Ellipsoid {
+        center: frame.to_local_point(&e.center),
+        semi_axes: e.semi_axes,
+        rotation: frame.rotation().transpose() * e.rotation,
+    }
+}
+
+impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
+    /// Plans the request.
+    ///
+    /// Errors: invalid values, start = goal, the start or the goal inside an obstacle.
+    pub fn plan(&self, request: &PlanRequest) -> Result<Plan> {
+        let PlanRequest {
+            start,
+            goal,
+            clearance,
+            ..
+        } = *request;
+        ensure_finite("start", start.as_slice())?;
+        ensure_finite("goal", goal.as_slice())?;
+        if !(clearance.is_finite() && clearance >= 0.0) {
+            return Err(Error::invalid(
+                "clearance",
+                format!("must be finite and >= 0, got {clearance}"),
+            ));
+        }
+        let frame = LocalFrame::new(&start, &goal)?;
+        for (i, e) in request.obstacles.iter().enumerate() {
+            if e.signed_distance(&start) <= 0.0 {
+                return Err(Error::degenerate(
+                    format!("obstacle {i}"),
+                    "its unified ellipsoid encloses the start: the end-effector is already in collision",
+                ));
+            }
+            if e.signed_distance(&goal) <= 0.0 {
+                return Err(Error::degenerate(
+                    format!("obstacle {i}"),
+                    "its unified ellipsoid encloses the goal",
+                ));
+            }
+        }
+        let local: Vec<Ellipsoid> = request
+            .obstacles
+            .iter()
+            .map(|e| ellipsoid_to_local(&frame, e))
+            .collect();
+        let preplanned = self.dmp.rollout(&start, &goal, 1.0, &NoCoupling)?;
+        let (preplanned_metrics, pre_per) =
+            path_metrics(&preplanned, &request.obstacles, &goal, clearance);
+
+        let mut engaged_set: Vec<bool> = pre_per
+            .iter()
+            .map(|&c| !self.options.engage_only_needed || c < clearance)
+            .collect();
+        let (first, searched) = self.search(
+            &frame,
+            request,
+            &local,
+            &mut engaged_set,
+            &vec![None; local.len()],
+        )?;
+        let (best, retried) =
+            self.retry_routes(&frame, request, &local, &mut engaged_set, first)?;
+        Ok(assemble(
+            &frame,
+            request,
+            preplanned,
+            preplanned_metrics,
+            &pre_per,
+            best,
+            searched + retried,
+        ))
+    }
+}
+
+/// The plan of the chosen candidate.
+fn assemble(
+    frame: &LocalFrame,
+    request: &PlanRequest,
+    preplanned: Trajectory,
+    preplanned_metrics: PathMetrics,
+    pre_per: &[f64],
+    best: Candidate,
+    rollouts: usize,
+) -> Plan {
+    let obstacles = request
+        .obstacles
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let d = best.engaged.iter().find(|x| x.index == i);
+            ObstacleDecision {
+                ellipsoid: *e,
+                engaged: d.is_some(),
+                route: d.map(|d| d.route.clone()),
+                section: d.map(|d| d.section),
+                descriptor: d.map(|d| d.descriptor),
+                requested_clearance: d.map_or(request.clearance, |d| d.requested),
+                parameters: d.map(|d| d.parameters),
+                guided: d.is_some_and(|d| d.guided),
+                clearance: best.per[i],
+                preplanned_clearance: pre_per[i],
+            }
+        })
+        .collect();
+    Plan {
+        frame: *frame,
+        tau: best.tau,
+        clearance: request.clearance,
+        preplanned,
+        modulated: best.modulated,
+        obstacles,
+        preplanned_metrics,
+        metrics: best.metrics,
+        rollouts,
+        table: request.table,
+    }
+}

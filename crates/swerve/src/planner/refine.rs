@@ -1,0 +1,202 @@
+//! The plan-time refinement (beyond the paper's open loop, see [`super`]): rollouts are cheap,
+//! so a plan whose rollout missed `Delta` (by falling short, or by exceeding it by more than a
+//! fifth) gets each engaged obstacle's requested clearance corrected by the miss and its
+//! parameters predicted again; a collision-free rollout that does not arrive lowers the
+//! requests instead and gives the later rollouts more time. [`score`] keeps the best.
+
+use serde::{Deserialize, Serialize};
+
+use super::decide::{Asks, Engaged};
+use super::metrics::{PathMetrics, path_metrics};
+use super::{ParameterPredictor, PlanRequest, Planner};
+use crate::action::frame::LocalFrame;
+use crate::action::trajectory::Trajectory;
+use crate::error::{Error, Result};
+use crate::geometry::ellipsoid::Ellipsoid;
+use nalgebra::Vector3;
+
+/// The plan-time refinement's tuning ([`PlannerOptions::tuning`]): how a rollout that missed
+/// is corrected, and when a route is retried. The defaults are the values every report was
+/// measured with.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
+pub struct Tuning {
+    /// The tolerance on convergence (m): a rollout ending farther from the goal is scored
+    /// down, so that a correction never buys clearance with a motion that does not arrive.
+    pub convergence_tolerance: f64,
+    /// The largest correction added to a requested clearance (m).
+    pub max_correction: f64,
+    /// The factor a request is scaled by when a collision-free rollout does not reach the
+    /// goal ...
+    pub back_off: f64,
+    /// ... down to this fraction of `Delta`.
+    pub min_request: f64,
+    /// The factor the time scaling is lengthened by after a rollout that does not reach the
+    /// goal.
+    pub more_time: f64,
+    /// How far (rad) a retried route's direction lies at least from every side tried before
+    /// ([`PlannerOptions::route_retries`]): another side, not a nudge of the same one.
+    pub route_spread: f64,
+    /// The convergence (m) beyond which a plan with several engaged obstacles also tries the
+    /// joint route ([`PlannerOptions::route_retries`]).
+    pub joint_route_convergence: f64,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Self {
+            convergence_tolerance: 0.02,
+            max_correction: 0.1,
+            back_off: 0.6,
+            min_request: 0.1,
+            more_time: 1.2,
+            route_spread: std::f64::consts::FRAC_PI_2,
+            joint_route_convergence: 0.04,
+        }
+    }
+}
+
+/// The best rollout of a plan's loop, with what made it.
+pub(super) struct Candidate {
+    pub(super) tau: f64,
+    pub(super) modulated: Trajectory,
+    pub(super) metrics: PathMetrics,
+    pub(super) per: Vec<f64>,
+    pub(super) engaged: Vec<Engaged>,
+    pub(super) score: f64,
+}
+
+impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
+    /// The refinement loop of the module docs (`1 + refinement` rollouts at most per round of
+    /// engagement) for the routes `routes` (per obstacle, a ring direction `omega` to take
+    /// instead of the ring's choice), the obstacles the rollouts pass too close joining
+    /// `engaged_set`. Returns the best candidate and the rollouts made.
+    pub(super) fn search(
+        &self,
+        frame: &LocalFrame,
+        request: &PlanRequest,
+        local: &[Ellipsoid],
+        engaged_set: &mut [bool],
+        routes: &[Option<f64>],
+    ) -> Result<(Candidate, usize)> {
+        let PlanRequest {
+            start,
+            goal,
+            clearance,
+            ..
+        } = request;
+        let clearance = *clearance;
+        let tuning = &self.options.tuning;
+        let mut best: Option<Candidate> = None;
+        let mut rollouts = 0;
+        let mut requested: Vec<f64> = vec![clearance; local.len()];
+        let mut tau_floor = 0.0f64;
+        // Outer loop: obstacles the modulated path passes too close join the engaged set;
+        // inner loop: refinement of the requested clearances.
+        for _ in 0..=local.len() {
+            let mut newly_engaged = false;
+            for _ in 0..=self.options.refinement {
+                let asks = Asks {
+                    engaged: engaged_set,
+                    requested: &requested,
+                    routes,
+                };
+                let engaged = self.decide(frame, request, local, asks, &Vector3::zeros())?;
+                let (tau, coupling) = self.couple(frame, goal, &engaged)?;
+                let tau = tau.max(tau_floor);
+                let modulated = self.dmp.rollout_time_scaled(start, goal, tau, &coupling)?;
+                rollouts += 1;
+                let (metrics, per) = path_metrics(&modulated, &request.obstacles, goal, clearance);
+                let score = score(&per, clearance, metrics.convergence, tuning);
+                let better = best.as_ref().is_none_or(|b| score > b.score);
+                // Kept: every clearance at least (about) Delta, the engaged ones not much more
+                // (a wide detour costs length and convergence), and the goal reached.
+                let satisfied = per.iter().all(|&c| c >= clearance * 0.98)
+                    && engaged
+                        .iter()
+                        .all(|e| per[e.index] <= clearance * 1.2 + 0.005)
+                    && metrics.convergence <= tuning.convergence_tolerance;
+                for (i, &c) in per.iter().enumerate() {
+                    if !engaged_set[i] && c < clearance {
+                        engaged_set[i] = true;
+                        newly_engaged = true;
+                    }
+                }
+                let stop = satisfied || newly_engaged;
+                if !stop {
+                    if self.options.time_scaling
+                        && metrics.convergence > tuning.convergence_tolerance
+                    {
+                        // Not arrived: the next rollouts get more time (a detour close to the goal
+                        // is made at the primitive's slow end, which the polyline of Sec. IV-E
+                        // does not see).
+                        tau_floor = tau_floor.max(tau * tuning.more_time);
+                    }
+                    let free = per.iter().all(|&c| c > 0.0);
+                    for e in &engaged {
+                        requested[e.index] =
+                            if free && metrics.convergence > tuning.convergence_tolerance {
+                                // Collision-free but the goal is not reached: an obstacle near the
+                                // start or the goal leaves no room for `Delta` there, so ask for
+                                // less (the score weighs the shortfall against arriving).
+                                (requested[e.index] * tuning.back_off)
+                                    .max(tuning.min_request * clearance)
+                            } else {
+                                // Correct each engaged obstacle's request by its miss.
+                                let miss = clearance - per[e.index];
+                                (requested[e.index] + miss)
+                                    .clamp(0.5 * clearance, clearance + tuning.max_correction)
+                            };
+                    }
+                }
+                if better {
+                    best = Some(Candidate {
+                        tau,
+                        modulated,
+                        metrics,
+                        per,
+                        engaged,
+                        score,
+                    });
+                }
+                if stop {
+                    break;
+                }
+            }
+            if !newly_engaged {
+                break;
+            }
+        }
+        let best = best.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
+        Ok((best, rollouts))
+    }
+}
+
+/// How well a rollout keeps `Delta` and reaches the goal: a collision is worst; otherwise
+/// the shortfall of the smallest clearance below `Delta` and the convergence beyond
+/// [`Tuning::convergence_tolerance`] are penalised, each relative to its tolerance (so a path that
+/// keeps `Delta` but stops short of the goal can lose to one that gives up a little clearance
+/// and arrives), and, with a quarter of that weight, the clearances' mean excess over
+/// `Delta` (a wide detour costs length). Continuous in all three.
+fn score(per: &[f64], clearance: f64, convergence: f64, tuning: &Tuning) -> f64 {
+    let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
+    let delta = clearance.max(1e-3);
+    if worst <= 0.0 {
+        return -1e3 + worst / delta;
+    }
+    let tolerance = tuning.convergence_tolerance;
+    let late = (convergence - tolerance).max(0.0) / tolerance;
+    if !worst.is_finite() {
+        return -late;
+    }
+    let shortfall = (clearance - worst).max(0.0) / delta;
+    let excess = per
+        .iter()
+        .map(|&c| (c - clearance).clamp(0.0, clearance))
+        .sum::<f64>()
+        / (per.len() as f64 * delta);
+    -shortfall - EXCESS_WEIGHT * excess - late
+}
+
+/// The weight of the clearances' excess over `Delta` in [`score`], relative to a shortfall.
+const EXCESS_WEIGHT: f64 = 0.25;

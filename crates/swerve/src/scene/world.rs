@@ -1,0 +1,231 @@
+//! A scene file made concrete (Fig. 1's perception step for a whole scene): its DMP, every
+//! obstacle as a unified system-obstacle ellipsoid (Sec. IV-B), the table, the request.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use super::{ObstacleSpec, Scene};
+use crate::action::demonstration::Demonstration;
+use crate::action::dmp::{Dmp, DmpParams};
+use crate::decision::cost_rings::TableConstraint;
+use crate::error::{Error, Result};
+use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::fit::{FitOptions, fit_ellipsoid};
+use crate::perception::PinholeIntrinsics;
+use crate::perception::dilation::{EndEffectorBox, dilate};
+use crate::perception::io::{self, CloudFormat};
+use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
+use crate::planner::PlanRequest;
+
+/// A scene file made concrete: its DMP, the request with every obstacle as a unified
+/// system-obstacle ellipsoid, and what perception saw on the way.
+#[derive(Debug, Clone)]
+pub struct SceneWorld {
+    /// The movement primitive (the demonstration's, or a straight line).
+    pub dmp: Dmp,
+    /// The request.
+    pub request: PlanRequest,
+    /// One perception per cloud obstacle and per depth frame, in the scene's order.
+    pub perceptions: Vec<Perception>,
+}
+
+/// The unified system-obstacle ellipsoid of an ellipsoidal obstacle (Sec. IV-B): its surface,
+/// dilated by the end-effector's box, fitted again, exactly as a perceived cloud is.
+pub fn dilate_ellipsoid(e: &Ellipsoid, end_effector: &EndEffectorBox) -> Result<Ellipsoid> {
+    let voxel = (e.semi_axes.min() / 10.0).clamp(1e-3, 5e-3);
+    let dilated = dilate(&e.surface_samples(2000), end_effector, voxel)?;
+    Ok(fit_ellipsoid(&dilated, &FitOptions::default())?.ellipsoid)
+}
+
+impl SceneWorld {
+    /// Loads the scene's demonstration, perceives its clouds and depth frame, dilates its
+    /// ellipsoids by the end-effector's box (when it gives one) and assembles the request.
+    ///
+    /// The table is the scene's, else the depth frame's; the end-effector's half-height is
+    /// its margin.
+    pub fn from_scene(scene: &Scene) -> Result<Self> {
+        scene.validate()?;
+        let mut params = DmpParams::default();
+        if let Some(dt) = scene.dt {
+            params.dt = dt;
+        }
+        let dmp = match &scene.demonstration {
+            Some(p) => Dmp::learn(&Demonstration::read_csv(scene.resolve(p))?, params)?,
+            None => Dmp::straight_line(params)?,
+        };
+        let end_effector = scene
+            .end_effector
+            .map(|e| EndEffectorBox::axis_aligned(e.half_extents()));
+        let margin = end_effector.map_or(0.0, |b| b.half_extents.z);
+        let mut obstacles = Vec::new();
+        let mut perceptions = Vec::new();
+        let options = |camera_pose, detect_table| {
+            let mut o = PerceptionOptions {
+                camera_pose,
+                ..PerceptionOptions::default()
+            };
+            o.end_effector =
+                end_effector.unwrap_or_else(|| EndEffectorBox::axis_aligned(Vector3::zeros()));
+            o.segmentation.detect_table = detect_table;
+            o
+        };
+        for (i, spec) in scene.obstacles.iter().enumerate() {
+            match spec {
+                ObstacleSpec::Ellipsoid {
+                    center,
+                    semi_axes,
+                    rotation,
+                } => {
+                    let r = match rotation {
+                        Some(r) => r.matrix(&format!("obstacles[{i}].rotation"))?,
+                        None => nalgebra::Matrix3::identity(),
+                    };
+                    let e = Ellipsoid::new(Vector3::from(*center), Vector3::from(*semi_axes), r)?;
+                    obstacles.push(match &end_effector {
+                        Some(b) => dilate_ellipsoid(&e, b)?,
+                        None => e,
+                    });
+                }
+                ObstacleSpec::Cloud { path, format } => {
+                    let path = scene.resolve(path);
+                    let cloud = match format.as_deref().map(str::to_ascii_lowercase).as_deref() {
+                        None => io::read_path(&path, &PinholeIntrinsics::default())?,
+                        Some(f) => {
+                            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+                            let format = match f {
+                                "pcd" => CloudFormat::Pcd,
+                                "ply" => CloudFormat::Ply,
+                                _ => CloudFormat::Xyz,
+                            };
+                            io::read_bytes(&bytes, format, &PinholeIntrinsics::default())?
+                        }
+                    };
+                    let seen = perceive(&cloud, &options(None, false))?;
+                    if seen.obstacles.is_empty() {
+                        return Err(Error::degenerate(
+                            format!("obstacles[{i}]"),
+                            format!("no object found in the cloud {}", path.display()),
+                        ));
+                    }
+                    obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
+                    perceptions.push(seen);
+                }
+            }
+        }
+        let mut table = match &scene.table {
+            Some(t) => Some(TableConstraint::new(
+                Vector3::from(t.normal),
+                t.offset,
+                margin,
+            )?),
+            None => None,
+        };
+        if let Some(d) = &scene.depth {
+            let path = scene.resolve(&d.path);
+            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
+            let cloud = io::depth::read_png(&bytes, &d.intrinsics)?;
+            let rotation = match &d.camera_pose.rotation {
+                Some(r) => r.matrix("depth.camera_pose.rotation")?,
+                None => nalgebra::Matrix3::identity(),
+            };
+            let pose = Isometry3::from_parts(
+                Translation3::from(Vector3::from(d.camera_pose.position)),
+                UnitQuaternion::from_matrix(&rotation),
+            );
+            let seen = perceive(&cloud, &options(Some(pose), true))?;
+            obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
+            if table.is_none()
+                && let Some(t) = &seen.table
+            {
+                table = Some(TableConstraint::new(t.normal, t.offset, margin)?);
+            }
+            perceptions.push(seen);
+        }
+        let request = PlanRequest {
+            start: Vector3::from(scene.start),
+            goal: Vector3::from(scene.goal),
+            clearance: scene.clearance,
+            obstacles,
+            table,
+            workspace: scene.workspace,
+        };
+        Ok(Self {
+            dmp,
+            request,
+            perceptions,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sphere(c: [f64; 3], r: f64) -> Ellipsoid {
+        Ellipsoid::sphere(Vector3::from(c), r).unwrap()
+    }
+
+    fn temp_dir(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("swerve-planner-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn scene_files_become_requests() {
+        // An ellipsoid dilated by a 4 cm cube grows by about 2 cm on every side.
+        let text = r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": 0.1,
+            "end_effector": {"size": [0.04, 0.04, 0.04]},
+            "obstacles": [{"type": "ellipsoid", "center": [0.5,0,0], "semi_axes": [0.1,0.08,0.06]}],
+            "table": {"normal": [0,0,1], "offset": 0.2}}"#;
+        let scene = Scene::parse_json(text, "t").unwrap();
+        let world = SceneWorld::from_scene(&scene).unwrap();
+        let e = &world.request.obstacles[0];
+        let mut axes: Vec<f64> = e.semi_axes.iter().copied().collect();
+        axes.sort_by(f64::total_cmp);
+        for (got, want) in axes.iter().zip([0.06, 0.08, 0.1]) {
+            assert!(
+                got - want > 0.015 && got - want < 0.035,
+                "semi-axes {axes:?}"
+            );
+        }
+        let t = world.request.table.unwrap();
+        assert!(
+            (t.height(&Vector3::zeros()) - 0.2).abs() < 1e-12 && (t.margin - 0.02).abs() < 1e-12
+        );
+
+        // A cloud obstacle: a sampled sphere written as PLY, perceived and fitted.
+        let dir = temp_dir("cloud");
+        let sphere_points = sphere([0.5, 0.0, 0.0], 0.08).surface_samples(3000);
+        let ply = io::ply::write(
+            &crate::perception::PointCloud::new(sphere_points),
+            io::ply::PlyEncoding::BinaryLittleEndian,
+        );
+        std::fs::write(dir.join("ball.ply"), ply).unwrap();
+        std::fs::write(dir.join("empty.xyz"), "").unwrap();
+        let scene_path = dir.join("scene.toml");
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"ball.ply\"\n").unwrap();
+        let world = SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).unwrap();
+        assert_eq!(world.request.obstacles.len(), 1);
+        let ball = world.request.obstacles[0];
+        assert!(
+            (ball.center - Vector3::new(0.5, 0.0, 0.0)).norm() < 0.005,
+            "{:?}",
+            ball.center
+        );
+        assert!(
+            ball.semi_axes.iter().all(|a| (a - 0.08).abs() < 0.005),
+            "{:?}",
+            ball.semi_axes
+        );
+
+        // A missing file and an empty cloud are errors that say which.
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"nope.pcd\"\n").unwrap();
+        let e = SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("nope.pcd"), "{e}");
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"empty.xyz\"\n").unwrap();
+        assert!(SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).is_err());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
