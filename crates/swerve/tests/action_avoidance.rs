@@ -134,7 +134,7 @@ fn halving_dt_moves_the_clearances_by_less_than_half_a_millimetre() {
 }
 
 #[test]
-fn time_scaling_improves_convergence_by_weakening_the_coupling_in_phase_time() {
+fn the_dmp_tau_changes_the_time_unit_and_more_duration_improves_convergence() {
     // A wide detour (Sec. IV-E): without scaling the rollout ends far from the goal.
     let dmp = dmp(DmpParams::default().dt);
     let obstacle = Vector3::new(0.5, 0.0, 0.0);
@@ -147,18 +147,20 @@ fn time_scaling_improves_convergence_by_weakening_the_coupling_in_phase_time() {
     let top = passing(&unscaled, &obstacle);
     let tau = swerve::action::time_scaling::time_scaling(&START, &GOAL, &[top]).unwrap();
     assert!(tau > 1.1, "tau = {tau}");
-    let scaled = dmp.rollout(&START, &GOAL, tau, &wide).unwrap();
+    // The DMP's tau divides every time derivative and the coupling sees the phase-time
+    // velocity: in phase time t / tau the motion is the unscaled one, the same path
+    // traversed slower, ending as far from the goal (to the integration error).
+    let slower = dmp.rollout(&START, &GOAL, tau, &wide).unwrap();
+    let gap = (slower.final_position().unwrap() - unscaled.final_position().unwrap()).norm();
+    assert!(gap < 2e-3, "{gap} m");
+    let detour_gap =
+        (slower.min_distance_to(&obstacle) - unscaled.min_distance_to(&obstacle)).abs();
+    assert!(detour_gap < 1e-3, "{detour_gap} m");
+    // Sec. IV-E as swerve applies it: the primitive at its own pace, given tau T.
+    let scaled = dmp.rollout_time_scaled(&START, &GOAL, tau, &wide).unwrap();
     let scaled_error = (scaled.final_position().unwrap() - GOAL).norm();
     assert!(
         scaled_error < 0.9 * unscaled_error,
         "{scaled_error} m with tau = {tau} vs {unscaled_error} m"
     );
-    // tau divides every time derivative, so in phase time t / tau the motion is the
-    // unscaled one with the velocity-proportional coupling term weakened by 1 / tau: the same
-    // end point as alpha / tau at tau = 1 (to the integration error), and a smaller detour.
-    let weakened = DeadZoneFree::new(obstacle, alpha / tau, psi, kappa).unwrap();
-    let equivalent = rollout(&dmp, &weakened);
-    let gap = (scaled.final_position().unwrap() - equivalent.final_position().unwrap()).norm();
-    assert!(gap < 2e-3, "{gap} m");
-    assert!(scaled.min_distance_to(&obstacle) < unscaled.min_distance_to(&obstacle));
 }

@@ -112,7 +112,7 @@ pub fn run(args: Args) -> CliResult {
             guidance,
         })?;
     }
-    let duration = movement.tau() * dmp.duration();
+    let duration = args.tau * dmp.duration();
     let trajectory = dmp.rollout_movement(&movement, duration, &coupling)?;
     trajectory.write_csv(&args.out)?;
     let clearances: Vec<String> = obstacles

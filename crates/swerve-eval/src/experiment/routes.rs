@@ -17,14 +17,16 @@
 
 use nalgebra::Vector3;
 use plotters::style::{BLACK, RGBColor};
-use swerve::action::coupling::{Composition, DeadZoneFree, HeadingGuidance, ObstacleCoupling};
+use swerve::action::coupling::{Composition, Window};
+use swerve::action::dmp::Arrival;
 use swerve::action::time_scaling::time_scaling;
 use swerve::action::trajectory::Trajectory;
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::geometry::section::PPlaneSection;
 use swerve::planner::{
-    HEADING_STEP, PathMetrics, PlanRequest, Planner, PlannerOptions, path_metrics,
+    CouplingDecision, Guidance, PathMetrics, PlanRequest, Planner, PlannerOptions, couple,
+    path_metrics,
 };
 
 use super::{Context, Experiment, Outcome};
@@ -48,53 +50,45 @@ struct Avoid {
     from: Vector3<f64>,
 }
 
-/// The coupling of eqs (8)-(9) for each obstacle, parameters from `RC(lambda', Delta)` on the
-/// section along the motion and the route (or the reactive side), and the scaled `tau`
-/// through the extreme points (the primitive is given `tau T` at its own pace). The guidance
-/// gain is capped at `HEADING_STEP / dt`, so the explicit integrator resolves the turn
-/// (eq. 9 turns the heading at `alpha w(d)` rad/s per rad of error at the primitive's pace).
-fn couple(
+/// The coupling of eqs (8)-(9) for each obstacle ([`couple`], as the planner composes it),
+/// parameters from `RC(lambda', Delta)` on the section along the motion and the route (or the
+/// reactive side), with guidance from `from` towards the detour point when a route is given,
+/// active until the obstacle's centre, and the scaled `tau` through the extreme points (the
+/// primitive is given `tau T` at its own pace).
+fn coupling(
     ctx: &Context,
     start: &Vector3<f64>,
     goal: &Vector3<f64>,
     avoid: &[Avoid],
 ) -> Result<(f64, Composition)> {
     let mut cuts = Vec::with_capacity(avoid.len());
+    let mut decisions = Vec::with_capacity(avoid.len());
     for a in avoid {
         let e = &a.obstacle;
         let across = Vector3::new(0.0, e.center.y - start.y, e.center.z - start.z);
         let side = a.route.unwrap_or(-across.normalize());
         // The section by the plane of the motion and the side passed, as the planner cuts it.
         let x = Vector3::x();
-        cuts.push(PPlaneSection::new(e, &(e.center - x), &x, &x, &side)?);
+        let cut = PPlaneSection::new(e, &(e.center - x), &x, &x, &side)?;
+        let parameters = ctx
+            .section_clearance
+            .predict((cut.lambda.x, cut.lambda.y), CLEARANCE)?;
+        let guidance = a.route.map(|dir| Guidance {
+            heading: e.support(&dir) + dir * CLEARANCE - a.from,
+            window: Window::default(),
+        });
+        decisions.push(CouplingDecision {
+            centre: e.center,
+            parameters,
+            direction: side,
+            guidance,
+        });
+        cuts.push(cut);
     }
     let mut extremes: Vec<Vector3<f64>> = cuts.iter().map(|c| c.extreme_point).collect();
     extremes.sort_by(|a, b| a.x.total_cmp(&b.x));
     let tau = time_scaling(start, goal, &extremes)?;
-    let cap = HEADING_STEP / ctx.dmp.params().dt;
-    let mut c = Composition::with_capacity(avoid.len());
-    for (a, cut) in avoid.iter().zip(&cuts) {
-        let e = &a.obstacle;
-        let p = ctx
-            .section_clearance
-            .predict((cut.lambda.x, cut.lambda.y), CLEARANCE)?;
-        let mut avoidance = DeadZoneFree::new(e.center, p.alpha, p.psi, p.kappa)?;
-        let guidance = match a.route {
-            Some(dir) => {
-                avoidance.set_guidance_direction(Some(dir))?;
-                let detour = e.support(&dir) + dir * CLEARANCE;
-                let mut g =
-                    HeadingGuidance::new(e.center, detour - a.from, p.alpha.min(cap), p.kappa)?;
-                g.set_active_until_x(Some(e.center.x))?;
-                Some(g)
-            }
-            None => None,
-        };
-        c.push(ObstacleCoupling {
-            avoidance,
-            guidance,
-        })?;
-    }
+    let c = couple(&decisions, ctx.dmp.params().dt, ctx.dmp.pace())?;
     Ok((tau, c))
 }
 
@@ -105,11 +99,14 @@ fn rollout(
     goal: &Vector3<f64>,
     avoid: &[Avoid],
 ) -> Result<(Trajectory, PathMetrics)> {
-    let (tau, c) = couple(ctx, start, goal, avoid)?;
-    let traj = ctx.dmp.rollout_time_scaled(start, goal, tau, &c)?;
+    let (tau, c) = coupling(ctx, start, goal, avoid)?;
+    let motion = ctx
+        .dmp
+        .rollout_arriving(start, goal, tau, &c, &Arrival::default())?;
     let obstacles: Vec<Ellipsoid> = avoid.iter().map(|a| a.obstacle).collect();
-    let (m, _) = path_metrics(&traj, &obstacles, goal, CLEARANCE);
-    Ok((traj, m))
+    let approach = (goal - start).normalize();
+    let (m, _) = path_metrics(&motion, &obstacles, goal, CLEARANCE, &approach);
+    Ok((motion.trajectory, m))
 }
 
 fn layer(label: &str, traj: &Trajectory, color: RGBColor) -> PathLayer {

@@ -14,13 +14,30 @@
 //!   `s = |g - y0| / |g_d - y0_d|`, the ratio of the new baseline length to the demonstrated
 //!   one, which scales the demonstrated shape uniformly. (The classic per-DoF factor
 //!   `(g - y0)` would cancel the lateral DoFs, which are 0 in the local frame.)
+//! - **Time normalisation** (beyond the paper, which learns every demonstration at its own
+//!   pace): each demonstration is learned on the time axis of the reference motion, the
+//!   [`REFERENCE_DURATION`] of the default demonstration that the training sweep ran (Sec.
+//!   V-A): a demonstration of `T_d` seconds has the *pace* `p = T_d / REFERENCE_DURATION`,
+//!   its samples are learned at `t / p` (velocities times `p`, accelerations times `p^2`),
+//!   and it is replayed with the temporal factor `tau p` of eqs (1), (2) and (5), so that a
+//!   rollout with `tau = 1` takes the demonstration's own `T_d`.
 //! - **Coupling term** `C` (see [`crate::action::coupling`]) is evaluated on the local
-//!   position and the physical velocity `ydot = z / tau`, and added to eq (1) as printed.
+//!   position and the phase-time velocity `z = tau p ydot` (the velocity of the reference
+//!   motion), and added to eq (1) as printed. In phase time `t / (tau p)` the whole system is
+//!   then the reference one, so a demonstration taught slower or faster, or replayed at
+//!   another `tau`, makes the same path round the same obstacle with the same parameters:
+//!   the chain's predictions, learned on the reference motion, hold at any speed. (With the
+//!   physical velocity, as the paper writes eq. 8, the term's gains would be divided by the
+//!   pace: a slower motion turns harder.) For the reference pace and `tau = 1`, `z = ydot`.
 //! - **Integration**: semi-implicit Euler with step `dt`: `z += dt zdot`, then
 //!   `y += dt z / tau` with the new `z`. A rollout starts at rest on the start.
 //! - **Duration**: the demonstration's `T = t_last - t_first` (500 samples at `dt`:
-//!   `T = 499 dt`); a rollout lasts `tau T`, i.e. `round(tau T / dt)` steps, and its
-//!   convergence is `|y(end) - g|`.
+//!   `T = 499 dt`; several demonstrations: their mean); a rollout lasts `tau T`, i.e.
+//!   `round(tau T / dt)` steps, and its convergence is `|y(end) - g|`.
+//! - **Several demonstrations** of one motion ([`Dmp::learn_all`]): each in its own local
+//!   frame and on the normalised time axis, its forcing targets scaled to the first one's
+//!   baseline length, regressed together by the same locally weighted regression (which
+//!   then averages them).
 //!
 //! Defaults ([`DmpParams::default`], the authors' public code): `N = 35` RBFs,
 //! `alpha_k = 0.5`, `alpha_z = 10`, `beta_z = alpha_z / 4` (critically damped),
@@ -38,6 +55,11 @@ use crate::error::{Error, Result, ensure_finite};
 
 /// The most integration steps one rollout may ask for (its trajectory is allocated up front).
 pub const MAX_STEPS: usize = 10_000_000;
+
+/// The duration (s) every demonstration is learned at (see the module docs): the default
+/// demonstration's at the default `dt`, `499 x 0.005 s`, the reference motion of the training
+/// sweep.
+pub const REFERENCE_DURATION: f64 = (DEFAULT_SAMPLES - 1) as f64 * 0.005;
 
 /// The DMP's constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -134,7 +156,7 @@ impl Movement {
         &self.goal
     }
 
-    /// The temporal scaling `tau`.
+    /// The temporal factor of eqs (1), (2) and (5): the requested `tau` times the DMP's pace.
     pub fn tau(&self) -> f64 {
         self.tau
     }
@@ -167,12 +189,79 @@ impl Movement {
     }
 }
 
+/// When a motion is over (beyond the paper, whose rollouts stop after `tau T`): at the goal
+/// and at rest, or at a time limit. A rollout that reaches its limit first did not arrive.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Arrival {
+    /// Arrived within this distance of the goal (m; default 1 mm) ...
+    pub distance: f64,
+    /// ... at a speed below this (m/s; default 1 mm/s).
+    pub speed: f64,
+    /// The limit, as a multiple of the rollout's nominal duration (default 3).
+    pub limit: f64,
+}
+
+impl Default for Arrival {
+    fn default() -> Self {
+        Self {
+            distance: 1e-3,
+            speed: 1e-3,
+            limit: 3.0,
+        }
+    }
+}
+
+impl Arrival {
+    /// Checks that every threshold is finite and positive and the limit at least 1.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.distance.is_finite() && self.distance > 0.0) {
+            return Err(Error::invalid(
+                "arrival distance",
+                format!("must be finite and > 0, got {}", self.distance),
+            ));
+        }
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(Error::invalid(
+                "arrival speed",
+                format!("must be finite and > 0, got {}", self.speed),
+            ));
+        }
+        if !(self.limit.is_finite() && self.limit >= 1.0) {
+            return Err(Error::invalid(
+                "arrival limit",
+                format!("must be finite and >= 1, got {}", self.limit),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Whether a state `distance` from the goal at `speed` has arrived.
+    #[inline]
+    pub fn reached(&self, distance: f64, speed: f64) -> bool {
+        distance < self.distance && speed < self.speed
+    }
+}
+
+/// A rollout that ran until it arrived ([`Dmp::rollout_arriving`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Motion {
+    /// The samples, from the start to the arrival (or the limit).
+    pub trajectory: Trajectory,
+    /// The index of the sample at the nominal duration `tau T` (where the paper measures
+    /// convergence), or the last one if the motion arrived before it.
+    pub nominal: usize,
+    /// Whether it arrived before the limit.
+    pub arrived: bool,
+}
+
 /// A DMP learned from a demonstration (see the module docs for the formulation).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dmp {
     params: DmpParams,
     forcing: ForcingTerm,
     duration: f64,
+    /// `duration / REFERENCE_DURATION` (see the module docs).
+    pace: f64,
     demo_length: f64,
     /// `f(k(t_n))` (unscaled) at every step of the nominal duration at `tau = 1`, the pace
     /// every time-scaled rollout runs at: a movement then only scales it.
@@ -180,47 +269,84 @@ pub struct Dmp {
 }
 
 impl Dmp {
-    /// Learns the forcing term from `demo` in its own local frame (first to last sample).
+    /// Learns the forcing term from `demo` in its own local frame (first to last sample), on
+    /// the normalised time axis (see the module docs).
     ///
     /// Errors: invalid `params`, a demonstration whose first and last positions coincide (no
     /// local frame).
     pub fn learn(demo: &Demonstration, params: DmpParams) -> Result<Self> {
+        Self::learn_all(std::slice::from_ref(demo), params)
+    }
+
+    /// Learns one forcing term from several demonstrations of one motion (see the module
+    /// docs); the DMP's duration is their mean.
+    ///
+    /// Errors: no demonstration, invalid `params`, a demonstration whose first and last
+    /// positions coincide (named by its index).
+    pub fn learn_all(demos: &[Demonstration], params: DmpParams) -> Result<Self> {
         params.validate()?;
-        let positions = demo.positions();
-        let (first, last) = (&positions[0], &positions[positions.len() - 1]);
-        let frame = LocalFrame::new(first, last).map_err(|e| {
-            Error::degenerate(
-                "demonstration",
-                format!("its first and last positions define no local frame: {e}"),
-            )
-        })?;
-        let goal = frame.to_local_point(last);
-        let t0 = demo.t()[0];
-        let times: Vec<f64> = demo.t().iter().map(|t| t - t0).collect();
+        if demos.is_empty() {
+            return Err(Error::invalid(
+                "demonstrations",
+                "need at least one demonstration",
+            ));
+        }
         let (a, b) = (params.alpha_z, params.beta_z);
-        let targets: Vec<Vector3<f64>> = positions
-            .iter()
-            .zip(demo.velocities())
-            .zip(demo.accelerations())
-            .map(|((p, v), acc)| {
-                let (y, ydot, yddot) = (
-                    frame.to_local_point(p),
-                    frame.to_local_vector(v),
-                    frame.to_local_vector(acc),
-                );
-                yddot - a * (b * (goal - y) - ydot)
-            })
-            .collect();
-        let forcing = ForcingTerm::learn(&times, &targets, params.n_basis, params.alpha_k)?;
+        let mut times = Vec::with_capacity(demos.iter().map(Demonstration::len).sum());
+        let mut targets = Vec::with_capacity(times.capacity());
+        let mut first_length = None;
+        for (i, demo) in demos.iter().enumerate() {
+            let positions = demo.positions();
+            let (first, last) = (&positions[0], &positions[positions.len() - 1]);
+            let frame = LocalFrame::new(first, last).map_err(|e| {
+                let which = if demos.len() == 1 {
+                    "demonstration".to_string()
+                } else {
+                    format!("demonstration {i}")
+                };
+                Error::degenerate(
+                    which,
+                    format!("its first and last positions define no local frame: {e}"),
+                )
+            })?;
+            let goal = frame.to_local_point(last);
+            let unit = *first_length.get_or_insert(goal.x) / goal.x;
+            let pace = demo.duration() / REFERENCE_DURATION;
+            let t0 = demo.t()[0];
+            times.extend(demo.t().iter().map(|t| (t - t0) / pace));
+            targets.extend(
+                positions
+                    .iter()
+                    .zip(demo.velocities())
+                    .zip(demo.accelerations())
+                    .map(|((p, v), acc)| {
+                        let (y, ydot, yddot) = (
+                            frame.to_local_point(p),
+                            frame.to_local_vector(v) * pace,
+                            frame.to_local_vector(acc) * (pace * pace),
+                        );
+                        (yddot - a * (b * (goal - y) - ydot)) * unit
+                    }),
+            );
+        }
+        let forcing = ForcingTerm::learn_over(
+            &times,
+            &targets,
+            REFERENCE_DURATION,
+            params.n_basis,
+            params.alpha_k,
+        )?;
+        let duration = demos.iter().map(Demonstration::duration).sum::<f64>() / demos.len() as f64;
         let mut dmp = Self {
             params,
             forcing,
-            duration: demo.duration(),
-            demo_length: goal.x,
+            duration,
+            pace: duration / REFERENCE_DURATION,
+            demo_length: first_length.unwrap_or(1.0),
             nominal: Vec::new(),
         };
         let steps = dmp.steps_for(dmp.duration)?;
-        dmp.nominal = dmp.tabulate(steps, params.alpha_k);
+        dmp.nominal = dmp.tabulate(steps, params.alpha_k / dmp.pace);
         Ok(dmp)
     }
 
@@ -253,6 +379,11 @@ impl Dmp {
         self.duration
     }
 
+    /// The demonstration's pace, `T / REFERENCE_DURATION` (see the module docs).
+    pub fn pace(&self) -> f64 {
+        self.pace
+    }
+
     /// The constants of a rollout from `start` to `goal` (world frame) with temporal scaling
     /// `tau > 0`, including the table of the forcing term over `tau T`.
     ///
@@ -273,6 +404,8 @@ impl Dmp {
         }
         let local_goal = frame.to_local_point(goal);
         let steps = self.steps_for(tau * self.duration)?;
+        let requested = tau;
+        let tau = requested * self.pace;
         let mut movement = Movement {
             frame,
             goal: local_goal,
@@ -284,7 +417,7 @@ impl Dmp {
             steps,
             forcing: Vec::with_capacity(steps),
         };
-        movement.forcing = if tau == 1.0 {
+        movement.forcing = if requested == 1.0 {
             self.nominal.iter().map(|f| f * movement.scale).collect()
         } else {
             self.tabulate(steps, movement.phase_rate)
@@ -365,8 +498,8 @@ impl Dmp {
             ..
         } = self.params;
         let f = self.forcing_at(movement, n);
-        let ydot = movement.velocity(state);
-        let c = coupling.acceleration(&state.y, &ydot);
+        // The coupling sees the phase-time velocity z (see the module docs).
+        let c = coupling.acceleration(&state.y, &state.z);
         let zdot =
             (alpha_z * (beta_z * (movement.goal - state.y) - state.z) + f + c) * movement.inv_tau; // eq 1
         state.z += zdot * dt;
@@ -417,6 +550,80 @@ impl Dmp {
             ));
         }
         self.rollout_for(start, goal, 1.0, time_scale * self.duration, coupling)
+    }
+
+    /// The time-scaled rollout of [`Dmp::rollout_time_scaled`], run past its nominal duration
+    /// `time_scale T` until it arrives (or until `arrival.limit` times that duration).
+    pub fn rollout_arriving<C: CouplingTerm + ?Sized>(
+        &self,
+        start: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        time_scale: f64,
+        coupling: &C,
+        arrival: &Arrival,
+    ) -> Result<Motion> {
+        if !(time_scale.is_finite() && time_scale >= 1.0) {
+            return Err(Error::invalid(
+                "time scale",
+                format!("must be finite and >= 1, got {time_scale}"),
+            ));
+        }
+        arrival.validate()?;
+        let movement = self.movement(start, goal, 1.0)?;
+        let duration = time_scale * self.duration;
+        let nominal = self.steps_for(duration)?;
+        let limit = self.steps_for(arrival.limit * duration)?;
+        let mut trajectory = Trajectory::with_capacity(nominal + 1);
+        let mut state = LocalState::default();
+        let frame = &movement.frame;
+        let record = |trajectory: &mut Trajectory, t: f64, state: &LocalState| {
+            let ydot = movement.velocity(state);
+            trajectory.push(
+                t,
+                frame.to_world_point(&state.y),
+                frame.to_world_vector(&ydot),
+            );
+        };
+        record(&mut trajectory, 0.0, &state);
+        let dt = self.params.dt;
+        let mut arrived = false;
+        for n in 0..limit {
+            self.step(&movement, &mut state, n, coupling);
+            record(&mut trajectory, (n + 1) as f64 * dt, &state);
+            if n + 1 >= nominal {
+                let speed = movement.velocity(&state).norm();
+                if arrival.reached((state.y - movement.goal).norm(), speed) {
+                    arrived = true;
+                    break;
+                }
+            }
+        }
+        check_finite_state(&state)?;
+        Ok(Motion {
+            nominal: nominal.min(trajectory.len() - 1),
+            trajectory,
+            arrived,
+        })
+    }
+
+    /// The local positions of `steps` steps of `movement` from `state` at step `from_step`
+    /// (the state itself first): the rest of a motion under way, e.g. the remaining
+    /// pre-planned path (with [`crate::action::coupling::NoCoupling`]).
+    pub fn continue_local<C: CouplingTerm + ?Sized>(
+        &self,
+        movement: &Movement,
+        mut state: LocalState,
+        from_step: usize,
+        steps: usize,
+        coupling: &C,
+    ) -> Vec<Vector3<f64>> {
+        let mut positions = Vec::with_capacity(steps + 1);
+        positions.push(state.y);
+        for n in from_step..from_step + steps {
+            self.step(movement, &mut state, n, coupling);
+            positions.push(state.y);
+        }
+        positions
     }
 
     /// A rollout of a prepared `movement` (world frame out) lasting `duration` seconds: for
@@ -471,16 +678,21 @@ impl Dmp {
             self.step(movement, &mut state, n, coupling);
             record(&mut trajectory, (n + 1) as f64 * dt, &state);
         }
-        ensure_finite("rollout state", state.y.as_slice())
-            .and_then(|()| ensure_finite("rollout state", state.z.as_slice()))
-            .map_err(|_| {
-                Error::invalid(
-                    "coupling term",
-                    "the rollout became non-finite (check the coupling terms' parameters)",
-                )
-            })?;
+        check_finite_state(&state)?;
         Ok(trajectory)
     }
+}
+
+/// An error if a rollout's final state is not finite (a coupling term blew it up).
+fn check_finite_state(state: &LocalState) -> Result<()> {
+    ensure_finite("rollout state", state.y.as_slice())
+        .and_then(|()| ensure_finite("rollout state", state.z.as_slice()))
+        .map_err(|_| {
+            Error::invalid(
+                "coupling term",
+                "the rollout became non-finite (check the coupling terms' parameters)",
+            )
+        })
 }
 
 #[cfg(test)]

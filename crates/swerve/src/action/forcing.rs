@@ -55,6 +55,20 @@ impl<const D: usize> ForcingTerm<D> {
         n_basis: usize,
         alpha_k: f64,
     ) -> Result<Self> {
+        let duration = times.last().copied().unwrap_or(0.0);
+        Self::learn_over(times, targets, duration, n_basis, alpha_k)
+    }
+
+    /// As [`ForcingTerm::learn`], with the centres spread over `duration` seconds and
+    /// `times` in any order: the samples of several demonstrations of one motion, each on
+    /// the same normalised time axis, are regressed together (their weighted average).
+    pub fn learn_over(
+        times: &[f64],
+        targets: &[SVector<f64, D>],
+        duration: f64,
+        n_basis: usize,
+        alpha_k: f64,
+    ) -> Result<Self> {
         if times.len() != targets.len() || times.len() < 2 {
             return Err(Error::invalid(
                 "forcing-term targets",
@@ -77,7 +91,12 @@ impl<const D: usize> ForcingTerm<D> {
                 format!("must be finite and > 0, got {alpha_k}"),
             ));
         }
-        let duration = times[times.len() - 1];
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(Error::invalid(
+                "forcing-term duration",
+                format!("must be finite and > 0, got {duration}"),
+            ));
+        }
         let centres: Vec<f64> = (0..n_basis)
             .map(|i| (-alpha_k * duration * i as f64 / (n_basis - 1) as f64).exp())
             .collect();

@@ -6,15 +6,15 @@
 //! computes the extreme point of each dilated obstacle's P-plane ellipse).
 //!
 //! **How `tau` is applied.** Not as the temporal factor of eqs (1), (2) and (5): that factor
-//! is a change of time unit. The coupling terms of eqs (6)-(9) are proportional to the
-//! physical speed `|ydot| = |z| / tau`, so in phase time `t / tau` a rollout with the DMP's
-//! `tau` is the `tau = 1` rollout with its coupling gains divided by `tau`: the same family
-//! of paths, traversed slower, and exactly as far from the goal at the end of its (scaled)
-//! duration. It cannot give a longer detour the time it needs. So the scaling of Sec. IV-E
-//! is applied to the *duration* the movement is given: the primitive runs at its own pace
-//! (DMP `tau = 1`) for `tau T` instead of `T` ([`crate::action::dmp::Dmp::rollout_time_scaled`]),
-//! and the attractor has the extra `(tau - 1) T` to bring the system from the end of the
-//! detour to the goal. The learned parameters do not depend on `tau` (the path does not), so
+//! is a change of time unit. The coupling terms see the phase-time velocity (see
+//! [`crate::action::dmp`]), so in phase time `t / tau` a rollout with the DMP's `tau` is the
+//! `tau = 1` rollout: the same path, traversed slower, and exactly as far from the goal at the
+//! end of its (scaled) duration. It cannot give a longer detour the time it needs. So the
+//! scaling of Sec. IV-E is applied to the *duration* the movement is given: the primitive runs
+//! at its own pace (DMP `tau = 1`) for `tau T` instead of `T`
+//! ([`crate::action::dmp::Dmp::rollout_time_scaled`]), and the attractor has the extra
+//! `(tau - 1) T` to bring the system from the end of the detour to the goal. The learned
+//! parameters do not depend on `tau` (the path does not), so
 //! the training sweep and the run time agree whatever `tau` the planner computes.
 
 use nalgebra::Vector3;
@@ -63,6 +63,53 @@ pub fn time_scaling(
     );
     // The triangle inequality gives detour >= straight; max() only absorbs rounding.
     Ok((detour / straight).max(1.0))
+}
+
+/// The time scaling of Sec. IV-E on any pre-planned path: the polyline `from -> detours ->
+/// goal` relative to the polyline `from -> on_path -> goal` through the points where the
+/// path passes each obstacle, at least 1 (each stretch of the path is taken to lengthen as
+/// its chord does). On a straight line the second polyline is the baseline, and this is
+/// [`time_scaling`].
+///
+/// Errors: non-finite input, `on_path` and `detours` of different lengths, a path of no
+/// length.
+pub fn relative_time_scaling(
+    from: &Vector3<f64>,
+    goal: &Vector3<f64>,
+    on_path: &[Vector3<f64>],
+    detours: &[Vector3<f64>],
+) -> Result<f64> {
+    if on_path.len() != detours.len() {
+        return Err(Error::invalid(
+            "time-scaling points",
+            format!(
+                "{} points on the path for {} detour points",
+                on_path.len(),
+                detours.len()
+            ),
+        ));
+    }
+    for (i, (p, d)) in on_path.iter().zip(detours).enumerate() {
+        ensure_finite(&format!("time-scaling path point {i}"), p.as_slice())?;
+        ensure_finite(&format!("time-scaling detour point {i}"), d.as_slice())?;
+    }
+    ensure_finite("time-scaling start", from.as_slice())?;
+    ensure_finite("time-scaling goal", goal.as_slice())?;
+    let through = |points: &[Vector3<f64>]| {
+        polyline_length(
+            std::iter::once(*from)
+                .chain(points.iter().copied())
+                .chain(std::iter::once(*goal)),
+        )
+    };
+    let path = through(on_path);
+    if path < MIN_BASELINE {
+        return Err(Error::degenerate(
+            "time scaling",
+            format!("the pre-planned path is {path:e} m long: nothing to scale"),
+        ));
+    }
+    Ok((through(detours) / path).max(1.0))
 }
 
 #[cfg(test)]

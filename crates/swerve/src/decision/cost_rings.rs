@@ -1,15 +1,17 @@
 //! Route selection via heuristic cost rings (Sec. IV-D, eq. 12, Fig. 6).
 //!
 //! Each obstacle (the unified system-obstacle ellipsoid, in the local frame of the DMP) is
-//! projected orthographically onto the local YZ plane. For `M` directions
-//! `omega_j = 2 pi j / M` (`u_j = (0, cos omega_j, sin omega_j)`, `omega = 0` along local +y,
-//! `pi / 2` along local +z, "up"), the *detour point* lies on the ray from the baseline along
+//! projected orthographically onto the plane across the pre-planned heading where the path
+//! passes it ([`Passing`]; the paper's local YZ plane on a straight line). For `M` directions
+//! `omega_j = 2 pi j / M` (`u_j = cos omega_j a_0 + sin omega_j a_1` with the passing's basis
+//! `a_0, a_1`: on a straight line `(0, cos omega_j, sin omega_j)`, `omega = 0` along local +y,
+//! `pi / 2` along local +z, "up"), the *detour point* lies on the ray from the path along
 //! `u_j`, beyond the projection's support in that direction by the requested clearance
-//! `Delta`: `p_j = c_x x + (h(u_j) + Delta) u_j`, with `h(u) = max_p u . p` the support
-//! value of the obstacle (of its YZ projection: `u` has no x component) and `c_x` its
-//! centre's position along the baseline. It is the point the avoidance passes when it acts
-//! in the plane of the baseline and `u_j` (see [`crate::planner`]). The cost of a direction
-//! is eq. (12):
+//! `Delta`: `p_j = q + (h(u_j) + Delta) u_j`, with `h(u) = max_p u . (p - q)` the support
+//! value of the obstacle seen from `q`, the passing's point on the path (on a straight line
+//! `q = c_x x`, the centre's position along the baseline). It is the point the avoidance
+//! passes when it acts in the plane of the heading and `u_j` (see [`crate::planner`]). The
+//! cost of a direction is eq. (12):
 //!
 //! `eta(omega) = eta_table(omega) + eta_length(omega) + eta_limits(omega)`, with
 //! - `eta_table = 1` if the detour point lies below the table top (less than `margin` above
@@ -25,12 +27,13 @@
 //! broken deterministically towards "up" (the direction closest to local +z), the same
 //! preference as the dead-zone-free term's fallback turn.
 //!
-//! Several obstacles are decided in order along the baseline (Fig. 4b): the polyline of the
+//! Several obstacles are decided in order along the path (Fig. 4b): the polyline of the
 //! i-th decision starts at the (i-1)-th chosen detour point.
 
 use nalgebra::{Isometry3, Point3, Vector3};
 use serde::{Deserialize, Serialize};
 
+use super::passing::Passing;
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
 
@@ -148,6 +151,8 @@ impl Workspace {
 /// The cost of one direction of a ring.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RingCost {
+    /// The unit direction `u(omega)` (local frame).
+    pub direction: Vector3<f64>,
     /// `omega`, radians, from local +y towards local +z.
     pub omega: f64,
     /// The detour point (local frame).
@@ -172,7 +177,7 @@ impl RingCost {
 pub struct RouteDecision {
     /// `omega_d`.
     pub omega: f64,
-    /// The unit direction `u(omega_d)` in the local frame (in the local YZ plane).
+    /// The unit direction `u(omega_d)` in the local frame (across the path's heading).
     pub direction: Vector3<f64>,
     /// The chosen detour point (support point + clearance, local frame).
     pub detour: Vector3<f64>,
@@ -190,7 +195,7 @@ impl RouteDecision {
             return;
         };
         self.omega = c.omega;
-        self.direction = ring_direction(c.omega);
+        self.direction = c.direction;
         self.detour = c.detour;
     }
 
@@ -229,7 +234,8 @@ impl Default for CostRings {
 
 impl CostRings {
     /// Decides the route round each obstacle, in order of their centres along local x
-    /// (Fig. 4b). Returns the decisions in the order of `obstacles` (not sorted).
+    /// (Fig. 4b), on the baseline (the paper's straight line). Returns the decisions in the
+    /// order of `obstacles` (not sorted).
     ///
     /// `from` is where the system is (the start, the origin of the local frame, when
     /// planning; the current position when re-deciding online), `goal` the goal, both in the
@@ -241,10 +247,37 @@ impl CostRings {
         goal: &Vector3<f64>,
         clearance: f64,
     ) -> Result<Vec<RouteDecision>> {
+        let passings: Vec<Passing> = obstacles
+            .iter()
+            .map(|e| Passing::baseline(&e.center))
+            .collect();
+        self.decide_along(obstacles, &passings, from, goal, clearance)
+    }
+
+    /// As [`CostRings::decide`], each obstacle's ring across the path where it passes it
+    /// (`passings[i]` for `obstacles[i]`), in order along the path.
+    pub fn decide_along(
+        &self,
+        obstacles: &[Ellipsoid],
+        passings: &[Passing],
+        from: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        clearance: f64,
+    ) -> Result<Vec<RouteDecision>> {
         if self.directions < 3 {
             return Err(Error::invalid(
                 "cost ring directions",
                 format!("need at least 3, got {}", self.directions),
+            ));
+        }
+        if passings.len() != obstacles.len() {
+            return Err(Error::invalid(
+                "cost ring passings",
+                format!(
+                    "{} passings for {} obstacles",
+                    passings.len(),
+                    obstacles.len()
+                ),
             ));
         }
         ensure_finite("goal", goal.as_slice())?;
@@ -256,30 +289,22 @@ impl CostRings {
             ));
         }
         let mut order: Vec<usize> = (0..obstacles.len()).collect();
-        order.sort_by(|&a, &b| {
-            obstacles[a]
-                .center
-                .x
-                .total_cmp(&obstacles[b].center.x)
-                .then(a.cmp(&b))
-        });
+        order.sort_by(|&a, &b| passings[a].order(&passings[b]).then(a.cmp(&b)));
         let mut decisions: Vec<Option<RouteDecision>> = vec![None; obstacles.len()];
         let mut previous = *from;
         for i in order {
-            let d = self.decide_one(&obstacles[i], &previous, goal, clearance);
+            let d = self.decide_one(&obstacles[i], &passings[i], &previous, goal, clearance);
             previous = d.detour;
             decisions[i] = Some(d);
         }
-        Ok(decisions
-            .into_iter()
-            .map(|d| d.expect("every obstacle decided"))
-            .collect())
+        Ok(decisions.into_iter().flatten().collect())
     }
 
     /// One ring: the obstacle `e`, the polyline from `from` through the detour to `goal`.
     fn decide_one(
         &self,
         e: &Ellipsoid,
+        passing: &Passing,
         from: &Vector3<f64>,
         goal: &Vector3<f64>,
         clearance: f64,
@@ -288,11 +313,11 @@ impl CostRings {
         let mut ring: Vec<RingCost> = (0..m)
             .map(|j| {
                 let omega = std::f64::consts::TAU * j as f64 / m as f64;
-                let u = ring_direction(omega);
-                // The support value along u, from the baseline (the local x axis), plus the
-                // clearance: the path the avoidance makes in the plane of x and u passes there.
-                let reach_along_u = (e.support(&u).dot(&u) + clearance).max(0.0);
-                let detour = Vector3::new(e.center.x, 0.0, 0.0) + reach_along_u * u;
+                let u = passing.direction(omega);
+                // The support value along u, from the path, plus the clearance: the path the
+                // avoidance makes in the plane of the heading and u passes there.
+                let reach_along_u = ((e.support(&u) - passing.point).dot(&u) + clearance).max(0.0);
+                let detour = passing.point + reach_along_u * u;
                 // The path may swing past its detour point: the constraints are checked at
                 // the detour point pushed out by OVERSHOOT of the clearance.
                 let reach = self.local_to_world * Point3::from(detour + OVERSHOOT * clearance * u);
@@ -306,6 +331,7 @@ impl CostRings {
                 };
                 let length = (detour - from).norm() + (goal - detour).norm();
                 RingCost {
+                    direction: u,
                     omega,
                     detour,
                     table,
@@ -339,11 +365,9 @@ impl CostRings {
                 }
             })
             .unwrap_or(0);
-        let omega = ring[best].omega;
-        let direction = ring_direction(omega);
         RouteDecision {
-            omega,
-            direction,
+            omega: ring[best].omega,
+            direction: ring[best].direction,
             detour: ring[best].detour,
             ring,
         }

@@ -1,14 +1,20 @@
 //! Steps 1-5 of [`super`] for the engaged obstacles: the route (Sec. IV-D), the section
 //! `lambda'` (Sec. IV-B), the parameters (Sec. IV-C), the composition of coupling terms
-//! (Sec. III-C) and the time scaling (Sec. IV-E).
+//! (Sec. III-C) and the time scaling (Sec. IV-E), each taken where the pre-planned path
+//! passes the obstacle ([`Passing`]): the P-plane, the cost ring and the detour point lie
+//! across the path's heading there, not across the baseline (on a straight line the two
+//! agree exactly).
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::{ParameterPredictor, PlanRequest, Planner};
-use crate::action::coupling::{Composition, DeadZoneFree, HeadingGuidance, ObstacleCoupling};
+use crate::action::coupling::{
+    Composition, DeadZoneFree, HeadingGuidance, ObstacleCoupling, Plane, Window,
+};
 use crate::action::frame::LocalFrame;
-use crate::action::time_scaling::time_scaling;
+use crate::action::time_scaling::relative_time_scaling;
 use crate::decision::cost_rings::{CostRings, RouteDecision};
+use crate::decision::passing::Passing;
 use crate::decision::regressor_chain::CouplingParameters;
 use crate::error::Result;
 use crate::geometry::ellipsoid::Ellipsoid;
@@ -25,16 +31,14 @@ pub const HEADING_STEP: f64 = 0.2;
 #[derive(Debug, Clone)]
 pub(super) struct Engaged {
     pub(super) index: usize,
+    pub(super) passing: Passing,
     pub(super) route: RouteDecision,
     pub(super) section: PPlaneSection,
-    /// The centre the avoidance term acts on (local frame).
-    pub(super) centre: Vector3<f64>,
     /// `lambda'` as given to the predictor.
     pub(super) descriptor: (f64, f64),
-    pub(super) guided: bool,
-    pub(super) guide_from: Vector3<f64>,
     pub(super) requested: f64,
-    pub(super) parameters: CouplingParameters,
+    /// The coupling it gets.
+    pub(super) coupling: CouplingDecision,
 }
 
 /// What the planner asks of each obstacle (indexed like the request's obstacles) when it
@@ -43,14 +47,74 @@ pub(super) struct Engaged {
 pub(super) struct Asks<'a> {
     /// Whether the obstacle is engaged.
     pub(super) engaged: &'a [bool],
+    /// Where the pre-planned path passes it.
+    pub(super) passings: &'a [Passing],
     /// The clearance asked of the predictor (`Delta`, or its refined value).
     pub(super) requested: &'a [f64],
     /// A ring direction `omega` to take instead of the ring's choice (a route retry).
     pub(super) routes: &'a [Option<f64>],
 }
 
+/// The coupling terms decided for one obstacle (step 4 of [`super`], local frame): what
+/// [`couple`] composes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingDecision {
+    /// The centre the avoidance term (eq. 8) acts on.
+    pub centre: Vector3<f64>,
+    /// The predicted `(alpha, psi, kappa)`.
+    pub parameters: CouplingParameters,
+    /// The route's unit direction: the avoidance's turn for a heading straight at the
+    /// centre, and the side the guidance heads for.
+    pub direction: Vector3<f64>,
+    /// Heading guidance (eq. 9), if any: from where towards which detour point, and where
+    /// it acts.
+    pub guidance: Option<Guidance>,
+}
+
+/// Heading guidance towards a detour point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Guidance {
+    /// The desired heading `ydot_d` (any length).
+    pub heading: Vector3<f64>,
+    /// Where it acts.
+    pub window: Window,
+}
+
+/// The composition of coupling terms (eqs 8-9, Sec. III-C) for `decisions`, for a DMP
+/// integrated at `dt` with the pace `pace` ([`crate::action::dmp::Dmp::pace`]).
+///
+/// Eq. (9) turns the heading at the rate alpha w(d) (rad per unit of phase time per rad of
+/// error); the integrator's step resolves that only while alpha w dt / pace stays well below
+/// 1, and the alphas of eq. (8) are far larger (the sweep's). The guidance gain is capped at
+/// `HEADING_STEP pace / dt`: the heading still settles within a few steps, without the
+/// overshoot (and the energy the explicit step would inject) of a larger gain.
+pub fn couple(decisions: &[CouplingDecision], dt: f64, pace: f64) -> Result<Composition> {
+    let guidance_cap = HEADING_STEP * pace / dt;
+    let mut coupling = Composition::with_capacity(decisions.len());
+    for d in decisions {
+        let CouplingParameters { alpha, psi, kappa } = d.parameters;
+        let mut avoidance = DeadZoneFree::new(d.centre, alpha, psi, kappa)?;
+        avoidance.set_guidance_direction(Some(d.direction))?;
+        let guidance = match &d.guidance {
+            Some(g) => {
+                let mut term =
+                    HeadingGuidance::new(d.centre, g.heading, alpha.min(guidance_cap), kappa)?;
+                term.set_window(g.window);
+                Some(term)
+            }
+            None => None,
+        };
+        coupling.push(ObstacleCoupling {
+            avoidance,
+            guidance,
+        })?;
+    }
+    Ok(coupling)
+}
+
 impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
-    /// Steps 1-3 of the module docs for the engaged obstacles.
+    /// Steps 1-4 of the module docs for the engaged obstacles, seen from `from` (the start,
+    /// or the current position online).
     pub(super) fn decide(
         &self,
         frame: &LocalFrame,
@@ -61,6 +125,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     ) -> Result<Vec<Engaged>> {
         let indices: Vec<usize> = (0..local.len()).filter(|&i| asks.engaged[i]).collect();
         let chosen: Vec<Ellipsoid> = indices.iter().map(|&i| local[i]).collect();
+        let passings: Vec<Passing> = indices.iter().map(|&i| asks.passings[i]).collect();
         let rings = CostRings {
             directions: self.options.directions,
             table: request.table,
@@ -68,58 +133,57 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             local_to_world: local_to_world(frame),
         };
         let goal_local = frame.to_local_point(&request.goal);
-        let mut routes = rings.decide(&chosen, from, &goal_local, request.clearance)?;
+        let mut routes =
+            rings.decide_along(&chosen, &passings, from, &goal_local, request.clearance)?;
         for (route, &index) in routes.iter_mut().zip(&indices) {
             if let Some(omega) = asks.routes[index] {
                 route.take(omega);
             }
         }
-        // The polyline of guidance runs through the detours in order along the baseline.
+        // The polyline of guidance runs through the detours in order along the path; the
+        // first one's starts where the path heads straight for its obstacle.
         let mut order: Vec<usize> = (0..chosen.len()).collect();
-        order.sort_by(|&a, &b| {
-            chosen[a]
-                .center
-                .x
-                .total_cmp(&chosen[b].center.x)
-                .then(a.cmp(&b))
-        });
-        let mut guide_from = vec![Vector3::zeros(); chosen.len()];
-        let mut previous = *from;
+        order.sort_by(|&a, &b| passings[a].order(&passings[b]).then(a.cmp(&b)));
+        let mut guide_from = vec![(*from, None); chosen.len()];
+        let mut previous = None;
         for &k in &order {
-            guide_from[k] = previous;
-            previous = routes[k].detour;
+            guide_from[k] = match previous {
+                Some(detour) => (detour, None),
+                None => first_guidance(&passings[k], from),
+            };
+            previous = Some(routes[k].detour);
         }
-        // The equivalent centred section stands on the baseline, which the system follows
-        // only up to its first detour: with several engaged obstacles each is acted on at its
-        // own centre.
+        // The equivalent centred section stands on the path, which the system follows only
+        // up to its first detour: with several engaged obstacles each is acted on at its own
+        // centre.
         let single = indices.len() == 1;
         indices
             .iter()
             .zip(routes)
+            .zip(passings)
             .enumerate()
-            .map(|(k, (&index, route))| {
+            .map(|(k, ((&index, route), passing))| {
                 let e = local[index];
                 let u = route.direction;
-                // Seen from a point on the line through the centre along the baseline, heading
-                // along it: the plane is spanned by the baseline direction and the route.
-                let x = Vector3::x();
-                let cut = PPlaneSection::new(&e, &(e.center - x), &x, &x, &u)?;
+                let h = passing.heading;
+                // Seen from a point on the line through the centre along the path's heading:
+                // the plane is spanned by the heading and the route.
+                let cut = PPlaneSection::new(&e, &(e.center - h), &h, &h, &u)?;
                 let (centre, descriptor) = if self.options.equivalent_section && single {
-                    // The sweep's obstacle is centred on the baseline; this one's top along
-                    // the route stands `height` above it. The equivalent centred section has
-                    // the same length and the same top, and the avoidance acts on its centre.
-                    let height = cut.lambda.y + e.center.dot(&u);
-                    let centre = Vector3::new(e.center.x, 0.0, 0.0);
-                    let descriptor = (cut.lambda.x, height.max(MIN_DESCRIPTOR));
-                    (centre, descriptor)
+                    // The sweep's obstacle is centred on the path; this one's top along the
+                    // route stands `height` above it. The equivalent centred section has the
+                    // same length and the same top, and the avoidance acts on its centre.
+                    let height = cut.lambda.y + (e.center - passing.point).dot(&u);
+                    (passing.point, (cut.lambda.x, height.max(MIN_DESCRIPTOR)))
                 } else {
                     (e.center, (cut.lambda.x, cut.lambda.y))
                 };
                 let parameters = self.predictor.predict(descriptor, asks.requested[index])?;
                 // The side the avoidance term takes by itself, coming from the previous
                 // decision point: away from the centre it acts on.
-                let across = centre - guide_from[k];
-                let across = across - x * across.x;
+                let (start, start_plane) = guide_from[k];
+                let across = centre - start;
+                let across = across - h * across.dot(&h);
                 let reactive = if across.norm() > 1e-9 {
                     -across.normalize()
                 } else {
@@ -127,65 +191,68 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 };
                 let guided = !self.options.guide_only_needed
                     || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2;
+                let guidance = guided.then(|| Guidance {
+                    heading: route.detour - start,
+                    window: Window {
+                        from: start_plane,
+                        until: Some(Plane {
+                            point: centre,
+                            normal: h,
+                        }),
+                    },
+                });
                 Ok(Engaged {
                     index,
+                    passing,
                     route,
                     section: cut,
-                    centre,
                     descriptor,
-                    guided,
-                    guide_from: guide_from[k],
                     requested: asks.requested[index],
-                    parameters,
+                    coupling: CouplingDecision {
+                        centre,
+                        parameters,
+                        direction: u,
+                        guidance,
+                    },
                 })
             })
             .collect()
     }
 
-    /// Steps 4-5: the composition of coupling terms (local frame) and `tau`.
+    /// Steps 4-5: the composition of coupling terms (local frame) and the time scaling.
     pub(super) fn couple(
         &self,
-        frame: &LocalFrame,
+        from: &Vector3<f64>,
         goal: &Vector3<f64>,
         engaged: &[Engaged],
     ) -> Result<(f64, Composition)> {
-        let tau = if self.options.time_scaling && !engaged.is_empty() {
-            let mut detours: Vec<Vector3<f64>> = engaged.iter().map(|e| e.route.detour).collect();
-            detours.sort_by(|a, b| a.x.total_cmp(&b.x));
-            let world: Vec<Vector3<f64>> =
-                detours.iter().map(|p| frame.to_world_point(p)).collect();
-            time_scaling(frame.origin(), goal, &world)?
+        let time_scale = if self.options.time_scaling && !engaged.is_empty() {
+            let mut order: Vec<&Engaged> = engaged.iter().collect();
+            order.sort_by(|a, b| a.passing.order(&b.passing).then(a.index.cmp(&b.index)));
+            let on_path: Vec<Vector3<f64>> = order.iter().map(|e| e.passing.point).collect();
+            let detours: Vec<Vector3<f64>> = order.iter().map(|e| e.route.detour).collect();
+            relative_time_scaling(from, goal, &on_path, &detours)?
         } else {
             1.0
         };
-        // Eq. (9) turns the heading at the rate alpha w(d) (rad/s per rad of error; the
-        // primitive runs at its own pace, tau = 1); the integrator's step resolves that only
-        // while alpha w dt stays well below 1, and the alphas of eq. (8) are far larger (the
-        // sweep's). The guidance gain is capped at HEADING_STEP / dt: the heading still
-        // settles within a few steps, without the overshoot (and the energy the explicit step
-        // would inject) of a larger gain.
-        let guidance_cap = HEADING_STEP / self.dmp.params().dt;
-        let mut coupling = Composition::with_capacity(engaged.len());
-        for e in engaged {
-            let CouplingParameters { alpha, psi, kappa } = e.parameters;
-            let mut avoidance = DeadZoneFree::new(e.centre, alpha, psi, kappa)?;
-            avoidance.set_guidance_direction(Some(e.route.direction))?;
-            let guidance = if e.guided {
-                let heading = e.route.detour - e.guide_from;
-                let mut g =
-                    HeadingGuidance::new(e.centre, heading, alpha.min(guidance_cap), kappa)?;
-                g.set_active_until_x(Some(e.centre.x))?;
-                Some(g)
-            } else {
-                None
-            };
-            coupling.push(ObstacleCoupling {
-                avoidance,
-                guidance,
-            })?;
-        }
-        Ok((tau, coupling))
+        let decisions: Vec<CouplingDecision> = engaged.iter().map(|e| e.coupling).collect();
+        let coupling = couple(&decisions, self.dmp.params().dt, self.dmp.pace())?;
+        Ok((time_scale, coupling))
     }
+}
+
+/// Where the guidance towards the first obstacle's detour starts: `from`, the path's start
+/// (active at once), when the path heads straight for the obstacle from there, else the
+/// start of that straight approach, with its plane.
+fn first_guidance(passing: &Passing, from: &Vector3<f64>) -> (Vector3<f64>, Option<Plane>) {
+    if passing.guide_from_start {
+        return (*from, None);
+    }
+    let plane = Plane {
+        point: passing.guide_from,
+        normal: passing.guide_heading,
+    };
+    (passing.guide_from, Some(plane))
 }
 
 /// The local frame's pose as an isometry.

@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::action::trajectory::Trajectory;
+use crate::action::dmp::Motion;
 use crate::geometry::ellipsoid::Ellipsoid;
 
 /// Metrics of one path.
@@ -11,8 +11,17 @@ use crate::geometry::ellipsoid::Ellipsoid;
 pub struct PathMetrics {
     /// Minimum signed distance to any obstacle (m; +inf without obstacles).
     pub clearance: f64,
-    /// Distance from the final position to the goal (m).
+    /// Distance from the position at the nominal duration `tau T` to the goal (m; the
+    /// paper's convergence).
     pub convergence: f64,
+    /// Whether the motion arrived (at the goal and at rest, [`crate::action::dmp::Arrival`])
+    /// before its time limit.
+    pub arrived: bool,
+    /// When it arrived (s), if it did.
+    pub arrival_time: Option<f64>,
+    /// How far (m) the path goes past the goal along the direction it approaches it from
+    /// (the pre-planned path's final heading; 0 if it never does).
+    pub overshoot: f64,
     /// Number of obstacles the path enters (clearance <= 0).
     pub collisions: usize,
     /// Number of obstacles passed closer than the requested clearance.
@@ -20,6 +29,9 @@ pub struct PathMetrics {
     /// Path length (m).
     pub length: f64,
 }
+
+/// How far back from its end (m) a path's approach direction is taken.
+pub const APPROACH_SPAN: f64 = 0.01;
 
 /// The minimum exact signed distance from `points` to `e`. The exact distance is skipped
 /// where the lower bound `|p - c| - lambda_max` cannot beat the minimum found so far.
@@ -34,30 +46,52 @@ pub fn min_signed_distance(points: &[Vector3<f64>], e: &Ellipsoid) -> f64 {
     })
 }
 
-/// Metrics of `traj` against `obstacles` (world frame).
+/// Metrics of `motion` against `obstacles` (world frame), for a motion that approaches the
+/// goal along the unit direction `approach`.
 pub fn path_metrics(
-    traj: &Trajectory,
+    motion: &Motion,
     obstacles: &[Ellipsoid],
     goal: &Vector3<f64>,
     clearance: f64,
+    approach: &Vector3<f64>,
 ) -> (PathMetrics, Vec<f64>) {
+    let positions = &motion.trajectory.positions;
     let per: Vec<f64> = obstacles
         .iter()
-        .map(|e| min_signed_distance(&traj.positions, e))
+        .map(|e| min_signed_distance(positions, e))
         .collect();
-    let length = traj
-        .positions
-        .windows(2)
-        .map(|w| (w[1] - w[0]).norm())
-        .sum();
+    let length = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     let metrics = PathMetrics {
         clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
-        convergence: traj
-            .final_position()
+        convergence: positions
+            .get(motion.nominal)
             .map_or(f64::INFINITY, |p| (p - goal).norm()),
+        arrived: motion.arrived,
+        arrival_time: motion
+            .arrived
+            .then(|| motion.trajectory.t.last().copied())
+            .flatten(),
+        overshoot: positions
+            .iter()
+            .map(|p| (p - goal).dot(approach))
+            .fold(0.0, f64::max),
         collisions: per.iter().filter(|&&c| c <= 0.0).count(),
         below_clearance: per.iter().filter(|&&c| c < clearance).count(),
         length,
     };
     (metrics, per)
+}
+
+/// The unit direction a path approaches its last point from: from the last sample more than
+/// [`APPROACH_SPAN`] before it (`fallback` if there is none).
+pub fn approach_direction(points: &[Vector3<f64>], fallback: &Vector3<f64>) -> Vector3<f64> {
+    let Some(last) = points.last() else {
+        return *fallback;
+    };
+    points
+        .iter()
+        .rev()
+        .map(|p| last - p)
+        .find(|d| d.norm() > APPROACH_SPAN)
+        .map_or(*fallback, |d| d.normalize())
 }

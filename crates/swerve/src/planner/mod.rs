@@ -52,18 +52,19 @@ mod retries;
 #[cfg(test)]
 mod tests;
 
-pub use decide::{HEADING_STEP, MIN_DESCRIPTOR};
-pub use metrics::{PathMetrics, min_signed_distance, path_metrics};
+pub use decide::{CouplingDecision, Guidance, HEADING_STEP, MIN_DESCRIPTOR, couple};
+pub use metrics::{PathMetrics, approach_direction, min_signed_distance, path_metrics};
 pub use online::OnlineAvoidance;
 pub use refine::Tuning;
 
 use nalgebra::Vector3;
 
 use crate::action::coupling::NoCoupling;
-use crate::action::dmp::Dmp;
+use crate::action::dmp::{Arrival, Dmp};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
 use crate::decision::cost_rings::{DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace};
+use crate::decision::passing::Passing;
 use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
@@ -144,6 +145,12 @@ pub struct PlannerOptions {
     pub route_retries: usize,
     /// The refinement's and the retries' tuning.
     pub tuning: Tuning,
+    /// Take the decisions where the pre-planned path passes each obstacle, across its
+    /// heading there (default on; [`Passing`]); off takes them across the baseline start ->
+    /// goal, as the paper's straight-line experiments do. On a straight line both agree.
+    pub path_relative: bool,
+    /// When a motion is over: rollouts run past `tau T` until they arrive.
+    pub arrival: Arrival,
 }
 
 impl Default for PlannerOptions {
@@ -157,13 +164,16 @@ impl Default for PlannerOptions {
             equivalent_section: true,
             route_retries: 2,
             tuning: Tuning::default(),
+            path_relative: true,
+            arrival: Arrival::default(),
         }
     }
 }
 
 impl PlannerOptions {
     /// The paper's method as published: every obstacle engaged and guided, described by
-    /// its section through its centre, no plan-time refinement or route retries.
+    /// its section through its centre, decisions across the baseline, no plan-time
+    /// refinement or route retries.
     pub fn paper() -> Self {
         Self {
             refinement: 0,
@@ -171,6 +181,7 @@ impl PlannerOptions {
             guide_only_needed: false,
             equivalent_section: false,
             route_retries: 0,
+            path_relative: false,
             ..Self::default()
         }
     }
@@ -239,6 +250,18 @@ impl Plan {
     }
 }
 
+/// What every rollout of one plan shares (local frame of the DMP).
+pub(crate) struct Setting<'a> {
+    frame: LocalFrame,
+    request: &'a PlanRequest,
+    /// The obstacles.
+    local: Vec<Ellipsoid>,
+    /// Where the pre-planned path passes each obstacle.
+    passings: Vec<Passing>,
+    /// The direction the pre-planned path approaches the goal from (world frame).
+    approach: Vector3<f64>,
+}
+
 /// The planner: a DMP and a parameter predictor.
 pub struct Planner<'a, P: ParameterPredictor + ?Sized> {
     /// The movement primitive.
@@ -297,27 +320,43 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .iter()
             .map(|e| ellipsoid_to_local(&frame, e))
             .collect();
-        let preplanned = self.dmp.rollout(&start, &goal, 1.0, &NoCoupling)?;
+        let preplanned =
+            self.dmp
+                .rollout_arriving(&start, &goal, 1.0, &NoCoupling, &self.options.arrival)?;
+        let local_path: Vec<Vector3<f64>> = preplanned
+            .trajectory
+            .positions
+            .iter()
+            .map(|p| frame.to_local_point(p))
+            .collect();
+        let approach = approach_direction(&preplanned.trajectory.positions, &(goal - start));
         let (preplanned_metrics, pre_per) =
-            path_metrics(&preplanned, &request.obstacles, &goal, clearance);
-
+            path_metrics(&preplanned, &request.obstacles, &goal, clearance, &approach);
+        let passings = local
+            .iter()
+            .map(|e| match self.options.path_relative {
+                true => Passing::along(&local_path, &e.center),
+                false => Passing::baseline(&e.center),
+            })
+            .collect();
+        let setting = Setting {
+            frame,
+            request,
+            local,
+            passings,
+            approach,
+        };
         let mut engaged_set: Vec<bool> = pre_per
             .iter()
             .map(|&c| !self.options.engage_only_needed || c < clearance)
             .collect();
-        let (first, searched) = self.search(
-            &frame,
-            request,
-            &local,
-            &mut engaged_set,
-            &vec![None; local.len()],
-        )?;
-        let (best, retried) =
-            self.retry_routes(&frame, request, &local, &mut engaged_set, first)?;
+        let no_routes = vec![None; setting.local.len()];
+        let (first, searched) = self.search(&setting, &mut engaged_set, &no_routes)?;
+        let (best, retried) = self.retry_routes(&setting, &mut engaged_set, first)?;
         Ok(assemble(
             &frame,
             request,
-            preplanned,
+            preplanned.trajectory,
             preplanned_metrics,
             &pre_per,
             best,
@@ -349,8 +388,8 @@ fn assemble(
                 section: d.map(|d| d.section),
                 descriptor: d.map(|d| d.descriptor),
                 requested_clearance: d.map_or(request.clearance, |d| d.requested),
-                parameters: d.map(|d| d.parameters),
-                guided: d.is_some_and(|d| d.guided),
+                parameters: d.map(|d| d.coupling.parameters),
+                guided: d.is_some_and(|d| d.coupling.guidance.is_some()),
                 clearance: best.per[i],
                 preplanned_clearance: pre_per[i],
             }
@@ -361,7 +400,7 @@ fn assemble(
         tau: best.tau,
         clearance: request.clearance,
         preplanned,
-        modulated: best.modulated,
+        modulated: best.modulated.trajectory,
         obstacles,
         preplanned_metrics,
         metrics: best.metrics,

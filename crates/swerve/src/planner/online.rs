@@ -7,8 +7,9 @@ use super::decide::Asks;
 use super::metrics::min_signed_distance;
 use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
-use crate::action::coupling::Composition;
+use crate::action::coupling::{Composition, NoCoupling};
 use crate::action::frame::LocalFrame;
+use crate::decision::passing::Passing;
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
 
@@ -135,16 +136,26 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     }
 
     /// One control tick (see [`Controller::step`]); never allocates.
-    /// The state's `done` marks the end of the time-scaled duration `tau T`.
+    /// The state's `done` marks the end of the motion: arrived at the goal and at rest after
+    /// the time-scaled duration `tau T` ([`PlannerOptions::arrival`]), or the time limit.
+    ///
+    /// [`PlannerOptions::arrival`]: super::PlannerOptions::arrival
     pub fn step(&mut self, measured: Option<(Vector3<f64>, Vector3<f64>)>) -> Result<State> {
         let mut state = self.controller.step(measured, &self.coupling)?;
         self.ticks += 1;
-        state.done = self.ticks >= self.duration_ticks;
+        let arrival = &self.planner.options.arrival;
+        let arrived = arrival.reached(
+            (state.position - self.request.goal).norm(),
+            state.velocity.norm(),
+        );
+        let limit = (arrival.limit * self.duration_ticks as f64).ceil() as usize;
+        state.done = (self.ticks >= self.duration_ticks && arrived) || self.ticks >= limit.max(1);
         Ok(state)
     }
 
     /// Decides for the current obstacles from `here` (local frame) and installs the coupling.
-    /// Obstacles engaged: those within the clearance of the straight remainder `here -> goal`.
+    /// Obstacles engaged: those within the clearance of the rest of the pre-planned motion
+    /// from the current state, where the decisions are taken ([`Passing`]).
     /// Returns the time scaling the decided coupling calls for.
     fn redecide(&mut self, frame: &LocalFrame, here: &Vector3<f64>) -> Result<f64> {
         let local: Vec<Ellipsoid> = self
@@ -154,24 +165,42 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             .map(|e| ellipsoid_to_local(frame, e))
             .collect();
         let goal = frame.to_local_point(&self.request.goal);
-        let ahead: Vec<Vector3<f64>> = (0..=64)
-            .map(|i| here + (goal - here) * (i as f64 / 64.0))
-            .collect();
+        let movement = self.controller.movement();
+        let steps = movement
+            .steps()
+            .max(self.duration_ticks)
+            .saturating_sub(self.ticks)
+            .max(2);
+        let ahead = self.planner.dmp.continue_local(
+            movement,
+            *self.controller.local_state(),
+            self.ticks,
+            steps,
+            &NoCoupling,
+        );
         let engaged_set: Vec<bool> = local
             .iter()
             .map(|e| min_signed_distance(&ahead, e) < self.request.clearance)
+            .collect();
+        let passings: Vec<Passing> = local
+            .iter()
+            .map(|e| match self.planner.options.path_relative {
+                true => Passing::along(&ahead, &e.center),
+                false => Passing::baseline(&e.center),
+            })
             .collect();
         let requested = vec![self.request.clearance; local.len()];
         let routes = vec![None; local.len()];
         let asks = Asks {
             engaged: &engaged_set,
+            passings: &passings,
             requested: &requested,
             routes: &routes,
         };
         let engaged = self
             .planner
             .decide(frame, &self.request, &local, asks, here)?;
-        let (tau, coupling) = self.planner.couple(frame, &self.request.goal, &engaged)?;
+        let (tau, coupling) = self.planner.couple(here, &goal, &engaged)?;
         self.coupling.replace(coupling.terms().iter().copied())?;
         self.decisions += 1;
         Ok(tau)

@@ -8,11 +8,9 @@ use serde::{Deserialize, Serialize};
 
 use super::decide::{Asks, Engaged};
 use super::metrics::{PathMetrics, path_metrics};
-use super::{ParameterPredictor, PlanRequest, Planner};
-use crate::action::frame::LocalFrame;
-use crate::action::trajectory::Trajectory;
+use super::{ParameterPredictor, PlanRequest, Planner, Setting};
+use crate::action::dmp::Motion;
 use crate::error::{Error, Result};
-use crate::geometry::ellipsoid::Ellipsoid;
 use nalgebra::Vector3;
 
 /// The plan-time refinement's tuning ([`PlannerOptions::tuning`]): how a rollout that missed
@@ -59,7 +57,7 @@ impl Default for Tuning {
 /// The best rollout of a plan's loop, with what made it.
 pub(super) struct Candidate {
     pub(super) tau: f64,
-    pub(super) modulated: Trajectory,
+    pub(super) modulated: Motion,
     pub(super) metrics: PathMetrics,
     pub(super) per: Vec<f64>,
     pub(super) engaged: Vec<Engaged>,
@@ -73,12 +71,17 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     /// `engaged_set`. Returns the best candidate and the rollouts made.
     pub(super) fn search(
         &self,
-        frame: &LocalFrame,
-        request: &PlanRequest,
-        local: &[Ellipsoid],
+        setting: &Setting,
         engaged_set: &mut [bool],
         routes: &[Option<f64>],
     ) -> Result<(Candidate, usize)> {
+        let Setting {
+            frame,
+            request,
+            local,
+            passings,
+            approach,
+        } = setting;
         let PlanRequest {
             start,
             goal,
@@ -98,15 +101,24 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             for _ in 0..=self.options.refinement {
                 let asks = Asks {
                     engaged: engaged_set,
+                    passings,
                     requested: &requested,
                     routes,
                 };
-                let engaged = self.decide(frame, request, local, asks, &Vector3::zeros())?;
-                let (tau, coupling) = self.couple(frame, goal, &engaged)?;
+                let from = Vector3::zeros();
+                let engaged = self.decide(frame, request, local, asks, &from)?;
+                let (tau, coupling) = self.couple(&from, &frame.to_local_point(goal), &engaged)?;
                 let tau = tau.max(tau_floor);
-                let modulated = self.dmp.rollout_time_scaled(start, goal, tau, &coupling)?;
+                let modulated = self.dmp.rollout_arriving(
+                    start,
+                    goal,
+                    tau,
+                    &coupling,
+                    &self.options.arrival,
+                )?;
                 rollouts += 1;
-                let (metrics, per) = path_metrics(&modulated, &request.obstacles, goal, clearance);
+                let (metrics, per) =
+                    path_metrics(&modulated, &request.obstacles, goal, clearance, approach);
                 let score = score(&per, clearance, metrics.convergence, tuning);
                 let better = best.as_ref().is_none_or(|b| score > b.score);
                 // Kept: every clearance at least (about) Delta, the engaged ones not much more

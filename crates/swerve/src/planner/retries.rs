@@ -6,30 +6,26 @@
 
 use super::decide::Engaged;
 use super::refine::{Candidate, Tuning};
-use super::{ParameterPredictor, PlanRequest, Planner};
-use crate::action::frame::LocalFrame;
+use super::{ParameterPredictor, Planner, Setting};
 use crate::decision::cost_rings::{RouteDecision, angular_distance};
 use crate::error::Result;
-use crate::geometry::ellipsoid::Ellipsoid;
 
 impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     /// The retries for the first search's `best` candidate (routes chosen by the rings):
     /// returns the best candidate found and the rollouts the retries made.
     pub(super) fn retry_routes(
         &self,
-        frame: &LocalFrame,
-        request: &PlanRequest,
-        local: &[Ellipsoid],
+        setting: &Setting,
         engaged_set: &mut [bool],
         mut best: Candidate,
     ) -> Result<(Candidate, usize)> {
         let tuning: &Tuning = &self.options.tuning;
         let mut rollouts = 0;
-        let mut routes: Vec<Option<f64>> = vec![None; local.len()];
+        let mut routes: Vec<Option<f64>> = vec![None; setting.local.len()];
         // Route retries: while the best rollout still enters an obstacle, that obstacle goes
         // round another side of its ring (the cheapest direction at least ROUTE_SPREAD from
         // every side tried), the others keep theirs, and the search runs again.
-        let mut tried: Vec<Vec<f64>> = vec![Vec::new(); local.len()];
+        let mut tried: Vec<Vec<f64>> = vec![Vec::new(); setting.local.len()];
         for _ in 0..self.options.route_retries {
             let mut changed = false;
             for e in best.engaged.iter().filter(|e| best.per[e.index] <= 0.0) {
@@ -45,7 +41,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             if !changed {
                 break;
             }
-            let (candidate, made) = self.search(frame, request, local, engaged_set, &routes)?;
+            let (candidate, made) = self.search(setting, engaged_set, &routes)?;
             rollouts += made;
             if candidate.score > best.score {
                 best = candidate;
@@ -62,11 +58,11 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .then(|| joint_route(&best.engaged))
             .flatten();
         if let Some(omega) = joint {
-            let mut routes = vec![None; local.len()];
+            let mut routes = vec![None; setting.local.len()];
             for e in &best.engaged {
                 routes[e.index] = Some(omega);
             }
-            let (candidate, made) = self.search(frame, request, local, engaged_set, &routes)?;
+            let (candidate, made) = self.search(setting, engaged_set, &routes)?;
             rollouts += made;
             if candidate.score > best.score {
                 best = candidate;

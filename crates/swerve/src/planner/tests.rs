@@ -67,8 +67,14 @@ fn plan_avoids_an_obstacle_on_the_baseline() {
         "{}",
         plan.tau
     );
+    // The movement is given tau T, then runs on until it is at the goal and at rest.
     let steps = (plan.tau * dmp.duration() / dmp.params().dt).round() as usize;
-    assert_eq!(plan.modulated.len(), steps + 1);
+    assert!(plan.modulated.len() > steps + 1);
+    assert!(plan.metrics.arrived);
+    let end = plan.modulated.final_position().unwrap();
+    assert!((end - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-3);
+    let arrival = plan.metrics.arrival_time.unwrap();
+    assert!((arrival - plan.modulated.t[plan.modulated.len() - 1]).abs() < 1e-12);
     // Nothing around: it goes over (the tie-break of the cost rings).
     let highest = plan
         .modulated

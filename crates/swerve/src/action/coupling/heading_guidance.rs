@@ -6,7 +6,7 @@ use super::{
     CouplingTerm, MIN_SPEED, PARALLEL_TOLERANCE, angle_between, check_direction, check_parameter,
     check_vector, fallback_turn, flush_tiny, rotate_quarter_turn,
 };
-use crate::error::{Result, ensure_finite};
+use crate::error::Result;
 
 /// `C_HG = R' ydot alpha thetahat w(d)` (eq 9), a temporary pull of the heading towards a
 /// desired direction `ydot_d`, for one obstacle.
@@ -17,9 +17,12 @@ use crate::error::{Result, ensure_finite};
 ///   (it grows without bound and contradicts the stated counterphase with eq 8): with this `w`,
 ///   for the same `alpha` and `kappa` the guidance acts far from the obstacle and eq (8) close
 ///   to it.
-/// - **Temporary**: active only while the system is still before the obstacle along the local
-///   `x` axis, `y.x < active_until_x` (default: the obstacle's `x`), zero afterwards, so the
-///   attractor brings the system to the goal.
+/// - **Temporary**: active only while the system is still before the obstacle, in front of
+///   the plane where it passes it (`(y - q) . n < 0` for a [`Window::until`] plane through `q`
+///   with normal `n`; default: the obstacle's centre and the local `x` axis), zero afterwards,
+///   so the attractor brings the system to the goal; and, if a [`Window::from`] plane is set,
+///   only once the system has passed it (on a curved path, where the straight heading for
+///   the detour point starts).
 /// - Degenerate headings: zero when `ydot` is parallel to `ydot_d` (`thetahat = 0`, nothing to
 ///   correct); when anti-parallel the turn goes towards local `+z` (local `+y` if `ydot` is
 ///   vertical), with the full `thetahat = pi`. Zero when `|ydot| < 1e-12`.
@@ -29,7 +32,42 @@ pub struct HeadingGuidance {
     desired_heading: Vector3<f64>,
     alpha: f64,
     kappa: f64,
-    active_until_x: Option<f64>,
+    window: Window,
+}
+
+/// A plane through `point` with unit `normal`: the half-space `(y - point) . normal >= 0`
+/// lies past it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    /// A point of the plane.
+    pub point: Vector3<f64>,
+    /// The unit normal, pointing the way the system moves.
+    pub normal: Vector3<f64>,
+}
+
+impl Plane {
+    /// A validated plane (the normal is normalised).
+    pub fn new(point: Vector3<f64>, normal: Vector3<f64>) -> Result<Self> {
+        check_vector("heading-guidance plane point", &point)?;
+        let normal = check_direction("heading-guidance plane normal", &normal)?;
+        Ok(Self { point, normal })
+    }
+
+    /// Whether `y` lies past the plane.
+    #[inline(always)]
+    fn passed(&self, y: &Vector3<f64>) -> bool {
+        (y - self.point).dot(&self.normal) >= 0.0
+    }
+}
+
+/// Where heading guidance acts: from a plane (if any) until a plane.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Window {
+    /// Guidance starts once the system passes this plane (`None`: at once).
+    pub from: Option<Plane>,
+    /// Guidance stops once the system passes this plane (`None`: the plane through the
+    /// obstacle's centre across the local `x` axis).
+    pub until: Option<Plane>,
 }
 
 impl HeadingGuidance {
@@ -46,7 +84,7 @@ impl HeadingGuidance {
             desired_heading: Vector3::x(),
             alpha: 0.0,
             kappa: 0.0,
-            active_until_x: None,
+            window: Window::default(),
         };
         term.set_obstacle(obstacle)?;
         term.set_desired_heading(desired_heading)?;
@@ -76,14 +114,9 @@ impl HeadingGuidance {
         Ok(())
     }
 
-    /// Sets where along the local `x` axis the guidance switches off (`None`: at the
-    /// obstacle's `x`).
-    pub fn set_active_until_x(&mut self, x: Option<f64>) -> Result<()> {
-        if let Some(x) = x {
-            ensure_finite("heading-guidance active_until_x", &[x])?;
-        }
-        self.active_until_x = x;
-        Ok(())
+    /// Sets where the guidance acts (see [`Window`]).
+    pub fn set_window(&mut self, window: Window) {
+        self.window = window;
     }
 
     /// The obstacle's centre.
@@ -106,9 +139,19 @@ impl HeadingGuidance {
         self.kappa
     }
 
-    /// The local `x` at which the guidance switches off.
-    pub fn active_until_x(&self) -> f64 {
-        self.active_until_x.unwrap_or(self.obstacle.x)
+    /// Where the guidance acts.
+    pub fn window(&self) -> &Window {
+        &self.window
+    }
+
+    /// Whether the guidance acts at `y`.
+    #[inline(always)]
+    fn active(&self, y: &Vector3<f64>) -> bool {
+        let past_end = match &self.window.until {
+            Some(plane) => plane.passed(y),
+            None => y.x >= self.obstacle.x,
+        };
+        !past_end && self.window.from.is_none_or(|plane| plane.passed(y))
     }
 }
 
@@ -116,7 +159,7 @@ impl CouplingTerm for HeadingGuidance {
     #[inline(always)]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         let speed_sq = ydot.norm_squared();
-        if y.x >= self.active_until_x() || speed_sq < MIN_SPEED * MIN_SPEED {
+        if !self.active(y) || speed_sq < MIN_SPEED * MIN_SPEED {
             return Vector3::zeros();
         }
         let (theta_hat, r, r_norm) = angle_between(ydot, &self.desired_heading);
@@ -163,8 +206,28 @@ mod tests {
             Vector3::zeros()
         );
         let mut later = g;
-        later.set_active_until_x(Some(0.8)).unwrap();
+        later.set_window(Window {
+            from: None,
+            until: Some(Plane::new(Vector3::new(0.8, 0.0, 0.0), Vector3::x()).unwrap()),
+        });
         assert!(later.acceleration(&Vector3::new(0.6, 0.0, 0.0), &v).z > 0.0);
+        // A tilted end plane, and a start plane: off before it, on past it.
+        let mut window = later;
+        window.set_window(Window {
+            from: Some(Plane::new(Vector3::new(-0.5, 0.0, 0.0), Vector3::x()).unwrap()),
+            until: Some(Plane::new(o, Vector3::new(1.0, 1.0, 0.0)).unwrap()),
+        });
+        assert_eq!(
+            window.acceleration(&Vector3::new(-0.6, 0.0, 0.0), &v),
+            Vector3::zeros()
+        );
+        assert!(window.acceleration(&Vector3::new(-0.4, 0.0, 0.0), &v).z > 0.0);
+        assert!(window.acceleration(&Vector3::new(0.45, -0.1, 0.0), &v).z > 0.0);
+        assert_eq!(
+            window.acceleration(&Vector3::new(0.45, 0.1, 0.0), &v),
+            Vector3::zeros()
+        );
+        assert!(Plane::new(o, Vector3::zeros()).is_err());
     }
 
     #[test]

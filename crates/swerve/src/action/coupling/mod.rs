@@ -26,7 +26,7 @@ mod hoffmann;
 
 pub use composition::{Composition, ObstacleCoupling};
 pub use dead_zone_free::DeadZoneFree;
-pub use heading_guidance::HeadingGuidance;
+pub use heading_guidance::{HeadingGuidance, Plane, Window};
 pub use hoffmann::Hoffmann;
 
 use nalgebra::Vector3;
