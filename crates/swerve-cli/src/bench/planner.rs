@@ -1,9 +1,12 @@
 //! Speed figures of the whole framework: `plan_5obs` (decisions and rollouts of the default
 //! planner for five ellipsoids, refinement included), `plan_5obs_one_rollout` (the same
 //! decisions and a single rollout, no refinement) and `plan_depth_frame_640x480` (the
-//! perception of a synthetic 640 x 480 table-top frame, then the plan).
+//! perception of a synthetic 640 x 480 table-top frame, then the plan) and
+//! `plan_curved_demo_3obs` (a 1,000-sample curved human demonstration, LASA's `Sshape`, with
+//! three obstacles on its path, refinement included).
 
 use nalgebra::Vector3;
+use swerve::action::demonstration::{Demonstration, DemonstrationPlane};
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
@@ -52,6 +55,8 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         open_loop.plan(&five).map(|p| p.rollouts)
     });
 
+    curved_demo(report, &chain)?;
+
     let task = swerve_eval::demo::demo_task();
     let frame = task.render()?;
     report.time(
@@ -61,5 +66,39 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         11,
         || -> swerve_eval::Result<usize> { Ok(planner.plan(&task.perceive(&frame)?)?.rollouts) },
     );
+    Ok(())
+}
+
+/// `plan_curved_demo_3obs`: the LASA `Sshape` (1,000 samples, read from the repository's
+/// `data/`) on the horizontal plane, three spheres on its path at 30, 50 and 70 % of its
+/// samples.
+fn curved_demo(report: &mut Report, chain: &RegressorChain) -> crate::CliResult {
+    let path = "data/lasa/Sshape.csv";
+    let planar = Demonstration::<2>::read_csv(path)
+        .map_err(|e| format!("{e} (run `swerve bench` from the checkout's root)"))?;
+    let plane = DemonstrationPlane::new(Vector3::new(0.5, 0.0, 0.3), Vector3::x(), Vector3::y())?;
+    let demo = Demonstration::on_plane(&planar, &plane)?;
+    let dmp = Dmp::learn(&demo, DmpParams::default())?;
+    let points = demo.positions();
+    let obstacles = [0.3, 0.5, 0.7]
+        .iter()
+        .map(|f| Ellipsoid::sphere(points[(f * points.len() as f64) as usize], 0.03))
+        .collect::<swerve::Result<Vec<_>>>()?;
+    let request = PlanRequest {
+        start: points[0],
+        goal: points[points.len() - 1],
+        clearance: 0.05,
+        obstacles,
+        table: None,
+        workspace: None,
+    };
+    let planner = Planner {
+        dmp: &dmp,
+        predictor: chain,
+        options: PlannerOptions::default(),
+    };
+    report.time("plan_curved_demo_3obs", "ms", 5, 11, || {
+        planner.plan(&request).map(|p| p.rollouts)
+    });
     Ok(())
 }

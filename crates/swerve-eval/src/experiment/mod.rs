@@ -6,6 +6,7 @@
 //! scenario from its index (see [`crate::scenario`]).
 
 pub mod deadzone;
+pub mod demonstrations;
 pub mod familiar;
 pub mod novel;
 pub mod perception;
@@ -71,11 +72,13 @@ pub enum Experiment {
     Tabletop,
     /// The superquadric and ellipsoid descriptors of real scans and of synthetic views.
     Perception,
+    /// Any demonstrated motion: the LASA shapes with obstacles.
+    Demonstrations,
 }
 
 impl Experiment {
     /// All, in the order of the paper.
-    pub const ALL: [Experiment; 7] = [
+    pub const ALL: [Experiment; 8] = [
         Experiment::Deadzone,
         Experiment::Table1,
         Experiment::Familiar,
@@ -83,6 +86,7 @@ impl Experiment {
         Experiment::Routes,
         Experiment::Tabletop,
         Experiment::Perception,
+        Experiment::Demonstrations,
     ];
 
     /// The command-line name, also the sub-folder of its outputs.
@@ -95,6 +99,7 @@ impl Experiment {
             Experiment::Routes => "routes",
             Experiment::Tabletop => "tabletop",
             Experiment::Perception => "perception",
+            Experiment::Demonstrations => "demonstrations",
         }
     }
 
@@ -108,6 +113,9 @@ impl Experiment {
             Experiment::Routes => "Route selection (Figs 4 and 6)",
             Experiment::Tabletop => "Table-top scenes through a depth camera (Table III)",
             Experiment::Perception => "Object descriptors of real scans (Sec. IV-A, IV-B)",
+            Experiment::Demonstrations => {
+                "Any demonstrated motion: LASA shapes with obstacles (Sec. IV-A, IV-E)"
+            }
         }
     }
 
@@ -127,6 +135,7 @@ impl Experiment {
             Experiment::Routes => routes::run(ctx),
             Experiment::Tabletop => tabletop::run(ctx),
             Experiment::Perception => perception::run(ctx),
+            Experiment::Demonstrations => demonstrations::run(ctx),
         }?;
         outcome.seconds = started.elapsed().as_secs_f64();
         Ok(outcome)

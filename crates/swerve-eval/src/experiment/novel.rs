@@ -178,8 +178,8 @@ fn remove_stale_scenes(dir: &std::path::Path) -> Result<()> {
 /// The scene file of a scenario (replayable with `swerve plan`).
 pub fn scene_file(s: &Scenario) -> Scene {
     Scene {
-        start: s.start.into(),
-        goal: s.goal.into(),
+        start: Some(s.start.into()),
+        goal: Some(s.goal.into()),
         clearance: CLEARANCE,
         end_effector: None,
         demonstration: None,

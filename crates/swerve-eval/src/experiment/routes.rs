@@ -104,8 +104,7 @@ fn rollout(
         .dmp
         .rollout_arriving(start, goal, tau, &c, &Arrival::default())?;
     let obstacles: Vec<Ellipsoid> = avoid.iter().map(|a| a.obstacle).collect();
-    let approach = (goal - start).normalize();
-    let (m, _) = path_metrics(&motion, &obstacles, goal, CLEARANCE, &approach);
+    let (m, _) = path_metrics(&motion, &obstacles, goal, CLEARANCE);
     Ok((motion.trajectory, m))
 }
 

@@ -3,6 +3,7 @@
 
 pub mod chart;
 pub mod cloud;
+pub mod grid;
 
 use std::sync::Once;
 

@@ -12,7 +12,7 @@
 
 use std::path::Path;
 
-use nalgebra::SVector;
+use nalgebra::{SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result, ensure_finite};
 
@@ -278,6 +278,79 @@ impl<const D: usize> Demonstration<D> {
     /// The duration `T = t_last - t_first` (s).
     pub fn duration(&self) -> f64 {
         self.t[self.t.len() - 1] - self.t[0]
+    }
+}
+
+/// A plane to put a planar demonstration on: `origin + u x_axis + v y_axis` for the
+/// demonstration's `(u, v)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemonstrationPlane {
+    /// Where the demonstration's `(0, 0)` goes (m, world frame).
+    pub origin: Vector3<f64>,
+    /// The direction of its `u` axis (normalised).
+    pub x_axis: Vector3<f64>,
+    /// The direction of its `v` axis (made orthogonal to `x_axis`, normalised).
+    pub y_axis: Vector3<f64>,
+}
+
+impl DemonstrationPlane {
+    /// A validated plane: `y_axis` is made orthogonal to `x_axis` (Gram-Schmidt).
+    ///
+    /// Errors: a non-finite value, a zero axis, axes (nearly) parallel.
+    pub fn new(origin: Vector3<f64>, x_axis: Vector3<f64>, y_axis: Vector3<f64>) -> Result<Self> {
+        ensure_finite("demonstration plane origin", origin.as_slice())?;
+        ensure_finite("demonstration plane x_axis", x_axis.as_slice())?;
+        ensure_finite("demonstration plane y_axis", y_axis.as_slice())?;
+        let x = x_axis
+            .try_normalize(1e-12)
+            .ok_or_else(|| Error::invalid("demonstration plane x_axis", "must be non-zero"))?;
+        let y = (y_axis - x * y_axis.dot(&x)).try_normalize(1e-9 * y_axis.norm().max(1e-300));
+        let y = y.ok_or_else(|| {
+            Error::invalid(
+                "demonstration plane y_axis",
+                "must be non-zero and not parallel to x_axis",
+            )
+        })?;
+        Ok(Self {
+            origin,
+            x_axis: x,
+            y_axis: y,
+        })
+    }
+
+    /// The world point of the plane's `(u, v)`.
+    pub fn point(&self, uv: &Vector2<f64>) -> Vector3<f64> {
+        self.origin + self.x_axis * uv.x + self.y_axis * uv.y
+    }
+
+    /// The world vector of the plane's `(u, v)` direction.
+    pub fn vector(&self, uv: &Vector2<f64>) -> Vector3<f64> {
+        self.x_axis * uv.x + self.y_axis * uv.y
+    }
+}
+
+impl Demonstration<3> {
+    /// A planar demonstration (`t, u, v`, e.g. a LASA handwriting shape) put on `plane`: the
+    /// positions, velocities and accelerations mapped linearly into 3-D.
+    pub fn on_plane(planar: &Demonstration<2>, plane: &DemonstrationPlane) -> Result<Self> {
+        Self::new(
+            planar.t().to_vec(),
+            planar.positions().iter().map(|p| plane.point(p)).collect(),
+            Some(
+                planar
+                    .velocities()
+                    .iter()
+                    .map(|v| plane.vector(v))
+                    .collect(),
+            ),
+            Some(
+                planar
+                    .accelerations()
+                    .iter()
+                    .map(|a| plane.vector(a))
+                    .collect(),
+            ),
+        )
     }
 }
 

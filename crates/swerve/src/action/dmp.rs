@@ -15,18 +15,25 @@
 //!   one, which scales the demonstrated shape uniformly. (The classic per-DoF factor
 //!   `(g - y0)` would cancel the lateral DoFs, which are 0 in the local frame.)
 //! - **Time normalisation** (beyond the paper, which learns every demonstration at its own
-//!   pace): each demonstration is learned on the time axis of the reference motion, the
-//!   [`REFERENCE_DURATION`] of the default demonstration that the training sweep ran (Sec.
-//!   V-A): a demonstration of `T_d` seconds has the *pace* `p = T_d / REFERENCE_DURATION`,
-//!   its samples are learned at `t / p` (velocities times `p`, accelerations times `p^2`),
-//!   and it is replayed with the temporal factor `tau p` of eqs (1), (2) and (5), so that a
-//!   rollout with `tau = 1` takes the demonstration's own `T_d`.
+//!   pace): each demonstration is learned on a time axis on which it moves at the reference
+//!   motion's mean speed, that of the default demonstration the training sweep ran (Sec. V-A:
+//!   1 m in [`REFERENCE_DURATION`]). A demonstration of `T_d` seconds and path length `L_d`
+//!   lasts `D = REFERENCE_DURATION L_d / L_ref` there; its *pace* is `p = T_d / D`, its samples
+//!   are learned at `t / p` (velocities times `p`, accelerations times `p^2`), and it is
+//!   replayed with the temporal factor `tau p` of eqs (1), (2) and (5), so that a rollout with
+//!   `tau = 1` takes the demonstration's own `T_d`. The reference demonstration has `p = 1`.
+//! - **Past the demonstration** (beyond the paper): the forcing term is learned on the
+//!   demonstration's duration only; past it (a time-scaled rollout, or one that runs on until
+//!   it arrives) it fades as `exp(-((u - D) / (FORCING_FADE D))^2)` in phase time `u`, so the
+//!   attractor alone brings the system to rest at the goal instead of a forcing term
+//!   extrapolated beyond its data.
 //! - **Coupling term** `C` (see [`crate::action::coupling`]) is evaluated on the local
 //!   position and the phase-time velocity `z = tau p ydot` (the velocity of the reference
 //!   motion), and added to eq (1) as printed. In phase time `t / (tau p)` the whole system is
-//!   then the reference one, so a demonstration taught slower or faster, or replayed at
-//!   another `tau`, makes the same path round the same obstacle with the same parameters:
-//!   the chain's predictions, learned on the reference motion, hold at any speed. (With the
+//!   then one at the reference motion's speed, so a demonstration taught slower or faster, or
+//!   replayed at another `tau`, makes the same path round the same obstacle with the same
+//!   parameters, and the path's curvature under a given term is the reference motion's: the
+//!   chain's predictions, learned on the reference motion, hold at any speed. (With the
 //!   physical velocity, as the paper writes eq. 8, the term's gains would be divided by the
 //!   pace: a slower motion turns harder.) For the reference pace and `tau = 1`, `z = ydot`.
 //! - **Integration**: semi-implicit Euler with step `dt`: `z += dt zdot`, then
@@ -56,10 +63,13 @@ use crate::error::{Error, Result, ensure_finite};
 /// The most integration steps one rollout may ask for (its trajectory is allocated up front).
 pub const MAX_STEPS: usize = 10_000_000;
 
-/// The duration (s) every demonstration is learned at (see the module docs): the default
-/// demonstration's at the default `dt`, `499 x 0.005 s`, the reference motion of the training
-/// sweep.
+/// The duration (s) of the reference motion (see the module docs): the default
+/// demonstration's at the default `dt`, `499 x 0.005 s`, the motion of the training sweep.
 pub const REFERENCE_DURATION: f64 = (DEFAULT_SAMPLES - 1) as f64 * 0.005;
+
+/// The width of the forcing term's fade past the demonstration, as a fraction of its
+/// phase-time duration (see the module docs).
+pub const FORCING_FADE: f64 = 0.1;
 
 /// The DMP's constants.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -260,8 +270,10 @@ pub struct Dmp {
     params: DmpParams,
     forcing: ForcingTerm,
     duration: f64,
-    /// `duration / REFERENCE_DURATION` (see the module docs).
+    /// The demonstration's pace `p` (see the module docs).
     pace: f64,
+    /// Its phase-time duration `D` (s), the span of the forcing term's data.
+    learned: f64,
     demo_length: f64,
     /// `f(k(t_n))` (unscaled) at every step of the nominal duration at `tau = 1`, the pace
     /// every time-scaled rollout runs at: a movement then only scales it.
@@ -294,6 +306,12 @@ impl Dmp {
         let (a, b) = (params.alpha_z, params.beta_z);
         let mut times = Vec::with_capacity(demos.iter().map(Demonstration::len).sum());
         let mut targets = Vec::with_capacity(times.capacity());
+        let reference = reference_path_length()?;
+        let spans: Vec<f64> = demos
+            .iter()
+            .map(|d| REFERENCE_DURATION * path_length(d.positions()) / reference)
+            .collect();
+        let learned = spans.iter().sum::<f64>() / spans.len() as f64;
         let mut first_length = None;
         for (i, demo) in demos.iter().enumerate() {
             let positions = demo.positions();
@@ -311,7 +329,7 @@ impl Dmp {
             })?;
             let goal = frame.to_local_point(last);
             let unit = *first_length.get_or_insert(goal.x) / goal.x;
-            let pace = demo.duration() / REFERENCE_DURATION;
+            let pace = demo.duration() / learned;
             let t0 = demo.t()[0];
             times.extend(demo.t().iter().map(|t| (t - t0) / pace));
             targets.extend(
@@ -329,19 +347,21 @@ impl Dmp {
                     }),
             );
         }
-        let forcing = ForcingTerm::learn_over(
-            &times,
-            &targets,
-            REFERENCE_DURATION,
-            params.n_basis,
-            params.alpha_k,
-        )?;
+        if !(learned.is_finite() && learned > 0.0) {
+            return Err(Error::degenerate(
+                "demonstration",
+                "its path has no length: nothing to learn",
+            ));
+        }
+        let forcing =
+            ForcingTerm::learn_over(&times, &targets, learned, params.n_basis, params.alpha_k)?;
         let duration = demos.iter().map(Demonstration::duration).sum::<f64>() / demos.len() as f64;
         let mut dmp = Self {
             params,
             forcing,
             duration,
-            pace: duration / REFERENCE_DURATION,
+            pace: duration / learned,
+            learned,
             demo_length: first_length.unwrap_or(1.0),
             nominal: Vec::new(),
         };
@@ -379,7 +399,7 @@ impl Dmp {
         self.duration
     }
 
-    /// The demonstration's pace, `T / REFERENCE_DURATION` (see the module docs).
+    /// The demonstration's pace `p` (see the module docs).
     pub fn pace(&self) -> f64 {
         self.pace
     }
@@ -443,11 +463,17 @@ impl Dmp {
             .collect()
     }
 
-    /// `s f(k(t_n))` (eqs 3-5) at step `n`, `t_n = n dt`.
+    /// `s f(k(t_n))` (eqs 3-5) at step `n`, `t_n = n dt`, faded past the demonstration's
+    /// duration (see the module docs).
     #[inline]
     fn scaled_forcing(&self, movement: &Movement, n: usize) -> Vector3<f64> {
-        let k = movement.phase(n as f64 * self.params.dt); // eq 5
-        self.forcing.evaluate(k) * movement.scale // eqs 3-4
+        let t = n as f64 * self.params.dt;
+        let past = (t * movement.inv_tau - self.learned).max(0.0) / (FORCING_FADE * self.learned);
+        if past > 6.0 {
+            return Vector3::zeros();
+        }
+        let k = movement.phase(t); // eq 5
+        self.forcing.evaluate(k) * (movement.scale * (-past * past).exp()) // eqs 3-4
     }
 
     /// The number of steps of `duration` seconds, `round(duration / dt)`.
@@ -681,6 +707,28 @@ impl Dmp {
         check_finite_state(&state)?;
         Ok(trajectory)
     }
+}
+
+/// The length of the polyline through `points`.
+fn path_length(points: &[Vector3<f64>]) -> f64 {
+    points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+/// The path length of the reference demonstration (a minimum-jerk 1 m line of
+/// [`DEFAULT_SAMPLES`] samples over [`REFERENCE_DURATION`]), computed as every
+/// demonstration's is, so that the reference demonstration's pace is exactly 1.
+fn reference_path_length() -> Result<f64> {
+    static LENGTH: std::sync::OnceLock<f64> = std::sync::OnceLock::new();
+    if let Some(l) = LENGTH.get() {
+        return Ok(*l);
+    }
+    let demo = Demonstration::minimum_jerk(
+        &Vector3::zeros(),
+        &Vector3::x(),
+        REFERENCE_DURATION,
+        DEFAULT_SAMPLES,
+    )?;
+    Ok(*LENGTH.get_or_init(|| path_length(demo.positions())))
 }
 
 /// An error if a rollout's final state is not finite (a coupling term blew it up).

@@ -19,8 +19,8 @@ pub struct PathMetrics {
     pub arrived: bool,
     /// When it arrived (s), if it did.
     pub arrival_time: Option<f64>,
-    /// How far (m) the path goes past the goal along the direction it approaches it from
-    /// (the pre-planned path's final heading; 0 if it never does).
+    /// How far (m) the path goes past the goal along the direction it comes in from where it
+    /// enters [`NEAR_GOAL`] of it for the last time (0 if it never does).
     pub overshoot: f64,
     /// Number of obstacles the path enters (clearance <= 0).
     pub collisions: usize,
@@ -29,9 +29,6 @@ pub struct PathMetrics {
     /// Path length (m).
     pub length: f64,
 }
-
-/// How far back from its end (m) a path's approach direction is taken.
-pub const APPROACH_SPAN: f64 = 0.01;
 
 /// The minimum exact signed distance from `points` to `e`. The exact distance is skipped
 /// where the lower bound `|p - c| - lambda_max` cannot beat the minimum found so far.
@@ -46,14 +43,12 @@ pub fn min_signed_distance(points: &[Vector3<f64>], e: &Ellipsoid) -> f64 {
     })
 }
 
-/// Metrics of `motion` against `obstacles` (world frame), for a motion that approaches the
-/// goal along the unit direction `approach`.
+/// Metrics of `motion` against `obstacles` (world frame).
 pub fn path_metrics(
     motion: &Motion,
     obstacles: &[Ellipsoid],
     goal: &Vector3<f64>,
     clearance: f64,
-    approach: &Vector3<f64>,
 ) -> (PathMetrics, Vec<f64>) {
     let positions = &motion.trajectory.positions;
     let per: Vec<f64> = obstacles
@@ -71,10 +66,7 @@ pub fn path_metrics(
             .arrived
             .then(|| motion.trajectory.t.last().copied())
             .flatten(),
-        overshoot: positions
-            .iter()
-            .map(|p| (p - goal).dot(approach))
-            .fold(0.0, f64::max),
+        overshoot: overshoot(positions, goal),
         collisions: per.iter().filter(|&&c| c <= 0.0).count(),
         below_clearance: per.iter().filter(|&&c| c < clearance).count(),
         length,
@@ -82,16 +74,24 @@ pub fn path_metrics(
     (metrics, per)
 }
 
-/// The unit direction a path approaches its last point from: from the last sample more than
-/// [`APPROACH_SPAN`] before it (`fallback` if there is none).
-pub fn approach_direction(points: &[Vector3<f64>], fallback: &Vector3<f64>) -> Vector3<f64> {
-    let Some(last) = points.last() else {
-        return *fallback;
-    };
-    points
+/// How near the goal (m) a path must come before [`PathMetrics::overshoot`] counts.
+pub const NEAR_GOAL: f64 = 0.02;
+
+/// The overshoot of `positions` past `goal` (see [`PathMetrics::overshoot`]).
+fn overshoot(positions: &[Vector3<f64>], goal: &Vector3<f64>) -> f64 {
+    // The final approach: from the last sample outside NEAR_GOAL (a path may pass near the
+    // goal earlier, e.g. round a loop).
+    let Some(near) = positions
         .iter()
-        .rev()
-        .map(|p| last - p)
-        .find(|d| d.norm() > APPROACH_SPAN)
-        .map_or(*fallback, |d| d.normalize())
+        .rposition(|p| (p - goal).norm() >= NEAR_GOAL)
+    else {
+        return 0.0;
+    };
+    let Some(approach) = (goal - positions[near]).try_normalize(1e-12) else {
+        return 0.0;
+    };
+    positions[near..]
+        .iter()
+        .map(|p| (p - goal).dot(&approach))
+        .fold(0.0, f64::max)
 }

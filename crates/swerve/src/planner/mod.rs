@@ -53,7 +53,7 @@ mod retries;
 mod tests;
 
 pub use decide::{CouplingDecision, Guidance, HEADING_STEP, MIN_DESCRIPTOR, couple};
-pub use metrics::{PathMetrics, approach_direction, min_signed_distance, path_metrics};
+pub use metrics::{NEAR_GOAL, PathMetrics, min_signed_distance, path_metrics};
 pub use online::OnlineAvoidance;
 pub use refine::Tuning;
 
@@ -258,8 +258,6 @@ pub(crate) struct Setting<'a> {
     local: Vec<Ellipsoid>,
     /// Where the pre-planned path passes each obstacle.
     passings: Vec<Passing>,
-    /// The direction the pre-planned path approaches the goal from (world frame).
-    approach: Vector3<f64>,
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -329,9 +327,8 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .iter()
             .map(|p| frame.to_local_point(p))
             .collect();
-        let approach = approach_direction(&preplanned.trajectory.positions, &(goal - start));
         let (preplanned_metrics, pre_per) =
-            path_metrics(&preplanned, &request.obstacles, &goal, clearance, &approach);
+            path_metrics(&preplanned, &request.obstacles, &goal, clearance);
         let passings = local
             .iter()
             .map(|e| match self.options.path_relative {
@@ -344,7 +341,6 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             request,
             local,
             passings,
-            approach,
         };
         let mut engaged_set: Vec<bool> = pre_per
             .iter()

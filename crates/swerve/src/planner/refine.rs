@@ -80,7 +80,6 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             request,
             local,
             passings,
-            approach,
         } = setting;
         let PlanRequest {
             start,
@@ -117,8 +116,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     &self.options.arrival,
                 )?;
                 rollouts += 1;
-                let (metrics, per) =
-                    path_metrics(&modulated, &request.obstacles, goal, clearance, approach);
+                let (metrics, per) = path_metrics(&modulated, &request.obstacles, goal, clearance);
                 let score = score(&per, clearance, metrics.convergence, tuning);
                 let better = best.as_ref().is_none_or(|b| score > b.score);
                 // Kept: every clearance at least (about) Delta, the engaged ones not much more

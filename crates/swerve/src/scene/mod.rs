@@ -7,14 +7,18 @@
 //! ```
 //!
 //! Keys (all lengths in metres, all coordinates in the world frame):
-//! - `start`, `goal`: `[x, y, z]`, required.
+//! - `start`, `goal`: `[x, y, z]`; required without a demonstration, else the
+//!   demonstration's own first and last positions by default.
 //! - `clearance`: the requested clearance `Delta` (default 0.15).
 //! - `end_effector`: `{ "size": [x, y, z] }`, the edge lengths of the box approximating the
 //!   end-effector (Sec. IV-B). With it, obstacles are dilated by the box (clouds before the
 //!   fit; ellipsoids through dense samples of their surface, dilated and re-fitted the same way);
 //!   without it, ellipsoid obstacles are taken as already dilated.
-//! - `demonstration`: path of a CSV demonstration (`t,x,y,z[,...]`); default a minimum-jerk
-//!   straight line.
+//! - `demonstration`: a CSV demonstration (`t,x,y,z[,...]`), as a path, a list of paths
+//!   (several demonstrations of one motion, learned together), or
+//!   `{"paths": [...], "plane": {"origin", "x_axis", "y_axis"}}` for planar CSVs (`t,u,v`, e.g.
+//!   the LASA shapes) put on that plane in the world (`plane` omitted: 3-D CSVs); default a
+//!   minimum-jerk straight line.
 //! - `obstacles`: a list of `{"type": "ellipsoid", "center", "semi_axes", "rotation"?}` or
 //!   `{"type": "cloud", "path", "format"?}`. `rotation` is a 3x3 matrix listed by rows whose
 //!   columns are the ellipsoid's axes in the world, or a unit quaternion
@@ -48,23 +52,71 @@ fn default_clearance() -> f64 {
     0.15
 }
 
+/// The `demonstration` key: one CSV, several, or planar ones on a plane.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum DemonstrationSpec {
+    /// One 3-D CSV.
+    File(PathBuf),
+    /// Several 3-D CSVs of one motion.
+    Files(Vec<PathBuf>),
+    /// CSVs with an optional plane.
+    Detailed(DemonstrationFiles),
+}
+
+/// `{"paths": [...], "plane"?: {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemonstrationFiles {
+    /// The CSV files.
+    pub paths: Vec<PathBuf>,
+    /// The plane planar CSVs (`t,u,v`) are put on; without it the CSVs are 3-D.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plane: Option<PlaneSpec>,
+}
+
+/// A plane in the world: `origin + u x_axis + v y_axis`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneSpec {
+    /// Where `(0, 0)` goes.
+    pub origin: [f64; 3],
+    /// The `u` axis.
+    pub x_axis: [f64; 3],
+    /// The `v` axis (made orthogonal to `x_axis`).
+    pub y_axis: [f64; 3],
+}
+
+impl DemonstrationSpec {
+    /// The files and the plane, if any.
+    pub fn files(&self) -> (&[PathBuf], Option<&PlaneSpec>) {
+        match self {
+            DemonstrationSpec::File(p) => (std::slice::from_ref(p), None),
+            DemonstrationSpec::Files(ps) => (ps, None),
+            DemonstrationSpec::Detailed(d) => (&d.paths, d.plane.as_ref()),
+        }
+    }
+}
+
 /// A scene: the task, the obstacles and the constraints.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
-    /// Start position.
-    pub start: [f64; 3],
-    /// Goal position.
-    pub goal: [f64; 3],
+    /// Start position (default: the demonstration's first).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<[f64; 3]>,
+    /// Goal position (default: the demonstration's last).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal: Option<[f64; 3]>,
     /// Requested clearance `Delta`.
     #[serde(default = "default_clearance")]
     pub clearance: f64,
     /// The end-effector's approximating box.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_effector: Option<EndEffector>,
-    /// A demonstration CSV.
+    /// The demonstration(s).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub demonstration: Option<PathBuf>,
+    pub demonstration: Option<DemonstrationSpec>,
     /// Obstacles.
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
@@ -258,14 +310,50 @@ impl Scene {
 
     /// Checks every value; the error names the key.
     pub fn validate(&self) -> Result<()> {
-        ensure_finite("start", &self.start)?;
-        ensure_finite("goal", &self.goal)?;
-        let baseline = (Vector3::from(self.goal) - Vector3::from(self.start)).norm();
-        if baseline < 1e-9 {
-            return Err(Error::degenerate(
-                "start and goal",
-                "they coincide: there is no motion to modulate",
-            ));
+        match (&self.start, &self.goal) {
+            (Some(start), Some(goal)) => {
+                ensure_finite("start", start)?;
+                ensure_finite("goal", goal)?;
+                let baseline = (Vector3::from(*goal) - Vector3::from(*start)).norm();
+                if baseline < 1e-9 {
+                    return Err(Error::degenerate(
+                        "start and goal",
+                        "they coincide: there is no motion to modulate",
+                    ));
+                }
+            }
+            (start, _) if self.demonstration.is_none() => {
+                let missing = if start.is_none() { "start" } else { "goal" };
+                return Err(Error::invalid(
+                    missing,
+                    "required when the scene gives no demonstration to take it from",
+                ));
+            }
+            (start, goal) => {
+                for (what, p) in [("start", start), ("goal", goal)] {
+                    if let Some(p) = p {
+                        ensure_finite(what, p)?;
+                    }
+                }
+            }
+        }
+        if let Some(d) = &self.demonstration {
+            let (paths, plane) = d.files();
+            if paths.is_empty() {
+                return Err(Error::invalid(
+                    "demonstration.paths",
+                    "needs at least one CSV file",
+                ));
+            }
+            if let Some(plane) = plane {
+                for (what, v) in [
+                    ("demonstration.plane.origin", &plane.origin),
+                    ("demonstration.plane.x_axis", &plane.x_axis),
+                    ("demonstration.plane.y_axis", &plane.y_axis),
+                ] {
+                    ensure_finite(what, v)?;
+                }
+            }
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
             return Err(Error::invalid(
@@ -365,7 +453,7 @@ mod tests {
     #[test]
     fn the_minimal_json_scene_parses() {
         let s = Scene::parse_json(MINIMAL, "minimal").unwrap();
-        assert_eq!(s.goal, [1.0, 0.0, 0.0]);
+        assert_eq!(s.goal, Some([1.0, 0.0, 0.0]));
         assert_eq!(s.obstacles.len(), 1);
         match &s.obstacles[0] {
             ObstacleSpec::Ellipsoid {

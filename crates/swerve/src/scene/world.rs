@@ -4,7 +4,7 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::{ObstacleSpec, Scene};
-use crate::action::demonstration::Demonstration;
+use crate::action::demonstration::{Demonstration, DemonstrationPlane};
 use crate::action::dmp::{Dmp, DmpParams};
 use crate::decision::cost_rings::TableConstraint;
 use crate::error::{Error, Result};
@@ -48,10 +48,12 @@ impl SceneWorld {
         if let Some(dt) = scene.dt {
             params.dt = dt;
         }
-        let dmp = match &scene.demonstration {
-            Some(p) => Dmp::learn(&Demonstration::read_csv(scene.resolve(p))?, params)?,
-            None => Dmp::straight_line(params)?,
+        let demos = demonstrations(scene)?;
+        let dmp = match demos.is_empty() {
+            false => Dmp::learn_all(&demos, params)?,
+            true => Dmp::straight_line(params)?,
         };
+        let (start, goal) = endpoints(scene, &demos)?;
         let end_effector = scene
             .end_effector
             .map(|e| EndEffectorBox::axis_aligned(e.half_extents()));
@@ -141,8 +143,8 @@ impl SceneWorld {
             perceptions.push(seen);
         }
         let request = PlanRequest {
-            start: Vector3::from(scene.start),
-            goal: Vector3::from(scene.goal),
+            start,
+            goal,
             clearance: scene.clearance,
             obstacles,
             table,
@@ -153,6 +155,55 @@ impl SceneWorld {
             request,
             perceptions,
         })
+    }
+}
+
+/// The scene's demonstrations (none: the default straight line), planar ones put on their
+/// plane.
+fn demonstrations(scene: &Scene) -> Result<Vec<Demonstration>> {
+    let Some(spec) = &scene.demonstration else {
+        return Ok(Vec::new());
+    };
+    let (paths, plane) = spec.files();
+    let plane = plane
+        .map(|p| {
+            DemonstrationPlane::new(
+                Vector3::from(p.origin),
+                Vector3::from(p.x_axis),
+                Vector3::from(p.y_axis),
+            )
+        })
+        .transpose()?;
+    paths
+        .iter()
+        .map(|p| {
+            let path = scene.resolve(p);
+            match &plane {
+                Some(plane) => {
+                    Demonstration::on_plane(&Demonstration::<2>::read_csv(&path)?, plane)
+                }
+                None => Demonstration::read_csv(&path),
+            }
+        })
+        .collect()
+}
+
+/// The scene's start and goal, or the first demonstration's first and last positions.
+fn endpoints(scene: &Scene, demos: &[Demonstration]) -> Result<(Vector3<f64>, Vector3<f64>)> {
+    let from_demo = |last: bool| {
+        demos.first().map(|d| {
+            let p = d.positions();
+            if last { p[p.len() - 1] } else { p[0] }
+        })
+    };
+    let start = scene.start.map(Vector3::from).or_else(|| from_demo(false));
+    let goal = scene.goal.map(Vector3::from).or_else(|| from_demo(true));
+    match (start, goal) {
+        (Some(s), Some(g)) => Ok((s, g)),
+        _ => Err(Error::invalid(
+            "start and goal",
+            "required when the scene gives no demonstration to take them from",
+        )),
     }
 }
 
