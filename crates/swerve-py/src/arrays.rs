@@ -5,7 +5,8 @@
 //! `Vector3<f64>` (three packed `f64`, the layout nalgebra guarantees). An `ndarray` of another
 //! dtype, shape or memory order is a `ValueError` that says what was expected and how to get
 //! it: converting silently would hide a copy of a 300k-point cloud. Anything that is not an
-//! `ndarray` (a list of rows, say) is converted once by `numpy.ascontiguousarray`.
+//! `ndarray` (a list of rows, say) is converted once by `numpy.ascontiguousarray`, and so is
+//! a demonstration ([`converted`]), which the library copies anyway.
 //!
 //! While the GIL is released over such a view, the array must not be written by another
 //! Python thread: numpy's borrow flags guard against Rust-side writers only.
@@ -107,6 +108,28 @@ pub fn view<'py, T: Element>(
         ));
     }
     Ok(ArrayView { array })
+}
+
+/// `obj` converted to a C-contiguous `float64` array (a copy unless it already is one) whose
+/// shape `shape_ok` accepts: for inputs the library copies anyway (a demonstration), where
+/// insisting on the layout would buy nothing.
+pub fn converted<'py>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+    expected: &str,
+    shape_ok: impl Fn(&[usize]) -> bool,
+) -> PyResult<ArrayView<'py, f64>> {
+    let py = obj.py();
+    let array = py
+        .import("numpy")?
+        .call_method1("ascontiguousarray", (obj, numpy::dtype::<f64>(py)))
+        .map_err(|e| {
+            invalid(
+                what,
+                format!("expected float64 numbers of shape {expected}: {e}"),
+            )
+        })?;
+    view(&array, what, expected, shape_ok)
 }
 
 /// `(2, 3)` as Python prints a shape.

@@ -2,7 +2,7 @@
 //! from a P-plane section `lambda'` (and a requested clearance `Delta`) to the parameters
 //! `(alpha, psi, kappa)` of the dead-zone-free coupling term, eq. (8).
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use pyo3::prelude::*;
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
@@ -33,9 +33,19 @@ impl PyRegressorChain {
                         format!("expected a swerve.RegressorChain, got {c}"),
                     )
                 }),
-            None => Ok(Arc::new(RegressorChain::embedded_default().py_err()?)),
+            None => shipped(),
         }
     }
+}
+
+/// The shipped model, parsed once per process (its JSON takes longer to read than a plan).
+fn shipped() -> PyResult<Arc<RegressorChain>> {
+    static SHIPPED: OnceLock<Arc<RegressorChain>> = OnceLock::new();
+    if let Some(chain) = SHIPPED.get() {
+        return Ok(chain.clone());
+    }
+    let chain = Arc::new(RegressorChain::embedded_default().py_err()?);
+    Ok(SHIPPED.get_or_init(|| chain).clone())
 }
 
 #[pymethods]
@@ -43,8 +53,7 @@ impl PyRegressorChain {
     /// The model shipped with the library (trained on the paper's sweep).
     #[staticmethod]
     fn default() -> PyResult<Self> {
-        let inner = Arc::new(RegressorChain::embedded_default().py_err()?);
-        Ok(Self { inner })
+        Ok(Self { inner: shipped()? })
     }
 
     /// A model file written by ``swerve train``.

@@ -5,6 +5,7 @@
 //! ([`DmpParams::default`], the authors' public code); `beta_z` defaults to `alpha_z / 4`
 //! (critically damped) whatever `alpha_z` is.
 
+use nalgebra::Vector3;
 use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use swerve::action::coupling::NoCoupling;
@@ -12,7 +13,7 @@ use swerve::action::demonstration::Demonstration;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::action::trajectory::Trajectory;
 
-use crate::arrays::{floats_out, points, points_out, vector3, view};
+use crate::arrays::{converted, floats_out, points_out, vector3};
 use crate::errors::IntoPy;
 
 /// The DMP's constants from the keyword arguments.
@@ -42,7 +43,8 @@ pub struct PyDmp {
 impl PyDmp {
     /// Learns the forcing term from a demonstration: time stamps ``t`` ``(N,)`` (s,
     /// strictly increasing) and ``positions`` ``(N, 3)`` (m, world frame), with optional
-    /// ``velocities`` and ``accelerations`` ``(N, 3)`` (finite differences otherwise).
+    /// ``velocities`` and ``accelerations`` ``(N, 3)`` (finite differences otherwise). The
+    /// arrays are copied, so any layout and numeric dtype will do.
     #[staticmethod]
     #[pyo3(signature = (t, positions, velocities = None, accelerations = None, *, n_basis = 35, alpha_k = 0.5, alpha_z = 10.0, beta_z = None, dt = 0.005))]
     #[allow(clippy::too_many_arguments)]
@@ -58,16 +60,17 @@ impl PyDmp {
         beta_z: Option<f64>,
         dt: f64,
     ) -> PyResult<Self> {
-        let t = view::<f64>(t, "demonstration time stamps", "(N,)", |s| s.len() == 1)?
+        let t = converted(t, "demonstration time stamps", "(N,)", |s| s.len() == 1)?
             .as_slice()
             .to_vec();
-        let positions = points(positions, "demonstration positions", false)?
-            .points()
-            .to_vec();
-        let optional = |obj: Option<&Bound<'_, PyAny>>, what: &str| {
-            obj.map(|o| points(o, what, false).map(|p| p.points().to_vec()))
-                .transpose()
+        let rows = |obj: &Bound<'_, PyAny>, what: &str| -> PyResult<Vec<Vector3<f64>>> {
+            let view = converted(obj, what, "(N, 3)", |s| matches!(s, [_, 3]))?;
+            let rows: &[Vector3<f64>] = bytemuck::cast_slice(view.as_slice());
+            Ok(rows.to_vec())
         };
+        let positions = rows(positions, "demonstration positions")?;
+        let optional =
+            |obj: Option<&Bound<'_, PyAny>>, what: &str| obj.map(|o| rows(o, what)).transpose();
         let velocities = optional(velocities, "demonstration velocities")?;
         let accelerations = optional(accelerations, "demonstration accelerations")?;
         let params = params(n_basis, alpha_k, alpha_z, beta_z, dt);
