@@ -2,7 +2,7 @@
 //!
 //! Point sets go in without a copy: a C-contiguous, aligned `float64` array of shape `(N, 3)`
 //! (or an organised `(H, W, 3)` image of points) is read in place, its rows reinterpreted as
-//! `Vector3<f64>` (three packed `f64`, the layout nalgebra guarantees). An `ndarray` of another
+//! `Vector3<f64>` ([`rows`]: three packed `f64`, the layout nalgebra guarantees). An `ndarray` of another
 //! dtype, shape or memory order is a `ValueError` that says what was expected and how to get
 //! it: converting silently would hide a copy of a 300k-point cloud. Anything that is not an
 //! `ndarray` (a list of rows, say) is converted once by `numpy.ascontiguousarray`, and so is
@@ -155,8 +155,7 @@ pub struct Points<'py> {
 impl Points<'_> {
     /// The points (row-major for an image).
     pub fn points(&self) -> &[Vector3<f64>] {
-        // The length is a multiple of 3 (checked with the shape) and the slice aligned.
-        bytemuck::try_cast_slice(self.view.as_slice()).unwrap_or(&[])
+        rows(self.view.as_slice())
     }
 
     /// `(height, width)` of an organised `(H, W, 3)` input.
@@ -166,6 +165,22 @@ impl Points<'_> {
             _ => None,
         }
     }
+}
+
+// `Vector3<f64>` is `Matrix<f64, U3, U1, ArrayStorage<f64, 3, 1>>`, `#[repr(C)]` down to
+// `[[f64; 3]; 1]`: three packed `f64` at `f64`'s alignment.
+const _: () = assert!(
+    std::mem::size_of::<Vector3<f64>>() == 3 * std::mem::size_of::<f64>()
+        && std::mem::align_of::<Vector3<f64>>() == std::mem::align_of::<f64>()
+);
+
+/// Row-major `x, y, z` triples as points, without a copy (a trailing partial row is left
+/// out).
+pub fn rows(flat: &[f64]) -> &[Vector3<f64>] {
+    // SAFETY: a `Vector3<f64>` is three packed `f64` with `f64`'s alignment (asserted
+    // above), so `flat.len() / 3` of them fit in `flat`'s aligned, initialised memory; the
+    // result borrows `flat` and is read-only.
+    unsafe { std::slice::from_raw_parts(flat.as_ptr().cast::<Vector3<f64>>(), flat.len() / 3) }
 }
 
 /// `obj` as points: a `float64` array of shape `(N, 3)`, or `(H, W, 3)` when `image` is set.
@@ -243,8 +258,8 @@ pub fn points_out<'py>(
     py: Python<'py>,
     points: &[Vector3<f64>],
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let flat: &[f64] = bytemuck::cast_slice(points);
-    PyArray1::from_slice(py, flat).reshape([points.len(), 3])
+    let flat: Vec<f64> = points.iter().flat_map(|p| [p.x, p.y, p.z]).collect();
+    PyArray1::from_vec(py, flat).reshape([points.len(), 3])
 }
 
 /// A `(3, 3)` array, row-major like numpy (nalgebra stores columns).

@@ -65,8 +65,7 @@ impl PyDmp {
             .to_vec();
         let rows = |obj: &Bound<'_, PyAny>, what: &str| -> PyResult<Vec<Vector3<f64>>> {
             let view = converted(obj, what, "(N, 3)", |s| matches!(s, [_, 3]))?;
-            let rows: &[Vector3<f64>] = bytemuck::cast_slice(view.as_slice());
-            Ok(rows.to_vec())
+            Ok(crate::arrays::rows(view.as_slice()).to_vec())
         };
         let positions = rows(positions, "demonstration positions")?;
         let optional =

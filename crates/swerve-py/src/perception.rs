@@ -331,7 +331,7 @@ impl PyPerception {
         let labels = self.labels.bind(py).readonly();
         let label = Perception::obstacle_label(k);
         let all = all.bind(py).readonly();
-        let rows: &[Vector3<f64>] = bytemuck::cast_slice(all.as_slice()?);
+        let rows = crate::arrays::rows(all.as_slice()?);
         let chosen: Vec<Vector3<f64>> = rows
             .iter()
             .zip(labels.as_slice()?)

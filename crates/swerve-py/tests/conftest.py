@@ -1,5 +1,5 @@
-"""What the tests share: the repository's folders and the `swerve` command-line tool, the
-Rust side of the comparisons (SWERVE_BIN, or built by cargo from this checkout)."""
+"""What the tests share: the repository's folders and the Rust program the numbers are
+compared with."""
 
 import json
 import os
@@ -15,15 +15,16 @@ EXAMPLES = REPO / "examples" / "python"
 
 
 @pytest.fixture(scope="session")
-def swerve_cli() -> Path:
-    """The `swerve` binary: $SWERVE_BIN, else `cargo build --release -p swerve-cli`."""
-    given = os.environ.get("SWERVE_BIN")
+def rust_plan_scene() -> Path:
+    """The Rust side of the comparisons, `plan_scene` of `crates/swerve-py/reference`:
+    $SWERVE_PLAN_SCENE, else built by `cargo build --release -p swerve-py-reference`."""
+    given = os.environ.get("SWERVE_PLAN_SCENE")
     if given:
         path = Path(given)
-        assert path.is_file(), f"SWERVE_BIN={given} is not a file"
+        assert path.is_file(), f"SWERVE_PLAN_SCENE={given} is not a file"
         return path
     build = subprocess.run(
-        ["cargo", "build", "--release", "-p", "swerve-cli", "--message-format=json"],
+        ["cargo", "build", "--release", "-p", "swerve-py-reference", "--message-format=json"],
         cwd=REPO,
         capture_output=True,
         text=True,
@@ -32,6 +33,5 @@ def swerve_cli() -> Path:
     for line in build.stdout.splitlines():
         message = json.loads(line)
         if message.get("reason") == "compiler-artifact" and message.get("executable"):
-            if message["target"]["name"] == "swerve":
-                return Path(message["executable"])
-    raise AssertionError("cargo built no `swerve` executable")
+            return Path(message["executable"])
+    raise AssertionError("cargo built no plan_scene executable")

@@ -4,6 +4,8 @@ import re
 import subprocess
 import sys
 
+import pytest
+
 from conftest import EXAMPLES
 
 
@@ -41,3 +43,14 @@ def test_figure_3d(tmp_path):
     run("figure_3d.py", str(png), cwd=tmp_path)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert list(tmp_path.iterdir()) == [png]  # no temporary file left
+
+
+def test_rerun_recording(tmp_path):
+    pytest.importorskip("rerun")
+    from rerun.chunk import RrdReader
+
+    rrd = tmp_path / "plan.rrd"
+    out = run("rerun_recording.py", str(rrd), cwd=tmp_path)
+    assert "0 collision(s)" in out
+    entities = set(RrdReader(rrd).store().schema().entity_paths())
+    assert {"/world/paths/modulated", "/world/perception/cloud", "/world/perception/table"} <= entities

@@ -1,7 +1,7 @@
-"""The same numbers from Python as from Rust: `swerve.plan` of a scene against the JSON and
-the trajectory CSV of `swerve plan SCENE --json --out` on the same scene, to 1e-12."""
+"""The same numbers from Python as from Rust: `swerve.plan` of a scene against the JSON that
+`plan_scene` (crates/swerve-py/reference) prints for the same scene file (`swerve plan`'s
+perception, dilation and planner, and the whole trajectory at full precision), to 1e-12."""
 
-import csv
 import json
 import subprocess
 
@@ -14,31 +14,25 @@ from conftest import DATA, SCENES
 TOLERANCE = 1e-12
 
 
-def rust_plan(cli, scene_path, tmp_path, *flags):
-    """The CLI's JSON report and its trajectory `t,x,y,z,vx,vy,vz`."""
-    out = tmp_path / "trajectory.csv"
-    run = subprocess.run(
-        [cli, "plan", scene_path, "--json", "--out", out, *flags],
-        capture_output=True,
-        text=True,
-    )
+def rust_plan(program, scene_path, *flags):
+    """The Rust plan of the scene file, as JSON."""
+    run = subprocess.run([program, scene_path, *flags], capture_output=True, text=True)
     assert run.returncode == 0, run.stderr
-    with open(out, newline="") as f:
-        rows = np.array([[float(v) for v in row] for row in list(csv.reader(f))[1:]])
-    return json.loads(run.stdout), rows
+    return json.loads(run.stdout)
 
 
 def close(a, b):
     return np.allclose(np.asarray(a, dtype=float), np.asarray(b, dtype=float), rtol=0, atol=TOLERANCE)
 
 
-def assert_same(plan, report, rows):
-    assert close(plan.times, rows[:, 0])
-    assert close(plan.trajectory, rows[:, 1:4])
-    assert close(plan.velocities, rows[:, 4:7])
+def assert_same(plan, report):
+    assert plan.trajectory.shape == (len(report["t"]), 3)
+    assert close(plan.times, report["t"])
+    assert close(plan.trajectory, report["positions"])
+    assert close(plan.velocities, report["velocities"])
     assert close(plan.time_scale, report["tau"])
     assert plan.rollouts == report["rollouts"]
-    assert close(plan.requested_clearance, report["clearance_requested"])
+    assert close(plan.requested_clearance, report["clearance"])
     for metrics, rust in ((plan.metrics, report["modulated"]), (plan.preplanned_metrics, report["preplanned"])):
         assert close(metrics.min_clearance, rust["clearance"])
         assert close(metrics.convergence, rust["convergence"])
@@ -55,41 +49,38 @@ def assert_same(plan, report, rows):
         assert close(mine.preplanned_min_clearance, rust["preplanned_clearance"])
         assert close(mine.requested_clearance, rust["requested_clearance"])
         if not mine.engaged:
-            assert mine.route is None and rust["route_deg"] is None
+            assert mine.route is None and rust["omega"] is None
             continue
-        assert close(np.degrees(mine.route.omega), rust["route_deg"])
+        assert close(mine.route.omega, rust["omega"])
         detour = to_world @ np.append(rust["detour_local"], 1.0)
         assert close(mine.route.detour, detour[:3])
         assert close(mine.section.half_extents, rust["section"])
         assert close(mine.descriptor, rust["descriptor"])
-        p = rust["parameters"]
-        assert close(
-            [mine.parameters.alpha, mine.parameters.psi, mine.parameters.kappa],
-            [p["alpha"], p["psi"], p["kappa"]],
-        )
+        p = mine.parameters
+        assert close([p.alpha, p.psi, p.kappa], rust["parameters"])
 
 
-def test_a_crowded_scene_file_plans_as_in_rust(swerve_cli, tmp_path):
+def test_a_crowded_scene_file_plans_as_in_rust(rust_plan_scene):
     scene = SCENES / "crowded_baseline.json"
-    report, rows = rust_plan(swerve_cli, scene, tmp_path)
+    report = rust_plan(rust_plan_scene, scene)
     plan = swerve.plan(scene)
     assert len(plan.obstacles) == 4 and plan.rollouts > 1
-    assert_same(plan, report, rows)
+    assert_same(plan, report)
     # The same scene as a dict (its keys, numpy arrays allowed) is the same plan.
     scene_dict = json.loads(scene.read_text())
     scene_dict["start"] = np.array(scene_dict["start"], dtype=float)
-    assert_same(swerve.plan(scene_dict), report, rows)
+    assert_same(swerve.plan(scene_dict), report)
 
 
-def test_planner_options_are_the_cli_flags(swerve_cli, tmp_path):
+def test_planner_options_are_the_cli_flags(rust_plan_scene):
     scene = SCENES / "crowded_baseline.json"
-    report, rows = rust_plan(swerve_cli, scene, tmp_path, "--paper")
-    assert_same(swerve.plan(scene, paper=True), report, rows)
-    report, rows = rust_plan(swerve_cli, scene, tmp_path, "--refinement", "1", "--route-retries", "0")
-    assert_same(swerve.plan(scene, refinement=1, route_retries=0), report, rows)
+    report = rust_plan(rust_plan_scene, scene, "--paper")
+    assert_same(swerve.plan(scene, paper=True), report)
+    report = rust_plan(rust_plan_scene, scene, "--refinement", "1", "--route-retries", "0")
+    assert_same(swerve.plan(scene, refinement=1, route_retries=0), report)
 
 
-def test_a_perceived_cloud_a_table_and_an_end_effector_plan_as_in_rust(swerve_cli, tmp_path):
+def test_a_perceived_cloud_a_table_and_an_end_effector_plan_as_in_rust(rust_plan_scene, tmp_path):
     # The real milk-carton scan (13,704 points) as an obstacle, dilated by a gripper box,
     # with a table below: perception, dilation and the table's margin on both sides.
     scene = {
@@ -105,11 +96,11 @@ def test_a_perceived_cloud_a_table_and_an_end_effector_plan_as_in_rust(swerve_cl
     }
     path = tmp_path / "milk.json"
     path.write_text(json.dumps(scene))
-    report, rows = rust_plan(swerve_cli, path, tmp_path)
+    report = rust_plan(rust_plan_scene, path)
     plan = swerve.plan(scene)
     assert len(plan.perceptions) == 1 and len(plan.perceptions[0].obstacles) >= 1
     assert plan.table is not None and plan.table.margin == pytest.approx(0.02)
     assert all(o.engaged for o in plan.obstacles) and any(o.guided for o in plan.obstacles)
     assert plan.preplanned_metrics.collisions == 2 and plan.metrics.collisions == 0
-    assert_same(plan, report, rows)
-    assert_same(swerve.plan(path), report, rows)
+    assert_same(plan, report)
+    assert_same(swerve.plan(path), report)
