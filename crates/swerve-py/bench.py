@@ -1,14 +1,16 @@
 """Speed of the Python package against the Rust figures of `swerve bench`, measured in one run.
 
-    python crates/swerve-py/bench.py [--rounds N] [--swerve PATH]
+    python crates/swerve-py/bench.py [--rounds N] [--swerve PATH] [--reference PATH]
 
 Figures (each the median over batches of the time per call, after a warm-up batch, as
 `swerve bench` measures its own):
 
 - `online_step_1obs`: `OnlineAvoidance.step()` with one engaged obstacle (target <= 2 us);
 - `plan_5obs`: the five ellipsoids of `swerve bench`'s `plan_5obs` planned by
-  `Planner.plan`, and by `swerve.plan` of the same scene as a dict (which also learns the
-  straight-line DMP and parses the scene), against Rust's `plan_5obs` (target: within 10 %);
+  `Planner.plan`, against Rust's `plan_5obs` (target: within 10 %);
+- `plan_5obs_scene`: `swerve.plan` of the same five obstacles as a scene dict, against the
+  reference program's `plan_scene --time` of the same scene as a file (reading the scene and
+  learning its straight-line DMP, 1.2 ms, are part of both; `plan_5obs` has neither);
 - `perceive_frame_640x480`: `swerve.perceive` of the real Kinect frame `data/mosd/learn33.pcd`
   as an `(480, 640, 3)` array, against Rust's figure of the same name (target: within 10 %).
 
@@ -19,7 +21,9 @@ weighs on both); the median of the rounds is reported with the ratio Python / Ru
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import tempfile
 import statistics
 import subprocess
 import sys
@@ -52,6 +56,16 @@ def five_obstacles():
     ]
 
 
+def five_obstacle_scene():
+    """plan_5obs as a scene (the scene file's keys)."""
+    return {
+        "start": [0.0, 0.0, 0.0],
+        "goal": [1.5, 0.0, 0.0],
+        "clearance": 0.1,
+        "obstacles": [dict(type="ellipsoid", **o) for o in five_obstacles()],
+    }
+
+
 def python_figures() -> dict[str, float]:
     """Seconds per call of each Python figure."""
     figures = {}
@@ -67,12 +81,7 @@ def python_figures() -> dict[str, float]:
     figures["plan_5obs"] = median_per_call(
         lambda: planner.plan(start, goal, ellipsoids, clearance=0.1), 5, 11
     )
-    scene = {
-        "start": start,
-        "goal": goal,
-        "clearance": 0.1,
-        "obstacles": [dict(type="ellipsoid", **o) for o in five_obstacles()],
-    }
+    scene = five_obstacle_scene()
     figures["plan_5obs_scene"] = median_per_call(lambda: swerve.plan(scene), 5, 11)
 
     cloud = swerve.read_cloud(REPO / "data" / "mosd" / "learn33.pcd")
@@ -80,10 +89,19 @@ def python_figures() -> dict[str, float]:
     return figures
 
 
-def rust_figures(binary: Path) -> dict[str, float]:
-    """Seconds per call of `swerve bench`'s plan_5obs and perceive_frame_640x480."""
-    units = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+UNITS = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+
+
+def rust_figures(binary: Path, reference: Path, scene: Path) -> dict[str, float]:
+    """Seconds per call of `swerve bench`'s plan_5obs and perceive_frame_640x480, and of the
+    reference program's plan of `scene`."""
+    units = UNITS
     figures = {}
+    out = subprocess.run(
+        [reference, scene, "--time"], capture_output=True, text=True, check=True
+    ).stdout
+    figure, value, unit = out.split()
+    figures[figure] = float(value) * units[unit]
     for name in ("plan_5obs", "perceive_frame_640x480"):
         out = subprocess.run(
             [binary, "bench", "--filter", name], cwd=REPO, capture_output=True, text=True, check=True
@@ -93,6 +111,16 @@ def rust_figures(binary: Path) -> dict[str, float]:
             if figure == name:
                 figures[name] = float(value) * units[unit]
     return figures
+
+
+def reference_binary(given: str | None) -> Path:
+    """The reference program: --reference, $SWERVE_PLAN_SCENE, else built by cargo."""
+    given = given or os.environ.get("SWERVE_PLAN_SCENE")
+    if given:
+        return Path(given)
+    subprocess.run(["cargo", "build", "--release", "-p", "swerve-py-reference"], cwd=REPO, check=True)
+    target = os.environ.get("CARGO_TARGET_DIR", REPO / "target")
+    return Path(target) / "release" / "plan_scene"
 
 
 def swerve_binary(given: str | None) -> Path:
@@ -109,24 +137,34 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--swerve", help="the swerve binary (default: $SWERVE_BIN or cargo's)")
+    parser.add_argument(
+        "--reference", help="the plan_scene program (default: $SWERVE_PLAN_SCENE or cargo's)"
+    )
     args = parser.parse_args()
     binary = swerve_binary(args.swerve)
+    reference = reference_binary(args.reference)
 
     python_runs, rust_runs = [], []
-    for _ in range(args.rounds):
-        rust_runs.append(rust_figures(binary))
-        python_runs.append(python_figures())
+    with tempfile.TemporaryDirectory() as folder:
+        scene = Path(folder) / "plan_5obs.json"
+        scene.write_text(json.dumps(five_obstacle_scene()))
+        for _ in range(args.rounds):
+            rust_runs.append(rust_figures(binary, reference, scene))
+            python_runs.append(python_figures())
     med = lambda runs, name: statistics.median(run[name] for run in runs)  # noqa: E731
 
     rows = [
         ("online_step_1obs", None, "us", 2.0, "<= 2 us"),
         ("plan_5obs", "plan_5obs", "ms", None, "ratio <= 1.10"),
-        ("plan_5obs_scene", "plan_5obs", "ms", None, "ratio <= 1.10"),
+        ("plan_5obs_scene", "plan_scene", "ms", None, "ratio <= 1.10"),
         ("perceive_frame_640x480", "perceive_frame_640x480", "ms", None, "ratio <= 1.10"),
     ]
     scale = {"us": 1e6, "ms": 1e3}
     print(f"# {args.rounds} round(s), swerve {swerve.__version__}, Python {sys.version.split()[0]}")
-    print(f"{'figure':<26} {'python':>12} {'rust':>12} {'ratio':>7}  target")
+    print(f"{'figure':<26} {'python':>12} {'rust':>12} {'ratio':>7}  target (rust figure)")
+    spread = lambda runs, name, unit: "/".join(  # noqa: E731
+        f"{run[name] * scale[unit]:.3g}" for run in runs
+    )
     failed = False
     for name, rust_name, unit, limit, target in rows:
         mine = med(python_runs, name) * scale[unit]
@@ -139,9 +177,13 @@ def main() -> int:
             ok = ratio <= 1.10
             print(
                 f"{name:<26} {mine:>9.3f} {unit} {theirs:>9.3f} {unit} {ratio:>7.3f}  {target} "
-                f"{'ok' if ok else 'MISSED'}"
+                f"{'ok' if ok else 'MISSED'} ({rust_name})"
             )
         failed |= not ok
+    print("\nper round (python | rust):")
+    for name, rust_name, unit, _, _ in rows:
+        rust = spread(rust_runs, rust_name, unit) if rust_name else "-"
+        print(f"  {name:<26} {spread(python_runs, name, unit)} | {rust} {unit}")
     return 1 if failed else 0
 
 

@@ -33,6 +33,11 @@ impl<'py, T: Element> ArrayView<'py, T> {
         self.array.shape()
     }
 
+    /// The array itself.
+    pub fn array(&self) -> Bound<'py, PyAny> {
+        self.array.as_any().clone()
+    }
+
     /// The elements in row-major order.
     pub fn as_slice(&self) -> &[T] {
         // The array was checked to be C-contiguous and aligned when the view was made.
@@ -152,10 +157,15 @@ pub struct Points<'py> {
     view: ArrayView<'py, f64>,
 }
 
-impl Points<'_> {
+impl<'py> Points<'py> {
     /// The points (row-major for an image).
     pub fn points(&self) -> &[Vector3<f64>] {
         rows(self.view.as_slice())
+    }
+
+    /// The array the points are read from.
+    pub fn array(&self) -> Bound<'py, PyAny> {
+        self.view.array()
     }
 
     /// `(height, width)` of an organised `(H, W, 3)` input.

@@ -3,13 +3,14 @@
 //! box, the fits of eq. 11) on a cloud from numpy or a file, and what it returns
 //! (`Perception`, `PerceivedObstacle`, `TablePlane`).
 //!
-//! The cloud is read in place and copied once into the library's cloud (the pipeline owns
-//! its points), with the GIL released; the perception keeps that copy for
-//! `Perception.points`. Options are keyword arguments on top of the library's defaults
+//! A cloud from numpy is read in place, with the GIL released, and the perception keeps a
+//! reference to it for `Perception.points` (the array itself, viewed as `(N, 3)`, without a
+//! camera pose; transformed when first read with one). A depth image's cloud is made by the
+//! library and kept. Options are keyword arguments on top of the library's defaults
 //! ([`PerceptionOptions::default`]).
 
 use nalgebra::{Isometry3, Vector3};
-use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyList};
@@ -17,6 +18,7 @@ use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::io::{self, depth::depth_to_cloud};
 use swerve::perception::{
     Perception, PerceptionOptions, PinholeIntrinsics, PointCloud, TablePlane, perceive,
+    perceive_points,
 };
 
 use crate::arrays::{matrix3, per_point, points, points_out, pose, vector_out, vector3, view};
@@ -116,18 +118,10 @@ pub fn py_perceive(
 ) -> PyResult<PyPerception> {
     let options = self::options(camera_pose, ee_box, options)?;
     let view = self::points(points, "points", true)?;
-    let (slice, size) = (view.points(), view.image_size());
-    let (cloud, perception) = py
-        .detach(|| {
-            let cloud = match size {
-                Some((h, w)) => PointCloud::organised(slice.to_vec(), w, h)?,
-                None => PointCloud::new(slice.to_vec()),
-            };
-            let perception = perceive(&cloud, &options)?;
-            Ok((cloud, perception))
-        })
-        .py_err()?;
-    PyPerception::new(py, &perception, Some((cloud, options.camera_pose)))
+    let slice = view.points();
+    let perception = py.detach(|| perceive_points(slice, &options)).py_err()?;
+    let seen = Seen::Input(view.array().unbind());
+    PyPerception::new(py, &perception, Some((seen, options.camera_pose)))
 }
 
 /// The pinhole intrinsics of a dict ``{"fx", "fy", "cx", "cy"}`` (pixels) or a 3 x 3
@@ -196,7 +190,11 @@ pub fn py_perceive_depth(
             Ok((cloud, perception))
         })
         .py_err()?;
-    PyPerception::new(py, &perception, Some((cloud, options.camera_pose)))
+    PyPerception::new(
+        py,
+        &perception,
+        Some((Seen::Owned(cloud), options.camera_pose)),
+    )
 }
 
 /// Reads a point cloud file (PCD, PLY, XYZ/CSV; by its first bytes, else its extension):
@@ -218,6 +216,14 @@ pub fn py_read_cloud<'py>(
     }
 }
 
+/// The cloud a perception saw.
+pub enum Seen {
+    /// The caller's `(N, 3)` or `(H, W, 3)` float64 array, read in place.
+    Input(Py<PyAny>),
+    /// A cloud the library made (from a depth image).
+    Owned(PointCloud),
+}
+
 /// What the camera saw: the table plane, the objects (largest first) and one label per
 /// input point (0 none, 1 table, ``2 + k`` for ``obstacles[k]``).
 #[pyclass(frozen, module = "swerve", name = "Perception")]
@@ -232,8 +238,8 @@ pub struct PyPerception {
     #[pyo3(get)]
     pub labels: Py<PyArray1<u32>>,
     /// The cloud and the camera pose, for `points`.
-    cloud: Option<(PointCloud, Option<Isometry3<f64>>)>,
-    world: PyOnceLock<Option<Py<PyArray2<f64>>>>,
+    cloud: Option<(Seen, Option<Isometry3<f64>>)>,
+    world: PyOnceLock<Option<Py<PyAny>>>,
 }
 
 impl PyPerception {
@@ -241,7 +247,7 @@ impl PyPerception {
     pub fn new(
         py: Python<'_>,
         perception: &Perception,
-        cloud: Option<(PointCloud, Option<Isometry3<f64>>)>,
+        cloud: Option<(Seen, Option<Isometry3<f64>>)>,
     ) -> PyResult<Self> {
         let obstacles = perception
             .obstacles
@@ -307,18 +313,39 @@ impl PyPerception {
 #[pymethods]
 impl PyPerception {
     /// The cloud the perception saw, in the frame of its results (the world's with a camera
-    /// pose), ``(N, 3)`` in the order of ``labels``; None for the perceptions of a scene.
+    /// pose), ``(N, 3)`` in the order of ``labels``: without a camera pose, the input array
+    /// itself viewed as ``(N, 3)``; with one, computed from it when first read (so do not
+    /// modify the input before). None for the perceptions of a scene.
     #[getter]
-    fn points(&self, py: Python<'_>) -> PyResult<Option<Py<PyArray2<f64>>>> {
+    fn points(&self, py: Python<'_>) -> PyResult<Option<Py<PyAny>>> {
+        if let Some((Seen::Input(array), None)) = &self.cloud {
+            let flat = array
+                .bind(py)
+                .call_method1("reshape", ((-1isize, 3usize),))?;
+            return Ok(Some(flat.unbind()));
+        }
         let world = self.world.get_or_try_init(py, || -> PyResult<_> {
-            let Some((cloud, pose)) = &self.cloud else {
+            let Some((seen, pose)) = &self.cloud else {
                 return Ok(None);
             };
-            let points = match pose {
-                Some(pose) => py.detach(|| cloud.transformed(pose)).points().to_vec(),
-                None => cloud.points().to_vec(),
+            let moved = |points: &[Vector3<f64>]| -> Vec<Vector3<f64>> {
+                match pose {
+                    Some(pose) => points
+                        .iter()
+                        .map(|p| pose.transform_point(&(*p).into()).coords)
+                        .collect(),
+                    None => points.to_vec(),
+                }
             };
-            Ok(Some(points_out(py, &points)?.unbind()))
+            let points = match seen {
+                Seen::Owned(cloud) => py.detach(|| moved(cloud.points())),
+                Seen::Input(array) => {
+                    let view = self::points(array.bind(py), "points", true)?;
+                    let slice = view.points();
+                    py.detach(|| moved(slice))
+                }
+            };
+            Ok(Some(points_out(py, &points)?.into_any().unbind()))
         })?;
         Ok(world.as_ref().map(|w| w.clone_ref(py)))
     }
@@ -330,8 +357,8 @@ impl PyPerception {
         };
         let labels = self.labels.bind(py).readonly();
         let label = Perception::obstacle_label(k);
-        let all = all.bind(py).readonly();
-        let rows = crate::arrays::rows(all.as_slice()?);
+        let all = self::points(all.bind(py), "points", false)?;
+        let rows = all.points();
         let chosen: Vec<Vector3<f64>> = rows
             .iter()
             .zip(labels.as_slice()?)

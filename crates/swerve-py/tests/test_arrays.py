@@ -70,13 +70,23 @@ def test_contiguous_row_slices_and_lists_are_accepted():
     assert np.allclose(SPHERE.signed_distance(points[:20].tolist()), 0.0, atol=1e-12)
 
 
-def test_the_input_array_is_not_modified_nor_kept():
+def test_a_cloud_is_perceived_in_place():
     points = sphere_points(300)
     before = points.copy()
     seen = swerve.perceive(points, detect_table=False)
-    assert np.array_equal(points, before)
-    points[:] = 0.0  # the perception kept its own copy
-    assert np.allclose(np.linalg.norm(seen.points - [0.1, -0.2, 0.3], axis=1), 0.25)
+    assert np.array_equal(points, before)  # read, not written
+    # Without a camera pose the perception's points are the input array itself.
+    assert np.shares_memory(seen.points, points)
+    image = sphere_points(600).reshape(20, 30, 3)
+    seen = swerve.perceive(image, detect_table=False)
+    assert seen.points.shape == (600, 3) and np.shares_memory(seen.points, image)
+    # With one they are moved into the world once, into an array of their own.
+    pose = np.eye(4)
+    pose[:3, 3] = [1.0, 2.0, 3.0]
+    moved = swerve.perceive(points, camera_pose=pose, detect_table=False)
+    assert not np.shares_memory(moved.points, points)
+    assert np.allclose(moved.points, points + [1.0, 2.0, 3.0], atol=1e-15)
+    assert moved.points is moved.points
 
 
 def test_small_vectors_and_matrices_say_what_was_expected():

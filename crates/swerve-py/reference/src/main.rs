@@ -4,7 +4,11 @@
 //! (`crates/swerve-py/tests/test_same_as_rust.py`).
 //!
 //! `cargo run --release -p swerve-py-reference -- SCENE [--paper] [--refinement N]
-//! [--route-retries N]`
+//! [--route-retries N] [--time]`
+//!
+//! With `--time` it prints instead how long reading, perceiving and planning the scene takes
+//! (`plan_scene MS ms`: the median over 11 batches of 5, after a warm-up batch, as `swerve
+//! bench` measures), for the Python package's `bench.py`.
 
 use nalgebra::Vector3;
 use serde_json::{Value, json};
@@ -12,14 +16,18 @@ use swerve::decision::regressor_chain::RegressorChain;
 use swerve::planner::{PathMetrics, Plan, Planner, PlannerOptions, SceneWorld};
 use swerve::scene::Scene;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// What the program fails with.
+type Failure = Box<dyn std::error::Error>;
+
+fn main() -> Result<(), Failure> {
     let mut args = std::env::args().skip(1);
     let scene = args
         .next()
-        .ok_or("usage: plan_scene SCENE [--paper] [--refinement N] [--route-retries N]")?;
+        .ok_or("usage: plan_scene SCENE [--paper] [--refinement N] [--route-retries N] [--time]")?;
     let mut options = PlannerOptions::default();
+    let mut time = false;
     while let Some(flag) = args.next() {
-        let mut count = || -> Result<usize, Box<dyn std::error::Error>> {
+        let mut count = || -> Result<usize, Failure> {
             Ok(args
                 .next()
                 .ok_or(format!("{flag} needs a value"))?
@@ -29,19 +37,47 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--paper" => options = PlannerOptions::paper(),
             "--refinement" => options.refinement = count()?,
             "--route-retries" => options.route_retries = count()?,
+            "--time" => time = true,
             other => return Err(format!("unknown flag {other}").into()),
         }
     }
-    let world = SceneWorld::from_scene(&Scene::from_path(&scene)?)?;
     let chain = RegressorChain::embedded_default()?;
-    let plan = Planner {
-        dmp: &world.dmp,
-        predictor: &chain,
-        options,
+    let plan = || -> Result<Plan, Failure> {
+        let world = SceneWorld::from_scene(&Scene::from_path(&scene)?)?;
+        let planner = Planner {
+            dmp: &world.dmp,
+            predictor: &chain,
+            options,
+        };
+        Ok(planner.plan(&world.request)?)
+    };
+    if time {
+        println!("plan_scene {:.4} ms", median_ms(5, 11, plan)?);
+    } else {
+        println!("{}", report(&plan()?));
     }
-    .plan(&world.request)?;
-    println!("{}", report(&plan));
     Ok(())
+}
+
+/// The median over `batches` of the mean time (ms) per call of `f`, after a warm-up batch.
+fn median_ms(
+    calls: usize,
+    batches: usize,
+    f: impl Fn() -> Result<Plan, Failure>,
+) -> Result<f64, Failure> {
+    for _ in 0..calls {
+        std::hint::black_box(f()?);
+    }
+    let mut samples = Vec::with_capacity(batches);
+    for _ in 0..batches {
+        let start = std::time::Instant::now();
+        for _ in 0..calls {
+            std::hint::black_box(f()?);
+        }
+        samples.push(start.elapsed().as_secs_f64() * 1e3 / calls as f64);
+    }
+    samples.sort_by(f64::total_cmp);
+    Ok(samples[batches / 2])
 }
 
 /// The plan's numbers (local-frame routes as the library keeps them).

@@ -22,5 +22,5 @@ pub mod voxel;
 
 pub use camera::PinholeIntrinsics;
 pub use cloud::PointCloud;
-pub use pipeline::{PerceivedObstacle, Perception, PerceptionOptions, perceive};
+pub use pipeline::{PerceivedObstacle, Perception, PerceptionOptions, perceive, perceive_points};
 pub use plane::TablePlane;

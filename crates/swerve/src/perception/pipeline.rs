@@ -198,12 +198,19 @@ fn plausible(bound: &Ellipsoid, center: &Vector3<f64>, semi_axes: &Vector3<f64>)
 /// Errors: invalid options (the end-effector's box, the fit options), a cloud the
 /// segmentation cannot take, an object whose points bound no ellipsoid.
 pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perception> {
+    perceive_points(cloud.points(), options)
+}
+
+/// [`perceive`] of a cloud's points (row-major for an organised cloud; NaN allowed) held in
+/// the caller's buffer, e.g. a numpy array the Python package reads in place: the pipeline
+/// needs the points only. The labels follow `points`.
+pub fn perceive_points(points: &[Vector3<f64>], options: &PerceptionOptions) -> Result<Perception> {
     options.end_effector.validate()?;
     options.fit.validate()?;
     if let Some(fit) = &options.superquadric {
         fit.validate()?;
     }
-    let segmentation = segment(cloud.points(), &Vector3::zeros(), &options.segmentation)?;
+    let segmentation = segment(points, &Vector3::zeros(), &options.segmentation)?;
     let pose = options.camera_pose.unwrap_or_else(Isometry3::identity);
     let rotation = pose.rotation.to_rotation_matrix().into_inner();
     // The box's axes are given in the world frame; the dilation runs in the camera frame.
