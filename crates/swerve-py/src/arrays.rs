@@ -20,7 +20,7 @@ use numpy::prelude::*;
 use numpy::{Element, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArray};
 use pyo3::prelude::*;
 
-use crate::errors::{IntoPy, invalid};
+use crate::errors::{ToPyResult, invalid};
 
 /// An input array read in place (or the contiguous copy of a non-array input).
 pub struct ArrayView<'py, T: Element> {

@@ -7,7 +7,7 @@ use std::sync::{Arc, OnceLock};
 use pyo3::prelude::*;
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 
-use crate::errors::{IntoPy, invalid};
+use crate::errors::{ToPyResult, invalid};
 
 /// The regressor chain ``Y1: h -> kappa``, ``Y2: (h, kappa) -> psi``,
 /// ``Y3: (h, kappa, psi) -> alpha`` of Sec. IV-C.

@@ -14,7 +14,7 @@ use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::action::trajectory::Trajectory;
 
 use crate::arrays::{converted, floats_out, points_out, vector3};
-use crate::errors::IntoPy;
+use crate::errors::ToPyResult;
 
 /// The DMP's constants from the keyword arguments.
 fn params(n_basis: usize, alpha_k: f64, alpha_z: f64, beta_z: Option<f64>, dt: f64) -> DmpParams {

@@ -10,7 +10,7 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use crate::arrays::{
     matrix_out, per_point, points_out, quaternion_out, rotation, vector_out, vector3,
 };
-use crate::errors::{IntoPy, invalid};
+use crate::errors::{ToPyResult, invalid};
 
 /// An ellipsoid ``{c + R diag(a) u : |u| <= 1}``.
 ///

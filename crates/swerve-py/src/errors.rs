@@ -25,13 +25,13 @@ pub fn to_py(error: swerve::Error) -> PyErr {
     }
 }
 
-/// Shorthand for `map_err(to_py)` on library results.
-pub trait IntoPy<T> {
+/// `map_err(to_py)` on library results, as `.py_err()`.
+pub trait ToPyResult<T> {
     /// The result with a library error turned into its Python exception.
     fn py_err(self) -> pyo3::PyResult<T>;
 }
 
-impl<T> IntoPy<T> for swerve::Result<T> {
+impl<T> ToPyResult<T> for swerve::Result<T> {
     fn py_err(self) -> pyo3::PyResult<T> {
         self.map_err(to_py)
     }

@@ -10,7 +10,7 @@ use swerve::geometry::fit::{FitCost, FitOptions, fit_ellipsoid, fit_superquadric
 
 use crate::arrays::points;
 use crate::ellipsoid::{PyEllipsoid, repr};
-use crate::errors::{IntoPy, invalid};
+use crate::errors::{ToPyResult, invalid};
 use crate::superquadric::PySuperquadric;
 
 /// A fitted ellipsoid.

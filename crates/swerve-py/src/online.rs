@@ -19,7 +19,7 @@ use swerve::planner::{OnlineAvoidance, Planner};
 
 use crate::arrays::{vector_out, vector3};
 use crate::chain::PyRegressorChain;
-use crate::errors::IntoPy;
+use crate::errors::ToPyResult;
 use crate::planner::{dmp_or_default, ellipsoids, options, request};
 
 /// A `(3,)` array.

@@ -23,7 +23,7 @@ use swerve::perception::{
 
 use crate::arrays::{matrix3, per_point, points, points_out, pose, vector_out, vector3, view};
 use crate::ellipsoid::PyEllipsoid;
-use crate::errors::{IntoPy, invalid};
+use crate::errors::{ToPyResult, invalid};
 use crate::fit::{PyEllipsoidFit, PySuperquadricFit};
 use crate::planner::py_bool;
 use crate::superquadric::PySuperquadric;

@@ -20,7 +20,7 @@ use crate::arrays::{floats_out, points_out, pose_out, vector_out, vector3};
 use crate::chain::PyCouplingParameters;
 use crate::dmp::PyTrajectory;
 use crate::ellipsoid::PyEllipsoid;
-use crate::errors::IntoPy;
+use crate::errors::ToPyResult;
 use crate::perception::PyPerception;
 use crate::planner::py_bool;
 

@@ -21,7 +21,7 @@ use crate::arrays::vector3;
 use crate::chain::PyRegressorChain;
 use crate::dmp::PyDmp;
 use crate::ellipsoid::{PyEllipsoid, type_name};
-use crate::errors::{IntoPy, invalid};
+use crate::errors::{ToPyResult, invalid};
 use crate::perception::PyTablePlane;
 use crate::plan::{PyPlan, PyTable};
 

@@ -13,7 +13,7 @@ use swerve::planner::{Planner, SceneWorld};
 use swerve::scene::Scene;
 
 use crate::chain::PyRegressorChain;
-use crate::errors::IntoPy;
+use crate::errors::ToPyResult;
 use crate::perception::PyPerception;
 use crate::plan::PyPlan;
 use crate::planner::options;

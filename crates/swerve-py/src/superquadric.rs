@@ -10,7 +10,7 @@ use swerve::geometry::superquadric::Superquadric;
 use crate::arrays::{
     matrix_out, per_point, points_out, quaternion_out, rotation, vector_out, vector3,
 };
-use crate::errors::IntoPy;
+use crate::errors::ToPyResult;
 
 /// A superquadric ``{c + R q : F(q) <= 1}`` with eq. (10)'s inside-outside function ``F``.
 ///
