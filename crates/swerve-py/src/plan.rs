@@ -12,7 +12,7 @@ use pyo3::types::PyList;
 use swerve::action::frame::LocalFrame;
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::section::PPlaneSection;
-use swerve::planner::{CONVERGENCE_TOLERANCE, ObstacleDecision, PathMetrics, Plan};
+use swerve::planner::{ObstacleDecision, PathMetrics, Plan};
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 
@@ -162,7 +162,7 @@ impl From<&PathMetrics> for PyPathMetrics {
         Self {
             min_clearance: m.clearance,
             convergence: m.convergence,
-            arrived: m.convergence <= CONVERGENCE_TOLERANCE,
+            arrived: m.arrived,
             collisions: m.collisions,
             below_clearance: m.below_clearance,
             length: m.length,

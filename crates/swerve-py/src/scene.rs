@@ -9,8 +9,9 @@
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyCFunction, PyDict, PyTuple};
-use swerve::planner::{Planner, SceneWorld};
+use swerve::planner::Planner;
 use swerve::scene::Scene;
+use swerve::scene::SceneWorld;
 
 use crate::chain::PyRegressorChain;
 use crate::errors::ToPyResult;

@@ -13,8 +13,9 @@
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 use swerve::decision::regressor_chain::RegressorChain;
-use swerve::planner::{PathMetrics, Plan, Planner, PlannerOptions, SceneWorld};
+use swerve::planner::{PathMetrics, Plan, Planner, PlannerOptions};
 use swerve::scene::Scene;
+use swerve::scene::SceneWorld;
 
 /// What the program fails with.
 type Failure = Box<dyn std::error::Error>;
