@@ -1,0 +1,317 @@
+//! Whole-arm clearance: the distance between a link's capsule and an obstacle's ellipsoid
+//! (the paper's unified ellipsoid, Sec. IV-B, or an object's own), and between a capsule and
+//! the table plane; per link and overall minima (beyond the paper, which measures the
+//! end-effector only).
+//!
+//! **Capsule to ellipsoid.** The capsule is the points within `r` of the segment
+//! `p(s) = a + s (b - a)`, `s` in `[0, 1]`, so its signed distance to the ellipsoid is
+//! `min_s f(s) - r` with `f` the exact signed point-ellipsoid distance
+//! ([`Ellipsoid::closest_point_and_signed_distance`], Eberly's root finding). The signed
+//! distance to a convex body is a convex function, so `f` is convex along the segment and its
+//! derivative is `f'(s) = n(s) . (b - a)`, `n` the outward unit normal at the closest surface
+//! point. The minimum is found on the bracket where `f'` changes sign by safeguarded secant
+//! steps on `f'`, and bounded below by the intersection of the tangents at the bracket's
+//! ends (convexity: `f` lies above every tangent). The search stops when the best value found
+//! is within `tolerance` of that lower bound: [`Proximity::distance`] is the value at a point
+//! of the segment, [`Proximity::lower_bound`] a certified bound, `distance - lower_bound <=
+//! tolerance` (checked against dense sampling in `tests/clearance.rs`). A minimum at an end
+//! of the segment (`f'(0) >= 0` or `f'(1) <= 0`) is exact after two evaluations.
+//!
+//! **Capsule to table.** The plane's signed distance is affine along the segment: its minimum
+//! is at an end, exactly.
+//!
+//! **Culling.** [`bounding_distance`] bounds the distance below from the ellipsoid's
+//! bounding sphere (centre, longest semi-axis) in a few flops, so a control tick computes the
+//! exact distance only for the pairs near enough to matter.
+
+use nalgebra::{Unit, Vector3};
+use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::{Error, Result};
+
+use crate::kinematics::Kinematics;
+use crate::model::{JointKind, Robot};
+
+/// Iterations of the segment search at most (each one exact point-ellipsoid distance); the
+/// secant steps converge in a handful, the cap bounds the loop for non-finite inputs.
+const MAX_ITERATIONS: usize = 60;
+
+/// The table top: the plane `normal . p + offset = 0`, the normal pointing up into free space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Table {
+    /// Unit normal, up.
+    pub normal: Unit<Vector3<f64>>,
+    /// Offset.
+    pub offset: f64,
+}
+
+impl Table {
+    /// A validated table (the normal is normalised).
+    pub fn new(normal: Vector3<f64>, offset: f64) -> Result<Self> {
+        swerve::error::ensure_finite("table normal", normal.as_slice())?;
+        swerve::error::ensure_finite("table offset", &[offset])?;
+        let normal = Unit::try_new(normal, 1e-12)
+            .ok_or_else(|| Error::invalid("table normal", "must be non-zero"))?;
+        Ok(Self { normal, offset })
+    }
+
+    /// A level table whose top is at height `z`.
+    pub fn level(z: f64) -> Self {
+        Self {
+            normal: Vector3::z_axis(),
+            offset: -z,
+        }
+    }
+
+    /// The signed height of `p` above the table.
+    #[inline]
+    pub fn height(&self, p: &Vector3<f64>) -> f64 {
+        self.normal.dot(p) + self.offset
+    }
+}
+
+/// Where a capsule comes closest to an obstacle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Proximity {
+    /// The signed distance (m, negative: they overlap) at the best point found: within the
+    /// search's tolerance above the true minimum.
+    pub distance: f64,
+    /// A lower bound of the true minimum (equal to `distance` when the minimum is exact).
+    pub lower_bound: f64,
+    /// The point of the capsule's axis segment where `distance` is attained.
+    pub point: Vector3<f64>,
+    /// Its parameter `s` in `[0, 1]` along the segment (a warm start for the next query).
+    pub s: f64,
+    /// The unit direction that moves the capsule away from the obstacle (the obstacle's
+    /// outward normal at its closest point).
+    pub normal: Vector3<f64>,
+}
+
+/// One evaluation along the segment: `f(s)`, `f'(s)`, the point and the normal.
+#[derive(Debug, Clone, Copy)]
+struct Sample {
+    s: f64,
+    f: f64,
+    slope: f64,
+    point: Vector3<f64>,
+    normal: Vector3<f64>,
+}
+
+/// The signed distance of `p` to `e` and `e`'s outward unit normal at its closest point.
+#[inline]
+fn point_ellipsoid(e: &Ellipsoid, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
+    let (closest, signed) = e.closest_point_and_signed_distance(p);
+    let local = e.to_local(&closest);
+    let gradient = e.rotation * local.component_div(&e.semi_axes.component_mul(&e.semi_axes));
+    let normal = gradient
+        .try_normalize(1e-300)
+        .unwrap_or_else(|| (p - e.center).try_normalize(1e-300).unwrap_or(Vector3::z()));
+    (signed, normal)
+}
+
+#[inline]
+fn sample(e: &Ellipsoid, a: &Vector3<f64>, ab: &Vector3<f64>, s: f64) -> Sample {
+    let point = a + ab * s;
+    let (f, normal) = point_ellipsoid(e, &point);
+    Sample {
+        s,
+        f,
+        slope: normal.dot(ab),
+        point,
+        normal,
+    }
+}
+
+fn proximity(best: &Sample, lower: f64, radius: f64) -> Proximity {
+    Proximity {
+        distance: best.f - radius,
+        lower_bound: lower.min(best.f) - radius,
+        point: best.point,
+        s: best.s,
+        normal: best.normal,
+    }
+}
+
+/// The signed distance between the capsule with axis `a`-`b` and radius `radius` and the
+/// ellipsoid, to `tolerance` (m); `hint` is a parameter `s` where a nearby query found its
+/// minimum (NaN for none), a warm start.
+pub fn capsule_ellipsoid(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    radius: f64,
+    e: &Ellipsoid,
+    tolerance: f64,
+    hint: f64,
+) -> Proximity {
+    let ab = b - a;
+    let at_a = sample(e, a, &ab, 0.0);
+    if ab.norm_squared() < 1e-24 {
+        return proximity(&at_a, at_a.f, radius);
+    }
+    // The bracket [lo, hi] with f'(lo) < 0 < f'(hi), or an end that is the minimum.
+    let (mut lo, mut hi) = if hint > 0.0 && hint < 1.0 {
+        let h = sample(e, a, &ab, hint);
+        if h.slope < 0.0 {
+            let end = sample(e, a, &ab, 1.0);
+            if end.slope <= 0.0 {
+                return proximity(&end, end.f, radius);
+            }
+            (h, end)
+        } else {
+            if at_a.slope >= 0.0 {
+                return proximity(&at_a, at_a.f, radius);
+            }
+            (at_a, h)
+        }
+    } else {
+        if at_a.slope >= 0.0 {
+            return proximity(&at_a, at_a.f, radius);
+        }
+        let end = sample(e, a, &ab, 1.0);
+        if end.slope <= 0.0 {
+            return proximity(&end, end.f, radius);
+        }
+        (at_a, end)
+    };
+    let mut best = if lo.f <= hi.f { lo } else { hi };
+    let mut lower = f64::NEG_INFINITY;
+    for iteration in 0..MAX_ITERATIONS {
+        // Convexity: f lies above the tangents at lo and hi, which meet in the bracket.
+        let denominator = lo.slope - hi.slope;
+        if denominator < 0.0 {
+            let s_meet = (hi.f - lo.f + lo.slope * lo.s - hi.slope * hi.s) / denominator;
+            lower = lower.max(lo.f + lo.slope * (s_meet - lo.s));
+        }
+        if best.f - lower <= tolerance || hi.s - lo.s <= 1e-12 {
+            break;
+        }
+        // A secant step on f' (the root of the line through the slopes), kept inside the
+        // bracket's middle 90 %; every fourth step bisects, so the bracket always shrinks.
+        let width = hi.s - lo.s;
+        let secant = lo.s - lo.slope * width / (hi.slope - lo.slope);
+        let s = if iteration % 4 == 3 || !secant.is_finite() {
+            lo.s + 0.5 * width
+        } else {
+            secant.clamp(lo.s + 0.05 * width, hi.s - 0.05 * width)
+        };
+        let next = sample(e, a, &ab, s);
+        if next.f < best.f {
+            best = next;
+        }
+        if next.slope < 0.0 {
+            lo = next;
+        } else if next.slope > 0.0 {
+            hi = next;
+        } else {
+            lower = next.f;
+            break;
+        }
+    }
+    proximity(&best, lower, radius)
+}
+
+/// The signed distance between the capsule and the table (exact: at an end of its axis).
+pub fn capsule_table(a: &Vector3<f64>, b: &Vector3<f64>, radius: f64, table: &Table) -> Proximity {
+    let (ha, hb) = (table.height(a), table.height(b));
+    let (point, h, s) = if ha <= hb {
+        (*a, ha, 0.0)
+    } else {
+        (*b, hb, 1.0)
+    };
+    Proximity {
+        distance: h - radius,
+        lower_bound: h - radius,
+        point,
+        s,
+        normal: table.normal.into_inner(),
+    }
+}
+
+/// A lower bound of the capsule-ellipsoid distance from the ellipsoid's bounding sphere: the
+/// distance from the centre to the axis segment, less the longest semi-axis and the radius.
+#[inline]
+pub fn bounding_distance(a: &Vector3<f64>, b: &Vector3<f64>, radius: f64, e: &Ellipsoid) -> f64 {
+    let ab = b - a;
+    let length_sq = ab.norm_squared();
+    let s = if length_sq > 0.0 {
+        ((e.center - a).dot(&ab) / length_sq).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * s - e.center).norm() - e.semi_axes.max() - radius
+}
+
+/// Per link, whether the table clearance leaves it out: the base link, and the link that
+/// turns with the first joint when that joint is a rotation about the base link's z axis (the
+/// robot stands on its base's x-y plane, so that column stands on the table by construction).
+pub fn table_exempt(robot: &Robot) -> Vec<bool> {
+    let column = robot.joints.first().is_some_and(|j| {
+        let axis = j.origin.rotation * j.axis.into_inner();
+        j.kind == JointKind::Revolute && axis.cross(&Vector3::z()).norm() < 1e-6
+    });
+    robot
+        .links
+        .iter()
+        .map(|l| l.frame == 0 || (column && l.frame == 1))
+        .collect()
+}
+
+/// Per link, its smallest clearance to the obstacles and to the table.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkClearances {
+    /// Per link (in [`Robot::links`] order): the smallest signed distance of its capsules to
+    /// any obstacle (m; +inf without obstacles).
+    pub obstacles: Vec<f64>,
+    /// Per link: the smallest signed distance to the table (m; +inf without a table or for
+    /// an exempt link).
+    pub table: Vec<f64>,
+}
+
+impl LinkClearances {
+    /// The smallest clearance to the obstacles over all links.
+    pub fn min_obstacles(&self) -> f64 {
+        self.obstacles.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The smallest clearance to the table over all links.
+    pub fn min_table(&self) -> f64 {
+        self.table.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Every link's clearance at the configuration `kinematics` was last updated to, each pair
+/// to `tolerance` (the lower bounds are reported: conservative). `exempt` (from
+/// [`table_exempt`]) leaves links out of the table's clearance.
+pub fn link_clearances(
+    kinematics: &Kinematics,
+    links: usize,
+    obstacles: &[Ellipsoid],
+    table: Option<&Table>,
+    exempt: &[bool],
+    tolerance: f64,
+) -> LinkClearances {
+    let mut out = LinkClearances {
+        obstacles: vec![f64::INFINITY; links],
+        table: vec![f64::INFINITY; links],
+    };
+    for (c, capsule) in kinematics.capsules().iter().enumerate() {
+        let l = kinematics.capsule_link(c);
+        for e in obstacles {
+            let p = capsule_ellipsoid(
+                &capsule.a,
+                &capsule.b,
+                capsule.radius,
+                e,
+                tolerance,
+                f64::NAN,
+            );
+            out.obstacles[l] = out.obstacles[l].min(p.lower_bound);
+        }
+        if let Some(t) = table
+            && !exempt.get(l).copied().unwrap_or(false)
+        {
+            let p = capsule_table(&capsule.a, &capsule.b, capsule.radius, t);
+            out.table[l] = out.table[l].min(p.distance);
+        }
+    }
+    out
+}
