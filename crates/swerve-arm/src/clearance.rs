@@ -96,28 +96,34 @@ struct Sample {
     normal: Vector3<f64>,
 }
 
-/// The signed distance of `p` to `e` and `e`'s outward unit normal at its closest point.
-#[inline]
-fn point_ellipsoid(e: &Ellipsoid, p: &Vector3<f64>) -> (f64, Vector3<f64>) {
-    let (closest, signed) = e.closest_point_and_signed_distance(p);
-    let local = e.to_local(&closest);
-    let gradient = e.rotation * local.component_div(&e.semi_axes.component_mul(&e.semi_axes));
-    let normal = gradient
-        .try_normalize(1e-300)
-        .unwrap_or_else(|| (p - e.center).try_normalize(1e-300).unwrap_or(Vector3::z()));
-    (signed, normal)
+/// The segment and the ellipsoid of one query.
+struct Segment<'a> {
+    e: &'a Ellipsoid,
+    a: Vector3<f64>,
+    ab: Vector3<f64>,
 }
 
-#[inline]
-fn sample(e: &Ellipsoid, a: &Vector3<f64>, ab: &Vector3<f64>, s: f64) -> Sample {
-    let point = a + ab * s;
-    let (f, normal) = point_ellipsoid(e, &point);
-    Sample {
-        s,
-        f,
-        slope: normal.dot(ab),
-        point,
-        normal,
+impl Segment<'_> {
+    /// `f(s)`, its slope and the outward unit normal at the closest point.
+    #[inline]
+    fn sample(&self, s: f64) -> Sample {
+        let point = self.a + self.ab * s;
+        let (closest, f) = self.e.closest_point_and_signed_distance(&point);
+        let a = &self.e.semi_axes;
+        let gradient =
+            self.e.rotation * self.e.to_local(&closest).component_div(&a.component_mul(a));
+        let normal = gradient.try_normalize(1e-300).unwrap_or_else(|| {
+            (point - self.e.center)
+                .try_normalize(1e-300)
+                .unwrap_or(Vector3::z())
+        });
+        Sample {
+            s,
+            f,
+            slope: normal.dot(&self.ab),
+            point,
+            normal,
+        }
     }
 }
 
@@ -142,35 +148,55 @@ pub fn capsule_ellipsoid(
     tolerance: f64,
     hint: f64,
 ) -> Proximity {
-    let ab = b - a;
-    let at_a = sample(e, a, &ab, 0.0);
-    if ab.norm_squared() < 1e-24 {
+    capsule_ellipsoid_within(a, b, radius, e, tolerance, hint, f64::INFINITY)
+}
+
+/// [`capsule_ellipsoid`], stopping as soon as the lower bound reaches `enough` (m): a caller
+/// that only acts on nearer pairs learns that this one is not, without the exact value.
+pub fn capsule_ellipsoid_within(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    radius: f64,
+    e: &Ellipsoid,
+    tolerance: f64,
+    hint: f64,
+    enough: f64,
+) -> Proximity {
+    let segment = Segment {
+        e,
+        a: *a,
+        ab: b - a,
+    };
+    if segment.ab.norm_squared() < 1e-24 {
+        let at_a = segment.sample(0.0);
         return proximity(&at_a, at_a.f, radius);
     }
     // The bracket [lo, hi] with f'(lo) < 0 < f'(hi), or an end that is the minimum.
     let (mut lo, mut hi) = if hint > 0.0 && hint < 1.0 {
-        let h = sample(e, a, &ab, hint);
+        let h = segment.sample(hint);
         if h.slope < 0.0 {
-            let end = sample(e, a, &ab, 1.0);
+            let end = segment.sample(1.0);
             if end.slope <= 0.0 {
                 return proximity(&end, end.f, radius);
             }
             (h, end)
         } else {
-            if at_a.slope >= 0.0 {
-                return proximity(&at_a, at_a.f, radius);
+            let start = segment.sample(0.0);
+            if start.slope >= 0.0 {
+                return proximity(&start, start.f, radius);
             }
-            (at_a, h)
+            (start, h)
         }
     } else {
-        if at_a.slope >= 0.0 {
-            return proximity(&at_a, at_a.f, radius);
+        let start = segment.sample(0.0);
+        if start.slope >= 0.0 {
+            return proximity(&start, start.f, radius);
         }
-        let end = sample(e, a, &ab, 1.0);
+        let end = segment.sample(1.0);
         if end.slope <= 0.0 {
             return proximity(&end, end.f, radius);
         }
-        (at_a, end)
+        (start, end)
     };
     let mut best = if lo.f <= hi.f { lo } else { hi };
     let mut lower = f64::NEG_INFINITY;
@@ -181,7 +207,7 @@ pub fn capsule_ellipsoid(
             let s_meet = (hi.f - lo.f + lo.slope * lo.s - hi.slope * hi.s) / denominator;
             lower = lower.max(lo.f + lo.slope * (s_meet - lo.s));
         }
-        if best.f - lower <= tolerance || hi.s - lo.s <= 1e-12 {
+        if best.f - lower <= tolerance || lower - radius >= enough || hi.s - lo.s <= 1e-12 {
             break;
         }
         // A secant step on f' (the root of the line through the slopes), kept inside the
@@ -193,7 +219,7 @@ pub fn capsule_ellipsoid(
         } else {
             secant.clamp(lo.s + 0.05 * width, hi.s - 0.05 * width)
         };
-        let next = sample(e, a, &ab, s);
+        let next = segment.sample(s);
         if next.f < best.f {
             best = next;
         }
@@ -226,18 +252,44 @@ pub fn capsule_table(a: &Vector3<f64>, b: &Vector3<f64>, radius: f64, table: &Ta
     }
 }
 
-/// A lower bound of the capsule-ellipsoid distance from the ellipsoid's bounding sphere: the
-/// distance from the centre to the axis segment, less the longest semi-axis and the radius.
+/// The distance from the origin to the segment `a`-`b`.
 #[inline]
-pub fn bounding_distance(a: &Vector3<f64>, b: &Vector3<f64>, radius: f64, e: &Ellipsoid) -> f64 {
+fn segment_origin_distance(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
     let ab = b - a;
     let length_sq = ab.norm_squared();
     let s = if length_sq > 0.0 {
-        ((e.center - a).dot(&ab) / length_sq).clamp(0.0, 1.0)
+        (-a.dot(&ab) / length_sq).clamp(0.0, 1.0)
     } else {
         0.0
     };
-    (a + ab * s - e.center).norm() - e.semi_axes.max() - radius
+    (a + ab * s).norm()
+}
+
+/// A lower bound of the capsule-ellipsoid distance in a few flops, the larger of two:
+/// - the bounding sphere's: the distance from the centre to the axis segment, less the longest
+///   semi-axis;
+/// - the unit sphere's in the ellipsoid's scaled frame (`u = diag(1 / lambda) R^T (p - c)`,
+///   where the ellipsoid is the unit ball and the segment stays a segment): that map stretches
+///   no distance by more than `1 / lambda_min`, so outside `lambda_min (|u|_segment - 1)`
+///   bounds the distance below (inside, a point `1 - |u|` from the unit sphere is at most
+///   `lambda_max (1 - |u|)` deep: `lambda_max (|u| - 1)`);
+///
+/// less the capsule's radius.
+#[inline]
+pub fn bounding_distance(a: &Vector3<f64>, b: &Vector3<f64>, radius: f64, e: &Ellipsoid) -> f64 {
+    let (la, lb) = (a - e.center, b - e.center);
+    let sphere = segment_origin_distance(&la, &lb) - e.semi_axes.max();
+    let (ua, ub) = (
+        e.rotation.tr_mul(&la).component_div(&e.semi_axes),
+        e.rotation.tr_mul(&lb).component_div(&e.semi_axes),
+    );
+    let m = segment_origin_distance(&ua, &ub) - 1.0;
+    let scaled = if m >= 0.0 {
+        e.semi_axes.min() * m
+    } else {
+        e.semi_axes.max() * m
+    };
+    sphere.max(scaled) - radius
 }
 
 /// Per link, whether the table clearance leaves it out: the base link, and the link that

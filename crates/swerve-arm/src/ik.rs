@@ -38,7 +38,9 @@ use nalgebra::{Cholesky, SMatrix, SVector, UnitQuaternion, Vector3};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
-use crate::clearance::{Table, bounding_distance, capsule_ellipsoid, capsule_table, table_exempt};
+use crate::clearance::{
+    Table, bounding_distance, capsule_ellipsoid_within, capsule_table, table_exempt,
+};
 use crate::kinematics::{Jacobian, Kinematics, PointJacobian};
 use crate::model::{JointVector, MAX_JOINTS, Robot};
 
@@ -371,13 +373,14 @@ impl Ik {
                 }
                 let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
                 let hint = slot.map_or(f64::NAN, |s| self.hints[s]);
-                let p = capsule_ellipsoid(
+                let p = capsule_ellipsoid_within(
                     &capsule.a,
                     &capsule.b,
                     capsule.radius,
                     e,
                     o.distance_tolerance,
                     hint,
+                    o.influence,
                 );
                 if let Some(s) = slot {
                     self.hints[s] = p.s;

@@ -5,6 +5,7 @@
 //! on the machine moves a figure less than it would move a mean.
 
 mod action;
+mod arm;
 mod geometry;
 mod learn;
 mod perception;
@@ -100,5 +101,6 @@ pub fn run(args: Args) -> crate::CliResult {
     perception::run(&mut report)?;
     learn::run(&mut report)?;
     planner::run(&mut report)?;
+    arm::run(&mut report)?;
     Ok(())
 }
