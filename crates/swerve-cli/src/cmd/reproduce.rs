@@ -18,7 +18,7 @@ use crate::CliResult;
 /// Arguments of `swerve reproduce`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// deadzone, table1, familiar, novel, routes, tabletop, perception or all.
+    /// deadzone, table1, familiar, novel, routes, tabletop, perception, arm or all.
     pub experiment: String,
     /// Output folder.
     #[arg(long, default_value = "reports")]
@@ -103,7 +103,7 @@ pub fn run(args: Args) -> CliResult {
         "all" => None,
         name => Some(Experiment::from_name(name).ok_or_else(|| {
             format!(
-                "unknown experiment `{name}`: expected deadzone, table1, familiar, novel, routes, tabletop, perception or all"
+                "unknown experiment `{name}`: expected deadzone, table1, familiar, novel, routes, tabletop, perception, arm or all"
             )
         })?),
     };

@@ -5,6 +5,7 @@
 //! Every experiment is deterministic for [`Context::seed`]; the parallel ones seed each
 //! scenario from its index (see [`crate::scenario`]).
 
+pub mod arm;
 pub mod deadzone;
 pub mod familiar;
 pub mod novel;
@@ -71,11 +72,13 @@ pub enum Experiment {
     Tabletop,
     /// The superquadric and ellipsoid descriptors of real scans and of synthetic views.
     Perception,
+    /// Table III's scenes and random ones executed by a Panda arm (beyond the paper).
+    Arm,
 }
 
 impl Experiment {
     /// All, in the order of the paper.
-    pub const ALL: [Experiment; 7] = [
+    pub const ALL: [Experiment; 8] = [
         Experiment::Deadzone,
         Experiment::Table1,
         Experiment::Familiar,
@@ -83,6 +86,7 @@ impl Experiment {
         Experiment::Routes,
         Experiment::Tabletop,
         Experiment::Perception,
+        Experiment::Arm,
     ];
 
     /// The command-line name, also the sub-folder of its outputs.
@@ -95,6 +99,7 @@ impl Experiment {
             Experiment::Routes => "routes",
             Experiment::Tabletop => "tabletop",
             Experiment::Perception => "perception",
+            Experiment::Arm => "arm",
         }
     }
 
@@ -108,6 +113,7 @@ impl Experiment {
             Experiment::Routes => "Route selection (Figs 4 and 6)",
             Experiment::Tabletop => "Table-top scenes through a depth camera (Table III)",
             Experiment::Perception => "Object descriptors of real scans (Sec. IV-A, IV-B)",
+            Experiment::Arm => "The arm, not only the hand: a Panda executes the modulated paths",
         }
     }
 
@@ -127,6 +133,7 @@ impl Experiment {
             Experiment::Routes => routes::run(ctx),
             Experiment::Tabletop => tabletop::run(ctx),
             Experiment::Perception => perception::run(ctx),
+            Experiment::Arm => arm::run(ctx),
         }?;
         outcome.seconds = started.elapsed().as_secs_f64();
         Ok(outcome)

@@ -1,6 +1,7 @@
 //! Figures (PNG/SVG) with plotters. Text is drawn with the bundled DejaVu Sans, so no system
 //! fonts are needed; call [`init_fonts`] (idempotent) before drawing.
 
+pub mod arm;
 pub mod chart;
 pub mod cloud;
 
