@@ -12,6 +12,8 @@
 //! of them, and that bound otherwise: the smallest clearance of a link over the motion is
 //! exact whenever it is below that distance.
 
+use std::path::Path;
+
 use nalgebra::{UnitQuaternion, Vector3};
 use swerve::action::trajectory::Trajectory;
 use swerve::geometry::ellipsoid::Ellipsoid;
@@ -133,6 +135,36 @@ impl ArmMotion {
     /// The smallest table clearance of any link (m).
     pub fn min_table_clearance(&self) -> f64 {
         Self::fold(&self.min_link_table_clearance(), f64::INFINITY, f64::min)
+    }
+
+    /// Writes the CSV of [`ArmMotion::write_csv_to`] to `path` atomically (a temporary file
+    /// in the same folder, renamed), creating missing parent folders.
+    pub fn write_csv(&self, path: impl AsRef<Path>, dof: usize) -> Result<()> {
+        use std::io::Write;
+        let path = path.as_ref();
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir {
+            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        }
+        let name = path.file_name().ok_or_else(|| {
+            Error::invalid("joints file", format!("{} names no file", path.display()))
+        })?;
+        let mut temporary = name.to_os_string();
+        temporary.push(format!(".{}.tmp", std::process::id()));
+        let temporary = path.with_file_name(temporary);
+        let written = std::fs::File::create(&temporary).and_then(|file| {
+            let mut out = std::io::BufWriter::new(file);
+            self.write_csv_to(&mut out, dof)?;
+            out.flush()?;
+            out.into_inner().map_err(|e| e.into_error())?.sync_all()
+        });
+        match written.and_then(|()| std::fs::rename(&temporary, path)) {
+            Ok(()) => Ok(()),
+            Err(e) => {
+                let _ = std::fs::remove_file(&temporary);
+                Err(Error::io(path, e))
+            }
+        }
     }
 
     /// Writes `t,q1..qn,x,y,z` (the tracked point) with that header, full precision.

@@ -6,8 +6,8 @@
 //! robot's links as what is left: [`model`] (the robot), [`kinematics`] (forward kinematics,
 //! Jacobians), [`ik`] (a per-tick inverse kinematics with null-space avoidance),
 //! [`clearance`] (capsule to ellipsoid and to the table), [`follow`] (a whole path), [`hand`]
-//! (the end-effector box of the dilation, Sec. IV-B, from the hand's geometry) and [`scene`]
-//! (a scene's `robot` key made concrete).
+//! (the end-effector box of the dilation, Sec. IV-B, from the hand's geometry), [`panda`]
+//! (the repository's Panda, built in) and [`scene`] (a scene's `robot` key made concrete).
 //!
 //! No threads, no panics on user input; the control tick ([`ik::Ik::tick`]) never allocates.
 
@@ -20,5 +20,6 @@ pub mod ik;
 pub mod kinematics;
 pub mod model;
 pub mod panda;
+pub mod scene;
 
 pub use model::{JointVector, MAX_JOINTS, Robot};

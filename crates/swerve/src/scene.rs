@@ -26,6 +26,11 @@
 //!   form, as `swerve perceive` prints it) with the normal pointing up into free space.
 //! - `workspace`: `{"type": "box", "min", "max"}` or `{"type": "sphere", "center", "radius"}`.
 //! - `dt`: the control period (default 0.005 s).
+//! - `robot`: `{"urdf", "srdf"?, "base"?: {"position", "rotation"?}, "tcp_link", "initial"?:
+//!   "ready" | [q1, ..]}`, the arm that executes the path (read by the `swerve-arm` crate, not
+//!   here): its URDF (primitive collision geometry), the SRDF with its named poses, the base's
+//!   pose in the world (default the origin), the TCP link, and the initial joint values, a
+//!   named pose of the SRDF (default `ready`) or one value per joint.
 //!
 //! Unknown keys and bad values are errors that name the key. Relative paths are resolved
 //! against the scene file's folder.
@@ -76,6 +81,9 @@ pub struct Scene {
     /// Control period.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dt: Option<f64>,
+    /// The arm that executes the path.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotSpec>,
     /// The folder relative paths are resolved against (not part of the file).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -190,6 +198,68 @@ pub struct Pose {
     /// Orientation (default identity).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rotation: Option<RotationSpec>,
+}
+
+/// The arm that executes the path, as plain data (the `swerve-arm` crate makes it a robot).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// The URDF file.
+    pub urdf: PathBuf,
+    /// The SRDF file with the named poses.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub srdf: Option<PathBuf>,
+    /// The base's pose in the world (default the origin, the world's axes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub base: Option<Pose>,
+    /// The link whose frame is the TCP.
+    pub tcp_link: String,
+    /// The initial joint values (default the SRDF's `ready`).
+    #[serde(default = "default_initial")]
+    pub initial: InitialJoints,
+}
+
+fn default_initial() -> InitialJoints {
+    InitialJoints::Named("ready".into())
+}
+
+/// The arm's initial joint values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InitialJoints {
+    /// A named pose of the SRDF.
+    Named(String),
+    /// One value per joint (rad or m).
+    Values(Vec<f64>),
+}
+
+impl RobotSpec {
+    /// Checks the values that need no file; the error names the key.
+    pub fn validate(&self) -> Result<()> {
+        if self.urdf.as_os_str().is_empty() {
+            return Err(Error::invalid("robot.urdf", "is empty"));
+        }
+        if self.tcp_link.is_empty() {
+            return Err(Error::invalid("robot.tcp_link", "is empty"));
+        }
+        if let Some(b) = &self.base {
+            ensure_finite("robot.base.position", &b.position)?;
+            if let Some(r) = &b.rotation {
+                r.matrix("robot.base.rotation")?;
+            }
+        }
+        match &self.initial {
+            InitialJoints::Named(n) if n.is_empty() => {
+                Err(Error::invalid("robot.initial", "names no pose"))
+            }
+            InitialJoints::Named(_) if self.srdf.is_none() => Err(Error::invalid(
+                "robot.initial",
+                "a named pose needs `robot.srdf`",
+            )),
+            InitialJoints::Values(q) => ensure_finite("robot.initial", q),
+            InitialJoints::Named(_) => Ok(()),
+        }
+    }
 }
 
 /// A table plane `normal . p + offset = 0`.
@@ -339,6 +409,9 @@ impl Scene {
         if let Some(w) = &self.workspace {
             w.validate()?;
         }
+        if let Some(r) = &self.robot {
+            r.validate()?;
+        }
         if let Some(dt) = self.dt
             && !(dt.is_finite() && dt > 0.0 && dt <= 0.1)
         {
@@ -428,6 +501,40 @@ rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
             r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid", "center": [0,0,0], "semi_axes": [0.1, 0.1, 0.1], "colour": "red"}]}"#,
         );
         assert!(e.contains("colour"), "{e}");
+    }
+
+    #[test]
+    fn the_robot_key_is_plain_data_checked_by_key() {
+        let text = r#"{"start": [0,0,0], "goal": [1,0,0], "robot": {"urdf": "panda.urdf", "srdf": "panda.srdf",
+            "base": {"position": [0, -0.4, 0]}, "tcp_link": "panda_hand_tcp"}}"#;
+        let s = Scene::parse_json(text, "r").unwrap();
+        let r = s.robot.unwrap();
+        assert_eq!(r.initial, InitialJoints::Named("ready".into()));
+        assert_eq!(r.base.unwrap().position, [0.0, -0.4, 0.0]);
+        let values = text.replace(
+            r#""tcp_link""#,
+            r#""initial": [0, 0.1, 0, -1, 0, 1, 0], "tcp_link""#,
+        );
+        let s = Scene::parse_json(&values, "r").unwrap();
+        assert!(matches!(s.robot.unwrap().initial, InitialJoints::Values(v) if v.len() == 7));
+        for (bad, key) in [
+            (
+                text.replace(r#""tcp_link""#, r#""colour": 1, "tcp_link""#),
+                "colour",
+            ),
+            (
+                text.replace(r#""urdf": "panda.urdf""#, r#""urdf": """#),
+                "robot.urdf",
+            ),
+            (
+                text.replace(r#", "srdf": "panda.srdf""#, ""),
+                "robot.initial",
+            ),
+            (text.replace("[0, -0.4, 0]", "[0, -0.4]"), "robot"),
+        ] {
+            let e = error_of(&bad);
+            assert!(e.contains(key), "expected `{key}` in: {e}");
+        }
     }
 
     #[test]

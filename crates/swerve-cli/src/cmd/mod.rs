@@ -2,6 +2,7 @@
 
 pub mod common;
 pub mod demo;
+pub mod joints;
 pub mod perceive;
 pub mod plan;
 pub mod reproduce;

@@ -9,6 +9,7 @@ use swerve_eval::plot::scene::SceneFigure;
 
 use crate::CliResult;
 use crate::cmd::common::{ModelArgs, PlannerArgs, plan_json, plan_scene, print_plan};
+use crate::cmd::joints;
 
 /// Arguments of `swerve plan`.
 #[derive(clap::Args, Debug)]
@@ -29,6 +30,10 @@ pub struct Args {
     /// Print the decisions and metrics as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Execute the modulated path with the scene's `robot` and write its joint trajectory
+    /// (`t,q1..qn,x,y,z`, the tracked point); prints the links' clearances.
+    #[arg(long, conflicts_with = "batch")]
+    pub joints: Option<PathBuf>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
@@ -40,7 +45,11 @@ pub fn run(args: Args) -> CliResult {
     let chain = args.model.load()?;
     match (&args.scene, &args.batch) {
         (Some(path), _) => {
-            let scene = Scene::from_path(path)?;
+            let mut scene = Scene::from_path(path)?;
+            let arm = match &args.joints {
+                Some(_) => Some(joints::prepare(&mut scene)?),
+                None => None,
+            };
             let plan = plan_scene(&scene, &chain, &args.planner)?;
             let stem = stem(path);
             let out = args
@@ -48,11 +57,18 @@ pub fn run(args: Args) -> CliResult {
                 .clone()
                 .unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.csv")));
             write_outputs(&plan, &out, args.plot.as_deref(), &stem)?;
+            let motion = match (&arm, &args.joints) {
+                (Some(arm), Some(csv)) => Some(joints::execute(arm, &plan, &scene, csv)?),
+                _ => None,
+            };
             if args.json {
                 println!("{}", serde_json::to_string_pretty(&plan_json(&plan))?);
             } else {
                 print_plan(&stem, &plan);
                 println!("trajectory: {}", out.display());
+                if let (Some(arm), Some(m), Some(csv)) = (&arm, &motion, &args.joints) {
+                    joints::print(arm, m, csv);
+                }
             }
             Ok(())
         }

@@ -203,6 +203,7 @@ pub fn scene_file(s: &Scenario) -> Scene {
         table: None,
         workspace: None,
         dt: None,
+        robot: None,
         base_dir: Default::default(),
     }
 }
