@@ -665,7 +665,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     }
     out.table(ctx, "arm_random", t)?;
     out.check(
-        "random scenes: the null-space avoidance keeps more scenes' links >= Delta/2 from the objects",
+        "random scenes: with the null-space avoidance at least as many scenes' links keep >= Delta/2 from the objects as without",
         format!("{:.1} % with, {:.1} % without", shares[1], shares[0]),
         shares[1] >= shares[0],
     );
@@ -675,6 +675,9 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         fmt_box(arm),
         metres(super::median(&boxes))
     ));
+    out.notes.push(
+        "With the hand's pose held, the Panda's null space is one-dimensional (the elbow's swivel about the shoulder-wrist line): it moves the elbow and the upper arm, hardly the forearm's end or the wrist next to the hand. The links that come within Delta/2 of an object are mostly the hand, the wrist (links 6-7, wider than the hand: 8 and 7 cm radii) and the forearm's lower end, which the dilation's box (the hand and fingers only) does not cover; so the avoidance changes the shares little.".into(),
+    );
     Ok(out)
 }
 
