@@ -29,9 +29,10 @@
 //!    velocity limit (a joint was saturated), or a target that jumped further than one tick
 //!    corrects (lagging).
 //!
-//! The distances of step 3 are exact (to 0.1 mm) for the pairs whose bounding-sphere bound
-//! ([`crate::clearance::bounding_distance`]) is within the influence distance; the others
-//! are farther than that and push nothing. [`Ik::tick`] never allocates: every buffer is
+//! The distances of step 3 are exact (to 0.1 mm) for the pairs whose cheap lower bound
+//! ([`crate::clearance::bounding_distance`]) is within the influence distance, and the
+//! search of a pair stops once its lower bound passes that distance: the others are farther
+//! and push nothing. Each pair's search starts from where the last tick found its minimum. [`Ik::tick`] never allocates: every buffer is
 //! made by [`Ik::new`].
 
 use nalgebra::{Cholesky, SMatrix, SVector, UnitQuaternion, Vector3};
@@ -316,8 +317,7 @@ impl Ik {
         self.reach
     }
 
-    /// Updates the kinematics to `q` (a no-op when they already are) and forgets the warm
-    /// starts when `q` jumped.
+    /// Updates the kinematics to `q` (a no-op when they already are).
     pub fn update(&mut self, q: &JointVector) {
         if *q != self.updated_at {
             self.kinematics.update(q);

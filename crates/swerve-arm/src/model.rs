@@ -16,7 +16,7 @@
 //! length `l` (it contains the cylinder, which it caps with two half-spheres), a sphere a
 //! capsule of zero length. The URDFs of Franka's primitive collision model draw each capsule
 //! as a cylinder and the two spheres that cap it: a sphere that lies inside another capsule of
-//! its link is dropped, so the Panda has 13 capsules rather than 38. Boxes and meshes are
+//! its link is dropped, so the Panda has 13 capsules rather than 39. Boxes and meshes are
 //! errors (no capsule represents them faithfully): use a primitive collision model.
 //!
 //! The SRDF gives the named poses (`group_state`); a state names joint values, and joints it

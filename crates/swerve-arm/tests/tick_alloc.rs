@@ -1,7 +1,8 @@
-//! `Ik::tick` (link distances included) and `Kinematics::update` do not allocate (counting
-//! global allocator).
+//! `Ik::tick` (link distances included) does not allocate (a counting global allocator,
+//! armed on the test's own thread only, so the harness's threads do not count).
 
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use nalgebra::{UnitQuaternion, Vector3};
@@ -14,9 +15,15 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    static ARMED: Cell<bool> = const { Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if ARMED.with(Cell::get) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -45,6 +52,11 @@ fn a_tick_does_not_allocate() {
         })
         .collect();
     let table = Table::level(0.0);
+    // The counter sees this thread's allocations.
+    ARMED.with(|a| a.set(true));
+    let probe = ALLOCATIONS.load(Ordering::SeqCst);
+    drop(std::hint::black_box(Vec::<u8>::with_capacity(8)));
+    assert!(ALLOCATIONS.load(Ordering::SeqCst) > probe);
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut error: f64 = 0.0;
     for k in 0..500 {
@@ -55,6 +67,7 @@ fn a_tick_does_not_allocate() {
         let tick = ik.tick(&mut q, &target, &obstacles, Some(&table), 0.005);
         error = error.max(tick.position_error);
     }
+    ARMED.with(|a| a.set(false));
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before);
     assert!(error < 1e-3, "{error}");
 }
