@@ -139,7 +139,8 @@ fn proximity(best: &Sample, lower: f64, radius: f64) -> Proximity {
 
 /// The signed distance between the capsule with axis `a`-`b` and radius `radius` and the
 /// ellipsoid, to `tolerance` (m); `hint` is a parameter `s` where a nearby query found its
-/// minimum (NaN for none), a warm start.
+/// minimum (NaN for none), a warm start: inside the segment it splits the bracket, at an end
+/// that end is tried first (one evaluation when the minimum stayed there).
 pub fn capsule_ellipsoid(
     a: &Vector3<f64>,
     b: &Vector3<f64>,
@@ -187,6 +188,17 @@ pub fn capsule_ellipsoid_within(
             }
             (start, h)
         }
+    } else if hint >= 1.0 {
+        // The last minimum was at the end: look there first.
+        let end = segment.sample(1.0);
+        if end.slope <= 0.0 {
+            return proximity(&end, end.f, radius);
+        }
+        let start = segment.sample(0.0);
+        if start.slope >= 0.0 {
+            return proximity(&start, start.f, radius);
+        }
+        (start, end)
     } else {
         let start = segment.sample(0.0);
         if start.slope >= 0.0 {

@@ -88,7 +88,7 @@ proptest! {
         a in proptest::array::uniform3(-0.6f64..0.6),
         b in proptest::array::uniform3(-0.6f64..0.6),
         radius in 0.0f64..0.1,
-        hint in prop_oneof![Just(f64::NAN), 0.0f64..1.0],
+        hint in prop_oneof![Just(f64::NAN), Just(0.0), Just(1.0), 0.0f64..1.0],
     ) {
         let e = ellipsoid(center, axes, angles);
         let (a, b) = (Vector3::from(a), Vector3::from(b));
