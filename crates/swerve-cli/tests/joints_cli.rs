@@ -42,6 +42,8 @@ fn the_arm_follows_the_plan_and_writes_its_joints() {
         dir.join("traj.csv").as_os_str(),
         "--joints".as_ref(),
         joints.as_os_str(),
+        "--plot".as_ref(),
+        dir.join("plan.png").as_os_str(),
     ]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -49,6 +51,7 @@ fn the_arm_follows_the_plan_and_writes_its_joints() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    assert!(std::fs::metadata(dir.join("plan_arm.png")).unwrap().len() > 10_000);
     assert!(
         stdout.contains("panda_link4") && stdout.contains("tracking error"),
         "{stdout}"

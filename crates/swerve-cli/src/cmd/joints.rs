@@ -21,6 +21,8 @@ use swerve_arm::ik::IkOptions;
 use swerve_arm::kinematics::Kinematics;
 use swerve_arm::model::{JointVector, Robot};
 
+use swerve_eval::plot::arm::{ArmFigure, ArmPose};
+
 use crate::CliResult;
 
 /// The scene's robot, ready to follow a plan.
@@ -144,4 +146,43 @@ pub fn print(arm: &Arm, motion: &ArmMotion, out: &Path) {
         println!("  {name:<20}  {o:>26.3}  {table:>16}");
     }
     println!("joints: {}", out.display());
+}
+
+/// The figure's path beside `plot`: `<stem>_arm.<ext>`.
+pub fn figure_path(plot: &Path) -> std::path::PathBuf {
+    let stem = plot
+        .file_stem()
+        .map_or_else(|| "plan".into(), |s| s.to_string_lossy().into_owned());
+    let ext = plot
+        .extension()
+        .map_or_else(|| "png".into(), |e| e.to_string_lossy().into_owned());
+    plot.with_file_name(format!("{stem}_arm.{ext}"))
+}
+
+/// Draws the arm at five instants over the plan's obstacles (top, side and perspective views).
+pub fn draw(arm: &Arm, motion: &ArmMotion, plan: &Plan, scene: &Scene, path: &Path) -> CliResult {
+    let mut k = Kinematics::new(&arm.robot);
+    let n = motion.q.len();
+    let poses = (0..5)
+        .map(|i| {
+            k.update(&motion.q[(i * n.saturating_sub(1)) / 4]);
+            ArmPose {
+                capsules: k.capsules().iter().map(|c| (c.a, c.b, c.radius)).collect(),
+                skeleton: k.skeleton().column_iter().map(|c| c.into_owned()).collect(),
+            }
+        })
+        .collect();
+    let table_z = scene
+        .table
+        .filter(|t| t.normal[2].abs() > 0.9 * Vector3::from(t.normal).norm())
+        .map(|t| -t.offset / t.normal[2]);
+    ArmFigure {
+        title: format!("`{}` at five instants", arm.robot.name),
+        poses,
+        path: plan.modulated.positions.clone(),
+        ellipsoids: plan.obstacles.iter().map(|o| o.ellipsoid).collect(),
+        table_z,
+    }
+    .draw(path)?;
+    Ok(())
 }

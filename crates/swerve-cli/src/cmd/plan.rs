@@ -31,7 +31,8 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
     /// Execute the modulated path with the scene's `robot` and write its joint trajectory
-    /// (`t,q1..qn,x,y,z`, the tracked point); prints the links' clearances.
+    /// (`t,q1..qn,x,y,z`, the tracked point); prints the links' clearances; with `--plot`,
+    /// also draws the arm (`<plot>_arm.png`).
     #[arg(long, conflicts_with = "batch")]
     pub joints: Option<PathBuf>,
     #[command(flatten)]
@@ -61,6 +62,9 @@ pub fn run(args: Args) -> CliResult {
                 (Some(arm), Some(csv)) => Some(joints::execute(arm, &plan, &scene, csv)?),
                 _ => None,
             };
+            if let (Some(arm), Some(m), Some(png)) = (&arm, &motion, &args.plot) {
+                joints::draw(arm, m, &plan, &scene, &joints::figure_path(png))?;
+            }
             if args.json {
                 println!("{}", serde_json::to_string_pretty(&plan_json(&plan))?);
             } else {
