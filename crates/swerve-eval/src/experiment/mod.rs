@@ -5,6 +5,7 @@
 //! Every experiment is deterministic for [`Context::seed`]; the parallel ones seed each
 //! scenario from its index (see [`crate::scenario`]).
 
+pub mod arm;
 pub mod deadzone;
 pub mod demonstrations;
 pub mod familiar;
@@ -74,11 +75,13 @@ pub enum Experiment {
     Perception,
     /// Any demonstrated motion: the LASA shapes with obstacles.
     Demonstrations,
+    /// Table III's scenes and random ones executed by a Panda arm (beyond the paper).
+    Arm,
 }
 
 impl Experiment {
     /// All, in the order of the paper.
-    pub const ALL: [Experiment; 8] = [
+    pub const ALL: [Experiment; 9] = [
         Experiment::Deadzone,
         Experiment::Table1,
         Experiment::Familiar,
@@ -87,6 +90,7 @@ impl Experiment {
         Experiment::Tabletop,
         Experiment::Perception,
         Experiment::Demonstrations,
+        Experiment::Arm,
     ];
 
     /// The command-line name, also the sub-folder of its outputs.
@@ -100,6 +104,7 @@ impl Experiment {
             Experiment::Tabletop => "tabletop",
             Experiment::Perception => "perception",
             Experiment::Demonstrations => "demonstrations",
+            Experiment::Arm => "arm",
         }
     }
 
@@ -116,6 +121,7 @@ impl Experiment {
             Experiment::Demonstrations => {
                 "Any demonstrated motion: LASA shapes with obstacles (Sec. IV-A, IV-E)"
             }
+            Experiment::Arm => "The arm, not only the hand: a Panda executes the modulated paths",
         }
     }
 
@@ -136,6 +142,7 @@ impl Experiment {
             Experiment::Tabletop => tabletop::run(ctx),
             Experiment::Perception => perception::run(ctx),
             Experiment::Demonstrations => demonstrations::run(ctx),
+            Experiment::Arm => arm::run(ctx),
         }?;
         outcome.seconds = started.elapsed().as_secs_f64();
         Ok(outcome)
