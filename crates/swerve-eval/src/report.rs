@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 
 /// A table: a title, a header and rows of cells (already formatted).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -87,16 +87,9 @@ impl Table {
     }
 }
 
-/// Writes a text file, creating its folder.
+/// Writes a text file atomically (see `swerve::io::atomic`), creating its folder.
 pub fn write_file(path: &Path, text: &str) -> Result<()> {
-    let io = |source| Error::Io {
-        path: path.display().to_string(),
-        source,
-    };
-    if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(io)?;
-    }
-    std::fs::write(path, text).map_err(io)
+    Ok(swerve::io::write_atomically(path, text.as_bytes())?)
 }
 
 /// Formats a length in metres with 3 significant decimals, or in scientific notation when

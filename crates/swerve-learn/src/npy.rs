@@ -9,6 +9,7 @@ use std::fs::File;
 use std::io::{BufReader, BufWriter, Read, Write};
 use std::path::{Path, PathBuf};
 
+use swerve::io::TempPath;
 use swerve::{Error, Result};
 
 const MAGIC: &[u8; 6] = b"\x93NUMPY";
@@ -59,10 +60,13 @@ fn header(dtype: Dtype, len: u64) -> Vec<u8> {
     out
 }
 
-/// A column being written: exactly `len` values must be pushed before [`NpyWriter::finish`].
+/// A column being written: exactly `len` values must be pushed before [`NpyWriter::finish`],
+/// which renames the complete file into place (until then it is a hidden temporary, removed
+/// if the writer is dropped: see `swerve::io::atomic`).
 pub struct NpyWriter {
     path: PathBuf,
     out: BufWriter<File>,
+    temp: TempPath,
     dtype: Dtype,
     remaining: u64,
 }
@@ -70,13 +74,15 @@ pub struct NpyWriter {
 impl NpyWriter {
     /// Creates `path` for a column of `len` values of `dtype`.
     pub fn create(path: &Path, dtype: Dtype, len: u64) -> Result<Self> {
-        let file = File::create(path).map_err(|e| Error::io(path, e))?;
+        let temp = TempPath::new(path)?;
+        let file = File::create(temp.path()).map_err(|e| Error::io(path, e))?;
         let mut out = BufWriter::new(file);
         out.write_all(&header(dtype, len))
             .map_err(|e| Error::io(path, e))?;
         Ok(Self {
             path: path.to_path_buf(),
             out,
+            temp,
             dtype,
             remaining: len,
         })
@@ -134,7 +140,9 @@ impl NpyWriter {
                 ),
             ));
         }
-        self.out.flush().map_err(|e| Error::io(&self.path, e))
+        self.out.flush().map_err(|e| Error::io(&self.path, e))?;
+        drop(self.out);
+        self.temp.commit()
     }
 }
 

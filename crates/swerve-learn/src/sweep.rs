@@ -18,14 +18,14 @@
 //! (format version, grid, seed, sections, DMP settings, counts), streamed unit by unit so the
 //! memory stays small whatever the grid.
 
-use std::fs::{self, File};
-use std::io::Write;
+use std::fs;
 use std::path::{Path, PathBuf};
 
 use indicatif::ProgressBar;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use swerve::decision::regressor_chain::CouplingParameters;
+use swerve::io::write_atomically;
 use swerve::{Error, Result};
 
 use crate::grid::{Axis, ParameterGrid};
@@ -278,15 +278,6 @@ fn decode_unit(
     Ok(rows)
 }
 
-fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let tmp = path.with_extension("tmp");
-    let mut f = File::create(&tmp).map_err(|e| Error::io(&tmp, e))?;
-    f.write_all(bytes).map_err(|e| Error::io(&tmp, e))?;
-    f.sync_all().map_err(|e| Error::io(&tmp, e))?;
-    drop(f);
-    fs::rename(&tmp, path).map_err(|e| Error::io(path, e))
-}
-
 /// Creates `dir` for `config` (writing `sweep.json`), or checks that the sweep already there
 /// is the same one.
 pub fn prepare(dir: &Path, config: &SweepConfig) -> Result<()> {
@@ -385,7 +376,7 @@ pub fn run(
     progress.set_length((todo.len() * per_unit) as u64);
     todo.par_iter().try_for_each(|&unit| {
         let rows = compute_unit(config, scenes, unit)?;
-        write_atomically(&unit_path(dir, unit), &encode_unit(unit, per_unit, &rows))?;
+        write_atomically(unit_path(dir, unit), &encode_unit(unit, per_unit, &rows))?;
         progress.inc(per_unit as u64);
         Ok::<(), Error>(())
     })?;
@@ -472,6 +463,6 @@ pub fn merge(dir: &Path) -> Result<DatasetMetadata> {
     };
     let text = serde_json::to_string_pretty(&metadata)
         .map_err(|e| Error::format("sweep", "metadata.json", e.to_string()))?;
-    write_atomically(&dir.join("metadata.json"), text.as_bytes())?;
+    write_atomically(dir.join("metadata.json"), text.as_bytes())?;
     Ok(metadata)
 }

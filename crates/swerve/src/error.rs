@@ -1,8 +1,10 @@
 //! The one error type of the runtime library.
 //!
 //! Every fallible function returns [`Result`]; the message names what was wrong and where, so a
-//! user can act on it without reading the source.
+//! user can act on it without reading the source. A message never echoes more than a short
+//! excerpt of the input ([`excerpt`]): a 200 kB line or a 200 MB path is cut to its two ends.
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 
 /// Result alias used throughout the crate.
@@ -13,7 +15,7 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// A value given by the user is out of its domain (NaN, negative size, wrong length, ...).
-    #[error("invalid {what}: {why}")]
+    #[error("invalid {}: {}", excerpt(.what, MAX_WHAT), excerpt(.why, MAX_WHY))]
     InvalidInput {
         /// The name of the offending input, e.g. `"clearance"` or `"obstacles[2].semi_axes"`.
         what: String,
@@ -22,7 +24,7 @@ pub enum Error {
     },
     /// The input is valid but geometrically degenerate for the requested operation
     /// (start = goal, an empty or flat cloud, an obstacle enclosing the start, ...).
-    #[error("degenerate {what}: {why}")]
+    #[error("degenerate {}: {}", excerpt(.what, MAX_WHAT), excerpt(.why, MAX_WHY))]
     Degenerate {
         /// What is degenerate.
         what: String,
@@ -30,7 +32,7 @@ pub enum Error {
         why: String,
     },
     /// An I/O error, with the path it happened on.
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {source}", excerpt(&.path.display().to_string(), MAX_WHAT))]
     Io {
         /// The file.
         path: PathBuf,
@@ -39,7 +41,7 @@ pub enum Error {
         source: std::io::Error,
     },
     /// A file (or byte stream) does not follow its format.
-    #[error("{format} {origin}: {why}")]
+    #[error("{format} {}: {}", excerpt(.origin, MAX_WHAT), excerpt(.why, MAX_WHY))]
     Format {
         /// The format, e.g. `"PCD"`, `"PLY"`, `"model file"`, `"scene"`.
         format: &'static str,
@@ -49,7 +51,7 @@ pub enum Error {
         why: String,
     },
     /// An iterative method did not reach its tolerance.
-    #[error("{what} did not converge: {why}")]
+    #[error("{} did not converge: {}", excerpt(.what, MAX_WHAT), excerpt(.why, MAX_WHY))]
     NoConvergence {
         /// The method.
         what: String,
@@ -101,5 +103,56 @@ pub fn ensure_finite(what: &str, values: &[f64]) -> Result<()> {
             what,
             format!("component {i} is {} (must be finite)", values[i]),
         )),
+    }
+}
+
+/// The longest name of an input (a key, a path, an origin) a message shows whole.
+const MAX_WHAT: usize = 200;
+
+/// The longest explanation a message shows whole.
+const MAX_WHY: usize = 400;
+
+/// `text` if it has at most `max` characters, else its first and last `max / 2` characters
+/// around a note of how much was left out: what error messages show of an input.
+pub fn excerpt(text: &str, max: usize) -> Cow<'_, str> {
+    if text.chars().count() <= max {
+        return Cow::Borrowed(text);
+    }
+    let half = max / 2;
+    let head_end = text.char_indices().nth(half).map_or(text.len(), |(i, _)| i);
+    let tail_start = text
+        .char_indices()
+        .rev()
+        .nth(half.saturating_sub(1))
+        .map_or(0, |(i, _)| i)
+        .max(head_end);
+    Cow::Owned(format!(
+        "{} [... {} bytes left out ...] {}",
+        &text[..head_end],
+        tail_start - head_end,
+        &text[tail_start..]
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn excerpts_keep_both_ends_and_say_what_was_cut() {
+        assert_eq!(excerpt("short", 10), "short");
+        let long = format!("head{}tail", "x".repeat(1000));
+        let e = excerpt(&long, 20);
+        assert!(
+            e.starts_with("headxxxxxx") && e.ends_with("xxxxxxtail"),
+            "{e}"
+        );
+        assert!(e.contains("988 bytes left out"), "{e}");
+        let accents = "é".repeat(50);
+        assert!(excerpt(&accents, 10).contains("80 bytes left out"));
+        let err = Error::format("scene", "x.json", format!("line `{}`", "y".repeat(200_000)));
+        assert!(err.to_string().len() < 600, "{}", err.to_string().len());
+        let err = Error::io("p".repeat(1 << 20), std::io::Error::other("no"));
+        assert!(err.to_string().len() < 400);
     }
 }

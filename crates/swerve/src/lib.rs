@@ -16,6 +16,7 @@ pub mod action;
 pub mod decision;
 pub mod error;
 pub mod geometry;
+pub mod io;
 pub mod perception;
 pub mod planner;
 pub mod scene;

@@ -258,13 +258,10 @@ pub fn run(args: Args) -> CliResult {
         "seconds": started.elapsed().as_secs_f64(),
         "recipes": results.iter().map(|r| r.metrics()).collect::<Vec<_>>(),
     });
-    if let Some(parent) = args.out.parent() {
-        std::fs::create_dir_all(parent)?;
-    }
     let text = model.to_json()?;
     // the file must load back as it will be used
     RegressorChain::from_json(&text, &args.out.display().to_string())?;
-    std::fs::write(&args.out, text)?;
+    swerve::io::write_atomically(&args.out, text.as_bytes())?;
     println!(
         "\nwrote {} (recipe {}), {:.1} s in all",
         args.out.display(),

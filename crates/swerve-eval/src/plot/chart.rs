@@ -9,7 +9,7 @@ use plotters::data::Quartiles;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::plot::init_fonts;
+use crate::plot::{draw_atomically, init_fonts};
 
 /// A curve of a [`LineChart`].
 #[derive(Debug, Clone)]
@@ -92,8 +92,10 @@ impl LineChart {
     /// Draws the chart as a PNG of `width x height` pixels.
     pub fn draw(&self, path: &Path, width: u32, height: u32) -> Result<()> {
         prepare(path)?;
-        let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-        self.draw_on(root).map_err(plot_error(path))
+        draw_atomically(path, |temp| {
+            let root = BitMapBackend::new(temp, (width, height)).into_drawing_area();
+            self.draw_on(root).map_err(plot_error(path))
+        })
     }
 
     fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -164,8 +166,10 @@ impl BoxChart {
     /// Draws the chart as a PNG of `width x height` pixels.
     pub fn draw(&self, path: &Path, width: u32, height: u32) -> Result<()> {
         prepare(path)?;
-        let root = BitMapBackend::new(path, (width, height)).into_drawing_area();
-        self.draw_on(root).map_err(plot_error(path))
+        draw_atomically(path, |temp| {
+            let root = BitMapBackend::new(temp, (width, height)).into_drawing_area();
+            self.draw_on(root).map_err(plot_error(path))
+        })
     }
 
     fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {

@@ -12,7 +12,9 @@ use swerve::geometry::frame_around;
 use swerve::geometry::superquadric::Superquadric;
 use swerve::perception::Perception;
 
-use super::init_fonts;
+use plotters::coord::Shift;
+
+use super::{draw_atomically, init_fonts};
 
 /// Errors of the figure (I/O or drawing), as the message chain of the backend.
 pub type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
@@ -57,7 +59,24 @@ pub fn draw_segmented_cloud(
     }
     let frame = frame_around(up).ok_or("the up direction must be a finite non-zero vector")?;
     init_fonts();
-    let root = BitMapBackend::new(path, size).into_drawing_area();
+    draw_atomically(path, |temp| {
+        let root = BitMapBackend::new(temp, size).into_drawing_area();
+        draw_views(root, &frame, points, labels, ellipsoids, superquadrics)
+    })
+}
+
+/// The two views of [`draw_segmented_cloud`] on `root`.
+fn draw_views<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    frame: &Matrix3<f64>,
+    points: &[Vector3<f64>],
+    labels: &[u32],
+    ellipsoids: &[Ellipsoid],
+    superquadrics: &[Superquadric],
+) -> PlotResult
+where
+    DB::ErrorType: 'static,
+{
     root.fill(&WHITE)?;
     let panels = root.split_evenly((1, 2));
     let views = [("top view", [0usize, 1]), ("side view", [0, 2])];
@@ -77,11 +96,11 @@ pub fn draw_segmented_cloud(
             .collect();
         let outlines: Vec<Vec<(f64, f64)>> = ellipsoids
             .iter()
-            .map(|e| outline(e, &frame, axes))
+            .map(|e| outline(e, frame, axes))
             .collect();
         let dashed: Vec<Vec<(f64, f64)>> = superquadrics
             .iter()
-            .map(|s| support_outline(s, &frame, axes))
+            .map(|s| support_outline(s, frame, axes))
             .collect();
         let (lo, hi) = projected
             .iter()

@@ -1,9 +1,12 @@
 //! Figures (PNG/SVG) with plotters. Text is drawn with the bundled DejaVu Sans, so no system
-//! fonts are needed; call [`init_fonts`] (idempotent) before drawing.
+//! fonts are needed; call [`init_fonts`] (idempotent) before drawing. Every figure is drawn to
+//! a temporary file beside its path and renamed into place ([`draw_atomically`]), as every
+//! output of the project is.
 
 pub mod chart;
 pub mod cloud;
 
+use std::path::Path;
 use std::sync::Once;
 
 use plotters::style::{FontStyle, register_font};
@@ -20,4 +23,17 @@ pub fn init_fonts() {
         // the text of the figures, never the run.
         let _ = register_font("sans-serif", FontStyle::Normal, FONT);
     });
+}
+
+/// Runs `draw` on a temporary path beside `path` (same extension, so the backend picks the
+/// same format) and renames the finished file over `path` (see `swerve::io::atomic`): a
+/// figure appears whole or not at all. Creates `path`'s missing folders.
+pub fn draw_atomically<E: From<swerve::Error>>(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
+    let temp = swerve::io::TempPath::new(path)?;
+    draw(temp.path())?;
+    temp.commit()?;
+    Ok(())
 }

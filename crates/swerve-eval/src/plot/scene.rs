@@ -13,7 +13,7 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::planner::{Plan, ellipsoid_to_local};
 
 use crate::error::{Error, Result};
-use crate::plot::init_fonts;
+use crate::plot::{draw_atomically, init_fonts};
 
 /// A path to draw.
 #[derive(Debug, Clone)]
@@ -140,14 +140,16 @@ impl SceneFigure {
         let is_svg = path
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-        let res = if is_svg {
-            self.draw_on(SVGBackend::new(path, size).into_drawing_area())
-        } else {
-            self.draw_on(BitMapBackend::new(path, size).into_drawing_area())
-        };
-        res.map_err(|why| Error::Plot {
-            path: path.display().to_string(),
-            why,
+        draw_atomically(path, |temp| {
+            let res = if is_svg {
+                self.draw_on(SVGBackend::new(temp, size).into_drawing_area())
+            } else {
+                self.draw_on(BitMapBackend::new(temp, size).into_drawing_area())
+            };
+            res.map_err(|why| Error::Plot {
+                path: path.display().to_string(),
+                why,
+            })
         })
     }
 

@@ -6,7 +6,8 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
+use crate::io::atomic::write_atomically_with;
 
 /// Samples of a motion, all in one frame (the world frame unless the producer says otherwise).
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -73,7 +74,7 @@ impl Trajectory {
     }
 
     /// Writes the CSV (`t,x,y,z,vx,vy,vz` header, then one row per sample, full precision).
-    pub fn write_csv_to(&self, out: &mut impl Write) -> std::io::Result<()> {
+    pub fn write_csv_to(&self, out: &mut (impl Write + ?Sized)) -> std::io::Result<()> {
         writeln!(out, "t,x,y,z,vx,vy,vz")?;
         for ((t, p), v) in self.t.iter().zip(&self.positions).zip(&self.velocities) {
             writeln!(out, "{t},{},{},{},{},{},{}", p.x, p.y, p.z, v.x, v.y, v.z)?;
@@ -81,23 +82,17 @@ impl Trajectory {
         Ok(())
     }
 
-    /// Writes the CSV to `path`, creating missing parent directories.
+    /// Writes the CSV to `path`, creating missing parent directories; atomically (see
+    /// [`crate::io::atomic`]): the file appears whole or not at all.
     pub fn write_csv(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        }
-        let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
-        let mut out = std::io::BufWriter::new(file);
-        self.write_csv_to(&mut out)
-            .and_then(|()| out.flush())
-            .map_err(|e| Error::io(path, e))
+        write_atomically_with(path, |out| self.write_csv_to(out))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Error;
     use crate::action::demonstration::Demonstration;
 
     #[test]
