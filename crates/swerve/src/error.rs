@@ -95,6 +95,38 @@ impl Error {
     }
 }
 
+impl Error {
+    /// The error with the file it came from in front of what it names (a reader of bytes does
+    /// not know the file; its caller adds it). I/O errors already name their path.
+    pub fn in_file(self, path: &std::path::Path) -> Self {
+        let file = path.display();
+        match self {
+            Error::InvalidInput { what, why } => Error::InvalidInput {
+                what: format!("{file}: {what}"),
+                why,
+            },
+            Error::Degenerate { what, why } => Error::Degenerate {
+                what: format!("{file}: {what}"),
+                why,
+            },
+            Error::Format {
+                format,
+                origin,
+                why,
+            } => Error::Format {
+                format,
+                origin: format!("{file} ({origin})"),
+                why,
+            },
+            Error::NoConvergence { what, why } => Error::NoConvergence {
+                what: format!("{file}: {what}"),
+                why,
+            },
+            other => other,
+        }
+    }
+}
+
 /// Checks that every component of a slice is finite, naming the input if not.
 pub fn ensure_finite(what: &str, values: &[f64]) -> Result<()> {
     match values.iter().position(|v| !v.is_finite()) {

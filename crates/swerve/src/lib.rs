@@ -6,7 +6,8 @@
 //!
 //! The crate mirrors the paper's hierarchy (Fig. 1): data flows one way,
 //! [`perception`] -> [`decision`] -> [`action`], with [`geometry`] underneath the first two and
-//! [`planner`] joining them for a whole [`scene`].
+//! [`planner`] joining them for a whole [`scene`]; the [`verdict`] says whether a plan is safe
+//! and arrives.
 //!
 //! This is the runtime library a robot's control loop links: it depends on nalgebra, serde and
 //! a k-d tree only, never spawns threads, never panics on user input and never allocates in
@@ -20,5 +21,7 @@ pub mod io;
 pub mod perception;
 pub mod planner;
 pub mod scene;
+pub mod verdict;
 
 pub use error::{Error, Result};
+pub use verdict::{Verdict, VerdictOptions};

@@ -38,7 +38,9 @@ use serde::{Deserialize, Serialize};
 use crate::decision::cost_rings::Workspace;
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ensure_rotation;
+use crate::io::limits::{InputKind, ReadLimits, read_bounded_string};
 use crate::perception::PinholeIntrinsics;
+use crate::verdict::MAX_CLEARANCE;
 
 fn default_clearance() -> f64 {
     0.15
@@ -123,7 +125,10 @@ pub enum ObstacleSpec {
 
 /// A rotation: a 3x3 matrix by rows (columns = the body's axes in the world) or a unit
 /// quaternion.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+///
+/// Read by hand rather than as an untagged enum, so that a rotation of neither form gets an
+/// error that says which forms are accepted and what is wrong with the one given.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(untagged)]
 pub enum RotationSpec {
     /// Rows of the matrix.
@@ -169,6 +174,111 @@ impl RotationSpec {
     }
 }
 
+/// The forms of a rotation, which every rotation error lists.
+const FORMS: &str = "a 3x3 matrix listed by rows, \
+    [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]], or a unit quaternion {w, x, y, z}";
+
+/// How a rotation error ends.
+const ROTATION_FORMS: &str = "a rotation is a 3x3 matrix listed by rows, \
+    [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]], or a unit quaternion {w, x, y, z}";
+
+/// One row of a rotation matrix (its first three entries and its length), with an error that
+/// lists the accepted forms.
+struct Row([f64; 3], usize);
+
+impl<'de> Deserialize<'de> for Row {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct RowVisitor;
+        impl<'de> serde::de::Visitor<'de> for RowVisitor {
+            type Value = Row;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "a row of 3 numbers ({ROTATION_FORMS})")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Row, A::Error> {
+                // Only the first three entries are kept, and the count.
+                let mut row = Row([0.0; 3], 0);
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if let Some(slot) = row.0.get_mut(row.1) {
+                        *slot = v;
+                    }
+                    row.1 += 1;
+                }
+                Ok(row)
+            }
+        }
+        deserializer.deserialize_seq(RowVisitor)
+    }
+}
+
+impl<'de> Deserialize<'de> for RotationSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        deserializer.deserialize_any(RotationVisitor)
+    }
+}
+
+struct RotationVisitor;
+
+impl<'de> serde::de::Visitor<'de> for RotationVisitor {
+    type Value = RotationSpec;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str(FORMS)
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+        use serde::de::Error as _;
+        let mut rows = [[0.0; 3]; 3];
+        for (i, row) in rows.iter_mut().enumerate() {
+            let Row(got, len) = seq
+                .next_element()?
+                .ok_or_else(|| A::Error::custom(format!("{i} rows; {ROTATION_FORMS}")))?;
+            if len != 3 {
+                return Err(A::Error::custom(format!(
+                    "row {i} has {len} entries; {ROTATION_FORMS}"
+                )));
+            }
+            *row = got;
+        }
+        if seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+            return Err(A::Error::custom(format!(
+                "more than 3 rows; {ROTATION_FORMS}"
+            )));
+        }
+        Ok(RotationSpec::Matrix(rows))
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+        use serde::de::Error as _;
+        let mut q: [Option<f64>; 4] = [None; 4];
+        const KEYS: [&str; 4] = ["w", "x", "y", "z"];
+        while let Some(key) = map.next_key::<String>()? {
+            let Some(slot) = KEYS.iter().position(|k| *k == key) else {
+                return Err(A::Error::custom(format!(
+                    "unknown key `{}`; {ROTATION_FORMS}",
+                    crate::error::excerpt(&key, 40)
+                )));
+            };
+            if q[slot].is_some() {
+                return Err(A::Error::custom(format!("`{key}` given twice")));
+            }
+            q[slot] = Some(map.next_value()?);
+        }
+        match q {
+            [Some(w), Some(x), Some(y), Some(z)] => Ok(RotationSpec::Quaternion { w, x, y, z }),
+            _ => {
+                let missing: Vec<&str> = (0..4)
+                    .filter(|&i| q[i].is_none())
+                    .map(|i| KEYS[i])
+                    .collect();
+                Err(A::Error::custom(format!(
+                    "quaternion without `{}`; {ROTATION_FORMS}",
+                    missing.join("`, `")
+                )))
+            }
+        }
+    }
+}
+
 /// A depth frame.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -203,10 +313,17 @@ pub struct TableSpec {
 }
 
 impl Scene {
-    /// Reads a scene file (`.toml` or `.json`, by extension; otherwise by content).
+    /// Reads a scene file (`.toml` or `.json`, by extension; otherwise by content), a regular
+    /// file of at most the default [`ReadLimits::scene`] bytes.
     pub fn from_path(path: impl AsRef<Path>) -> Result<Self> {
+        Self::from_path_limited(path, &ReadLimits::default())
+    }
+
+    /// [`Scene::from_path`] within `limits` (their scene limit; see
+    /// [`Scene::check_files`] for the files the scene names).
+    pub fn from_path_limited(path: impl AsRef<Path>, limits: &ReadLimits) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = read_bounded_string(path, InputKind::Scene, limits.scene)?;
         let origin = path.display().to_string();
         let is_toml = match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("toml") => true,
@@ -224,9 +341,16 @@ impl Scene {
 
     /// Parses JSON text; `origin` names it in errors.
     pub fn parse_json(text: &str, origin: &str) -> Result<Self> {
-        let de = &mut serde_json::Deserializer::from_str(text);
-        let scene: Scene = serde_path_to_error::deserialize(de).map_err(|e| {
+        let mut de = serde_json::Deserializer::from_str(text);
+        let scene: Scene = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             Error::format("scene", origin, format!("at `{}`: {}", e.path(), e.inner()))
+        })?;
+        de.end().map_err(|e| {
+            Error::format(
+                "scene",
+                origin,
+                format!("text after the scene's closing brace ({e})"),
+            )
         })?;
         scene.validate()?;
         Ok(scene)
@@ -263,10 +387,13 @@ impl Scene {
                 "they coincide: there is no motion to modulate",
             ));
         }
-        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+        if !(self.clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&self.clearance)) {
             return Err(Error::invalid(
                 "clearance",
-                format!("must be a finite value >= 0 m, got {}", self.clearance),
+                format!(
+                    "must be a length in [0, {MAX_CLEARANCE}] m, got {:?}",
+                    self.clearance
+                ),
             ));
         }
         if let Some(ee) = &self.end_effector {

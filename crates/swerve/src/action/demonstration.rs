@@ -15,6 +15,7 @@ use std::path::Path;
 use nalgebra::SVector;
 
 use crate::error::{Error, Result, ensure_finite};
+use crate::io::limits::{InputKind, ReadLimits, read_bounded_string};
 
 /// Fewest samples a demonstration may have (three-point finite differences need three).
 pub const MIN_SAMPLES: usize = 3;
@@ -238,10 +239,17 @@ impl<const D: usize> Demonstration<D> {
         Self::new(t, positions, velocities, accelerations)
     }
 
-    /// Reads a demonstration CSV file (see the module docs).
+    /// Reads a demonstration CSV file (see the module docs), of at most the default
+    /// [`ReadLimits::demonstration`] bytes.
     pub fn read_csv(path: impl AsRef<Path>) -> Result<Self> {
+        Self::read_csv_limited(path, ReadLimits::default().demonstration)
+    }
+
+    /// [`Demonstration::read_csv`] with a size limit of `max_bytes` (a regular file only:
+    /// see [`crate::io::limits`]).
+    pub fn read_csv_limited(path: impl AsRef<Path>, max_bytes: u64) -> Result<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = read_bounded_string(path, InputKind::Demonstration, max_bytes)?;
         Self::from_csv_str(&text, &path.display().to_string())
     }
 

@@ -22,6 +22,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::io::limits::{InputKind, ReadLimits, read_bounded_string};
 
 /// The `format` field of a model file.
 pub const FORMAT: &str = "swerve-regressor-chain";
@@ -417,9 +418,11 @@ impl ModelFile {
         Ok(model)
     }
 
-    /// Reads and validates a model file.
+    /// Reads and validates a model file (a regular file of at most
+    /// [`ReadLimits::model`] bytes).
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let limit = ReadLimits::default().model;
+        let text = read_bounded_string(path, InputKind::Model, limit)?;
         Self::from_json(&text, &path.display().to_string())
     }
 

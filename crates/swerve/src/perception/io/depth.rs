@@ -5,6 +5,7 @@
 use nalgebra::Vector3;
 
 use crate::error::{Error, Result};
+use crate::io::limits::ReadLimits;
 use crate::perception::camera::PinholeIntrinsics;
 use crate::perception::cloud::PointCloud;
 
@@ -36,26 +37,21 @@ pub fn depth_to_cloud(depth_mm: &[u16], intrinsics: &PinholeIntrinsics) -> Resul
 }
 
 /// Decodes a 16-bit greyscale PNG and back-projects it ([`depth_to_cloud`]); its size must be
-/// the intrinsics' size.
+/// the intrinsics' size and within the default pixel budget ([`ReadLimits::depth_pixels`]).
 pub fn read_png(bytes: &[u8], intrinsics: &PinholeIntrinsics) -> Result<PointCloud> {
+    read_png_limited(bytes, intrinsics, ReadLimits::default().depth_pixels)
+}
+
+/// [`read_png`] with a budget of `max_pixels`, checked on the header before any pixel is
+/// decoded or allocated.
+pub fn read_png_limited(
+    bytes: &[u8],
+    intrinsics: &PinholeIntrinsics,
+    max_pixels: u64,
+) -> Result<PointCloud> {
     let bad = |why: String| Error::format(FMT, "image", why);
-    let mut decoder = png::Decoder::new(std::io::Cursor::new(bytes));
-    decoder.set_transformations(png::Transformations::IDENTITY);
-    let mut reader = decoder.read_info().map_err(|e| bad(e.to_string()))?;
-    let info = reader.info();
-    let (w, h) = (info.width as usize, info.height as usize);
-    if (info.color_type, info.bit_depth) != (png::ColorType::Grayscale, png::BitDepth::Sixteen) {
-        return Err(bad(format!(
-            "{:?} {:?}, a depth image is 16-bit greyscale",
-            info.color_type, info.bit_depth
-        )));
-    }
-    if (w, h) != (intrinsics.width, intrinsics.height) {
-        return Err(bad(format!(
-            "{w} x {h} pixels, the intrinsics are for {} x {}",
-            intrinsics.width, intrinsics.height
-        )));
-    }
+    let mut reader = header(std::io::Cursor::new(bytes), intrinsics, max_pixels)?;
+    let (w, h) = (intrinsics.width, intrinsics.height);
     let size = reader
         .output_buffer_size()
         .ok_or_else(|| bad("image too large".into()))?;
@@ -73,4 +69,40 @@ pub fn read_png(bytes: &[u8], intrinsics: &PinholeIntrinsics) -> Result<PointClo
         })
         .collect();
     depth_to_cloud(&depth, intrinsics)
+}
+
+/// Reads a depth PNG's header from `source` and checks it: 16-bit greyscale, at most
+/// `max_pixels` pixels, the intrinsics' size. Reads no pixel: a file's header can be checked
+/// before the file is read whole.
+pub fn header<R: std::io::BufRead + std::io::Seek>(
+    source: R,
+    intrinsics: &PinholeIntrinsics,
+    max_pixels: u64,
+) -> Result<png::Reader<R>> {
+    let bad = |why: String| Error::format(FMT, "image", why);
+    let mut decoder = png::Decoder::new(source);
+    decoder.set_transformations(png::Transformations::IDENTITY);
+    let reader = decoder.read_info().map_err(|e| bad(e.to_string()))?;
+    let info = reader.info();
+    let (w, h) = (info.width as usize, info.height as usize);
+    if (info.color_type, info.bit_depth) != (png::ColorType::Grayscale, png::BitDepth::Sixteen) {
+        return Err(bad(format!(
+            "{:?} {:?}, a depth image is 16-bit greyscale",
+            info.color_type, info.bit_depth
+        )));
+    }
+    let pixels = w as u64 * h as u64;
+    if pixels > max_pixels {
+        return Err(bad(format!(
+            "{w} x {h} = {pixels} pixels, more than the budget of {max_pixels} pixels (raise it \
+             with `--input-limit depth-pixels=N`, or `ReadLimits::depth_pixels` in the library)"
+        )));
+    }
+    if (w, h) != (intrinsics.width, intrinsics.height) {
+        return Err(bad(format!(
+            "{w} x {h} pixels, the intrinsics are for {} x {}",
+            intrinsics.width, intrinsics.height
+        )));
+    }
+    Ok(reader)
 }

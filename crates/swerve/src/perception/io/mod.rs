@@ -3,7 +3,8 @@
 //!
 //! Every reader takes the whole file as bytes and checks each size a header claims against the
 //! bytes it actually has before allocating, so a corrupted or hostile file is an
-//! [`Error::Format`], never a panic or a huge allocation.
+//! [`Error::Format`], never a panic or a huge allocation. Files are read within a size limit
+//! and only if regular ([`crate::io::limits`]).
 
 pub mod depth;
 pub mod lzf;
@@ -14,6 +15,7 @@ pub mod xyz;
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::io::limits::{InputKind, ReadLimits, read_bounded};
 use crate::perception::camera::PinholeIntrinsics;
 use crate::perception::cloud::PointCloud;
 
@@ -85,9 +87,21 @@ pub fn read_bytes(
 
 /// Reads a cloud file, its format taken from the first bytes (magic) or, failing that, the
 /// extension. Depth images use `intrinsics` (e.g. [`PinholeIntrinsics::default`], a Kinect).
+/// The file must be a regular file within the default [`ReadLimits`] (see
+/// [`read_path_limited`]).
 pub fn read_path(path: impl AsRef<Path>, intrinsics: &PinholeIntrinsics) -> Result<PointCloud> {
+    read_path_limited(path, intrinsics, &ReadLimits::default())
+}
+
+/// [`read_path`] within `limits`: the cloud limit for the file (depth images too: the format
+/// is known from the bytes only), the pixel budget for depth images.
+pub fn read_path_limited(
+    path: impl AsRef<Path>,
+    intrinsics: &PinholeIntrinsics,
+    limits: &ReadLimits,
+) -> Result<PointCloud> {
     let path = path.as_ref();
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let bytes = read_bounded(path, InputKind::Cloud, limits.cloud)?;
     let format = CloudFormat::from_magic(&bytes)
         .or_else(|| CloudFormat::from_extension(path))
         .ok_or_else(|| {
@@ -98,18 +112,11 @@ pub fn read_path(path: impl AsRef<Path>, intrinsics: &PinholeIntrinsics) -> Resu
                  (PCD, PLY, XYZ/CSV, 16-bit PNG depth)",
             )
         })?;
-    read_bytes(&bytes, format, intrinsics).map_err(|e| match e {
-        Error::Format {
-            format,
-            origin,
-            why,
-        } => Error::Format {
-            format,
-            origin: format!("{} ({origin})", path.display()),
-            why,
-        },
-        other => other,
-    })
+    let read = match format {
+        CloudFormat::DepthPng => depth::read_png_limited(&bytes, intrinsics, limits.depth_pixels),
+        other => read_bytes(&bytes, other, intrinsics),
+    };
+    read.map_err(|e| e.in_file(path))
 }
 
 /// A header value (count, size) checked against an upper bound derived from the bytes present.
