@@ -3,6 +3,7 @@
 
 mod bench;
 mod cmd;
+mod exit;
 
 use clap::{Parser, Subcommand};
 
@@ -11,7 +12,14 @@ pub type CliResult<T = ()> = Result<T, Box<dyn std::error::Error + Send + Sync>>
 
 /// Reactive obstacle avoidance for Dynamic Movement Primitives (Pairet et al., RA-L 2019).
 #[derive(Parser, Debug)]
-#[command(name = "swerve", version, about)]
+#[command(
+    name = "swerve",
+    version,
+    about,
+    after_help = "Exit status: 0 success; 1 error; 2 usage error; 3 `swerve plan`: a plan that \
+                  collides, goes below the table, leaves the workspace, falls below the \
+                  requested clearance or does not arrive."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -50,12 +58,15 @@ fn main() {
         Command::Bench(a) => bench::run(a),
     };
     if let Err(e) = result {
+        if exit::is_broken_pipe(&*e) {
+            std::process::exit(0);
+        }
         eprintln!("error: {e}");
         let mut source = e.source();
         while let Some(s) = source {
             eprintln!("  caused by: {s}");
             source = s.source();
         }
-        std::process::exit(1);
+        std::process::exit(exit::status_of(&*e));
     }
 }

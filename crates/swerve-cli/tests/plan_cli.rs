@@ -16,7 +16,7 @@ const CROWDED: &str = concat!(
 
 fn plan(dir: &std::path::Path, flags: &[&str]) -> Value {
     let out = dir.join("trajectory.csv");
-    let mut args: Vec<OsString> = ["plan", CROWDED, "--json", "--out"]
+    let mut args: Vec<OsString> = ["plan", CROWDED, "--json", "--allow-unsafe", "--out"]
         .map(OsString::from)
         .into();
     args.push(out.clone().into());
@@ -27,7 +27,8 @@ fn plan(dir: &std::path::Path, flags: &[&str]) -> Value {
 }
 
 /// The default plan retries the route that collides and is collision-free; `--route-retries
-/// 0` (one route per obstacle) and `--paper` collide; a bad value is a clear error.
+/// 0` (one route per obstacle) and `--paper` collide, and their verdicts say so; a bad value
+/// is a clear error.
 #[test]
 fn route_retries_are_on_by_default_and_set_by_the_flag() {
     let dir = std::env::temp_dir().join(format!("swerve-plan-cli-{}", std::process::id()));
@@ -46,6 +47,21 @@ fn route_retries_are_on_by_default_and_set_by_the_flag() {
         "{paper}"
     );
     assert!(retried["rollouts"].as_u64() > once["rollouts"].as_u64());
+    let kinds = |report: &Value| -> Vec<String> {
+        report["verdict"]["failures"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["kind"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert!(
+        !kinds(&retried).contains(&"collision".to_string()),
+        "{retried}"
+    );
+    assert_eq!(kinds(&once)[0], "collision", "{once}");
+    assert_eq!(kinds(&paper)[0], "collision", "{paper}");
+    assert_eq!(once["verdict"]["safe"], false);
     let bad = swerve(["plan", CROWDED, "--route-retries", "two"]);
     assert!(!bad.status.success());
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--route-retries"));

@@ -132,7 +132,15 @@ impl Shard {
 
     /// Parses `i/n`.
     pub fn parse(text: &str) -> Result<Self> {
-        let bad = || Error::invalid("shard", format!("expected i/n with i < n, got {text:?}"));
+        let bad = || {
+            Error::invalid(
+                "shard",
+                format!(
+                    "expected i/n with 0 <= i < n (e.g. 0/4), got {:?}",
+                    swerve::error::excerpt(text, 40)
+                ),
+            )
+        };
         let (i, n) = text.split_once('/').ok_or_else(bad)?;
         let index: usize = i.trim().parse().map_err(|_| bad())?;
         let count: usize = n.trim().parse().map_err(|_| bad())?;

@@ -1,14 +1,15 @@
 //! What several subcommands share: the model and planner options, and the presentation of a
 //! plan (table, JSON).
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use serde_json::{Value, json};
 use swerve::decision::regressor_chain::RegressorChain;
-use swerve::planner::{Plan, Planner, PlannerOptions, SceneWorld};
-use swerve::scene::Scene;
+use swerve::planner::{Plan, PlannerOptions};
 
 use crate::CliResult;
+use crate::exit::emit;
 
 /// Which regressor chain to use.
 #[derive(clap::Args, Debug, Clone)]
@@ -72,30 +73,23 @@ impl PlannerArgs {
     }
 }
 
-/// Plans a scene file: perception of its clouds and depth frame, decisions, rollout.
-pub fn plan_scene(
-    scene: &Scene,
-    chain: &RegressorChain,
-    args: &PlannerArgs,
-) -> swerve::Result<Plan> {
-    let world = SceneWorld::from_scene(scene)?;
-    let planner = Planner {
-        dmp: &world.dmp,
-        predictor: chain,
-        options: args.options(),
-    };
-    planner.plan(&world.request)
+/// Prints the decisions and metrics of a plan as a short report ([`format_plan`]).
+pub fn print_plan(name: &str, plan: &Plan) -> CliResult {
+    emit(&format_plan(name, plan))
 }
 
-/// Prints the decisions and metrics of a plan as a short report.
-pub fn print_plan(name: &str, plan: &Plan) {
-    println!(
+/// The decisions and metrics of a plan as a short report.
+pub fn format_plan(name: &str, plan: &Plan) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
         "{name}: {} obstacle(s), tau = {:.3}, {} rollout(s)",
         plan.obstacles.len(),
         plan.tau,
         plan.rollouts
     );
-    println!(
+    let _ = writeln!(
+        s,
         "  obstacle  engaged  route[deg]  lambda'1  lambda'2   alpha      psi    kappa   clearance  (pre-planned)"
     );
     for (i, o) in plan.obstacles.iter().enumerate() {
@@ -115,7 +109,8 @@ pub fn print_plan(name: &str, plan: &Plan) {
                     format!("{:.1}", c.kappa),
                 )
             });
-        println!(
+        let _ = writeln!(
+            s,
             "  {i:>8}  {:>7}  {route:>10}  {l1:>8}  {l2:>8}  {a:>6}  {p:>7}  {k:>7}  {:>9.3}  ({:.3})",
             if o.engaged { "yes" } else { "no" },
             o.clearance,
@@ -126,21 +121,28 @@ pub fn print_plan(name: &str, plan: &Plan) {
     let p = &plan.preplanned_metrics;
     for (i, o) in plan.obstacles.iter().enumerate() {
         if o.route.as_ref().is_some_and(|r| r.constrained_everywhere()) {
-            println!(
+            let _ = writeln!(
+                s,
                 "  warning: every route round obstacle {i} meets the table or leaves the workspace; \
                  the least bad one is taken"
             );
         }
     }
-    println!("                 clearance [m]  convergence [m]  collisions  below clearance");
-    println!(
+    let _ = writeln!(
+        s,
+        "                 clearance [m]  convergence [m]  collisions  below clearance"
+    );
+    let _ = writeln!(
+        s,
         "  pre-planned   {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
         p.clearance, p.convergence, p.collisions, p.below_clearance
     );
-    println!(
+    let _ = writeln!(
+        s,
         "  modulated     {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
         m.clearance, m.convergence, m.collisions, m.below_clearance
     );
+    s
 }
 
 /// The plan's decisions and metrics as JSON.

@@ -21,7 +21,7 @@ pub fn run(args: Args) -> CliResult {
     let started = Instant::now();
     let chain = args.model.load()?;
     let (outcome, table) = swerve_eval::demo::run_demo(&args.out, &chain)?;
-    print_plan("demo", &outcome.plan);
+    print_plan("demo", &outcome.plan)?;
     println!();
     print!("{}", table.to_markdown());
     println!(

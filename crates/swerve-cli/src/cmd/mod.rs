@@ -1,5 +1,6 @@
 //! One module per subcommand: its clap arguments and its `run`.
 
+pub mod batch;
 pub mod common;
 pub mod demo;
 pub mod perceive;

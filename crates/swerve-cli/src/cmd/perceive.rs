@@ -86,7 +86,7 @@ pub fn run(args: Args) -> CliResult {
     options.segmentation.plane.seed = args.seed;
 
     let cloud = io::read_path(&args.cloud, &PinholeIntrinsics::default())?;
-    let perception = perceive(&cloud, &options)?;
+    let perception = perceive(&cloud, &options).map_err(|e| e.in_file(&args.cloud))?;
     let obstacles: Vec<_> = perception
         .obstacles
         .iter()

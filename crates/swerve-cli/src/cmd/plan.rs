@@ -1,133 +1,282 @@
-//! `swerve plan`: a scene file -> the modulated trajectory, the decisions and the metrics.
+//! `swerve plan`: a scene file -> the modulated trajectory, the decisions, the metrics and the
+//! verdict (`swerve::verdict`): the run exits 0 only when the plan is safe and arrives, 3 when
+//! it was made but fails the verdict (see `crate::exit`). The trajectory of a failed plan is
+//! not written unless `--allow-unsafe` is given; its figure is, to show what went wrong.
+//!
+//! With `--batch DIR`, every scene of the folder is planned in parallel ([`super::batch`]).
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
-use swerve::planner::Plan;
+use serde_json::Value;
+use swerve::decision::regressor_chain::RegressorChain;
+use swerve::io::ReadLimits;
+use swerve::planner::{Plan, PlanRequest, Planner, SceneWorld};
 use swerve::scene::Scene;
+use swerve::verdict::{Verdict, VerdictOptions, check_request, judge, model_clamps};
 use swerve_eval::plot::scene::SceneFigure;
 
 use crate::CliResult;
-use crate::cmd::common::{ModelArgs, PlannerArgs, plan_json, plan_scene, print_plan};
+use crate::cmd::common::{ModelArgs, PlannerArgs, format_plan, plan_json};
+use crate::exit::{ExitStatus, PLAN_FAILED, emit};
 
 /// Arguments of `swerve plan`.
 #[derive(clap::Args, Debug)]
+#[command(
+    after_help = "Exit status: 0 when every plan is safe and arrives (or with \
+    --allow-unsafe); 3 when a plan collides with an obstacle or the table, leaves the \
+    workspace, passes an obstacle closer than the requested clearance by more than the \
+    tolerance, or does not arrive (the reasons on standard error and in --json); 1 for \
+    other errors."
+)]
 pub struct Args {
     /// The scene file (TOML or JSON).
     #[arg(required_unless_present = "batch")]
     pub scene: Option<PathBuf>,
-    /// Plan every `.toml` and `.json` scene of this folder, in parallel.
+    /// Plan every `.toml` and `.json` scene of this folder, in parallel; each result is
+    /// printed as it finishes (with `--json`, one JSON object a line), then a summary. Scenes
+    /// whose outputs already exist are skipped (see `--force`).
     #[arg(long, conflicts_with = "scene")]
     pub batch: Option<PathBuf>,
-    /// Where to write the modulated trajectory (`t,x,y,z,vx,vy,vz`); with `--batch`, a
-    /// folder (default `out/<scene>.csv`).
+    /// Where to write the modulated trajectory (`t,x,y,z,vx,vy,vz`; default
+    /// `out/<scene file name>.csv`); with `--batch`, a folder (default `out`) that gets
+    /// `<scene file name>.csv` for each scene.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Draw top and side views (PNG or SVG; with `--batch`, a folder).
+    /// Draw top and side views (PNG or SVG; with `--batch`, a folder that gets
+    /// `<scene file name>.png`).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Print the decisions and metrics as JSON.
+    /// Print the decisions, metrics and verdict as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write the trajectory of a plan that fails its verdict too, and exit 0 (the reasons are
+    /// still printed).
+    #[arg(long)]
+    pub allow_unsafe: bool,
+    /// With `--batch`: plan every scene again, even those whose outputs exist.
+    #[arg(long, requires = "batch")]
+    pub force: bool,
+    /// How far below the requested clearance a plan may pass an obstacle, as a fraction of
+    /// the clearance (default 0.25).
+    #[arg(long, value_name = "FRACTION")]
+    pub clearance_tolerance: Option<f64>,
+    /// The largest distance from the motion's end to the goal for it to arrive (m, default
+    /// 0.02).
+    #[arg(long, value_name = "M")]
+    pub arrival_tolerance: Option<f64>,
+    /// Raise (or lower) a size limit of the input files, `KIND=SIZE` with KIND one of scene,
+    /// demonstration, cloud, depth, model, depth-pixels (defaults 8M, 64M, 512M, 64M, 16M
+    /// bytes and 16M pixels); may be repeated.
+    #[arg(long, value_name = "KIND=SIZE")]
+    pub input_limit: Vec<String>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
     pub planner: PlannerArgs,
 }
 
+impl Args {
+    /// The input limits the flags set.
+    pub fn limits(&self) -> CliResult<ReadLimits> {
+        let mut limits = ReadLimits::default();
+        for setting in &self.input_limit {
+            limits
+                .apply(setting)
+                .map_err(|e| format!("--input-limit: {e}"))?;
+        }
+        Ok(limits)
+    }
+
+    /// The verdict's tolerances the flags set.
+    pub fn verdict_options(&self) -> CliResult<VerdictOptions> {
+        let mut o = VerdictOptions::default();
+        if let Some(t) = self.clearance_tolerance {
+            o.clearance_tolerance = t;
+        }
+        if let Some(t) = self.arrival_tolerance {
+            o.arrival_tolerance = t;
+        }
+        o.validate()
+            .map_err(|e| format!("--{}", e.to_string().replace(' ', "-")))?;
+        Ok(o)
+    }
+}
+
+/// A scene planned and judged.
+pub struct Outcome {
+    /// The plan.
+    pub plan: Plan,
+    /// Its verdict.
+    pub verdict: Verdict,
+}
+
+/// Everything one scene's planning needs.
+pub struct Context<'a> {
+    /// The regressor chain.
+    pub chain: &'a RegressorChain,
+    /// The command's arguments.
+    pub args: &'a Args,
+    /// The input limits.
+    pub limits: ReadLimits,
+    /// The verdict's tolerances.
+    pub verdict: VerdictOptions,
+}
+
+impl Context<'_> {
+    /// Reads, checks, plans and judges one scene file.
+    pub fn plan(&self, path: &Path) -> swerve::Result<Outcome> {
+        let scene = Scene::from_path_limited(path, &self.limits)?;
+        scene.check_files(&self.limits)?;
+        let world = SceneWorld::from_scene(&scene)?;
+        check_request(&world.request)?;
+        let plan = plan_request(&world, self.chain, &self.args.planner)?;
+        let mut verdict = judge(&plan, &world.request, &self.verdict);
+        verdict.lowered.extend(model_clamps(&plan, self.chain));
+        Ok(Outcome { plan, verdict })
+    }
+
+    /// Writes the trajectory (if the plan passed its verdict, or with `--allow-unsafe`) and
+    /// the figure; returns the trajectory's path if it was written.
+    pub fn write_outputs(
+        &self,
+        outcome: &Outcome,
+        csv: &Path,
+        plot: Option<&Path>,
+        title: &str,
+    ) -> swerve::Result<Option<PathBuf>> {
+        if let Some(png) = plot {
+            SceneFigure::from_plan(&outcome.plan, title)
+                .draw(png)
+                .map_err(|e| swerve::Error::invalid("figure", e.to_string()))?;
+        }
+        if outcome.verdict.passed() || self.args.allow_unsafe {
+            outcome.plan.modulated.write_csv(csv)?;
+            Ok(Some(csv.to_path_buf()))
+        } else {
+            Ok(None)
+        }
+    }
+}
+
+/// Plans a resolved scene with the options of the flags.
+fn plan_request(
+    world: &SceneWorld,
+    chain: &RegressorChain,
+    args: &PlannerArgs,
+) -> swerve::Result<Plan> {
+    let request: &PlanRequest = &world.request;
+    let planner = Planner {
+        dmp: &world.dmp,
+        predictor: chain,
+        options: args.options(),
+    };
+    planner.plan(request)
+}
+
+/// The verdict's lines for standard error: each failure, each lowered request.
+pub fn verdict_lines(name: &str, verdict: &Verdict) -> String {
+    let mut s = String::new();
+    for f in &verdict.failures {
+        let what = if f.is_safety() { "unsafe" } else { "failed" };
+        s.push_str(&format!("{name}: {what}: the plan {f}\n"));
+    }
+    for l in &verdict.lowered {
+        s.push_str(&format!("{name}: note: {l}\n"));
+    }
+    s
+}
+
+/// The JSON report of one plan: the plan's, with its verdict and where its trajectory went.
+pub fn outcome_json(outcome: &Outcome, trajectory: Option<&Path>) -> Value {
+    let mut v = plan_json(&outcome.plan);
+    if let Value::Object(map) = &mut v {
+        map.insert(
+            "verdict".into(),
+            serde_json::to_value(&outcome.verdict).unwrap_or(Value::Null),
+        );
+        map.insert(
+            "trajectory".into(),
+            trajectory.map_or(Value::Null, |p| Value::String(p.display().to_string())),
+        );
+    }
+    v
+}
+
+/// The text report of one plan.
+pub fn outcome_text(name: &str, outcome: &Outcome, trajectory: Option<&Path>) -> String {
+    let mut s = format_plan(name, &outcome.plan);
+    let v = &outcome.verdict;
+    s.push_str(&if v.passed() {
+        "  verdict: safe and arrived\n".to_string()
+    } else {
+        format!(
+            "  verdict: {}{}\n",
+            if v.safe { "safe" } else { "UNSAFE" },
+            if v.arrived { "" } else { ", does not arrive" }
+        )
+    });
+    match trajectory {
+        Some(p) => s.push_str(&format!("trajectory: {}\n", p.display())),
+        None => s.push_str("trajectory: not written (the plan failed; --allow-unsafe writes it)\n"),
+    }
+    s
+}
+
+/// The file name outputs of a scene are named after: the scene's whole file name, so that
+/// `x.json` and `x.toml` never write the same file.
+pub fn output_name(scene: &Path) -> String {
+    scene
+        .file_name()
+        .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// The error that ends a run whose plans failed their verdict.
+pub fn failed_status(failed: usize, of: usize) -> ExitStatus {
+    ExitStatus {
+        code: PLAN_FAILED,
+        message: if of == 1 {
+            "the plan fails its verdict (see above); --allow-unsafe accepts it".into()
+        } else {
+            format!("{failed} of {of} plans fail their verdict; --allow-unsafe accepts them")
+        },
+    }
+}
+
 /// Runs `swerve plan`.
 pub fn run(args: Args) -> CliResult {
     let chain = args.model.load()?;
+    let context = Context {
+        chain: &chain,
+        args: &args,
+        limits: args.limits()?,
+        verdict: args.verdict_options()?,
+    };
     match (&args.scene, &args.batch) {
-        (Some(path), _) => {
-            let scene = Scene::from_path(path)?;
-            let plan = plan_scene(&scene, &chain, &args.planner)?;
-            let stem = stem(path);
-            let out = args
-                .out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("out").join(format!("{stem}.csv")));
-            write_outputs(&plan, &out, args.plot.as_deref(), &stem)?;
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&plan_json(&plan))?);
-            } else {
-                print_plan(&stem, &plan);
-                println!("trajectory: {}", out.display());
-            }
-            Ok(())
-        }
-        (None, Some(dir)) => {
-            let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-                .map_err(|e| format!("{}: {e}", dir.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.extension().is_some_and(|e| e == "toml" || e == "json"))
-                .collect();
-            paths.sort();
-            if paths.is_empty() {
-                return Err(format!("{}: no .toml or .json scene", dir.display()).into());
-            }
-            let out_dir = args.out.clone().unwrap_or_else(|| PathBuf::from("out"));
-            let results: Vec<(PathBuf, Result<Plan, String>)> = paths
-                .par_iter()
-                .map(|p| {
-                    let r = Scene::from_path(p)
-                        .map_err(|e| e.to_string())
-                        .and_then(|s| {
-                            plan_scene(&s, &chain, &args.planner).map_err(|e| e.to_string())
-                        })
-                        .and_then(|plan| {
-                            let stem = stem(p);
-                            let plot = args.plot.as_ref().map(|d| d.join(format!("{stem}.png")));
-                            write_outputs(
-                                &plan,
-                                &out_dir.join(format!("{stem}.csv")),
-                                plot.as_deref(),
-                                &stem,
-                            )
-                            .map_err(|e| e.to_string())?;
-                            Ok(plan)
-                        });
-                    (p.clone(), r)
-                })
-                .collect();
-            let mut failed = 0;
-            let mut json = Vec::new();
-            for (p, r) in &results {
-                match r {
-                    Ok(plan) if args.json => {
-                        json.push(serde_json::json!({"scene": p, "plan": plan_json(plan)}))
-                    }
-                    Ok(plan) => print_plan(&stem(p), plan),
-                    Err(e) => {
-                        failed += 1;
-                        eprintln!("{}: error: {e}", p.display());
-                    }
-                }
-            }
-            if args.json {
-                println!("{}", serde_json::to_string_pretty(&json)?);
-            }
-            if failed > 0 {
-                return Err(format!("{failed} of {} scenes failed", results.len()).into());
-            }
-            Ok(())
-        }
+        (Some(path), _) => run_one(&context, path),
+        (None, Some(dir)) => super::batch::run(&context, dir),
         (None, None) => Err("give a scene file or --batch DIR".into()),
     }
 }
 
-fn stem(p: &Path) -> String {
-    p.file_stem()
-        .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())
-}
-
-fn write_outputs(plan: &Plan, csv: &Path, plot: Option<&Path>, title: &str) -> CliResult {
-    if let Some(parent) = csv.parent() {
-        std::fs::create_dir_all(parent)?;
+fn run_one(context: &Context, path: &Path) -> CliResult {
+    let args = context.args;
+    let outcome = context.plan(path)?;
+    let name = output_name(path);
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("out").join(format!("{name}.csv")));
+    let written = context.write_outputs(&outcome, &out, args.plot.as_deref(), &name)?;
+    eprint!("{}", verdict_lines(&name, &outcome.verdict));
+    if args.json {
+        let text = serde_json::to_string_pretty(&outcome_json(&outcome, written.as_deref()))?;
+        emit(&format!("{text}\n"))?;
+    } else {
+        emit(&outcome_text(&name, &outcome, written.as_deref()))?;
     }
-    plan.modulated.write_csv(csv)?;
-    if let Some(png) = plot {
-        SceneFigure::from_plan(plan, title).draw(png)?;
+    if outcome.verdict.passed() || args.allow_unsafe {
+        Ok(())
+    } else {
+        Err(Box::new(failed_status(1, 1)))
     }
-    Ok(())
 }

@@ -36,7 +36,7 @@ pub struct Args {
     #[arg(long, default_value = "out/sweep")]
     out: PathBuf,
     /// Compute only part `i` of `n` (e.g. `0/4`); merge with `swerve sweep merge DIR`.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_name = "i/n")]
     shard: Option<String>,
 }
 

@@ -1,5 +1,8 @@
 //! What the command-line tests share: running the `swerve` binary.
 
+// Each test binary uses a part of it.
+#![allow(dead_code)]
+
 use std::ffi::OsStr;
 use std::process::{Command, Output};
 

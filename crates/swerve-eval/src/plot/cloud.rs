@@ -94,10 +94,8 @@ where
                 (a, b, l)
             })
             .collect();
-        let outlines: Vec<Vec<(f64, f64)>> = ellipsoids
-            .iter()
-            .map(|e| outline(e, frame, axes))
-            .collect();
+        let outlines: Vec<Vec<(f64, f64)>> =
+            ellipsoids.iter().map(|e| outline(e, frame, axes)).collect();
         let dashed: Vec<Vec<(f64, f64)>> = superquadrics
             .iter()
             .map(|s| support_outline(s, frame, axes))
