@@ -192,7 +192,7 @@ impl<'de> Deserialize<'de> for Row {
         impl<'de> serde::de::Visitor<'de> for RowVisitor {
             type Value = Row;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                write!(f, "a row of 3 numbers ({ROTATION_FORMS})")
+                write!(f, "a row of 3 numbers of `rotation` ({ROTATION_FORMS})")
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Row, A::Error> {
                 // Only the first three entries are kept, and the count.
@@ -222,26 +222,26 @@ impl<'de> serde::de::Visitor<'de> for RotationVisitor {
     type Value = RotationSpec;
 
     fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str(FORMS)
+        write!(f, "`rotation` as {FORMS}")
     }
 
     fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
         use serde::de::Error as _;
         let mut rows = [[0.0; 3]; 3];
         for (i, row) in rows.iter_mut().enumerate() {
-            let Row(got, len) = seq
-                .next_element()?
-                .ok_or_else(|| A::Error::custom(format!("{i} rows; {ROTATION_FORMS}")))?;
+            let Row(got, len) = seq.next_element()?.ok_or_else(|| {
+                A::Error::custom(format!("`rotation` has {i} rows; {ROTATION_FORMS}"))
+            })?;
             if len != 3 {
                 return Err(A::Error::custom(format!(
-                    "row {i} has {len} entries; {ROTATION_FORMS}"
+                    "`rotation` row {i} has {len} entries; {ROTATION_FORMS}"
                 )));
             }
             *row = got;
         }
         if seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
             return Err(A::Error::custom(format!(
-                "more than 3 rows; {ROTATION_FORMS}"
+                "`rotation` has more than 3 rows; {ROTATION_FORMS}"
             )));
         }
         Ok(RotationSpec::Matrix(rows))
@@ -254,12 +254,12 @@ impl<'de> serde::de::Visitor<'de> for RotationVisitor {
         while let Some(key) = map.next_key::<String>()? {
             let Some(slot) = KEYS.iter().position(|k| *k == key) else {
                 return Err(A::Error::custom(format!(
-                    "unknown key `{}`; {ROTATION_FORMS}",
+                    "`rotation` has an unknown key `{}`; {ROTATION_FORMS}",
                     crate::error::excerpt(&key, 40)
                 )));
             };
             if q[slot].is_some() {
-                return Err(A::Error::custom(format!("`{key}` given twice")));
+                return Err(A::Error::custom(format!("`rotation` gives `{key}` twice")));
             }
             q[slot] = Some(map.next_value()?);
         }
@@ -271,7 +271,7 @@ impl<'de> serde::de::Visitor<'de> for RotationVisitor {
                     .map(|i| KEYS[i])
                     .collect();
                 Err(A::Error::custom(format!(
-                    "quaternion without `{}`; {ROTATION_FORMS}",
+                    "`rotation` is a quaternion without `{}`; {ROTATION_FORMS}",
                     missing.join("`, `")
                 )))
             }
