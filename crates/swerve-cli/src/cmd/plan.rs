@@ -58,11 +58,11 @@ pub struct Args {
     pub force: bool,
     /// How far below the requested clearance a plan may pass an obstacle, as a fraction of
     /// the clearance (default 0.25).
-    #[arg(long, value_name = "FRACTION")]
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
     pub clearance_tolerance: Option<f64>,
     /// The largest distance from the motion's end to the goal for it to arrive (m, default
     /// 0.02).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
     pub arrival_tolerance: Option<f64>,
     /// Raise (or lower) a size limit of the input files, `KIND=SIZE` with KIND one of scene,
     /// demonstration, cloud, depth, model, depth-pixels (defaults 8M, 64M, 512M, 64M, 16M
@@ -97,7 +97,7 @@ impl Args {
             o.arrival_tolerance = t;
         }
         o.validate()
-            .map_err(|e| format!("--{}", e.to_string().replace(' ', "-")))?;
+            .map_err(|e| format!("--clearance-tolerance or --arrival-tolerance: {e}"))?;
         Ok(o)
     }
 }
