@@ -242,7 +242,10 @@ fn a_tolerance_out_of_range_is_a_clear_error() {
     let scene = json!({"start": [0, 0, 0], "goal": [1, 0, 0]});
     let (code, _, stderr, _) = plan(&dir, "s.json", &scene, &["--clearance-tolerance", "2"]);
     assert_eq!(code, 1);
-    assert!(stderr.contains("clearance tolerance") && stderr.contains("[0, 1]"), "{stderr}");
+    assert!(
+        stderr.contains("clearance tolerance") && stderr.contains("[0, 1]"),
+        "{stderr}"
+    );
     let (code, _, stderr, _) = plan(&dir, "s.json", &scene, &["--arrival-tolerance", "-1"]);
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("arrival tolerance"), "{stderr}");

@@ -205,3 +205,76 @@ fn a_png_declaring_20000_by_20000_pixels_is_refused_before_decoding() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The readers of a scene's files read within the limits they are given (so raising one
+/// works) and name the key and the file.
+#[test]
+fn a_scenes_files_are_read_within_its_limits() {
+    let dir = scratch("scene-files");
+    let milk = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/pcl/milk.pcd");
+    let rows: String = (0..50)
+        .map(|i| format!("{},{},0,0\n", i as f64 * 0.02, i as f64 * 0.02))
+        .collect();
+    std::fs::write(dir.join("demo.csv"), format!("t,x,y,z\n{rows}")).unwrap();
+    let mut png = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut png, 4, 3);
+        encoder.set_color(png::ColorType::Grayscale);
+        encoder.set_depth(png::BitDepth::Sixteen);
+        let pixels: Vec<u8> = (0..12u16).flat_map(|d| (1000 + d).to_be_bytes()).collect();
+        encoder
+            .write_header()
+            .unwrap()
+            .write_image_data(&pixels)
+            .unwrap();
+    }
+    std::fs::write(dir.join("frame.png"), &png).unwrap();
+    let text = format!(
+        r#"{{"start": [0,0,0], "goal": [1,0,0], "demonstration": "demo.csv",
+        "obstacles": [{{"type": "cloud", "path": "{milk}"}}, {{"type": "cloud", "path": "{milk}", "format": "ply"}}],
+        "depth": {{"path": "frame.png", "intrinsics": {{"width": 4, "height": 3, "fx": 5, "fy": 5, "cx": 2, "cy": 1.5}},
+                  "camera_pose": {{"position": [0, 0, 1]}}}}}}"#
+    );
+    std::fs::write(dir.join("s.json"), text).unwrap();
+    let scene = Scene::from_path(dir.join("s.json")).unwrap();
+    let limits = ReadLimits::default();
+    scene.check_files(&limits).unwrap();
+
+    assert_eq!(
+        scene.read_demonstration(&limits).unwrap().unwrap().len(),
+        50
+    );
+    assert_eq!(scene.read_cloud(0, &limits).unwrap().len(), 13_704);
+    let e = scene.read_cloud(1, &limits).unwrap_err();
+    assert!(matches!(e, Error::Format { .. }), "{e:?}");
+    let e = e.to_string();
+    assert!(
+        e.contains("obstacles[1].path") && e.contains("milk.pcd"),
+        "{e}"
+    );
+    let frame = scene.read_depth(&limits).unwrap().unwrap();
+    assert_eq!(frame.len(), 12);
+    assert!((frame.points()[0].z - 1.0).abs() < 1e-12);
+
+    let mut small = ReadLimits::default();
+    small.apply("demonstration=100").unwrap();
+    small.apply("cloud=1K").unwrap();
+    small.apply("depth-pixels=11").unwrap();
+    let e = invalid(scene.read_demonstration(&small).unwrap_err());
+    assert!(
+        e.starts_with("invalid demonstration: ") && e.contains("100 bytes"),
+        "{e}"
+    );
+    let e = invalid(scene.read_cloud(0, &small).unwrap_err());
+    assert!(
+        e.starts_with("invalid obstacles[0].path: ") && e.contains("1 KiB"),
+        "{e}"
+    );
+    let e = scene.read_depth(&small).unwrap_err().to_string();
+    assert!(
+        e.contains("depth.path") && e.contains("frame.png") && e.contains("budget"),
+        "{e}"
+    );
+    assert!(scene.read_cloud(7, &limits).is_err());
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -6,12 +6,18 @@
 //! Not from the paper: the house rule of bounded inputs ([`crate::io::limits`]) applied to a
 //! whole scene at once, so that a scene that would read `/dev/zero` or decode a 20000 x 20000
 //! image fails at once, with the key to fix, before any perception runs.
+//!
+//! The readers of those files ([`Scene::read_demonstration`], [`Scene::read_cloud`],
+//! [`Scene::read_depth`]) read within the same limits and name the key and the file in their
+//! errors too: what resolving a scene into a world calls.
 
 use std::io::BufReader;
 
+use crate::action::demonstration::Demonstration;
 use crate::error::{Error, Result};
-use crate::io::limits::{InputKind, ReadLimits, check_file};
-use crate::perception::io::depth;
+use crate::io::limits::{InputKind, ReadLimits, check_file, read_bounded};
+use crate::perception::PointCloud;
+use crate::perception::io::{self, CloudFormat, depth};
 use crate::scene::{ObstacleSpec, Scene};
 
 /// The error `e` about the file of scene key `key`, with the key in front.
@@ -64,5 +70,60 @@ impl Scene {
                 .map_err(|e| under_key(key, e.in_file(&path)))?;
         }
         Ok(())
+    }
+}
+
+impl Scene {
+    /// The scene's demonstration, if it names one, read within `limits`.
+    pub fn read_demonstration(&self, limits: &ReadLimits) -> Result<Option<Demonstration>> {
+        let Some(d) = &self.demonstration else {
+            return Ok(None);
+        };
+        let path = self.resolve(d);
+        Demonstration::read_csv_limited(&path, limits.demonstration)
+            .map(Some)
+            .map_err(|e| under_key("demonstration", e))
+    }
+
+    /// The cloud of obstacle `index` (a `cloud` obstacle), read within `limits`: in its
+    /// `format` if it gives one, else as its first bytes or its extension say.
+    pub fn read_cloud(&self, index: usize, limits: &ReadLimits) -> Result<PointCloud> {
+        let key = format!("obstacles[{index}].path");
+        let Some(ObstacleSpec::Cloud { path, format }) = self.obstacles.get(index) else {
+            return Err(Error::invalid(
+                format!("obstacles[{index}]"),
+                "is not a cloud obstacle",
+            ));
+        };
+        let path = self.resolve(path);
+        let intrinsics = crate::perception::PinholeIntrinsics::default();
+        let read = match format.as_deref().map(str::to_ascii_lowercase).as_deref() {
+            None => io::read_path_limited(&path, &intrinsics, limits),
+            Some(f) => read_bounded(&path, InputKind::Cloud, limits.cloud).and_then(|bytes| {
+                let format = match f {
+                    "pcd" => CloudFormat::Pcd,
+                    "ply" => CloudFormat::Ply,
+                    _ => CloudFormat::Xyz,
+                };
+                io::read_bytes(&bytes, format, &intrinsics).map_err(|e| e.in_file(&path))
+            }),
+        };
+        read.map_err(|e| under_key(&key, e))
+    }
+
+    /// The scene's depth frame, if it has one, read within `limits` and back-projected into
+    /// an organised cloud in the camera frame.
+    pub fn read_depth(&self, limits: &ReadLimits) -> Result<Option<PointCloud>> {
+        let Some(d) = &self.depth else {
+            return Ok(None);
+        };
+        let path = self.resolve(&d.path);
+        read_bounded(&path, InputKind::Depth, limits.depth)
+            .and_then(|bytes| {
+                depth::read_png_limited(&bytes, &d.intrinsics, limits.depth_pixels)
+                    .map_err(|e| e.in_file(&path))
+            })
+            .map(Some)
+            .map_err(|e| under_key("depth.path", e))
     }
 }
