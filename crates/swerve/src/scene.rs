@@ -175,12 +175,16 @@ impl RotationSpec {
 }
 
 /// The forms of a rotation, which every rotation error lists.
-const FORMS: &str = "a 3x3 matrix listed by rows, \
-    [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]], or a unit quaternion {w, x, y, z}";
+macro_rules! rotation_forms {
+    () => {
+        "a 3x3 matrix listed by rows, [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]], \
+         or a unit quaternion {w, x, y, z}"
+    };
+}
+const FORMS: &str = rotation_forms!();
 
 /// How a rotation error ends.
-const ROTATION_FORMS: &str = "a rotation is a 3x3 matrix listed by rows, \
-    [[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]], or a unit quaternion {w, x, y, z}";
+const ROTATION_FORMS: &str = concat!("a rotation is ", rotation_forms!());
 
 /// One row of a rotation matrix (its first three entries and its length), with an error that
 /// lists the accepted forms.

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::io::ReadLimits;
-use swerve::planner::{Plan, PlanRequest, Planner, SceneWorld};
+use swerve::planner::{Plan, Planner, SceneWorld};
 use swerve::scene::Scene;
 use swerve::verdict::{Verdict, VerdictOptions, check_request, judge, model_clamps};
 use swerve_eval::plot::scene::SceneFigure;
@@ -164,13 +164,12 @@ fn plan_request(
     chain: &RegressorChain,
     args: &PlannerArgs,
 ) -> swerve::Result<Plan> {
-    let request: &PlanRequest = &world.request;
     let planner = Planner {
         dmp: &world.dmp,
         predictor: chain,
         options: args.options(),
     };
-    planner.plan(request)
+    planner.plan(&world.request)
 }
 
 /// The verdict's lines for standard error: each failure, each lowered request.
