@@ -1,0 +1,147 @@
+//! The verdict on real plans of the shipped chain: the cases a hostile reading found reported
+//! as fine (a path through the table, a motion too fast to avoid, one that stops short) fail
+//! it, for the reason that applies, and an ordinary plan passes.
+
+use nalgebra::Vector3;
+use swerve::action::dmp::{Dmp, DmpParams};
+use swerve::decision::cost_rings::{TableConstraint, Workspace};
+use swerve::decision::regressor_chain::RegressorChain;
+use swerve::geometry::ellipsoid::Ellipsoid;
+use swerve::planner::{PlanRequest, Planner, PlannerOptions};
+use swerve::verdict::{Failure, VerdictOptions, check_request, judge};
+
+fn request(start: [f64; 3], goal: [f64; 3], obstacles: Vec<Ellipsoid>) -> PlanRequest {
+    PlanRequest {
+        start: Vector3::from(start),
+        goal: Vector3::from(goal),
+        clearance: 0.1,
+        obstacles,
+        table: None,
+        workspace: None,
+    }
+}
+
+fn ball(x: f64, y: f64) -> Ellipsoid {
+    Ellipsoid::sphere(Vector3::new(x, y, 0.0), 0.1).unwrap()
+}
+
+#[test]
+fn an_ordinary_plan_passes() {
+    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+    let chain = RegressorChain::embedded_default().unwrap();
+    let planner = Planner {
+        dmp: &dmp,
+        predictor: &chain,
+        options: PlannerOptions::default(),
+    };
+    let r = request([0.0; 3], [1.0, 0.0, 0.0], vec![ball(0.5, 0.05)]);
+    let plan = planner.plan(&r).unwrap();
+    let v = judge(&plan, &r, &VerdictOptions::default());
+    assert!(v.passed(), "{v:?}");
+    assert!(v.safe && v.arrived && v.lowered.is_empty());
+}
+
+/// A goal 0.2 m below the table: the straight line from 0.3 m above crosses the surface at
+/// three fifths of the way; every sample below it is counted (the planner had no obstacle to
+/// report), and the request is refused before planning.
+#[test]
+fn a_path_through_the_table_is_counted_sample_by_sample() {
+    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+    let chain = RegressorChain::embedded_default().unwrap();
+    let planner = Planner {
+        dmp: &dmp,
+        predictor: &chain,
+        options: PlannerOptions::default(),
+    };
+    let mut r = request([0.0, 0.0, 0.3], [1.0, 0.0, -0.2], Vec::new());
+    r.table = Some(TableConstraint::new(Vector3::z(), 0.0, 0.0).unwrap());
+    let plan = planner.plan(&r).unwrap();
+    assert_eq!(plan.metrics.collisions, 0);
+    let below = plan
+        .modulated
+        .positions
+        .iter()
+        .filter(|p| p.z < 0.0)
+        .count();
+    assert!(below > plan.modulated.len() / 4, "{below}");
+    let v = judge(&plan, &r, &VerdictOptions::default());
+    assert!(!v.safe);
+    match &v.failures[0] {
+        Failure::Table { samples, of, depth } => {
+            assert_eq!((*samples, *of), (below, plan.modulated.len()));
+            let lowest = plan
+                .modulated
+                .positions
+                .iter()
+                .map(|p| p.z)
+                .fold(f64::INFINITY, f64::min);
+            assert!((depth + lowest).abs() < 1e-12, "{depth} vs {lowest}");
+        }
+        other => panic!("{other:?}"),
+    }
+    let e = check_request(&r).unwrap_err().to_string();
+    assert!(e.starts_with("invalid goal"), "{e}");
+    // The same path leaving a workspace that ends at z = 0.
+    r.table = None;
+    r.workspace = Some(Workspace::Box {
+        min: Vector3::new(-1.0, -1.0, 0.0),
+        max: Vector3::new(2.0, 1.0, 1.0),
+    });
+    let v = judge(&plan, &r, &VerdictOptions::default());
+    assert!(
+        matches!(v.failures[0], Failure::Workspace { samples, .. } if samples == below),
+        "{v:?}"
+    );
+}
+
+/// `dt = 1e-9`: the straight line takes half a microsecond, too fast for any coupling; the
+/// verdict reports the collision the metrics also show.
+#[test]
+fn a_motion_too_fast_to_avoid_collides() {
+    let params = DmpParams {
+        dt: 1e-9,
+        ..DmpParams::default()
+    };
+    let dmp = Dmp::straight_line(params).unwrap();
+    let chain = RegressorChain::embedded_default().unwrap();
+    let planner = Planner {
+        dmp: &dmp,
+        predictor: &chain,
+        options: PlannerOptions::default(),
+    };
+    let r = request([0.0; 3], [1.0, 0.0, 0.0], vec![ball(0.5, 0.0)]);
+    let plan = planner.plan(&r).unwrap();
+    let v = judge(&plan, &r, &VerdictOptions::default());
+    match &v.failures[0] {
+        Failure::Collision {
+            obstacles,
+            min_clearance,
+        } => {
+            assert_eq!(obstacles, &[0]);
+            assert!((min_clearance - plan.obstacles[0].clearance).abs() < 1e-3);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// 100 copies of one ellipsoid: the motion goes round them but ends centimetres short.
+#[test]
+fn a_motion_that_stops_short_does_not_arrive() {
+    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+    let chain = RegressorChain::embedded_default().unwrap();
+    let planner = Planner {
+        dmp: &dmp,
+        predictor: &chain,
+        options: PlannerOptions::default(),
+    };
+    let r = request([0.0; 3], [1.0, 0.0, 0.0], vec![ball(0.5, 0.02); 100]);
+    let plan = planner.plan(&r).unwrap();
+    let v = judge(&plan, &r, &VerdictOptions::default());
+    assert!(!v.arrived, "{v:?}");
+    let end = plan.modulated.final_position().unwrap();
+    let short = (end - r.goal).norm();
+    assert!(short > 0.02);
+    assert!(v.failures.iter().any(
+        |f| matches!(f, Failure::NotArrived { convergence, .. } if (convergence - short).abs() < 1e-12)
+    ));
+}
