@@ -4,15 +4,14 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::{ObstacleSpec, Scene};
-use crate::action::demonstration::{Demonstration, DemonstrationPlane};
+use crate::action::demonstration::Demonstration;
 use crate::action::dmp::{Dmp, DmpParams};
 use crate::decision::cost_rings::TableConstraint;
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::fit::{FitOptions, fit_ellipsoid};
-use crate::perception::PinholeIntrinsics;
+use crate::io::limits::ReadLimits;
 use crate::perception::dilation::{EndEffectorBox, dilate};
-use crate::perception::io::{self, CloudFormat};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
 use crate::planner::PlanRequest;
 
@@ -43,12 +42,17 @@ impl SceneWorld {
     /// The table is the scene's, else the depth frame's; the end-effector's half-height is
     /// its margin.
     pub fn from_scene(scene: &Scene) -> Result<Self> {
+        Self::from_scene_limited(scene, &ReadLimits::default())
+    }
+
+    /// As [`SceneWorld::from_scene`], every file the scene names read within `limits`.
+    pub fn from_scene_limited(scene: &Scene, limits: &ReadLimits) -> Result<Self> {
         scene.validate()?;
         let mut params = DmpParams::default();
         if let Some(dt) = scene.dt {
             params.dt = dt;
         }
-        let demos = demonstrations(scene)?;
+        let demos = scene.read_demonstrations(limits)?;
         let dmp = match demos.is_empty() {
             false => Dmp::learn_all(&demos, params)?,
             true => Dmp::straight_line(params)?,
@@ -87,21 +91,11 @@ impl SceneWorld {
                         None => e,
                     });
                 }
-                ObstacleSpec::Cloud { path, format } => {
+                ObstacleSpec::Cloud { path, .. } => {
                     let path = scene.resolve(path);
-                    let cloud = match format.as_deref().map(str::to_ascii_lowercase).as_deref() {
-                        None => io::read_path(&path, &PinholeIntrinsics::default())?,
-                        Some(f) => {
-                            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-                            let format = match f {
-                                "pcd" => CloudFormat::Pcd,
-                                "ply" => CloudFormat::Ply,
-                                _ => CloudFormat::Xyz,
-                            };
-                            io::read_bytes(&bytes, format, &PinholeIntrinsics::default())?
-                        }
-                    };
-                    let seen = perceive(&cloud, &options(None, false))?;
+                    let cloud = scene.read_cloud(i, limits)?;
+                    let seen =
+                        perceive(&cloud, &options(None, false)).map_err(|e| e.in_file(&path))?;
                     if seen.obstacles.is_empty() {
                         return Err(Error::degenerate(
                             format!("obstacles[{i}]"),
@@ -123,8 +117,9 @@ impl SceneWorld {
         };
         if let Some(d) = &scene.depth {
             let path = scene.resolve(&d.path);
-            let bytes = std::fs::read(&path).map_err(|e| Error::io(&path, e))?;
-            let cloud = io::depth::read_png(&bytes, &d.intrinsics)?;
+            let cloud = scene
+                .read_depth(limits)?
+                .ok_or_else(|| Error::invalid("depth", "names no frame"))?;
             let rotation = match &d.camera_pose.rotation {
                 Some(r) => r.matrix("depth.camera_pose.rotation")?,
                 None => nalgebra::Matrix3::identity(),
@@ -133,7 +128,8 @@ impl SceneWorld {
                 Translation3::from(Vector3::from(d.camera_pose.position)),
                 UnitQuaternion::from_matrix(&rotation),
             );
-            let seen = perceive(&cloud, &options(Some(pose), true))?;
+            let seen =
+                perceive(&cloud, &options(Some(pose), true)).map_err(|e| e.in_file(&path))?;
             obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
             if table.is_none()
                 && let Some(t) = &seen.table
@@ -158,36 +154,6 @@ impl SceneWorld {
     }
 }
 
-/// The scene's demonstrations (none: the default straight line), planar ones put on their
-/// plane.
-fn demonstrations(scene: &Scene) -> Result<Vec<Demonstration>> {
-    let Some(spec) = &scene.demonstration else {
-        return Ok(Vec::new());
-    };
-    let (paths, plane) = spec.files();
-    let plane = plane
-        .map(|p| {
-            DemonstrationPlane::new(
-                Vector3::from(p.origin),
-                Vector3::from(p.x_axis),
-                Vector3::from(p.y_axis),
-            )
-        })
-        .transpose()?;
-    paths
-        .iter()
-        .map(|p| {
-            let path = scene.resolve(p);
-            match &plane {
-                Some(plane) => {
-                    Demonstration::on_plane(&Demonstration::<2>::read_csv(&path)?, plane)
-                }
-                None => Demonstration::read_csv(&path),
-            }
-        })
-        .collect()
-}
-
 /// The scene's start and goal, or the first demonstration's first and last positions.
 fn endpoints(scene: &Scene, demos: &[Demonstration]) -> Result<(Vector3<f64>, Vector3<f64>)> {
     let from_demo = |last: bool| {
@@ -210,6 +176,7 @@ fn endpoints(scene: &Scene, demos: &[Demonstration]) -> Result<(Vector3<f64>, Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::perception::io;
 
     fn sphere(c: [f64; 3], r: f64) -> Ellipsoid {
         Ellipsoid::sphere(Vector3::from(c), r).unwrap()
