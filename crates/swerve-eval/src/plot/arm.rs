@@ -10,8 +10,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 
-use crate::error::{Error, Result};
-use crate::plot::init_fonts;
+use crate::error::Result;
+use crate::plot::{Figure, render};
 
 /// The arm at one instant, in the world.
 #[derive(Debug, Clone, Default)]
@@ -116,37 +116,7 @@ impl ArmFigure {
 
     /// Draws the figure as PNG (or SVG by extension), 1950 x 650 px.
     pub fn draw(&self, path: &Path) -> Result<()> {
-        init_fonts();
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|source| Error::Io {
-                path: parent.display().to_string(),
-                source,
-            })?;
-        }
-        let size = (1950, 650);
-        let svg = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-        let result = if svg {
-            self.draw_on(SVGBackend::new(path, size).into_drawing_area())
-        } else {
-            self.draw_on(BitMapBackend::new(path, size).into_drawing_area())
-        };
-        result.map_err(|why| Error::Plot {
-            path: path.display().to_string(),
-            why,
-        })
-    }
-
-    fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
-        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let root = root.titled(&self.title, ("sans-serif", 22)).map_err(e)?;
-        let panels = root.split_evenly((1, 3));
-        self.view(&panels[0], "top view (x-y)", 0, 1)?;
-        self.view(&panels[1], "side view (x-z)", 0, 2)?;
-        self.perspective(&panels[2])?;
-        root.present().map_err(e)
+        render(self, path, (1950, 650))
     }
 
     fn view<DB: DrawingBackend>(
@@ -323,6 +293,22 @@ impl ArmFigure {
             ))
             .map_err(e)?;
         Ok(())
+    }
+}
+
+impl Figure for ArmFigure {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root.titled(&self.title, ("sans-serif", 22)).map_err(e)?;
+        let panels = root.split_evenly((1, 3));
+        self.view(&panels[0], "top view (x-y)", 0, 1)?;
+        self.view(&panels[1], "side view (x-z)", 0, 2)?;
+        self.perspective(&panels[2])?;
+        root.present().map_err(e)
     }
 }
 

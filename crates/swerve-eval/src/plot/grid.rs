@@ -8,9 +8,9 @@ use nalgebra::Vector2;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::error::{Error, Result};
-use crate::plot::init_fonts;
+use crate::error::Result;
 use crate::plot::scene::{MODULATED, PREPLANNED};
+use crate::plot::{Figure, render};
 
 /// One panel.
 #[derive(Debug, Clone)]
@@ -30,56 +30,41 @@ const COLUMNS: usize = 6;
 /// Pixels per panel.
 const PANEL: (u32, u32) = (300, 300);
 
-/// Draws `panels` into a PNG (or SVG, by extension) at `path`.
+/// Draws `panels` into a PNG (or SVG, by extension) at `path`, written atomically.
 pub fn draw_shapes(path: &Path, panels: &[Panel]) -> Result<()> {
-    init_fonts();
-    if let Some(parent) = path.parent() {
-        std::fs::create_dir_all(parent).map_err(|source| Error::Io {
-            path: parent.display().to_string(),
-            source,
-        })?;
-    }
     let rows = panels.len().div_ceil(COLUMNS).max(1);
     let size = (PANEL.0 * COLUMNS as u32, PANEL.1 * rows as u32 + 40);
-    let is_svg = path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-    let drawn = if is_svg {
-        draw_on(
-            SVGBackend::new(path, size).into_drawing_area(),
-            panels,
-            rows,
-        )
-    } else {
-        draw_on(
-            BitMapBackend::new(path, size).into_drawing_area(),
-            panels,
-            rows,
-        )
-    };
-    drawn.map_err(|why| Error::Plot {
-        path: path.display().to_string(),
-        why,
-    })
+    render(&Grid { panels, rows }, path, size)
 }
 
-fn draw_on<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
-    panels: &[Panel],
+/// The panels, `rows` of [`COLUMNS`].
+struct Grid<'a> {
+    panels: &'a [Panel],
     rows: usize,
-) -> Result<(), String> {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let root = root
-        .titled(
-            "LASA shapes, world x-y [m]: pre-planned (blue), swerve (red), obstacle (grey), Delta = 0.05 m",
-            ("sans-serif", 22),
-        )
-        .map_err(e)?;
-    for (panel, area) in panels.iter().zip(root.split_evenly((rows, COLUMNS))) {
-        draw_panel(&area, panel)?;
+}
+
+impl Figure for Grid<'_> {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root
+            .titled(
+                "LASA shapes, world x-y [m]: pre-planned (blue), swerve (red), obstacle (grey), Delta = 0.05 m",
+                ("sans-serif", 22),
+            )
+            .map_err(e)?;
+        for (panel, area) in self
+            .panels
+            .iter()
+            .zip(root.split_evenly((self.rows, COLUMNS)))
+        {
+            draw_panel(&area, panel)?;
+        }
+        root.present().map_err(e)
     }
-    root.present().map_err(e)
 }
 
 /// The square bounds (equal scale) of everything in `panel`, with a margin.

@@ -11,7 +11,11 @@ pub mod grid;
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::Shift;
+use plotters::prelude::{BitMapBackend, DrawingArea, DrawingBackend, IntoDrawingArea, SVGBackend};
 use plotters::style::{FontStyle, register_font};
+
+use crate::error::{Error, Result};
 
 pub mod scene;
 
@@ -38,4 +42,40 @@ pub fn draw_atomically<E: From<swerve::Error>>(
     draw(temp.path())?;
     temp.commit()?;
     Ok(())
+}
+
+/// A figure that draws itself on any plotters backend, for [`render`].
+pub trait Figure {
+    /// Draws on `root`; errors as text.
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String>;
+}
+
+/// Draws `figure` at `path`, `size` pixels, as SVG if the path ends in `.svg` and PNG
+/// otherwise: the fonts registered, the missing folders created, the file written
+/// atomically ([`draw_atomically`]).
+pub fn render(figure: &impl Figure, path: &Path, size: (u32, u32)) -> Result<()> {
+    init_fonts();
+    if let Some(parent) = path.parent() {
+        std::fs::create_dir_all(parent).map_err(|source| Error::Io {
+            path: parent.display().to_string(),
+            source,
+        })?;
+    }
+    let svg = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
+    draw_atomically(path, |temp| {
+        let drawn = if svg {
+            figure.draw_on(SVGBackend::new(temp, size).into_drawing_area())
+        } else {
+            figure.draw_on(BitMapBackend::new(temp, size).into_drawing_area())
+        };
+        drawn.map_err(|why| Error::Plot {
+            path: path.display().to_string(),
+            why,
+        })
+    })
 }

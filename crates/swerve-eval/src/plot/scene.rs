@@ -12,8 +12,8 @@ use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::planner::{Plan, ellipsoid_to_local};
 
-use crate::error::{Error, Result};
-use crate::plot::{draw_atomically, init_fonts};
+use crate::error::Result;
+use crate::plot::{Figure, render};
 
 /// A path to draw.
 #[derive(Debug, Clone)]
@@ -129,52 +129,7 @@ impl SceneFigure {
 
     /// Draws the figure as PNG (or SVG if the path ends in `.svg`), 1400 x 650 px.
     pub fn draw(&self, path: &Path) -> Result<()> {
-        init_fonts();
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent).map_err(|source| Error::Io {
-                path: parent.display().to_string(),
-                source,
-            })?;
-        }
-        let size = (1400, 650);
-        let is_svg = path
-            .extension()
-            .is_some_and(|e| e.eq_ignore_ascii_case("svg"));
-        draw_atomically(path, |temp| {
-            let res = if is_svg {
-                self.draw_on(SVGBackend::new(temp, size).into_drawing_area())
-            } else {
-                self.draw_on(BitMapBackend::new(temp, size).into_drawing_area())
-            };
-            res.map_err(|why| Error::Plot {
-                path: path.display().to_string(),
-                why,
-            })
-        })
-    }
-
-    fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
-        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let root = root.titled(&self.title, ("sans-serif", 24)).map_err(e)?;
-        let (left, right) = root.split_horizontally(700);
-        self.view(
-            &left,
-            View {
-                name: "top view (x-y)",
-                a: 0,
-                b: 1,
-            },
-        )?;
-        self.view(
-            &right,
-            View {
-                name: "side view (x-z)",
-                a: 0,
-                b: 2,
-            },
-        )?;
-        root.present().map_err(e)
+        render(self, path, (1400, 650))
     }
 
     /// The silhouette of an ellipsoid projected on the view's plane: the support points in
@@ -322,6 +277,35 @@ impl SceneFigure {
             .draw()
             .map_err(e)?;
         Ok(())
+    }
+}
+
+impl Figure for SceneFigure {
+    fn draw_on<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+    ) -> std::result::Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root.titled(&self.title, ("sans-serif", 24)).map_err(e)?;
+        let (left, right) = root.split_horizontally(700);
+        self.view(
+            &left,
+            View {
+                name: "top view (x-y)",
+                a: 0,
+                b: 1,
+            },
+        )?;
+        self.view(
+            &right,
+            View {
+                name: "side view (x-z)",
+                a: 0,
+                b: 2,
+            },
+        )?;
+        root.present().map_err(e)
     }
 }
 
