@@ -301,10 +301,23 @@ pub fn arrived(plan: &Plan, options: &VerdictOptions) -> bool {
 
 /// Judges `plan` against the `request` it answers (see the module docs).
 pub fn judge(plan: &Plan, request: &PlanRequest, options: &VerdictOptions) -> Verdict {
+    let threshold = request.clearance * (1.0 - options.clearance_tolerance);
+    let per = clearances(&plan.modulated, &request.obstacles, threshold);
+    judge_clearances(plan, request, &per, options)
+}
+
+/// Judges `plan` as [`judge`] does, with each obstacle's clearance `per[i]` measured by the
+/// caller: for obstacles that move, against where each was at each sample's time
+/// ([`crate::planner::moving_path_metrics`]); `plan.obstacles` and `per` share their indices.
+pub fn judge_clearances(
+    plan: &Plan,
+    request: &PlanRequest,
+    per: &[f64],
+    options: &VerdictOptions,
+) -> Verdict {
     let path = &plan.modulated;
     let delta = request.clearance;
     let threshold = delta * (1.0 - options.clearance_tolerance);
-    let per = clearances(path, &request.obstacles, threshold);
     let mut failures = Vec::new();
     let hit: Vec<usize> = (0..per.len()).filter(|&i| per[i] <= 0.0).collect();
     if !hit.is_empty() {

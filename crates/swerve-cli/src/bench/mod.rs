@@ -8,6 +8,7 @@ mod action;
 mod arm;
 mod geometry;
 mod learn;
+mod online;
 mod perception;
 mod planner;
 
@@ -101,6 +102,7 @@ pub fn run(args: Args) -> crate::CliResult {
     perception::run(&mut report)?;
     learn::run(&mut report)?;
     planner::run(&mut report)?;
+    online::run(&mut report)?;
     arm::run(&mut report)?;
     Ok(())
 }

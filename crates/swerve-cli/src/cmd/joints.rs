@@ -73,6 +73,7 @@ fn own_ellipsoids(scene: &Scene) -> CliResult<Option<Vec<Ellipsoid>>> {
             center,
             semi_axes,
             rotation,
+            ..
         } = o
         else {
             return Ok(None);

@@ -10,10 +10,12 @@ use std::path::{Path, PathBuf};
 use serde_json::Value;
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::io::ReadLimits;
-use swerve::planner::{Plan, Planner};
+use swerve::planner::{ClosedLoopOptions, Plan, Planner, Redecision};
 use swerve::scene::Scene;
 use swerve::scene::SceneWorld;
-use swerve::verdict::{Verdict, VerdictOptions, check_request, judge, model_clamps};
+use swerve::verdict::{
+    Verdict, VerdictOptions, check_request, judge, judge_clearances, model_clamps,
+};
 use swerve_eval::plot::scene::SceneFigure;
 
 use crate::CliResult;
@@ -111,10 +113,12 @@ impl Args {
 
 /// A scene planned and judged.
 pub struct Outcome {
-    /// The plan.
+    /// The plan (for obstacles that move or appear: the executed motion of the closed loop).
     pub plan: Plan,
     /// Its verdict.
     pub verdict: Verdict,
+    /// The closed loop's re-decisions and frames, when obstacles move or appear.
+    pub closed_loop: Option<(Vec<Redecision>, usize)>,
 }
 
 /// Everything one scene's planning needs.
@@ -146,10 +150,33 @@ impl Context<'_> {
     pub fn plan_scene(&self, scene: &Scene) -> swerve::Result<Outcome> {
         let world = SceneWorld::from_scene_limited(scene, &self.limits)?;
         check_request(&world.request)?;
-        let plan = plan_request(&world, self.chain, &self.args.planner)?;
+        let planner = Planner {
+            dmp: &world.dmp,
+            predictor: self.chain,
+            options: self.args.planner.options(),
+        };
+        if let Some(moving) = &world.moving {
+            let options = ClosedLoopOptions {
+                latency: world.sensing.latency(),
+                ..ClosedLoopOptions::default()
+            };
+            let run = planner.execute(&world.request, moving, world.sensing.rate(), &options)?;
+            let per: Vec<f64> = run.plan.obstacles.iter().map(|o| o.clearance).collect();
+            let verdict = judge_clearances(&run.plan, &world.request, &per, &self.verdict);
+            return Ok(Outcome {
+                plan: run.plan,
+                verdict,
+                closed_loop: Some((run.redecisions, run.frames)),
+            });
+        }
+        let plan = planner.plan(&world.request)?;
         let mut verdict = judge(&plan, &world.request, &self.verdict);
         verdict.lowered.extend(model_clamps(&plan, self.chain));
-        Ok(Outcome { plan, verdict })
+        Ok(Outcome {
+            plan,
+            verdict,
+            closed_loop: None,
+        })
     }
 
     /// Writes the trajectory (if the plan passed its verdict, or with `--allow-unsafe`) and
@@ -175,20 +202,6 @@ impl Context<'_> {
     }
 }
 
-/// Plans a resolved scene with the options of the flags.
-fn plan_request(
-    world: &SceneWorld,
-    chain: &RegressorChain,
-    args: &PlannerArgs,
-) -> swerve::Result<Plan> {
-    let planner = Planner {
-        dmp: &world.dmp,
-        predictor: chain,
-        options: args.options(),
-    };
-    planner.plan(&world.request)
-}
-
 /// The verdict's lines for standard error: each failure, each lowered request.
 pub fn verdict_lines(name: &str, verdict: &Verdict) -> String {
     let mut s = String::new();
@@ -210,6 +223,10 @@ pub fn outcome_json(outcome: &Outcome, trajectory: Option<&Path>) -> Value {
             "verdict".into(),
             serde_json::to_value(&outcome.verdict).unwrap_or(Value::Null),
         );
+        if let Some((redecisions, frames)) = &outcome.closed_loop {
+            map.insert("frames".into(), (*frames).into());
+            map.insert("redecisions".into(), redecisions_json(redecisions));
+        }
         map.insert(
             "trajectory".into(),
             trajectory.map_or(Value::Null, |p| Value::String(p.display().to_string())),
@@ -218,9 +235,38 @@ pub fn outcome_json(outcome: &Outcome, trajectory: Option<&Path>) -> Value {
     v
 }
 
+/// The closed loop's re-decisions: when, and per engaged obstacle its identity, route and
+/// parameters.
+fn redecisions_json(redecisions: &[Redecision]) -> Value {
+    let v3 = |v: &nalgebra::Vector3<f64>| serde_json::json!([v.x, v.y, v.z]);
+    redecisions
+        .iter()
+        .map(|r| {
+            serde_json::json!({
+                "time": r.time,
+                "decisions": r.decisions.iter().map(|d| serde_json::json!({
+                    "obstacle": d.obstacle,
+                    "route": v3(&d.route),
+                    "route_deg": d.omega.to_degrees(),
+                    "decided_for": {"center": v3(&d.decided_for.center), "semi_axes": v3(&d.decided_for.semi_axes)},
+                    "descriptor": [d.descriptor.0, d.descriptor.1],
+                    "parameters": {"alpha": d.parameters.alpha, "psi": d.parameters.psi, "kappa": d.parameters.kappa},
+                    "guided": d.guided,
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect()
+}
+
 /// The text report of one plan.
 pub fn outcome_text(name: &str, outcome: &Outcome, trajectory: Option<&Path>) -> String {
     let mut s = format_plan(name, &outcome.plan);
+    if let Some((redecisions, frames)) = &outcome.closed_loop {
+        s.push_str(&format!(
+            "  closed loop: {frames} perception frames, decisions taken {} times\n",
+            redecisions.len()
+        ));
+    }
     let v = &outcome.verdict;
     s.push_str(&if v.passed() {
         "  verdict: safe and arrived\n".to_string()

@@ -196,6 +196,10 @@ pub fn scene_file(s: &Scenario) -> Scene {
                         [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
                         [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
                     ])),
+                    appears_at: None,
+                    vanishes_at: None,
+                    velocity: None,
+                    waypoints: None,
                 }
             })
             .collect(),
@@ -204,6 +208,7 @@ pub fn scene_file(s: &Scenario) -> Scene {
         workspace: None,
         dt: None,
         robot: None,
+        perception: None,
         base_dir: Default::default(),
     }
 }

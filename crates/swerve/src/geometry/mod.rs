@@ -7,6 +7,7 @@ pub mod ellipse;
 pub mod ellipsoid;
 pub mod fit;
 pub mod hull;
+pub mod moving;
 pub mod plane;
 mod projection;
 pub mod section;

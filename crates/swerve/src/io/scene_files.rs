@@ -115,7 +115,7 @@ impl Scene {
     /// `format` if it gives one, else as its first bytes or its extension say.
     pub fn read_cloud(&self, index: usize, limits: &ReadLimits) -> Result<PointCloud> {
         let key = format!("obstacles[{index}].path");
-        let Some(ObstacleSpec::Cloud { path, format }) = self.obstacles.get(index) else {
+        let Some(ObstacleSpec::Cloud { path, format, .. }) = self.obstacles.get(index) else {
             return Err(Error::invalid(
                 format!("obstacles[{index}]"),
                 "is not a cloud obstacle",

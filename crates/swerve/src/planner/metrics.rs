@@ -5,6 +5,7 @@ use nalgebra::Vector3;
 
 use crate::action::dmp::Motion;
 use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::moving::MovingEllipsoid;
 
 /// Metrics of one path.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -55,8 +56,36 @@ pub fn path_metrics(
         .iter()
         .map(|e| min_signed_distance(positions, e))
         .collect();
-    let length = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-    let metrics = PathMetrics {
+    (metrics_with(motion, &per, goal, clearance), per)
+}
+
+/// Metrics of `motion` against obstacles that move: `obstacles[i]` at each sample's time, if
+/// it is there then (world frame). The clearance to an obstacle is the smallest signed
+/// distance of a sample to where the obstacle was at that sample's time (+inf if never
+/// there).
+pub fn moving_path_metrics(
+    motion: &Motion,
+    obstacles: &[MovingEllipsoid],
+    goal: &Vector3<f64>,
+    clearance: f64,
+) -> (PathMetrics, Vec<f64>) {
+    let samples = motion.trajectory.t.iter().zip(&motion.trajectory.positions);
+    let per: Vec<f64> = obstacles
+        .iter()
+        .map(|o| {
+            samples
+                .clone()
+                .filter_map(|(&t, p)| o.at(t).map(|e| e.signed_distance(p)))
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    (metrics_with(motion, &per, goal, clearance), per)
+}
+
+/// The metrics of `motion` whose smallest clearance to each obstacle is `per`.
+fn metrics_with(motion: &Motion, per: &[f64], goal: &Vector3<f64>, clearance: f64) -> PathMetrics {
+    let positions = &motion.trajectory.positions;
+    PathMetrics {
         clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
         convergence: positions
             .get(motion.nominal)
@@ -69,9 +98,8 @@ pub fn path_metrics(
         overshoot: overshoot(positions, goal),
         collisions: per.iter().filter(|&&c| c <= 0.0).count(),
         below_clearance: per.iter().filter(|&&c| c < clearance).count(),
-        length,
-    };
-    (metrics, per)
+        length: positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum(),
+    }
 }
 
 /// How near the goal (m) a path must come before [`PathMetrics::overshoot`] counts.

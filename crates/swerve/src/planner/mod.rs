@@ -44,6 +44,7 @@
 //! ([`PlannerOptions::route_retries`]).
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
+mod closed_loop;
 mod decide;
 mod metrics;
 mod online;
@@ -52,9 +53,12 @@ mod retries;
 #[cfg(test)]
 mod tests;
 
+pub use closed_loop::{
+    ClosedLoop, ClosedLoopOptions, Execution, Frame, Redecision, Sensor, SimulatedSensor, simulate,
+};
 pub use decide::{CouplingDecision, Guidance, HEADING_STEP, MIN_DESCRIPTOR, couple};
-pub use metrics::{NEAR_GOAL, PathMetrics, min_signed_distance, path_metrics};
-pub use online::OnlineAvoidance;
+pub use metrics::{NEAR_GOAL, PathMetrics, min_signed_distance, moving_path_metrics, path_metrics};
+pub use online::{OnlineAvoidance, OnlineDecision, Tracked};
 pub use refine::Tuning;
 
 use nalgebra::Vector3;

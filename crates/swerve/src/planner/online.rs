@@ -1,28 +1,88 @@
 //! Online avoidance: the planner's decisions fed to the step-wise controller, for obstacles
 //! that appear, move or vanish during the motion (Sec. I's motivating example).
+//!
+//! Beyond the paper, whose decisions are taken once for a static scene:
+//! - decisions are taken again, from the system's current position and the rest of its
+//!   pre-planned motion from there ([`Passing`]), whenever the obstacles perception reports
+//!   differ from the decided ones by more than a tolerance;
+//! - an obstacle that moves (its velocity estimated by perception, [`Tracked`]) is decided
+//!   for where it will be: the instant the rest of the pre-planned motion comes closest to
+//!   its predicted track, and the volume it sweeps while the system passes it
+//!   ([`swept`]: from `w` before to `w` after that instant, `w = (r + Delta) / v`, `r` its
+//!   largest semi-axis and `v` the system's speed there);
+//! - the duration is decided again with the decisions: the remaining nominal duration is
+//!   scaled by the time scaling (Sec. IV-E) of the rest of the path through the new detour
+//!   points. The primitive runs at its own pace (the duration, not the pace, is scaled:
+//!   [`crate::action::time_scaling`]), so a re-decision never makes the velocity jump; the
+//!   new terms only change the acceleration.
 
 use nalgebra::Vector3;
 
-use super::decide::Asks;
-use super::metrics::min_signed_distance;
+use super::decide::{Asks, Engaged};
 use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
 use crate::action::coupling::{Composition, NoCoupling};
 use crate::action::frame::LocalFrame;
 use crate::decision::passing::Passing;
+use crate::decision::regressor_chain::CouplingParameters;
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::moving::swept;
+
+/// The slowest speed (m/s) the sweep window of a moving obstacle divides by.
+const MIN_PASSING_SPEED: f64 = 0.05;
+
+/// An obstacle as perception tracks it (world frame): where it was seen, when, and its
+/// estimated velocity.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tracked {
+    /// The unified ellipsoid where it was seen.
+    pub ellipsoid: Ellipsoid,
+    /// Its velocity (m/s), estimated from successive frames (zero for a still one).
+    pub velocity: Vector3<f64>,
+    /// When it was seen (s, the motion's time): the frame's time, before the latency.
+    pub seen_at: f64,
+}
+
+impl Tracked {
+    /// A still obstacle seen at `seen_at`.
+    pub fn still(ellipsoid: Ellipsoid, seen_at: f64) -> Self {
+        Self {
+            ellipsoid,
+            velocity: Vector3::zeros(),
+            seen_at,
+        }
+    }
+}
+
+/// One engaged obstacle's decisions as [`OnlineAvoidance`] last took them (world frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OnlineDecision {
+    /// The obstacle's index in the update it was decided in.
+    pub obstacle: usize,
+    /// The ellipsoid decided for: the obstacle where it will be, swept over the window in
+    /// which the system passes it (the obstacle itself when it is still).
+    pub decided_for: Ellipsoid,
+    /// The route's unit direction (world frame).
+    pub route: Vector3<f64>,
+    /// `omega_d` of the route (rad, in the ring across the path's heading).
+    pub omega: f64,
+    /// `lambda'` as given to the predictor.
+    pub descriptor: (f64, f64),
+    /// The predicted parameters.
+    pub parameters: CouplingParameters,
+    /// Whether heading guidance was added.
+    pub guided: bool,
+}
 
 /// The planner's decisions fed to the step-wise [`Controller`], for obstacles that appear,
 /// move or vanish during the motion.
 ///
-/// [`OnlineAvoidance::update_obstacles`] is called whenever perception has a new estimate; it
-/// re-decides (route, section, parameters: steps 1-4 of the module docs, from the current
-/// position) only when the obstacle set changed by more than a tolerance, never on every tick.
-/// [`OnlineAvoidance::step`] is one control tick and never allocates. The temporal scaling
-/// `tau` is decided once, at the start, for the obstacles known then: changing it mid-motion
-/// would change the duration under way. The primitive runs at its own pace and the motion is
-/// done after `tau T` ([`crate::action::time_scaling`]).
+/// [`OnlineAvoidance::update_tracks`] (or [`OnlineAvoidance::update_obstacles`] for still
+/// ones) is called whenever perception has a new estimate; it re-decides (route, section,
+/// parameters, duration: the module docs, from the current state) only when the obstacles to
+/// decide for changed by more than a tolerance, never on every tick.
+/// [`OnlineAvoidance::step`] is one control tick and never allocates.
 pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     planner: Planner<'a, P>,
     request: PlanRequest,
@@ -33,6 +93,9 @@ pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     decisions: usize,
     ticks: usize,
     duration_ticks: usize,
+    decided: Vec<OnlineDecision>,
+    /// The index in the last update of each obstacle decided for.
+    ids: Vec<usize>,
 }
 
 impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
@@ -60,7 +123,6 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 ),
             ));
         }
-        let frame = LocalFrame::new(&request.start, &request.goal)?;
         let controller = Controller::new(planner.dmp.clone(), &request.start, &request.goal, 1.0)?;
         let mut online = Self {
             planner,
@@ -72,10 +134,12 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             decisions: 0,
             ticks: 0,
             duration_ticks: 0,
+            decided: Vec::with_capacity(capacity),
+            ids: Vec::with_capacity(capacity),
         };
-        let tau = online.redecide(&frame, &Vector3::zeros())?;
-        let params = online.planner.dmp.params();
-        online.duration_ticks = (tau * online.planner.dmp.duration() / params.dt).round() as usize;
+        online.ids.extend(0..online.request.obstacles.len());
+        let ahead = online.ahead();
+        online.redecide(&ahead)?;
         Ok(online)
     }
 
@@ -94,21 +158,90 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         self.decisions
     }
 
-    /// Gives the current obstacles (world frame). Re-decides, from the current position, if
-    /// they differ from the last decided ones by more than the tolerance; returns whether it
-    /// did. Errors for more obstacles than the capacity, or an obstacle enclosing the
-    /// current position (the end-effector is in collision: nothing to avoid any more).
+    /// The engaged obstacles' decisions as last taken.
+    pub fn decided(&self) -> &[OnlineDecision] {
+        &self.decided
+    }
+
+    /// The obstacles the last decisions were taken for (world frame): each obstacle where it
+    /// will be when the system passes it.
+    pub fn decided_for(&self) -> &[Ellipsoid] {
+        &self.request.obstacles
+    }
+
+    /// The motion's duration as last decided (s): the time-scaled nominal duration, after
+    /// which it is over once it arrives.
+    pub fn duration(&self) -> f64 {
+        self.duration_ticks as f64 * self.planner.dmp.params().dt
+    }
+
+    /// Gives the current obstacles (world frame), all still and seen now. Errors, beyond
+    /// those of [`OnlineAvoidance::update_tracks`]: an obstacle enclosing the current position
+    /// (the end-effector is in collision: nothing to avoid any more).
     pub fn update_obstacles(&mut self, obstacles: &[Ellipsoid]) -> Result<bool> {
-        if obstacles.len() > self.capacity {
-            return Err(Error::invalid(
-                "obstacles",
-                format!(
-                    "{} obstacles exceed the capacity of {}",
-                    obstacles.len(),
-                    self.capacity
-                ),
-            ));
+        self.check_capacity(obstacles.len())?;
+        let here = self.position();
+        for (i, e) in obstacles.iter().enumerate() {
+            if e.signed_distance(&here) <= 0.0 {
+                return Err(Error::degenerate(
+                    format!("obstacle {i}"),
+                    "its unified ellipsoid encloses the current position",
+                ));
+            }
         }
+        self.accept(obstacles.to_vec(), (0..obstacles.len()).collect(), None)
+    }
+
+    /// Gives the obstacles as perception tracks them. Each is decided for where it will be
+    /// when the rest of the pre-planned motion passes it (see the module docs); one whose
+    /// predicted volume encloses the current position is decided for where it is now, and
+    /// one that encloses it now is left out (the system is inside it: nothing to avoid; the
+    /// caller's metrics see the collision). Re-decides, from the current state, if the
+    /// obstacles to decide for differ from the last decided ones by more than the tolerance;
+    /// returns whether it did. Errors for more obstacles than the capacity or a non-finite
+    /// velocity.
+    pub fn update_tracks(&mut self, tracks: &[Tracked]) -> Result<bool> {
+        self.check_capacity(tracks.len())?;
+        for (i, t) in tracks.iter().enumerate() {
+            crate::error::ensure_finite(&format!("obstacle {i} velocity"), t.velocity.as_slice())?;
+        }
+        let frame = *self.controller.frame();
+        let here = self.position();
+        let moving = tracks.iter().any(|t| t.velocity != Vector3::zeros());
+        let ahead = if moving { self.ahead() } else { Vec::new() };
+        let now = self.controller.time();
+        let dt = self.planner.dmp.params().dt;
+        let clearance = self.request.clearance;
+        let (ids, predicted) = tracks
+            .iter()
+            .enumerate()
+            .filter_map(|(i, t)| {
+                let current = Ellipsoid {
+                    center: t.ellipsoid.center + t.velocity * (now - t.seen_at),
+                    ..t.ellipsoid
+                };
+                if current.signed_distance(&here) <= 0.0 {
+                    return None;
+                }
+                let volume = predict(t, &ahead, &frame, now, dt, clearance);
+                let decided_for = match volume.signed_distance(&here) > 0.0 {
+                    true => volume,
+                    false => current,
+                };
+                Some((i, decided_for))
+            })
+            .unzip();
+        self.accept(predicted, ids, moving.then_some(ahead))
+    }
+
+    /// Re-decides for `obstacles` unless they are within the tolerance of the last decided
+    /// ones; `ahead` is the rest of the pre-planned motion if it was already computed.
+    fn accept(
+        &mut self,
+        obstacles: Vec<Ellipsoid>,
+        ids: Vec<usize>,
+        ahead: Option<Vec<Vector3<f64>>>,
+    ) -> Result<bool> {
         let same = obstacles.len() == self.request.obstacles.len()
             && obstacles.iter().zip(&self.request.obstacles).all(|(a, b)| {
                 (a.center - b.center).norm() <= self.tolerance
@@ -116,28 +249,37 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                     && (a.rotation - b.rotation).abs().max() <= self.tolerance
             });
         if same {
+            self.ids = ids;
             return Ok(false);
         }
-        let frame = *self.controller.frame();
-        let here = self.controller.local_state().y;
-        let world_here = frame.to_world_point(&here);
-        for (i, e) in obstacles.iter().enumerate() {
-            if e.signed_distance(&world_here) <= 0.0 {
-                return Err(Error::degenerate(
-                    format!("obstacle {i}"),
-                    "its unified ellipsoid encloses the current position",
-                ));
-            }
-        }
-        self.request.obstacles.clear();
-        self.request.obstacles.extend_from_slice(obstacles);
-        self.redecide(&frame, &here)?;
+        self.request.obstacles = obstacles;
+        self.ids = ids;
+        let ahead = ahead.unwrap_or_else(|| self.ahead());
+        self.redecide(&ahead)?;
         Ok(true)
+    }
+
+    fn check_capacity(&self, n: usize) -> Result<()> {
+        if n > self.capacity {
+            return Err(Error::invalid(
+                "obstacles",
+                format!("{n} obstacles exceed the capacity of {}", self.capacity),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The current position (world frame).
+    fn position(&self) -> Vector3<f64> {
+        self.controller
+            .frame()
+            .to_world_point(&self.controller.local_state().y)
     }
 
     /// One control tick (see [`Controller::step`]); never allocates.
     /// The state's `done` marks the end of the motion: arrived at the goal and at rest after
-    /// the time-scaled duration `tau T` ([`PlannerOptions::arrival`]), or the time limit.
+    /// the time-scaled duration ([`OnlineAvoidance::duration`], [`PlannerOptions::arrival`]),
+    /// or the time limit.
     ///
     /// [`PlannerOptions::arrival`]: super::PlannerOptions::arrival
     pub fn step(&mut self, measured: Option<(Vector3<f64>, Vector3<f64>)>) -> Result<State> {
@@ -153,39 +295,45 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         Ok(state)
     }
 
-    /// Decides for the current obstacles from `here` (local frame) and installs the coupling.
-    /// Obstacles engaged: those within the clearance of the rest of the pre-planned motion
-    /// from the current state, where the decisions are taken ([`Passing`]).
-    /// Returns the time scaling the decided coupling calls for.
-    fn redecide(&mut self, frame: &LocalFrame, here: &Vector3<f64>) -> Result<f64> {
-        let local: Vec<Ellipsoid> = self
-            .request
-            .obstacles
-            .iter()
-            .map(|e| ellipsoid_to_local(frame, e))
-            .collect();
-        let goal = frame.to_local_point(&self.request.goal);
+    /// The rest of the pre-planned motion from the current state (local frame), one sample
+    /// per tick, to the end of the nominal duration (at least two samples).
+    fn ahead(&self) -> Vec<Vector3<f64>> {
         let movement = self.controller.movement();
         let steps = movement
             .steps()
             .max(self.duration_ticks)
             .saturating_sub(self.ticks)
             .max(2);
-        let ahead = self.planner.dmp.continue_local(
+        self.planner.dmp.continue_local(
             movement,
             *self.controller.local_state(),
             self.ticks,
             steps,
             &NoCoupling,
-        );
+        )
+    }
+
+    /// Decides for the current obstacles from the current state and installs the coupling
+    /// and the duration. Obstacles engaged: those within the clearance of the rest of the
+    /// pre-planned motion, where the decisions are taken ([`Passing`]).
+    fn redecide(&mut self, ahead: &[Vector3<f64>]) -> Result<()> {
+        let frame = *self.controller.frame();
+        let here = self.controller.local_state().y;
+        let local: Vec<Ellipsoid> = self
+            .request
+            .obstacles
+            .iter()
+            .map(|e| ellipsoid_to_local(&frame, e))
+            .collect();
+        let goal = frame.to_local_point(&self.request.goal);
         let engaged_set: Vec<bool> = local
             .iter()
-            .map(|e| min_signed_distance(&ahead, e) < self.request.clearance)
+            .map(|e| passes_within(ahead, e, self.request.clearance))
             .collect();
         let passings: Vec<Passing> = local
             .iter()
             .map(|e| match self.planner.options.path_relative {
-                true => Passing::along(&ahead, &e.center),
+                true => Passing::along(ahead, &e.center),
                 false => Passing::baseline(&e.center),
             })
             .collect();
@@ -199,10 +347,82 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         };
         let engaged = self
             .planner
-            .decide(frame, &self.request, &local, asks, here)?;
-        let (tau, coupling) = self.planner.couple(here, &goal, &engaged)?;
+            .decide(&frame, &self.request, &local, asks, &here)?;
+        let (time_scale, coupling) = self.planner.couple(&here, &goal, &engaged)?;
         self.coupling.replace(coupling.terms().iter().copied())?;
+        let remaining = self
+            .controller
+            .movement()
+            .steps()
+            .saturating_sub(self.ticks);
+        self.duration_ticks = self.ticks + (time_scale * remaining as f64).round() as usize;
+        self.decided.clear();
+        self.decided.extend(engaged.iter().map(|e| OnlineDecision {
+            obstacle: self.ids[e.index],
+            ..summary(&frame, &self.request.obstacles, e)
+        }));
         self.decisions += 1;
-        Ok(tau)
+        Ok(())
     }
+}
+
+/// Whether the path `points` passes `e` closer than `threshold` (the exact distance only
+/// where the bound `|p - c| - lambda_max` allows it, stopping at the first such sample).
+fn passes_within(points: &[Vector3<f64>], e: &Ellipsoid, threshold: f64) -> bool {
+    let reach = e.semi_axes.max() + threshold;
+    points
+        .iter()
+        .any(|p| (p - e.center).norm() < reach && e.signed_distance(p) < threshold)
+}
+
+/// An engaged obstacle's decisions in the world frame.
+fn summary(frame: &LocalFrame, obstacles: &[Ellipsoid], e: &Engaged) -> OnlineDecision {
+    OnlineDecision {
+        obstacle: e.index,
+        decided_for: obstacles[e.index],
+        route: frame.to_world_vector(&e.route.direction),
+        omega: e.route.omega,
+        descriptor: e.descriptor,
+        parameters: e.coupling.parameters,
+        guided: e.coupling.guidance.is_some(),
+    }
+}
+
+/// The volume a tracked obstacle sweeps while the rest of the pre-planned motion `ahead`
+/// (local frame, one sample per `dt` from `now`) passes it: its predicted track's closest
+/// approach to the path, and `w = (r + clearance) / v` either side of it (not before now).
+/// A still obstacle, or no path ahead, gives the obstacle where it is now.
+fn predict(
+    track: &Tracked,
+    ahead: &[Vector3<f64>],
+    frame: &LocalFrame,
+    now: f64,
+    dt: f64,
+    clearance: f64,
+) -> Ellipsoid {
+    let at = |t: f64| track.ellipsoid.center + track.velocity * (t - track.seen_at);
+    let still = track.velocity == Vector3::zeros();
+    if still || ahead.len() < 2 {
+        return Ellipsoid {
+            center: at(now),
+            ..track.ellipsoid
+        };
+    }
+    let local_at = |j: usize| frame.to_local_point(&at(now + j as f64 * dt));
+    let closest = (0..ahead.len())
+        .map(|j| (j, (ahead[j] - local_at(j)).norm_squared()))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map_or(0, |(j, _)| j);
+    let next = (closest + 1).min(ahead.len() - 1);
+    let previous = next - 1;
+    let speed = ((ahead[next] - ahead[previous]).norm() / dt).max(MIN_PASSING_SPEED);
+    let window = (track.ellipsoid.semi_axes.max() + clearance) / speed;
+    let passing = now + closest as f64 * dt;
+    let from = (passing - window).max(now);
+    let until = passing + window;
+    let start = Ellipsoid {
+        center: at(from),
+        ..track.ellipsoid
+    };
+    swept(&start, &(track.velocity * (until - from)))
 }

@@ -22,7 +22,13 @@
 //! - `obstacles`: a list of `{"type": "ellipsoid", "center", "semi_axes", "rotation"?}` or
 //!   `{"type": "cloud", "path", "format"?}`. `rotation` is a 3x3 matrix listed by rows whose
 //!   columns are the ellipsoid's axes in the world, or a unit quaternion
-//!   `{"w", "x", "y", "z"}`.
+//!   `{"w", "x", "y", "z"}`. Any obstacle may also move or appear: `appears_at` and
+//!   `vanishes_at` (s), and either `velocity` (`[vx, vy, vz]` m/s, constant, from where it
+//!   is at `t = 0`) or `waypoints` (`[[t, x, y, z], ...]`, its centre linear between them,
+//!   times increasing; a cloud's objects move rigidly by the waypoints' displacement from
+//!   the first). A scene with any of them is executed as a closed loop (`swerve plan`).
+//! - `perception`: `{"rate", "latency"}`, how often (Hz, default 30) and how late (s,
+//!   default one frame) perception sees obstacles that move or appear.
 //! - `depth`: `{"path", "intrinsics": {"width", "height", "fx", "fy", "cx", "cy"},
 //!   "camera_pose": {"position", "rotation"}}`: a 16-bit depth PNG in millimetres seen from a
 //!   camera pose (camera frame: x right, y down, z forward).
@@ -39,8 +45,10 @@
 //! Unknown keys and bad values are errors that name the key. Relative paths are resolved
 //! against the scene file's folder.
 
+mod timing;
 pub mod world;
 
+pub use timing::SensingSpec;
 pub use world::{SceneWorld, dilate_ellipsoid};
 
 use std::path::{Path, PathBuf};
@@ -142,6 +150,10 @@ pub struct Scene {
     /// The arm that executes the path.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub robot: Option<RobotSpec>,
+    /// How often perception sees the obstacles, and how late (for obstacles that move or
+    /// appear).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perception: Option<SensingSpec>,
     /// The folder relative paths are resolved against (not part of the file).
     #[serde(skip)]
     pub base_dir: PathBuf,
@@ -175,6 +187,18 @@ pub enum ObstacleSpec {
         /// Orientation (default: the world's axes).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         rotation: Option<RotationSpec>,
+        /// When it appears (s; default 0: there from the start).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        appears_at: Option<f64>,
+        /// When it vanishes (s; default never).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        vanishes_at: Option<f64>,
+        /// A constant velocity (m/s) from where it is at `t = 0`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        velocity: Option<[f64; 3]>,
+        /// `[[t, x, y, z], ...]`: its centre linear between them (times increasing).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        waypoints: Option<Vec<[f64; 4]>>,
     },
     /// A point cloud file (PCD, PLY, XYZ/CSV), already segmented to one or more objects;
     /// the perception pipeline clusters and fits it.
@@ -184,6 +208,18 @@ pub enum ObstacleSpec {
         /// Format override (`pcd`, `ply`, `xyz`); default by extension.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         format: Option<String>,
+        /// When it appears (s; default 0: there from the start).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        appears_at: Option<f64>,
+        /// When it vanishes (s; default never).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        vanishes_at: Option<f64>,
+        /// A constant velocity (m/s) from where it is at `t = 0`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        velocity: Option<[f64; 3]>,
+        /// `[[t, x, y, z], ...]`: its centre linear between them (times increasing).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        waypoints: Option<Vec<[f64; 4]>>,
     },
 }
 
@@ -571,12 +607,18 @@ impl Scene {
                 ));
             }
         }
+        if let Some(p) = &self.perception {
+            p.validate()?;
+        }
+        let unit = crate::geometry::ellipsoid::Ellipsoid::sphere(Vector3::zeros(), 1.0)?;
         for (i, o) in self.obstacles.iter().enumerate() {
+            o.moving(&format!("obstacles[{i}]"), &unit)?;
             match o {
                 ObstacleSpec::Ellipsoid {
                     center,
                     semi_axes,
                     rotation,
+                    ..
                 } => {
                     ensure_finite(&format!("obstacles[{i}].center"), center)?;
                     ensure_finite(&format!("obstacles[{i}].semi_axes"), semi_axes)?;
@@ -590,7 +632,7 @@ impl Scene {
                         r.matrix(&format!("obstacles[{i}].rotation"))?;
                     }
                 }
-                ObstacleSpec::Cloud { path, format } => {
+                ObstacleSpec::Cloud { path, format, .. } => {
                     if path.as_os_str().is_empty() {
                         return Err(Error::invalid(format!("obstacles[{i}].path"), "is empty"));
                     }

@@ -3,13 +3,14 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use super::{ObstacleSpec, Scene};
+use super::{ObstacleSpec, Scene, SensingSpec};
 use crate::action::demonstration::Demonstration;
 use crate::action::dmp::{Dmp, DmpParams};
 use crate::decision::cost_rings::TableConstraint;
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::fit::{FitOptions, fit_ellipsoid};
+use crate::geometry::moving::MovingEllipsoid;
 use crate::io::limits::ReadLimits;
 use crate::perception::dilation::{EndEffectorBox, dilate};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
@@ -25,6 +26,11 @@ pub struct SceneWorld {
     pub request: PlanRequest,
     /// One perception per cloud obstacle and per depth frame, in the scene's order.
     pub perceptions: Vec<Perception>,
+    /// When any obstacle moves, appears or vanishes: every obstacle with its life span and
+    /// motion (the request then holds those there at `t = 0`, where they are then).
+    pub moving: Option<Vec<MovingEllipsoid>>,
+    /// How often and how late perception sees them.
+    pub sensing: SensingSpec,
 }
 
 /// The unified system-obstacle ellipsoid of an ellipsoidal obstacle (Sec. IV-B): its surface,
@@ -63,6 +69,7 @@ impl SceneWorld {
             .map(|e| EndEffectorBox::axis_aligned(e.half_extents()));
         let margin = end_effector.map_or(0.0, |b| b.half_extents.z);
         let mut obstacles = Vec::new();
+        let mut moving = Vec::new();
         let mut perceptions = Vec::new();
         let options = |camera_pose, detect_table| {
             let mut o = PerceptionOptions {
@@ -75,11 +82,14 @@ impl SceneWorld {
             o
         };
         for (i, spec) in scene.obstacles.iter().enumerate() {
+            let what = format!("obstacles[{i}]");
+            let first = obstacles.len();
             match spec {
                 ObstacleSpec::Ellipsoid {
                     center,
                     semi_axes,
                     rotation,
+                    ..
                 } => {
                     let r = match rotation {
                         Some(r) => r.matrix(&format!("obstacles[{i}].rotation"))?,
@@ -106,6 +116,9 @@ impl SceneWorld {
                     perceptions.push(seen);
                 }
             }
+            for e in &obstacles[first..] {
+                moving.push(spec.moving(&what, e)?);
+            }
         }
         let mut table = match &scene.table {
             Some(t) => Some(TableConstraint::new(
@@ -131,12 +144,21 @@ impl SceneWorld {
             let seen =
                 perceive(&cloud, &options(Some(pose), true)).map_err(|e| e.in_file(&path))?;
             obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
+            moving.extend(
+                seen.obstacles
+                    .iter()
+                    .map(|o| MovingEllipsoid::fixed(o.ellipsoid)),
+            );
             if table.is_none()
                 && let Some(t) = &seen.table
             {
                 table = Some(TableConstraint::new(t.normal, t.offset, margin)?);
             }
             perceptions.push(seen);
+        }
+        let timed = scene.obstacles.iter().any(ObstacleSpec::is_timed);
+        if timed {
+            obstacles = moving.iter().filter_map(|m| m.at(0.0)).collect();
         }
         let request = PlanRequest {
             start,
@@ -150,6 +172,8 @@ impl SceneWorld {
             dmp,
             request,
             perceptions,
+            moving: timed.then_some(moving),
+            sensing: scene.perception.unwrap_or_default(),
         })
     }
 }
