@@ -144,11 +144,7 @@ impl Scene {
             return Ok(None);
         };
         let path = self.resolve(&d.path);
-        read_bounded(&path, InputKind::Depth, limits.depth)
-            .and_then(|bytes| {
-                depth::read_png_limited(&bytes, &d.intrinsics, limits.depth_pixels)
-                    .map_err(|e| e.in_file(&path))
-            })
+        depth::read_png_file(&path, &d.intrinsics, limits)
             .map(Some)
             .map_err(|e| under_key("depth.path", e))
     }
