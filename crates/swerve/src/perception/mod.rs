@@ -7,6 +7,9 @@
 //! with the end-effector's box ([`dilation`], Sec. IV-B, Fig. 5) and the ellipsoid fit
 //! (eq. 11, [`crate::geometry::fit`]). Clouds come from files ([`io`]) or from the
 //! [`synthetic`] depth camera, which renders partial views with a known ground truth.
+//!
+//! Online, a [`stream`] of depth frames is perceived frame by frame and its obstacles matched
+//! across frames ([`track`]), so each keeps an id and gets a velocity while it moves.
 
 pub mod camera;
 pub mod cloud;
@@ -17,10 +20,14 @@ pub mod pipeline;
 pub mod plane;
 pub mod rng;
 pub mod segmentation;
+pub mod stream;
 pub mod synthetic;
+pub mod track;
 pub mod voxel;
 
 pub use camera::PinholeIntrinsics;
 pub use cloud::PointCloud;
 pub use pipeline::{PerceivedObstacle, Perception, PerceptionOptions, perceive, perceive_points};
 pub use plane::TablePlane;
+pub use stream::{DepthStream, StreamFrame, TrackedObstacle};
+pub use track::{Track, TrackUpdate, Tracker, TrackerOptions};
