@@ -4,6 +4,7 @@
 //! and figures.
 
 pub mod demo;
+pub mod depth_sequence;
 pub mod error;
 pub mod experiment;
 pub mod plot;
