@@ -147,3 +147,26 @@ pub fn camera_pose_json(camera: &SyntheticCamera) -> serde_json::Value {
         "rotation": {"w": q.w, "x": q.i, "y": q.j, "z": q.k},
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn objects_move_at_their_velocities() {
+        let moving = moving_bottle().unwrap();
+        let later = moving.at(1.5).unwrap();
+        let Solid::Cylinder { center, .. } = later.objects[0] else {
+            panic!("the bottle is a cylinder");
+        };
+        assert!((center - Vector3::new(0.05, -0.05, 0.1)).norm() < 1e-12);
+        assert_eq!(later.objects[1], moving.scene.objects[1]);
+        assert_eq!(moving.center_at(0, 1.5), Some(center));
+        assert!((moving.frame_time(3) - 0.3).abs() < 1e-12);
+        let wrong = MovingScene {
+            velocities: vec![Vector3::zeros()],
+            ..moving
+        };
+        assert!(wrong.at(0.0).is_err());
+    }
+}
