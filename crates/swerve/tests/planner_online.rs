@@ -264,3 +264,50 @@ fn scene_time_keys_become_moving_obstacles_and_bad_ones_name_the_key() {
     let e = Scene::parse_toml(toml, "s.toml").unwrap_err().to_string();
     assert!(e.contains("obstacles[0].velocity"), "{e}");
 }
+
+#[test]
+fn a_depth_stream_scene_is_perceived_tracked_and_avoided() {
+    use swerve::scene::{Scene, SceneWorld};
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../examples/moving_bottle/scene.json"
+    );
+    let world = SceneWorld::from_scene(&Scene::from_path(path).unwrap()).unwrap();
+    let frames = world.stream.clone().unwrap();
+    assert_eq!(frames.len(), 20);
+    // The bottle and the ball, each with its identity in every frame.
+    assert!(frames.iter().all(|f| f.obstacles.len() == 2));
+    let truth = world.moving.clone().unwrap();
+    assert_eq!(truth.len(), 2);
+    let bottle = truth.iter().position(|m| m.moves()).unwrap();
+    let travel = truth[bottle].center_at(1.9) - truth[bottle].center_at(0.0);
+    assert!(
+        (travel.x - 0.38).abs() < 0.03,
+        "the bottle moved {travel:?}"
+    );
+    let chain = RegressorChain::embedded_default().unwrap();
+    let planner = Planner {
+        dmp: &world.dmp,
+        predictor: &chain,
+        options: PlannerOptions::default(),
+    };
+    let options = ClosedLoopOptions {
+        latency: world.sensing.latency(),
+        ..ClosedLoopOptions::default()
+    };
+    let run = planner
+        .execute_sensed(&world.request, &mut frames.into_iter(), &truth, &options)
+        .unwrap();
+    // The pre-planned path runs into the bottle where it is then; the loop keeps clear of it
+    // and arrives.
+    assert!(run.plan.obstacles[bottle].preplanned_clearance < 0.0);
+    let kept = run.plan.obstacles[bottle].clearance;
+    assert!(kept >= 0.75 * 0.04, "clearance {kept}");
+    assert!(run.plan.metrics.arrived && run.plan.metrics.collisions == 0);
+    assert!(
+        run.redecisions
+            .iter()
+            .flat_map(|r| &r.decisions)
+            .all(|d| d.obstacle == bottle)
+    );
+}

@@ -3,6 +3,11 @@
 //! it was made but fails the verdict (see `crate::exit`). The trajectory of a failed plan is
 //! not written unless `--allow-unsafe` is given; its figure is, to show what went wrong.
 //!
+//! A scene whose obstacles move, appear or vanish (time keys, or a depth stream) is executed
+//! in the simulated closed loop instead (`swerve::planner::Planner::execute`): the trajectory
+//! is the executed motion, the metrics and the verdict are measured against where each
+//! obstacle was at each tick, and `--json` lists each re-decision.
+//!
 //! With `--batch DIR`, every scene of the folder is planned in parallel ([`super::batch`]).
 
 use std::path::{Path, PathBuf};
@@ -160,7 +165,15 @@ impl Context<'_> {
                 latency: world.sensing.latency(),
                 ..ClosedLoopOptions::default()
             };
-            let run = planner.execute(&world.request, moving, world.sensing.rate(), &options)?;
+            let run = match &world.stream {
+                Some(frames) => planner.execute_sensed(
+                    &world.request,
+                    &mut frames.clone().into_iter(),
+                    moving,
+                    &options,
+                )?,
+                None => planner.execute(&world.request, moving, world.sensing.rate(), &options)?,
+            };
             let per: Vec<f64> = run.plan.obstacles.iter().map(|o| o.clearance).collect();
             let verdict = judge_clearances(&run.plan, &world.request, &per, &self.verdict);
             return Ok(Outcome {

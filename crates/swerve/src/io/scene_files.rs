@@ -53,8 +53,10 @@ impl Scene {
                     .map_err(|e| under_key(&format!("obstacles[{i}].path"), e))?;
             }
         }
-        if let Some(d) = &self.depth {
-            let path = self.resolve(&d.path);
+        if let Some(d) = &self.depth
+            && let Some(path) = &d.path
+        {
+            let path = self.resolve(path);
             let key = "depth.path";
             let k = &d.intrinsics;
             let pixels = (k.width as u64).saturating_mul(k.height as u64);
@@ -140,10 +142,14 @@ impl Scene {
     /// The scene's depth frame, if it has one, read within `limits` and back-projected into
     /// an organised cloud in the camera frame.
     pub fn read_depth(&self, limits: &ReadLimits) -> Result<Option<PointCloud>> {
-        let Some(d) = &self.depth else {
+        let Some((d, path)) = self
+            .depth
+            .as_ref()
+            .and_then(|d| d.path.as_ref().map(|p| (d, p)))
+        else {
             return Ok(None);
         };
-        let path = self.resolve(&d.path);
+        let path = self.resolve(path);
         depth::read_png_file(&path, &d.intrinsics, limits)
             .map(Some)
             .map_err(|e| under_key("depth.path", e))

@@ -267,12 +267,27 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             o.validate(&format!("obstacles[{i}]"))?;
         }
         let mut sensor = SimulatedSensor::new(obstacles, rate)?;
+        self.execute_sensed(request, &mut sensor, obstacles, options)
+    }
+
+    /// Executes `request` (its obstacles are ignored) in the loop fed by `sensor` (e.g. a
+    /// depth stream's tracked frames), and measures it against `truth`: the obstacles, indexed
+    /// by the sensor's identities, where they were at each time (for a depth stream, where
+    /// perception saw them).
+    pub fn execute_sensed(
+        &self,
+        request: &PlanRequest,
+        sensor: &mut dyn Sensor,
+        truth: &[MovingEllipsoid],
+        options: &ClosedLoopOptions,
+    ) -> Result<Execution> {
         let planner = Planner {
             dmp: self.dmp,
             predictor: self.predictor,
             options: self.options,
         };
-        let run = simulate(planner, request, &mut sensor, obstacles.len(), options)?;
+        let run = simulate(planner, request, sensor, truth.len(), options)?;
+        let obstacles = truth;
         let preplanned = self.dmp.rollout_arriving(
             &request.start,
             &request.goal,

@@ -31,7 +31,10 @@
 //!   default one frame) perception sees obstacles that move or appear.
 //! - `depth`: `{"path", "intrinsics": {"width", "height", "fx", "fy", "cx", "cy"},
 //!   "camera_pose": {"position", "rotation"}}`: a 16-bit depth PNG in millimetres seen from a
-//!   camera pose (camera frame: x right, y down, z forward).
+//!   camera pose (camera frame: x right, y down, z forward). With `"frames": "dir/f*.png"`
+//!   and `"rate"` (Hz) instead of `path`: a stream of such frames, frame `i` taken at
+//!   `i / rate` s, each perceived and its obstacles tracked (an obstacle keeps its identity
+//!   while it moves), executed as a closed loop.
 //! - `table`: `{"normal", "offset"}`, the plane `normal . p + offset = 0` (Hessian normal
 //!   form, as `swerve perceive` prints it) with the normal pointing up into free space.
 //! - `workspace`: `{"type": "box", "min", "max"}` or `{"type": "sphere", "center", "radius"}`.
@@ -45,6 +48,7 @@
 //! Unknown keys and bad values are errors that name the key. Relative paths are resolved
 //! against the scene file's folder.
 
+pub mod stream;
 mod timing;
 pub mod world;
 
@@ -387,8 +391,16 @@ impl<'de> serde::de::Visitor<'de> for RotationVisitor {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DepthSpec {
-    /// A 16-bit PNG.
-    pub path: PathBuf,
+    /// A 16-bit PNG (one frame, perceived once).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub path: Option<PathBuf>,
+    /// A stream of 16-bit PNGs, `dir/prefix*.png` (sorted by name), perceived and tracked
+    /// frame by frame while the motion runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frames: Option<PathBuf>,
+    /// The stream's frame rate (Hz; default the scene's `perception.rate`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rate: Option<f64>,
     /// Image size and pinhole intrinsics.
     pub intrinsics: PinholeIntrinsics,
     /// The camera's pose in the world.
@@ -651,6 +663,29 @@ impl Scene {
             }
         }
         if let Some(d) = &self.depth {
+            match (&d.path, &d.frames) {
+                (Some(_), None) if d.rate.is_some() => {
+                    return Err(Error::invalid(
+                        "depth.rate",
+                        "is the rate of a stream: give it with `frames`, not `path`",
+                    ));
+                }
+                (Some(_), None) | (None, Some(_)) => {}
+                _ => {
+                    return Err(Error::invalid(
+                        "depth",
+                        "give either `path` (one frame) or `frames` (a stream), not both or neither",
+                    ));
+                }
+            }
+            if let Some(rate) = d.rate
+                && !(rate.is_finite() && rate > 0.0)
+            {
+                return Err(Error::invalid(
+                    "depth.rate",
+                    format!("must be a positive rate (Hz), got {rate}"),
+                ));
+            }
             let k = &d.intrinsics;
             ensure_finite("depth.intrinsics", &[k.fx, k.fy, k.cx, k.cy])?;
             if k.fx <= 0.0 || k.fy <= 0.0 {

@@ -3,7 +3,8 @@
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-use super::{ObstacleSpec, Scene, SensingSpec};
+use super::stream::perceive_stream;
+use super::{DepthSpec, ObstacleSpec, Scene, SensingSpec};
 use crate::action::demonstration::Demonstration;
 use crate::action::dmp::{Dmp, DmpParams};
 use crate::decision::cost_rings::TableConstraint;
@@ -12,9 +13,10 @@ use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::fit::{FitOptions, fit_ellipsoid};
 use crate::geometry::moving::MovingEllipsoid;
 use crate::io::limits::ReadLimits;
+use crate::perception::DepthStream;
 use crate::perception::dilation::{EndEffectorBox, dilate};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
-use crate::planner::PlanRequest;
+use crate::planner::{Frame, PlanRequest};
 
 /// A scene file made concrete: its DMP, the request with every obstacle as a unified
 /// system-obstacle ellipsoid, and what perception saw on the way.
@@ -31,6 +33,9 @@ pub struct SceneWorld {
     pub moving: Option<Vec<MovingEllipsoid>>,
     /// How often and how late perception sees them.
     pub sensing: SensingSpec,
+    /// A depth stream's frames, perceived and tracked, with the scene's own obstacles in
+    /// each (identities index `moving`).
+    pub stream: Option<Vec<Frame>>,
 }
 
 /// The unified system-obstacle ellipsoid of an ellipsoidal obstacle (Sec. IV-B): its surface,
@@ -54,6 +59,7 @@ impl SceneWorld {
     /// As [`SceneWorld::from_scene`], every file the scene names read within `limits`.
     pub fn from_scene_limited(scene: &Scene, limits: &ReadLimits) -> Result<Self> {
         scene.validate()?;
+        let sensing = scene.perception.unwrap_or_default();
         let mut params = DmpParams::default();
         if let Some(dt) = scene.dt {
             params.dt = dt;
@@ -128,35 +134,50 @@ impl SceneWorld {
             )?),
             None => None,
         };
+        let mut stream = None;
         if let Some(d) = &scene.depth {
-            let path = scene.resolve(&d.path);
-            let cloud = scene
-                .read_depth(limits)?
-                .ok_or_else(|| Error::invalid("depth", "names no frame"))?;
-            let rotation = match &d.camera_pose.rotation {
-                Some(r) => r.matrix("depth.camera_pose.rotation")?,
-                None => nalgebra::Matrix3::identity(),
+            let pose = camera_pose(d)?;
+            let seen = match (&d.path, &d.frames) {
+                (Some(path), _) => {
+                    let path = scene.resolve(path);
+                    let cloud = scene
+                        .read_depth(limits)?
+                        .ok_or_else(|| Error::invalid("depth", "names no frame"))?;
+                    let seen = perceive(&cloud, &options(Some(pose), true))
+                        .map_err(|e| e.in_file(&path))?;
+                    obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
+                    moving.extend(
+                        seen.obstacles
+                            .iter()
+                            .map(|o| MovingEllipsoid::fixed(o.ellipsoid)),
+                    );
+                    let table = seen.table;
+                    perceptions.push(seen);
+                    table
+                }
+                (None, Some(pattern)) => {
+                    let rate = d.rate.unwrap_or(sensing.rate());
+                    let frames = DepthStream::open(
+                        scene.resolve(pattern),
+                        rate,
+                        d.intrinsics,
+                        options(Some(pose), true),
+                        *limits,
+                    )?;
+                    let world = perceive_stream(frames, &moving)?;
+                    moving = world.truth;
+                    stream = Some(world.frames);
+                    world.table
+                }
+                (None, None) => None,
             };
-            let pose = Isometry3::from_parts(
-                Translation3::from(Vector3::from(d.camera_pose.position)),
-                UnitQuaternion::from_matrix(&rotation),
-            );
-            let seen =
-                perceive(&cloud, &options(Some(pose), true)).map_err(|e| e.in_file(&path))?;
-            obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
-            moving.extend(
-                seen.obstacles
-                    .iter()
-                    .map(|o| MovingEllipsoid::fixed(o.ellipsoid)),
-            );
             if table.is_none()
-                && let Some(t) = &seen.table
+                && let Some(t) = &seen
             {
                 table = Some(TableConstraint::new(t.normal, t.offset, margin)?);
             }
-            perceptions.push(seen);
         }
-        let timed = scene.obstacles.iter().any(ObstacleSpec::is_timed);
+        let timed = stream.is_some() || scene.obstacles.iter().any(ObstacleSpec::is_timed);
         if timed {
             obstacles = moving.iter().filter_map(|m| m.at(0.0)).collect();
         }
@@ -173,9 +194,22 @@ impl SceneWorld {
             request,
             perceptions,
             moving: timed.then_some(moving),
-            sensing: scene.perception.unwrap_or_default(),
+            sensing,
+            stream,
         })
     }
+}
+
+/// The camera's pose in the world of a depth key.
+fn camera_pose(d: &DepthSpec) -> Result<Isometry3<f64>> {
+    let rotation = match &d.camera_pose.rotation {
+        Some(r) => r.matrix("depth.camera_pose.rotation")?,
+        None => nalgebra::Matrix3::identity(),
+    };
+    Ok(Isometry3::from_parts(
+        Translation3::from(Vector3::from(d.camera_pose.position)),
+        UnitQuaternion::from_matrix(&rotation),
+    ))
 }
 
 /// The scene's start and goal, or the first demonstration's first and last positions.

@@ -1,0 +1,115 @@
+//! A scene's depth stream made concrete (Sec. I's obstacles that appear and move, seen by a
+//! camera): every frame perceived and tracked ([`DepthStream`]), turned into the frames the
+//! closed loop consumes ([`Frame`]) and into where perception saw each obstacle over time
+//! (what the executed motion is measured against).
+//!
+//! Beyond the paper, which perceives one static frame. Perception's track ids become indices
+//! in the order the tracks first appear; the scene's own obstacles follow them, seen in every
+//! frame where they are then, their velocity the difference over one frame period (as
+//! [`crate::planner::SimulatedSensor`] sees them).
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+
+use crate::error::{Error, Result};
+use crate::geometry::moving::{MovingEllipsoid, ObstacleMotion};
+use crate::perception::{DepthStream, TablePlane};
+use crate::planner::{Frame, Tracked};
+
+/// A depth stream's frames for the closed loop, with the scene's own obstacles (`others`)
+/// added to each, where each obstacle was (for the metrics), and the first frame's table.
+pub struct StreamWorld {
+    /// The frames, in time order.
+    pub frames: Vec<Frame>,
+    /// Per identity, where the obstacle was: perceived ones through their tracked centres,
+    /// from the frame they were first seen in to the frame after the last (for ever if
+    /// still tracked in the stream's last frame).
+    pub truth: Vec<MovingEllipsoid>,
+    /// The table the first frame saw, if any.
+    pub table: Option<TablePlane>,
+}
+
+/// Perceives and tracks every frame of `stream`; errors name the frame's file.
+pub fn perceive_stream(stream: DepthStream, others: &[MovingEllipsoid]) -> Result<StreamWorld> {
+    let period = 1.0 / stream.rate();
+    let mut ids: BTreeMap<u64, usize> = BTreeMap::new();
+    let mut tracks: Vec<Vec<(f64, Tracked)>> = Vec::new();
+    let mut frames = Vec::with_capacity(stream.len());
+    let mut table = None;
+    for frame in stream {
+        let frame = frame?;
+        if frame.index == 0 {
+            table = frame.perception.table;
+        }
+        let mut seen = Vec::with_capacity(frame.obstacles.len() + others.len());
+        for o in &frame.obstacles {
+            let next = ids.len();
+            let id = *ids.entry(o.id).or_insert(next);
+            if id == tracks.len() {
+                tracks.push(Vec::new());
+            }
+            let t = Tracked {
+                ellipsoid: o.ellipsoid,
+                velocity: o.velocity,
+                seen_at: frame.time,
+            };
+            tracks[id].push((frame.time, t));
+            seen.push((id, t));
+        }
+        frames.push((frame.time, seen));
+    }
+    if frames.is_empty() {
+        return Err(Error::invalid("depth.frames", "matched no frame"));
+    }
+    let perceived = tracks.len();
+    let last_time = frames.last().map_or(0.0, |f| f.0);
+    let frames = frames
+        .into_iter()
+        .map(|(time, mut seen)| {
+            for (j, o) in others.iter().enumerate() {
+                if let Some(e) = o.at(time) {
+                    let velocity = o.at(time - period).map_or(Vector3::zeros(), |before| {
+                        (e.center - before.center) / period
+                    });
+                    seen.push((
+                        perceived + j,
+                        Tracked {
+                            ellipsoid: e,
+                            velocity,
+                            seen_at: time,
+                        },
+                    ));
+                }
+            }
+            Frame {
+                time,
+                obstacles: seen,
+            }
+        })
+        .collect();
+    let mut truth: Vec<MovingEllipsoid> = tracks
+        .iter()
+        .map(|seen| {
+            let (first, last) = (seen[0], seen[seen.len() - 1]);
+            MovingEllipsoid {
+                ellipsoid: first.1.ellipsoid,
+                appears_at: first.0,
+                // Still tracked in the last frame: it stays where it was last seen.
+                vanishes_at: match last.0 >= last_time {
+                    true => f64::INFINITY,
+                    false => last.0 + period,
+                },
+                motion: ObstacleMotion::Waypoints(
+                    seen.iter().map(|(t, o)| (*t, o.ellipsoid.center)).collect(),
+                ),
+            }
+        })
+        .collect();
+    truth.extend_from_slice(others);
+    Ok(StreamWorld {
+        frames,
+        truth,
+        table,
+    })
+}
