@@ -43,6 +43,29 @@ pub fn emit(text: &str) -> CliResult {
     Ok(())
 }
 
+/// Writes the formatted `args` and a newline to standard output at once; what
+/// [`outln!`](crate::outln) expands to. A closed pipe comes back as an error that
+/// [`is_broken_pipe`] recognises, where `println!` would panic.
+pub fn emit_line(args: std::fmt::Arguments<'_>) -> CliResult {
+    let mut out = std::io::stdout().lock();
+    out.write_fmt(args)?;
+    out.write_all(b"\n")?;
+    out.flush()?;
+    Ok(())
+}
+
+/// `println!` that returns an error instead of panicking when standard output is closed:
+/// `outln!("{x}")?` ([`emit_line`]).
+#[macro_export]
+macro_rules! outln {
+    () => {
+        $crate::exit::emit("\n")
+    };
+    ($($arg:tt)*) => {
+        $crate::exit::emit_line(format_args!($($arg)*))
+    };
+}
+
 /// Whether `e` (or what caused it) is a write to a closed pipe.
 pub fn is_broken_pipe(e: &(dyn std::error::Error + 'static)) -> bool {
     let mut cause = Some(e);

@@ -22,16 +22,16 @@ pub fn run(args: Args) -> CliResult {
     let chain = args.model.load()?;
     let (outcome, table) = swerve_eval::demo::run_demo(&args.out, &chain)?;
     print_plan("demo", &outcome.plan)?;
-    println!();
-    print!("{}", table.to_markdown());
-    println!(
+    crate::outln!()?;
+    crate::exit::emit(&table.to_markdown())?;
+    crate::outln!(
         "\nlowest point of the end-effector above the table: {:.3} m",
         outcome.table_clearance
-    );
-    println!(
+    )?;
+    crate::outln!(
         "figure: {}  ({:.1} s)",
         args.out.join("demo.png").display(),
         started.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }

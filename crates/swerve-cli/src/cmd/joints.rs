@@ -115,8 +115,8 @@ pub fn execute(arm: &Arm, plan: &Plan, scene: &Scene, out: &Path) -> CliResult<A
 }
 
 /// Prints the arm's tracking, limits and per-link clearances.
-pub fn print(arm: &Arm, motion: &ArmMotion, out: &Path) {
-    println!(
+pub fn print(arm: &Arm, motion: &ArmMotion, out: &Path) -> CliResult {
+    crate::outln!(
         "arm `{}`: tracking error {:.3} mm, {:.3} degrees; joint-limit margin {:.3}; joint speed {:.2} of its limit; {} unreachable tick(s)",
         arm.robot.name,
         motion.max_position_error() * 1e3,
@@ -124,14 +124,14 @@ pub fn print(arm: &Arm, motion: &ArmMotion, out: &Path) {
         motion.min_limit_margin(),
         motion.max_velocity_ratio(),
         motion.unreachable.len()
-    );
+    )?;
     if let Some((k, why)) = motion.unreachable.first() {
-        println!(
+        crate::outln!(
             "  first unreachable tick {k} (t = {:.3} s): {why}",
             motion.t[*k]
-        );
+        )?;
     }
-    println!("  link                  clearance to obstacles [m]  to the table [m]");
+    crate::outln!("  link                  clearance to obstacles [m]  to the table [m]")?;
     for ((name, o), t) in motion
         .links
         .iter()
@@ -143,9 +143,9 @@ pub fn print(arm: &Arm, motion: &ArmMotion, out: &Path) {
         } else {
             "-".into()
         };
-        println!("  {name:<20}  {o:>26.3}  {table:>16}");
+        crate::outln!("  {name:<20}  {o:>26.3}  {table:>16}")?;
     }
-    println!("joints: {}", out.display());
+    crate::outln!("joints: {}", out.display())
 }
 
 /// The figure's path beside `plot`: `<stem>_arm.<ext>`.

@@ -302,7 +302,7 @@ fn run_one(context: &Context, path: &Path) -> CliResult {
     } else {
         emit(&outcome_text(&name, &outcome, written.as_deref()))?;
         if let (Some(arm), Some(m), Some(csv)) = (&arm, &motion, &args.joints) {
-            joints::print(arm, m, csv);
+            joints::print(arm, m, csv)?;
         }
     }
     if outcome.verdict.passed() || args.allow_unsafe {

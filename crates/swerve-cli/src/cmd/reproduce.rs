@@ -78,17 +78,18 @@ impl Progress for Bars {
     }
 }
 
-fn print(outcome: &Outcome) {
-    println!(
+fn print(outcome: &Outcome) -> CliResult {
+    crate::outln!(
         "{} ({:.1} s): {}",
         outcome.experiment.name(),
         outcome.seconds,
         outcome.written().join(", ")
-    );
+    )?;
     for c in &outcome.checks {
         let mark = if c.passed { "met" } else { "MISSED" };
-        println!("  {mark:>6}  {}: {}", c.target, c.measured);
+        crate::outln!("  {mark:>6}  {}: {}", c.target, c.measured)?;
     }
+    Ok(())
 }
 
 /// The repository's `data/` folder, when `swerve reproduce` runs from the repository's root.
@@ -130,14 +131,14 @@ pub fn run(args: Args) -> CliResult {
     };
     let started = Instant::now();
     match experiment {
-        Some(e) => print(&e.run(&ctx)?),
+        Some(e) => print(&e.run(&ctx)?)?,
         None => {
             for o in run_all(&ctx)? {
-                print(&o);
+                print(&o)?;
             }
-            println!("wrote {}", args.out.join("README.md").display());
+            crate::outln!("wrote {}", args.out.join("README.md").display())?;
         }
     }
-    println!("{:.1} s in all", started.elapsed().as_secs_f64());
+    crate::outln!("{:.1} s in all", started.elapsed().as_secs_f64())?;
     Ok(())
 }

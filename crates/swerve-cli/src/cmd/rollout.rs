@@ -134,7 +134,7 @@ pub fn run(args: Args) -> CliResult {
         trajectory.t.last().copied().unwrap_or(0.0)
     ));
     summary.push(format!("trajectory: {}", args.out.display()));
-    println!("{}", summary.join("; "));
+    crate::outln!("{}", summary.join("; "))?;
     Ok(())
 }
 

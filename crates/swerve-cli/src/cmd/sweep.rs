@@ -52,14 +52,14 @@ enum Command {
 fn merge(dir: &std::path::Path) -> CliResult {
     let t = Instant::now();
     let meta = sweep::merge(dir)?;
-    println!(
+    crate::outln!(
         "dataset {}: {} collision-free rows of {} rollouts ({:.1} %), merged in {:.1} s",
         dir.display(),
         meta.rows,
         meta.rollouts,
         100.0 * meta.rows as f64 / meta.rollouts as f64,
         t.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }
 
@@ -107,7 +107,7 @@ pub fn run(args: Args) -> CliResult {
     progress.finish();
     let seconds = t.elapsed().as_secs_f64();
     let rollouts = summary.computed * config.rollouts_per_unit();
-    println!(
+    crate::outln!(
         "shard {}/{}: {} units computed ({} rollouts in {:.1} s, {:.0} rollouts/s), {} already done",
         shard.index,
         shard.count,
@@ -116,14 +116,14 @@ pub fn run(args: Args) -> CliResult {
         seconds,
         rollouts as f64 / seconds.max(1e-9),
         summary.already_done
-    );
+    )?;
     if shard == Shard::ALL {
         merge(&args.out)?;
     } else {
-        println!(
+        crate::outln!(
             "when every shard is done: swerve sweep merge {}",
             args.out.display()
-        );
+        )?;
     }
     Ok(())
 }

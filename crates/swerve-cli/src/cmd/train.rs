@@ -130,22 +130,40 @@ pub fn run(args: Args) -> CliResult {
         config.grid.psi.spacing,
         config.grid.kappa.spacing,
     ];
-    println!(
+    crate::outln!(
         "dataset {}: {} rows; training with hidden layers {:?}, at most {} rows per network",
         args.data.display(),
         ds.len(),
         options.hidden,
         options.max_fit_rows
-    );
-    println!("\nTable I: NMSE per target (normalised targets, log scale for log-swept parameters)");
-    println!(
+    )?;
+    crate::outln!(
+        "\nTable I: NMSE per target (normalised targets, log scale for log-swept parameters)"
+    )?;
+    crate::outln!(
         "{:<14} {:<11} {:>9} | {:>7} {:>7} | {:>7} {:>7} | {:>7} {:>7}",
-        "recipe", "model", "samples", "Y1 kappa", "", "Y2 psi", "", "Y3 alpha", ""
-    );
-    println!(
+        "recipe",
+        "model",
+        "samples",
+        "Y1 kappa",
+        "",
+        "Y2 psi",
+        "",
+        "Y3 alpha",
+        ""
+    )?;
+    crate::outln!(
         "{:<14} {:<11} {:>9} | {:>7} {:>7} | {:>7} {:>7} | {:>7} {:>7}",
-        "", "", "", "train", "test", "train", "test", "train", "test"
-    );
+        "",
+        "",
+        "",
+        "train",
+        "test",
+        "train",
+        "test",
+        "train",
+        "test"
+    )?;
     let provenance = SweepProvenance {
         seed: config.seed,
         sections: config.sections.clone(),
@@ -167,7 +185,7 @@ pub fn run(args: Args) -> CliResult {
             &options,
         )?;
         for (name, c) in [("RC(l')", &section), ("RC(l',D)", &section_clearance)] {
-            println!(
+            crate::outln!(
                 "{:<14} {:<11} {:>9} | {:>7.4} {:>7.4} | {:>7.4} {:>7.4} | {:>7.4} {:>7.4}",
                 recipe_name(recipe),
                 name,
@@ -178,13 +196,13 @@ pub fn run(args: Args) -> CliResult {
                 c.nmse[1].test,
                 c.nmse[2].train,
                 c.nmse[2].test
-            );
+            )?;
         }
         let train_seconds = t.elapsed().as_secs_f64();
-        println!(
+        crate::outln!(
             "{:<14} both chains trained in {train_seconds:.1} s",
             recipe_name(recipe)
-        );
+        )?;
         let model = ModelFile {
             format: FORMAT.into(),
             format_version: FORMAT_VERSION,
@@ -207,11 +225,11 @@ pub fn run(args: Args) -> CliResult {
             train_seconds,
         });
     }
-    println!(
+    crate::outln!(
         "\nRollout checks: predictions rolled out on the {} sweep sections",
         scenes.len()
-    );
-    println!(
+    )?;
+    crate::outln!(
         "{:<14} {:<9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
         "recipe",
         "Delta",
@@ -222,11 +240,11 @@ pub fn run(args: Args) -> CliResult {
         "|err| max",
         "conv. mean",
         "conv. max"
-    );
+    )?;
     for r in &results {
         for c in &r.checks {
             let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
-            println!(
+            crate::outln!(
                 "{:<14} {:<9} {:>10} {:>10} {:>10.4} {:>10} {:>10} {:>10.4} {:>10.4}",
                 recipe_name(r.recipe),
                 c.requested
@@ -238,7 +256,7 @@ pub fn run(args: Args) -> CliResult {
                 fmt(c.max_abs_error),
                 c.mean_convergence,
                 c.max_convergence
-            );
+            )?;
         }
     }
     let best = results
@@ -262,11 +280,11 @@ pub fn run(args: Args) -> CliResult {
     // the file must load back as it will be used
     RegressorChain::from_json(&text, &args.out.display().to_string())?;
     swerve::io::write_atomically(&args.out, text.as_bytes())?;
-    println!(
+    crate::outln!(
         "\nwrote {} (recipe {}), {:.1} s in all",
         args.out.display(),
         recipe_name(best.recipe),
         started.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(())
 }
