@@ -15,7 +15,11 @@
 //! - it passes an obstacle closer than the requested clearance `Delta` by more than
 //!   [`VerdictOptions::clearance_tolerance`] (a fraction of `Delta`: the learned parameters
 //!   keep `Delta` to a few millimetres on the sweep's scenes, Table II, not exactly);
-//! - it does not arrive ([`arrived`]).
+//! - it does not arrive ([`arrived`]);
+//! - the planner's budget of rollouts ran out before its search was done
+//!   ([`crate::planner::Tuning::max_rollouts`]): the motion is the best rollout made, not the
+//!   plan the search would have answered, so it is never reported as a success, even when the
+//!   checks above pass.
 //!
 //! The refinement of the planner may lower the clearance it asks the predictor for (an obstacle
 //! near the start or the goal leaves no room for `Delta`), and the regressor chain clamps a
@@ -133,13 +137,21 @@ pub enum Failure {
         /// The arrival tolerance (m).
         tolerance: f64,
     },
+    /// The planner stopped at its budget of rollouts with its search not done.
+    BudgetExhausted {
+        /// The rollouts made.
+        rollouts: usize,
+    },
 }
 
 impl Failure {
     /// Whether the failure is one of safety (collision, table, workspace, clearance) rather
     /// than of arrival.
     pub fn is_safety(&self) -> bool {
-        !matches!(self, Failure::NotArrived { .. })
+        !matches!(
+            self,
+            Failure::NotArrived { .. } | Failure::BudgetExhausted { .. }
+        )
     }
 }
 
@@ -195,6 +207,11 @@ impl fmt::Display for Failure {
             } => write!(
                 f,
                 "does not arrive: ends {convergence:.3} m from the goal (tolerance {tolerance} m)"
+            ),
+            Failure::BudgetExhausted { rollouts } => write!(
+                f,
+                "the planning budget ran out after {rollouts} rollouts with the search not done: \
+                 the motion is the best rollout made"
             ),
         }
     }
@@ -347,6 +364,11 @@ pub fn judge(plan: &Plan, request: &PlanRequest, options: &VerdictOptions) -> Ve
         failures.push(Failure::NotArrived {
             convergence: plan.metrics.convergence,
             tolerance: options.arrival_tolerance,
+        });
+    }
+    if plan.budget_exhausted {
+        failures.push(Failure::BudgetExhausted {
+            rollouts: plan.rollouts,
         });
     }
     let lowered = plan

@@ -1,5 +1,13 @@
 //! Path metrics (Sec. V): the exact clearance of a path to each obstacle, its convergence
 //! to the goal, its collisions and its length.
+//!
+//! Beyond the paper, for scenes of many obstacles: the path's samples are bounded by a
+//! two-level hierarchy of axis-aligned boxes ([`PathBounds`]: the whole path, then runs of
+//! [`RUN`] consecutive samples), and an obstacle's bounding sphere is tested against it before
+//! any exact distance. The exact clearance is the same minimum over the samples as a plain
+//! scan's (the boxes only skip samples that cannot lower it); an obstacle farther than a cap
+//! from every box can be given its bound instead ([`PathBounds::clearance`]), which is how the
+//! planner's rollouts pass the obstacles far from them at the cost of a few box tests each.
 
 use nalgebra::Vector3;
 
@@ -33,14 +41,108 @@ pub struct PathMetrics {
 /// The minimum exact signed distance from `points` to `e`. The exact distance is skipped
 /// where the lower bound `|p - c| - lambda_max` cannot beat the minimum found so far.
 pub fn min_signed_distance(points: &[Vector3<f64>], e: &Ellipsoid) -> f64 {
+    min_signed_distance_from(points, e, f64::INFINITY)
+}
+
+/// [`min_signed_distance`], given that the minimum is at most `best` (or `best` itself if no
+/// sample beats it).
+fn min_signed_distance_from(points: &[Vector3<f64>], e: &Ellipsoid, best: f64) -> f64 {
     let reach = e.semi_axes.max();
-    points.iter().fold(f64::INFINITY, |best, p| {
+    points.iter().fold(best, |best, p| {
         if (p - e.center).norm() - reach >= best {
             best
         } else {
             best.min(e.signed_distance(p))
         }
     })
+}
+
+/// Samples per box of [`PathBounds`].
+pub const RUN: usize = 16;
+
+/// An axis-aligned box `(lo, hi)`.
+type Aabb = (Vector3<f64>, Vector3<f64>);
+
+/// The distance from `p` to the box (0 inside).
+fn box_distance(b: &Aabb, p: &Vector3<f64>) -> f64 {
+    (p.sup(&b.0).inf(&b.1) - p).norm()
+}
+
+/// The box of `points` (at least one).
+fn bounding_box(points: &[Vector3<f64>]) -> Aabb {
+    let first = points[0];
+    points
+        .iter()
+        .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
+}
+
+/// A path's samples bounded by boxes: the whole path's, and one per run of [`RUN`]
+/// consecutive samples.
+pub struct PathBounds<'a> {
+    points: &'a [Vector3<f64>],
+    whole: Option<Aabb>,
+    runs: Vec<Aabb>,
+}
+
+impl<'a> PathBounds<'a> {
+    /// The boxes of `points`.
+    pub fn new(points: &'a [Vector3<f64>]) -> Self {
+        let runs: Vec<Aabb> = points.chunks(RUN).map(bounding_box).collect();
+        let whole = runs
+            .iter()
+            .copied()
+            .reduce(|a, b| (a.0.inf(&b.0), a.1.sup(&b.1)));
+        Self {
+            points,
+            whole,
+            runs,
+        }
+    }
+
+    /// A lower bound of the signed distance from any sample to `e`: the distance from the
+    /// box of the whole path to the obstacle's bounding sphere (`+inf` without samples).
+    pub fn coarse_bound(&self, e: &Ellipsoid) -> f64 {
+        self.whole.as_ref().map_or(f64::INFINITY, |b| {
+            box_distance(b, &e.center) - e.semi_axes.max()
+        })
+    }
+
+    /// The exact minimum signed distance from the samples to `e` (the value of
+    /// [`min_signed_distance`]), the runs visited nearest first and skipped where their box
+    /// cannot beat the minimum found so far.
+    pub fn min_signed_distance(&self, e: &Ellipsoid) -> f64 {
+        self.clearance(e, f64::INFINITY)
+    }
+
+    /// The exact minimum signed distance from the samples to `e` where it is at most `cap`;
+    /// otherwise a lower bound of it that is above `cap` (the distance from the boxes to the
+    /// obstacle's bounding sphere), with no exact distance computed.
+    pub fn clearance(&self, e: &Ellipsoid, cap: f64) -> f64 {
+        let reach = e.semi_axes.max();
+        let coarse = self.coarse_bound(e);
+        if coarse > cap || self.runs.is_empty() {
+            return coarse;
+        }
+        let mut order: Vec<(f64, usize)> = self
+            .runs
+            .iter()
+            .enumerate()
+            .map(|(k, b)| (box_distance(b, &e.center) - reach, k))
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        if order[0].0 > cap {
+            return order[0].0;
+        }
+        let mut best = f64::INFINITY;
+        for (bound, k) in order {
+            if bound >= best {
+                break;
+            }
+            let run = &self.points[k * RUN..((k + 1) * RUN).min(self.points.len())];
+            best = min_signed_distance_from(run, e, best);
+        }
+        best
+    }
 }
 
 /// Metrics of `motion` against `obstacles` (world frame).
@@ -50,13 +152,26 @@ pub fn path_metrics(
     goal: &Vector3<f64>,
     clearance: f64,
 ) -> (PathMetrics, Vec<f64>) {
-    let positions = &motion.trajectory.positions;
+    let bounds = PathBounds::new(&motion.trajectory.positions);
     let per: Vec<f64> = obstacles
         .iter()
-        .map(|e| min_signed_distance(positions, e))
+        .map(|e| bounds.min_signed_distance(e))
         .collect();
+    let metrics = metrics_of(motion, &per, goal, clearance);
+    (metrics, per)
+}
+
+/// The metrics of `motion` given its clearance `per` obstacle (exact, or bounds above
+/// `clearance` where they do not matter).
+pub(crate) fn metrics_of(
+    motion: &Motion,
+    per: &[f64],
+    goal: &Vector3<f64>,
+    clearance: f64,
+) -> PathMetrics {
+    let positions = &motion.trajectory.positions;
     let length = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-    let metrics = PathMetrics {
+    PathMetrics {
         clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
         convergence: positions
             .get(motion.nominal)
@@ -70,8 +185,7 @@ pub fn path_metrics(
         collisions: per.iter().filter(|&&c| c <= 0.0).count(),
         below_clearance: per.iter().filter(|&&c| c < clearance).count(),
         length,
-    };
-    (metrics, per)
+    }
 }
 
 /// How near the goal (m) a path must come before [`PathMetrics::overshoot`] counts.

@@ -49,11 +49,12 @@ mod metrics;
 mod online;
 mod refine;
 mod retries;
+mod scale;
 #[cfg(test)]
 mod tests;
 
 pub use decide::{CouplingDecision, Guidance, HEADING_STEP, MIN_DESCRIPTOR, couple};
-pub use metrics::{NEAR_GOAL, PathMetrics, min_signed_distance, path_metrics};
+pub use metrics::{NEAR_GOAL, PathBounds, PathMetrics, min_signed_distance, path_metrics};
 pub use online::OnlineAvoidance;
 pub use refine::Tuning;
 
@@ -64,12 +65,12 @@ use crate::action::dmp::{Arrival, Dmp};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
 use crate::decision::cost_rings::{DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace};
-use crate::decision::passing::Passing;
 use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::section::PPlaneSection;
 use refine::Candidate;
+use scale::{Budget, Passings};
 
 /// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
 /// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
@@ -235,6 +236,9 @@ pub struct Plan {
     pub metrics: PathMetrics,
     /// Rollouts made (1 + refinements, and those of the route retries).
     pub rollouts: usize,
+    /// Whether the search stopped at [`Tuning::max_rollouts`] with rollouts still to make:
+    /// the plan is the best rollout made, not the search's answer, and the verdict fails it.
+    pub budget_exhausted: bool,
     /// The table the plan kept off, if any.
     pub table: Option<TableConstraint>,
 }
@@ -256,8 +260,8 @@ pub(crate) struct Setting<'a> {
     request: &'a PlanRequest,
     /// The obstacles.
     local: Vec<Ellipsoid>,
-    /// Where the pre-planned path passes each obstacle.
-    passings: Vec<Passing>,
+    /// Where the pre-planned path passes each obstacle (found when it is engaged).
+    passings: Passings,
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -299,7 +303,18 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             ));
         }
         let frame = LocalFrame::new(&start, &goal)?;
+        if self.options.tuning.max_rollouts == 0 {
+            return Err(Error::invalid(
+                "planner max_rollouts",
+                "the planning budget must allow at least 1 rollout",
+            ));
+        }
         for (i, e) in request.obstacles.iter().enumerate() {
+            // An obstacle whose bounding sphere leaves out start and goal needs no exact test.
+            let reach = e.semi_axes.max();
+            if (start - e.center).norm() > reach && (goal - e.center).norm() > reach {
+                continue;
+            }
             if e.signed_distance(&start) <= 0.0 {
                 return Err(Error::degenerate(
                     format!("obstacle {i}"),
@@ -329,13 +344,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .collect();
         let (preplanned_metrics, pre_per) =
             path_metrics(&preplanned, &request.obstacles, &goal, clearance);
-        let passings = local
-            .iter()
-            .map(|e| match self.options.path_relative {
-                true => Passing::along(&local_path, &e.center),
-                false => Passing::baseline(&e.center),
-            })
-            .collect();
+        let passings = Passings::new(local_path, &local, self.options.path_relative);
         let setting = Setting {
             frame,
             request,
@@ -347,8 +356,15 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .map(|&c| !self.options.engage_only_needed || c < clearance)
             .collect();
         let no_routes = vec![None; setting.local.len()];
-        let (first, searched) = self.search(&setting, &mut engaged_set, &no_routes)?;
-        let (best, retried) = self.retry_routes(&setting, &mut engaged_set, first)?;
+        let mut budget = Budget::new(self.options.tuning.max_rollouts);
+        let (first, searched) = self.search(&setting, &mut engaged_set, &no_routes, &mut budget)?;
+        let first = first.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
+        let (mut best, retried) =
+            self.retry_routes(&setting, &mut engaged_set, first, &mut budget)?;
+        // The rollouts measured the obstacles far from them by a bound: the plan kept is
+        // measured exactly.
+        (best.metrics, best.per) =
+            path_metrics(&best.modulated, &request.obstacles, &goal, clearance);
         Ok(assemble(
             &frame,
             request,
@@ -356,7 +372,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             preplanned_metrics,
             &pre_per,
             best,
-            searched + retried,
+            (searched + retried, budget.exhausted()),
         ))
     }
 }
@@ -369,7 +385,7 @@ fn assemble(
     preplanned_metrics: PathMetrics,
     pre_per: &[f64],
     best: Candidate,
-    rollouts: usize,
+    (rollouts, budget_exhausted): (usize, bool),
 ) -> Plan {
     let obstacles = request
         .obstacles
@@ -401,6 +417,7 @@ fn assemble(
         preplanned_metrics,
         metrics: best.metrics,
         rollouts,
+        budget_exhausted,
         table: request.table,
     }
 }

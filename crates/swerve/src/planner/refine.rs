@@ -7,10 +7,11 @@
 use serde::{Deserialize, Serialize};
 
 use super::decide::{Asks, Engaged};
-use super::metrics::{PathMetrics, path_metrics};
+use super::metrics::{PathBounds, PathMetrics, metrics_of};
+use super::scale::{Budget, rollout_clearances};
 use super::{ParameterPredictor, PlanRequest, Planner, Setting};
 use crate::action::dmp::Motion;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use nalgebra::Vector3;
 
 /// The plan-time refinement's tuning ([`PlannerOptions::tuning`]): how a rollout that missed
@@ -38,6 +39,12 @@ pub struct Tuning {
     /// The convergence (m) beyond which a plan with several engaged obstacles also tries the
     /// joint route ([`PlannerOptions::route_retries`]).
     pub joint_route_convergence: f64,
+    /// The planning budget: the most rollouts one plan makes (at least 1), refinement and
+    /// route retries included. When the search wants more, it keeps the best rollout made
+    /// and the plan says so ([`super::Plan::budget_exhausted`]; the verdict fails it). The
+    /// default is above what a scene of a dozen obstacles can ask for (each of the at most
+    /// four searches makes at most `(engaged + 1) (refinement + 1)` rollouts).
+    pub max_rollouts: usize,
 }
 
 impl Default for Tuning {
@@ -50,6 +57,7 @@ impl Default for Tuning {
             more_time: 1.2,
             route_spread: std::f64::consts::FRAC_PI_2,
             joint_route_convergence: 0.04,
+            max_rollouts: 400,
         }
     }
 }
@@ -68,13 +76,15 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     /// The refinement loop of the module docs (`1 + refinement` rollouts at most per round of
     /// engagement) for the routes `routes` (per obstacle, a ring direction `omega` to take
     /// instead of the ring's choice), the obstacles the rollouts pass too close joining
-    /// `engaged_set`. Returns the best candidate and the rollouts made.
+    /// `engaged_set`, within `budget`. Returns the best candidate (none if the budget allowed
+    /// no rollout) and the rollouts made.
     pub(super) fn search(
         &self,
         setting: &Setting,
         engaged_set: &mut [bool],
         routes: &[Option<f64>],
-    ) -> Result<(Candidate, usize)> {
+        budget: &mut Budget,
+    ) -> Result<(Option<Candidate>, usize)> {
         let Setting {
             frame,
             request,
@@ -89,6 +99,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         } = request;
         let clearance = *clearance;
         let tuning = &self.options.tuning;
+        let mut passings = passings.clone();
+        // A clearance above twice `Delta` counts as any other there (see `super::scale`).
+        let cap = 2.0 * clearance;
         let mut best: Option<Candidate> = None;
         let mut rollouts = 0;
         let mut requested: Vec<f64> = vec![clearance; local.len()];
@@ -98,9 +111,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         for _ in 0..=local.len() {
             let mut newly_engaged = false;
             for _ in 0..=self.options.refinement {
+                if !budget.take() {
+                    break;
+                }
+                passings.cover(engaged_set);
                 let asks = Asks {
                     engaged: engaged_set,
-                    passings,
+                    passings: passings.all(),
                     requested: &requested,
                     routes,
                 };
@@ -116,7 +133,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     &self.options.arrival,
                 )?;
                 rollouts += 1;
-                let (metrics, per) = path_metrics(&modulated, &request.obstacles, goal, clearance);
+                let bounds = PathBounds::new(&modulated.trajectory.positions);
+                let per = rollout_clearances(&bounds, &request.obstacles, engaged_set, cap);
+                let metrics = metrics_of(&modulated, &per, goal, clearance);
                 let score = score(&per, clearance, metrics.convergence, tuning);
                 let better = best.as_ref().is_none_or(|b| score > b.score);
                 // Kept: every clearance at least (about) Delta, the engaged ones not much more
@@ -173,11 +192,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     break;
                 }
             }
-            if !newly_engaged {
+            if !newly_engaged || budget.exhausted() {
                 break;
             }
         }
-        let best = best.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
         Ok((best, rollouts))
     }
 }

@@ -6,18 +6,20 @@
 
 use super::decide::Engaged;
 use super::refine::{Candidate, Tuning};
+use super::scale::Budget;
 use super::{ParameterPredictor, Planner, Setting};
 use crate::decision::cost_rings::{RouteDecision, angular_distance};
 use crate::error::Result;
 
 impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     /// The retries for the first search's `best` candidate (routes chosen by the rings):
-    /// returns the best candidate found and the rollouts the retries made.
+    /// returns the best candidate found and the rollouts the retries made within `budget`.
     pub(super) fn retry_routes(
         &self,
         setting: &Setting,
         engaged_set: &mut [bool],
         mut best: Candidate,
+        budget: &mut Budget,
     ) -> Result<(Candidate, usize)> {
         let tuning: &Tuning = &self.options.tuning;
         let mut rollouts = 0;
@@ -38,12 +40,14 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     changed = true;
                 }
             }
-            if !changed {
+            if !changed || budget.exhausted() {
                 break;
             }
-            let (candidate, made) = self.search(setting, engaged_set, &routes)?;
+            let (candidate, made) = self.search(setting, engaged_set, &routes, budget)?;
             rollouts += made;
-            if candidate.score > best.score {
+            if let Some(candidate) = candidate
+                && candidate.score > best.score
+            {
                 best = candidate;
             }
             if best.per.iter().all(|&c| c > 0.0) {
@@ -54,17 +58,22 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         // engaged obstacle round the one side that is cheapest for all of them together.
         let unsatisfied = best.per.iter().any(|&c| c <= 0.0)
             || best.metrics.convergence > tuning.joint_route_convergence;
-        let joint = (self.options.route_retries > 0 && unsatisfied && best.engaged.len() > 1)
-            .then(|| joint_route(&best.engaged))
-            .flatten();
+        let joint = (self.options.route_retries > 0
+            && unsatisfied
+            && best.engaged.len() > 1
+            && !budget.exhausted())
+        .then(|| joint_route(&best.engaged))
+        .flatten();
         if let Some(omega) = joint {
             let mut routes = vec![None; setting.local.len()];
             for e in &best.engaged {
                 routes[e.index] = Some(omega);
             }
-            let (candidate, made) = self.search(setting, engaged_set, &routes)?;
+            let (candidate, made) = self.search(setting, engaged_set, &routes, budget)?;
             rollouts += made;
-            if candidate.score > best.score {
+            if let Some(candidate) = candidate
+                && candidate.score > best.score
+            {
                 best = candidate;
             }
         }

@@ -352,6 +352,105 @@ fn the_bounded_minimum_distance_is_the_brute_force_one() {
     assert_eq!(min_signed_distance(&[], &e), f64::INFINITY);
 }
 
+/// The boxes of [`PathBounds`] give the brute-force minimum exactly, for obstacles near and
+/// far from a wavy path (with a partial last run), and a capped clearance is exact up to
+/// the cap and a true lower bound above it.
+#[test]
+fn path_bounds_give_the_brute_force_minimum() {
+    let points: Vec<Vector3<f64>> = (0..1003)
+        .map(|i| {
+            let t = i as f64 / 1003.0;
+            Vector3::new(t, 0.3 * (7.0 * t).sin(), 0.25 * (11.0 * t).cos())
+        })
+        .collect();
+    let bounds = PathBounds::new(&points);
+    for k in 0..200 {
+        let f = k as f64;
+        let e = Ellipsoid::new(
+            Vector3::new(
+                1.6 * (0.37 * f).sin(),
+                1.2 * (0.91 * f).cos(),
+                (1.3 * f).sin(),
+            ),
+            Vector3::new(
+                0.02 + 0.1 * (0.5 + 0.5 * (2.1 * f).sin()),
+                0.03 + 0.05 * (0.5 + 0.5 * (1.7 * f).cos()),
+                0.04,
+            ),
+            Rotation3::from_euler_angles(0.3 * f, -0.2 * f, 0.7 * f).into_inner(),
+        )
+        .unwrap();
+        let brute = points
+            .iter()
+            .map(|p| e.signed_distance(p))
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(bounds.min_signed_distance(&e), brute, "ellipsoid {k}");
+        let capped = bounds.clearance(&e, 0.2);
+        if brute <= 0.2 {
+            assert_eq!(capped, brute, "ellipsoid {k}");
+        } else {
+            assert!(capped > 0.2 && capped <= brute + 1e-12, "ellipsoid {k}");
+        }
+    }
+    assert_eq!(
+        PathBounds::new(&[])
+            .min_signed_distance(&Ellipsoid::sphere(Vector3::zeros(), 0.1).unwrap()),
+        f64::INFINITY
+    );
+}
+
+/// A budget of rollouts too small for the search stops it with the best rollout made, and
+/// the plan says so; the verdict fails it however the motion looks.
+#[test]
+fn a_spent_budget_is_said_and_fails_the_verdict() {
+    let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+    let mut options = PlannerOptions::default();
+    let request = PlanRequest {
+        start: Vector3::zeros(),
+        goal: Vector3::x(),
+        clearance: 0.1,
+        obstacles: vec![Ellipsoid::sphere(Vector3::new(0.5, 0.02, 0.0), 0.1).unwrap()],
+        table: None,
+        workspace: None,
+    };
+    let full = Planner {
+        dmp: &dmp,
+        predictor: &Fixed,
+        options,
+    }
+    .plan(&request)
+    .unwrap();
+    assert!(
+        !full.budget_exhausted && full.rollouts > 1,
+        "{}",
+        full.rollouts
+    );
+    options.tuning.max_rollouts = 1;
+    let planner = Planner {
+        dmp: &dmp,
+        predictor: &Fixed,
+        options,
+    };
+    let plan = planner.plan(&request).unwrap();
+    assert_eq!(plan.rollouts, 1);
+    assert!(plan.budget_exhausted);
+    let verdict = crate::verdict::judge(&plan, &request, &Default::default());
+    assert!(!verdict.passed());
+    assert!(
+        verdict
+            .failures
+            .iter()
+            .any(|f| matches!(f, crate::verdict::Failure::BudgetExhausted { rollouts: 1 }))
+    );
+    options.tuning.max_rollouts = 0;
+    let none = Planner {
+        dmp: &dmp,
+        predictor: &Fixed,
+        options,
+    };
+    assert!(none.plan(&request).is_err());
+}
+
 #[test]
 fn bad_requests_are_errors() {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
