@@ -3,6 +3,7 @@
 //! Offline evaluation: scenario generators, metrics, the paper's experiments (Sec. V), reports
 //! and figures.
 
+pub mod crowd;
 pub mod demo;
 pub mod error;
 pub mod experiment;
