@@ -3,7 +3,12 @@
 //! decisions and a single rollout, no refinement) and `plan_depth_frame_640x480` (the
 //! perception of a synthetic 640 x 480 table-top frame, then the plan) and
 //! `plan_curved_demo_3obs` (a 1,000-sample curved human demonstration, LASA's `Sshape`, with
-//! three obstacles on its path, refinement included).
+//! three obstacles on its path, refinement included); and the cost in the number of
+//! obstacles: `plan_1000_obstacles` (1,000 random spheres in a 3 x 2 x 2 m box,
+//! [`swerve_eval::crowd::random_spheres`], seed 1) and `plan_100_far_obstacles` (the scene of
+//! `plan_5obs` with 100 spheres at least 1 m from its path), with
+//! `plan_100_far_obstacles_ratio`, its median over `plan_5obs`'s measured in the same run
+//! (interleaved batches, so that a neighbour's load falls on both).
 
 use nalgebra::Vector3;
 use swerve::action::demonstration::{Demonstration, DemonstrationPlane};
@@ -12,7 +17,7 @@ use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::planner::{PlanRequest, Planner, PlannerOptions};
 
-use super::Report;
+use super::{Report, median_ns_per_call};
 
 /// Measures and prints this area's figures.
 pub fn run(report: &mut Report) -> crate::CliResult {
@@ -56,6 +61,7 @@ pub fn run(report: &mut Report) -> crate::CliResult {
     });
 
     curved_demo(report, &chain)?;
+    crowds(report, &planner, &five)?;
 
     let task = swerve_eval::demo::demo_task();
     let frame = task.render()?;
@@ -100,5 +106,39 @@ fn curved_demo(report: &mut Report, chain: &RegressorChain) -> crate::CliResult 
     report.time("plan_curved_demo_3obs", "ms", 5, 11, || {
         planner.plan(&request).map(|p| p.rollouts)
     });
+    Ok(())
+}
+
+/// `plan_1000_obstacles`, and `plan_100_far_obstacles` with its ratio to `plan_5obs`.
+fn crowds(
+    report: &mut Report,
+    planner: &Planner<RegressorChain>,
+    five: &PlanRequest,
+) -> crate::CliResult {
+    let crowd = swerve_eval::crowd::random_spheres(1000, 1)?;
+    report.time("plan_1000_obstacles", "ms", 2, 11, || {
+        planner.plan(&crowd).map(|p| p.rollouts)
+    });
+    if !report.wants("plan_100_far_obstacles") {
+        return Ok(());
+    }
+    let far = swerve_eval::crowd::with_far_spheres(five, 100, 1)?;
+    let (mut near_ns, mut far_ns) = (Vec::new(), Vec::new());
+    for _ in 0..11 {
+        near_ns.push(median_ns_per_call(5, 1, &mut || {
+            planner.plan(five).map(|p| p.rollouts)
+        }));
+        far_ns.push(median_ns_per_call(5, 1, &mut || {
+            planner.plan(&far).map(|p| p.rollouts)
+        }));
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (near, far) = (median(&mut near_ns), median(&mut far_ns));
+    report.figure("plan_100_far_obstacles", far / 1e6, "ms");
+    report.figure("plan_100_far_obstacles_5obs", near / 1e6, "ms");
+    report.figure("plan_100_far_obstacles_ratio", far / near, "x");
     Ok(())
 }

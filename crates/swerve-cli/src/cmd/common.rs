@@ -156,6 +156,7 @@ pub fn plan_json(plan: &Plan) -> Value {
         "tau": plan.tau,
         "clearance_requested": plan.clearance,
         "rollouts": plan.rollouts,
+        "budget_exhausted": plan.budget_exhausted,
         "obstacles": plan.obstacles.iter().map(|o| {
             let rows: Vec<Value> = (0..3).map(|r| json!([o.ellipsoid.rotation[(r, 0)], o.ellipsoid.rotation[(r, 1)], o.ellipsoid.rotation[(r, 2)]])).collect();
             json!({
