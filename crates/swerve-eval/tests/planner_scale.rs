@@ -65,3 +65,28 @@ fn far_spheres_change_nothing() {
         assert!(!o.engaged && o.clearance > 0.9, "{}", o.clearance);
     }
 }
+
+/// 100 copies of one ellipsoid are avoided as the ellipsoid alone is: one coupling term,
+/// not a hundred that stop the motion short of the goal.
+#[test]
+fn copies_of_an_obstacle_are_avoided_as_one() {
+    let ball =
+        swerve::geometry::ellipsoid::Ellipsoid::sphere(nalgebra::Vector3::new(0.5, 0.02, 0.0), 0.1)
+            .unwrap();
+    let one = PlanRequest {
+        start: nalgebra::Vector3::zeros(),
+        goal: nalgebra::Vector3::x(),
+        clearance: 0.1,
+        obstacles: vec![ball],
+        table: None,
+        workspace: None,
+    };
+    let copies = PlanRequest {
+        obstacles: vec![ball; 100],
+        ..one.clone()
+    };
+    let (single, many) = (plan(&one), plan(&copies));
+    assert_eq!(single.modulated.positions, many.modulated.positions);
+    assert_eq!(many.obstacles.iter().filter(|o| o.engaged).count(), 1);
+    assert!(judge(&many, &copies, &VerdictOptions::default()).passed());
+}

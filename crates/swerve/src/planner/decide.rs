@@ -4,6 +4,10 @@
 //! passes the obstacle ([`Passing`]): the P-plane, the cost ring and the detour point lie
 //! across the path's heading there, not across the baseline (on a straight line the two
 //! agree exactly).
+//!
+//! Beyond the paper: engaged obstacles that are exact copies of one another (the same
+//! ellipsoid given several times) are decided once, by the first copy; the others share its
+//! clearance and add no coupling term.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -123,7 +127,14 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         asks: Asks,
         from: &Vector3<f64>,
     ) -> Result<Vec<Engaged>> {
-        let indices: Vec<usize> = (0..local.len()).filter(|&i| asks.engaged[i]).collect();
+        // Copies of one obstacle are decided and coupled once, by the first of them: a term
+        // each would multiply the avoidance by the number of copies.
+        let mut indices: Vec<usize> = Vec::new();
+        for i in (0..local.len()).filter(|&i| asks.engaged[i]) {
+            if !indices.iter().any(|&j| local[j] == local[i]) {
+                indices.push(i);
+            }
+        }
         let chosen: Vec<Ellipsoid> = indices.iter().map(|&i| local[i]).collect();
         let passings: Vec<Passing> = indices.iter().map(|&i| asks.passings[i]).collect();
         let rings = CostRings {
