@@ -129,7 +129,8 @@ fn a_motion_at_any_rate_avoids_alike() {
     assert!(gap < 1e-3, "{gap}");
 }
 
-/// 100 copies of one ellipsoid: the motion goes round them but is centimetres short at tau T.
+/// 100 balls 0.1 mm apart (exact copies are coupled once; these are not copies): a term each,
+/// the motion goes round them but is centimetres short at tau T.
 #[test]
 fn a_motion_that_stops_short_does_not_arrive() {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
@@ -139,7 +140,10 @@ fn a_motion_that_stops_short_does_not_arrive() {
         predictor: &chain,
         options: PlannerOptions::default(),
     };
-    let r = request([0.0; 3], [1.0, 0.0, 0.0], vec![ball(0.5, 0.02); 100]);
+    let balls = (0..100)
+        .map(|k| ball(0.5 + 1e-4 * k as f64, 0.02))
+        .collect();
+    let r = request([0.0; 3], [1.0, 0.0, 0.0], balls);
     let plan = planner.plan(&r).unwrap();
     let v = judge(&plan, &r, &VerdictOptions::default());
     assert!(!v.arrived, "{v:?}");

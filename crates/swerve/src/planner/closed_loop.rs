@@ -339,6 +339,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             metrics,
             rollouts: run.redecisions.len(),
             table: request.table,
+            budget_exhausted: false,
         };
         Ok(Execution {
             plan,
