@@ -242,7 +242,8 @@ pub fn run_demo<P: ParameterPredictor + ?Sized>(
         ],
     );
     table_iii_rows("table-top", &task, &outcome, &mut table);
-    SceneFigure::from_plan(&outcome.plan, "swerve demo").draw(&out.join("demo.png"))?;
+    SceneFigure::from_plan(&outcome.plan, "swerve demo", Default::default())
+        .draw(&out.join("demo.png"))?;
     Ok((outcome, table))
 }
 

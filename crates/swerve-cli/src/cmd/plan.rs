@@ -14,7 +14,8 @@ use swerve::planner::{Plan, Planner};
 use swerve::scene::Scene;
 use swerve::scene::SceneWorld;
 use swerve::verdict::{Verdict, VerdictOptions, check_request, judge, model_clamps};
-use swerve_eval::plot::scene::SceneFigure;
+use swerve_eval::plot::projection::View3d;
+use swerve_eval::plot::scene::{DrawFrame, FigureOptions, SceneFigure};
 
 use crate::CliResult;
 use crate::cmd::common::{ModelArgs, PlannerArgs, format_plan, plan_json};
@@ -44,10 +45,12 @@ pub struct Args {
     /// `<scene file name>.csv` for each scene.
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Draw top and side views (PNG or SVG; with `--batch`, a folder that gets
-    /// `<scene file name>.png`).
+    /// Draw top, side and 3-D views (PNG, or SVG for a path ending in `.svg`; with
+    /// `--batch`, a folder that gets `<scene file name>.png`).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub figure: FigureArgs,
     /// Print the decisions, metrics and verdict as JSON.
     #[arg(long)]
     pub json: bool,
@@ -80,6 +83,37 @@ pub struct Args {
     pub model: ModelArgs,
     #[command(flatten)]
     pub planner: PlannerArgs,
+}
+
+/// How figures are drawn (`--frame`, `--view`).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct FigureArgs {
+    /// The frame of the figures: `world` (the scene file's coordinates) or `local` (the
+    /// DMP's: origin at the start, x towards the goal, z up).
+    #[arg(long, default_value = "world", value_parser = parse_frame)]
+    pub frame: DrawFrame,
+    /// The 3-D view's viewpoint `az,el` in degrees, in the figure's frame (default: along the
+    /// baseline's normal, 30 degrees up).
+    #[arg(long, value_name = "az,el", allow_hyphen_values = true, value_parser = parse_view)]
+    pub view: Option<View3d>,
+}
+
+impl FigureArgs {
+    /// The figure options the flags set.
+    pub fn options(&self) -> FigureOptions {
+        FigureOptions {
+            frame: self.frame,
+            view: self.view,
+        }
+    }
+}
+
+fn parse_frame(text: &str) -> Result<DrawFrame, String> {
+    text.parse()
+}
+
+fn parse_view(text: &str) -> Result<View3d, String> {
+    View3d::parse(text)
 }
 
 impl Args {
@@ -162,7 +196,7 @@ impl Context<'_> {
         title: &str,
     ) -> swerve::Result<Option<PathBuf>> {
         if let Some(png) = plot {
-            SceneFigure::from_plan(&outcome.plan, title)
+            SceneFigure::from_plan(&outcome.plan, title, self.args.figure.options())
                 .draw(png)
                 .map_err(|e| swerve::Error::invalid("figure", e.to_string()))?;
         }

@@ -19,7 +19,8 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use super::{Context, Experiment, Outcome};
 use crate::error::Result;
 use crate::plot::chart::{LineChart, Series};
-use crate::plot::scene::{MODULATED, PathLayer, SceneFigure};
+use crate::plot::palette::MODULATED;
+use crate::plot::scene::{PathLayer, SceneFigure};
 use crate::report::{Table, metres};
 
 /// The point obstacle of Fig. 3b (on the baseline's middle).
@@ -133,7 +134,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ellipsoids: vec![point],
         sections: vec![],
         markers: vec![Vector3::from(OBSTACLE)],
-        table_z: None,
+        ..SceneFigure::default()
     }
     .draw(&out.figure(ctx, "fig3b_trajectories.png"))?;
 

@@ -419,7 +419,7 @@ fn figures(
             variant.name(),
             results.iter().position(|(x, _)| x == s).unwrap_or(0),
         );
-        SceneFigure::from_plan(&p, &title).draw(&out.figure(ctx, &name))?;
+        SceneFigure::from_plan(&p, &title, Default::default()).draw(&out.figure(ctx, &name))?;
     }
     Ok(())
 }

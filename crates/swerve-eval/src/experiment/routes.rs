@@ -32,7 +32,8 @@ use swerve::planner::{
 use super::{Context, Experiment, Outcome};
 use crate::error::{Error, Result};
 use crate::plot::chart::{LineChart, Series};
-use crate::plot::scene::{MODULATED, PREPLANNED, PathLayer, SceneFigure};
+use crate::plot::palette::{MODULATED, PREPLANNED};
+use crate::plot::scene::{PathLayer, SceneFigure, TablePlane};
 use crate::report::{Table, metres};
 
 /// The requested clearance of the examples (m).
@@ -40,7 +41,7 @@ pub const CLEARANCE: f64 = 0.15;
 /// Height above the table the end-effector must keep in Fig. 6 (m; its half-height).
 pub const TABLE_MARGIN: f64 = 0.05;
 /// Green: the two-decision path of Fig. 4b.
-const TWO_DECISIONS: RGBColor = RGBColor(44, 160, 44);
+const TWO_DECISIONS: RGBColor = crate::plot::palette::THIRD;
 
 /// One obstacle's avoidance, reactive (`route = None`) or guided towards `route` (a unit
 /// direction orthogonal to the baseline) with guidance from `from`.
@@ -199,7 +200,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ellipsoids: vec![e],
         sections: vec![],
         markers: vec![e.support(&Vector3::z()) + Vector3::z() * CLEARANCE],
-        table_z: None,
+        ..SceneFigure::default()
     }
     .draw(&out.figure(ctx, "fig4a_single.png"))?;
     for (path, traj, m) in [("reactive", &reactive, rm), ("guided over", &guided, gm)] {
@@ -294,7 +295,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ellipsoids: vec![a, b],
         sections: vec![],
         markers: vec![over_a, b.support(&Vector3::y()) + Vector3::y() * CLEARANCE],
-        table_z: None,
+        ..SceneFigure::default()
     }
     .draw(&out.figure(ctx, "fig4b_multi.png"))?;
     for (path, traj, m) in [
@@ -364,7 +365,8 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ellipsoids: vec![o],
         sections: vec![],
         markers: vec![plan.frame.to_world_point(&route.detour)],
-        table_z: Some(0.0),
+        table: Some(TablePlane::level(0.0)),
+        ..SceneFigure::default()
     }
     .draw(&out.figure(ctx, "fig6b_table.png"))?;
     let ring = |f: fn(&swerve::decision::cost_rings::RingCost) -> f64| -> Vec<(f64, f64)> {

@@ -221,6 +221,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         SceneFigure::from_plan(
             &runs[1].plan,
             &format!("Table III {name} ({fig}), swerve refined"),
+            Default::default(),
         )
         .draw(&out.figure(ctx, &format!("{name}.png")))?;
         ctx.progress.advance(1);

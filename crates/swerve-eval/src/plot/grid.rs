@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::Result;
-use crate::plot::scene::{MODULATED, PREPLANNED};
+use crate::plot::palette::{MODULATED, PREPLANNED};
 use crate::plot::{Figure, render};
 
 /// One panel.

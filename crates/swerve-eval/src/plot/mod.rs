@@ -7,6 +7,11 @@ pub mod arm;
 pub mod chart;
 pub mod cloud;
 pub mod grid;
+pub mod palette;
+pub mod projection;
+pub mod scene;
+pub mod view3d;
+pub mod views;
 
 use std::path::Path;
 use std::sync::Once;
@@ -16,8 +21,6 @@ use plotters::prelude::{BitMapBackend, DrawingArea, DrawingBackend, IntoDrawingA
 use plotters::style::{FontStyle, register_font};
 
 use crate::error::{Error, Result};
-
-pub mod scene;
 
 static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 static INIT: Once = Once::new();

@@ -1,19 +1,30 @@
-//! Top and side views of a scene: paths (pre-planned and modulated), obstacles (the
-//! silhouettes of their ellipsoids), their P-plane sections, detour points and the table.
+//! A scene figure: what is drawn (paths, obstacles, P-plane sections, detour points, start,
+//! goal, the table, the arm at a few instants), in which frame, and the ranges of its panels.
+//! The panels themselves are drawn by [`super::views`] (top and side views) and
+//! [`super::view3d`] (the 3-D view).
 //!
-//! Coordinates are whatever frame the caller chooses (usually the DMP's local frame: x along
-//! the baseline, z up, so the top view is x-y and the side view x-z).
+//! A plan ([`SceneFigure::from_plan`]) is drawn in the scene's world frame by default, the
+//! frame its file is written in: the paths as planned, the ellipsoids as given, the detour
+//! points and sections (decided in the DMP's local frame, Sec. II-A) taken back to the world
+//! with the plan's [`LocalFrame`], the table where it is. [`DrawFrame::Local`] draws the DMP's
+//! local frame instead (start at the origin, x along start -> goal, z up), labelled as such.
+//! The top view is the frame's x-y; the side view is x-z, or y-z in the world frame when the
+//! baseline runs more along y than along x, so the detour is seen across, not end-on.
 
 use std::path::Path;
+use std::str::FromStr;
 
-use nalgebra::Vector3;
-use plotters::coord::Shift;
-use plotters::prelude::*;
+use nalgebra::{Vector2, Vector3};
+use plotters::prelude::RGBColor;
+use swerve::action::frame::LocalFrame;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::planner::{Plan, ellipsoid_to_local};
 
 use crate::error::Result;
-use crate::plot::{Figure, render};
+use crate::plot::arm::ArmPose;
+use crate::plot::palette::{MODULATED, PREPLANNED};
+use crate::plot::projection::View3d;
+use crate::plot::render;
 
 /// A path to draw.
 #[derive(Debug, Clone)]
@@ -26,72 +37,168 @@ pub struct PathLayer {
     pub color: RGBColor,
 }
 
-/// What to draw.
+/// The frame a figure is drawn in; it names the axes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum DrawFrame {
+    /// The scene's world frame (the coordinates of the scene file).
+    #[default]
+    World,
+    /// The DMP's local frame: origin at the start, x along start -> goal, z up.
+    Local,
+}
+
+impl DrawFrame {
+    /// The name of axis `i` (0, 1, 2), with its unit.
+    pub fn axis_label(self, i: usize) -> &'static str {
+        match (self, i) {
+            (Self::World, 0) => "world x [m]",
+            (Self::World, 1) => "world y [m]",
+            (Self::World, _) => "world z [m]",
+            (Self::Local, 0) => "local x (start -> goal) [m]",
+            (Self::Local, 1) => "local y [m]",
+            (Self::Local, _) => "local z [m]",
+        }
+    }
+
+    /// The short name of axis `i` (for the 3-D view's axis tips).
+    pub fn axis_name(self, i: usize) -> &'static str {
+        ["x", "y", "z"][i.min(2)]
+    }
+
+    /// The frame's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::World => "world",
+            Self::Local => "local",
+        }
+    }
+}
+
+impl FromStr for DrawFrame {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "world" => Ok(Self::World),
+            "local" => Ok(Self::Local),
+            _ => Err(format!("`{s}`: expected `world` or `local`")),
+        }
+    }
+}
+
+/// A plane surface `normal . p + offset = 0`, the normal pointing up into free space.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TablePlane {
+    /// Unit normal.
+    pub normal: Vector3<f64>,
+    /// Offset.
+    pub offset: f64,
+}
+
+impl TablePlane {
+    /// A level table top at height `z`.
+    pub fn level(z: f64) -> Self {
+        Self {
+            normal: Vector3::z(),
+            offset: -z,
+        }
+    }
+
+    /// The surface's height at `(x, y)`, if the plane is not steeper than ~84 degrees.
+    pub fn height_at(&self, x: f64, y: f64) -> Option<f64> {
+        (self.normal.z.abs() > 0.1)
+            .then(|| -(self.offset + self.normal.x * x + self.normal.y * y) / self.normal.z)
+    }
+
+    /// The plane in `frame`'s local coordinates.
+    pub fn to_local(&self, frame: &LocalFrame) -> Self {
+        Self {
+            normal: frame.to_local_vector(&self.normal),
+            offset: self.offset + self.normal.dot(frame.origin()),
+        }
+    }
+}
+
+/// How a plan is drawn.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FigureOptions {
+    /// The frame (default: the world's).
+    pub frame: DrawFrame,
+    /// The 3-D view (default: along the baseline's normal, 30 degrees up).
+    pub view: Option<View3d>,
+}
+
+/// What to draw, in the coordinates of [`SceneFigure::frame`].
 #[derive(Debug, Clone, Default)]
 pub struct SceneFigure {
     /// Caption of the whole figure.
     pub title: String,
+    /// The frame the coordinates are in (names the axes).
+    pub frame: DrawFrame,
     /// Paths, drawn in order.
     pub paths: Vec<PathLayer>,
-    /// Obstacles (filled silhouettes).
+    /// Obstacles.
     pub ellipsoids: Vec<Ellipsoid>,
-    /// Closed 3-D polylines, e.g. the P-plane sections (drawn in red).
+    /// Closed 3-D polylines, e.g. the P-plane sections.
     pub sections: Vec<Vec<Vector3<f64>>>,
-    /// Marked points, e.g. detour points.
+    /// Detour points.
     pub markers: Vec<Vector3<f64>>,
-    /// Height of the table top (side view), if any.
-    pub table_z: Option<f64>,
+    /// The start, if marked.
+    pub start: Option<Vector3<f64>>,
+    /// The goal, if marked.
+    pub goal: Option<Vector3<f64>>,
+    /// The table's surface, if any.
+    pub table: Option<TablePlane>,
+    /// The arm at a few instants, in time order.
+    pub arm: Vec<ArmPose>,
+    /// The 3-D view (default: along the baseline's normal, 30 degrees up).
+    pub view: Option<View3d>,
 }
 
-/// The pre-planned path's colour (blue, as in the paper's figures).
-pub const PREPLANNED: RGBColor = RGBColor(31, 119, 180);
-/// The modulated path's colour (red).
-pub const MODULATED: RGBColor = RGBColor(214, 39, 40);
-/// Obstacles' fill.
-const OBSTACLE: RGBColor = RGBColor(240, 170, 190);
+/// Points of the ellipse `(center, semi_axes, angle)` of a P-plane section, closed.
+fn section_outline(s: &swerve::geometry::section::PPlaneSection) -> Vec<Vector3<f64>> {
+    let e = &s.ellipse;
+    let (c, sn) = (e.angle.cos(), e.angle.sin());
+    (0..=64)
+        .map(|i| {
+            let a = std::f64::consts::TAU * f64::from(i) / 64.0;
+            let q = Vector2::new(e.semi_axes.x * a.cos(), e.semi_axes.y * a.sin());
+            s.frame
+                .to_space(&(e.center + Vector2::new(c * q.x - sn * q.y, sn * q.x + c * q.y)))
+        })
+        .collect()
+}
 
-/// One view: which two coordinates are drawn.
-#[derive(Clone, Copy)]
-struct View {
-    name: &'static str,
-    a: usize,
-    b: usize,
+/// The axis-aligned half-extents of an ellipsoid: `h_i = |row_i(R diag(a))|`.
+pub fn ellipsoid_half_extents(e: &Ellipsoid) -> Vector3<f64> {
+    let m = e.rotation * nalgebra::Matrix3::from_diagonal(&e.semi_axes);
+    Vector3::from_fn(|i, _| m.row(i).norm())
 }
 
 impl SceneFigure {
-    /// A plan in its local frame (x along the baseline, z up): the pre-planned and the
-    /// modulated paths, the obstacles, the P-plane sections of the engaged ones and their
-    /// detour points, and the table's height under the start.
-    pub fn from_plan(plan: &Plan, title: &str) -> Self {
+    /// A plan: the pre-planned and the modulated paths, the obstacles, the P-plane sections
+    /// of the engaged ones and their detour points, start and goal (the pre-planned path's
+    /// end), and the table the plan kept off; in the frame `options` chooses.
+    pub fn from_plan(plan: &Plan, title: &str, options: FigureOptions) -> Self {
         let frame = &plan.frame;
-        let local = |t: &swerve::action::trajectory::Trajectory| -> Vec<Vector3<f64>> {
-            t.positions
-                .iter()
-                .map(|p| frame.to_local_point(p))
-                .collect()
+        let local = options.frame == DrawFrame::Local;
+        // Paths and ellipsoids are world; sections and detour points are local.
+        let world_point = |p: &Vector3<f64>| {
+            if local { frame.to_local_point(p) } else { *p }
         };
-        let sections = plan
-            .obstacles
-            .iter()
-            .filter_map(|o| o.section.as_ref())
-            .map(|s| {
-                (0..=64)
-                    .map(|i| {
-                        let a = std::f64::consts::TAU * i as f64 / 64.0;
-                        let e = &s.ellipse;
-                        let q = nalgebra::Vector2::new(
-                            e.semi_axes.x * a.cos(),
-                            e.semi_axes.y * a.sin(),
-                        );
-                        let (c, sn) = (e.angle.cos(), e.angle.sin());
-                        let p = e.center
-                            + nalgebra::Vector2::new(c * q.x - sn * q.y, sn * q.x + c * q.y);
-                        s.frame.to_space(&p)
-                    })
-                    .collect()
-            })
-            .collect();
-        let table_z = plan.table_height_under_start();
+        let local_point = |p: &Vector3<f64>| {
+            if local { *p } else { frame.to_world_point(p) }
+        };
+        let path = |t: &swerve::action::trajectory::Trajectory| -> Vec<Vector3<f64>> {
+            t.positions.iter().map(world_point).collect()
+        };
+        let table = plan.table.map(|t| {
+            let plane = TablePlane {
+                normal: t.normal,
+                offset: t.offset,
+            };
+            if local { plane.to_local(frame) } else { plane }
+        });
         Self {
             title: format!(
                 "{title}: clearance {:.3} m (pre-planned {:.3}), convergence {:.1} mm, tau {:.2}",
@@ -100,267 +207,148 @@ impl SceneFigure {
                 plan.metrics.convergence * 1e3,
                 plan.tau
             ),
+            frame: options.frame,
             paths: vec![
                 PathLayer {
                     label: "pre-planned".into(),
-                    points: local(&plan.preplanned),
+                    points: path(&plan.preplanned),
                     color: PREPLANNED,
                 },
                 PathLayer {
                     label: "modulated".into(),
-                    points: local(&plan.modulated),
+                    points: path(&plan.modulated),
                     color: MODULATED,
                 },
             ],
             ellipsoids: plan
                 .obstacles
                 .iter()
-                .map(|o| ellipsoid_to_local(frame, &o.ellipsoid))
+                .map(|o| {
+                    if local {
+                        ellipsoid_to_local(frame, &o.ellipsoid)
+                    } else {
+                        o.ellipsoid
+                    }
+                })
                 .collect(),
-            sections,
+            sections: plan
+                .obstacles
+                .iter()
+                .filter_map(|o| o.section.as_ref())
+                .map(|s| section_outline(s).iter().map(local_point).collect())
+                .collect(),
             markers: plan
                 .obstacles
                 .iter()
-                .filter_map(|o| o.route.as_ref().map(|r| r.detour))
+                .filter_map(|o| o.route.as_ref().map(|r| local_point(&r.detour)))
                 .collect(),
-            table_z,
+            start: Some(world_point(frame.origin())),
+            goal: plan.preplanned.positions.last().map(world_point),
+            table,
+            arm: Vec::new(),
+            view: options.view,
         }
     }
 
-    /// Draws the figure as PNG (or SVG if the path ends in `.svg`), 1400 x 650 px.
+    /// Draws the figure as PNG (or SVG if the path ends in `.svg`), 1950 x 700 px: top,
+    /// side and 3-D views.
     pub fn draw(&self, path: &Path) -> Result<()> {
-        render(self, path, (1400, 650))
+        render(self, path, (1950, 700))
     }
 
-    /// The silhouette of an ellipsoid projected on the view's plane: the support points in
-    /// the plane's directions trace the outline of the orthographic projection.
-    fn silhouette(e: &Ellipsoid, v: View) -> Vec<(f64, f64)> {
-        (0..=96)
-            .map(|i| {
-                let phi = std::f64::consts::TAU * i as f64 / 96.0;
-                let mut n = Vector3::zeros();
-                n[v.a] = phi.cos();
-                n[v.b] = phi.sin();
-                let s = e.support(&n);
-                (s[v.a], s[v.b])
-            })
-            .collect()
+    /// The start and the goal of the motion: the marked ones, else the first path's ends.
+    pub fn ends(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let first = self.paths.first()?;
+        let start = self.start.or_else(|| first.points.first().copied())?;
+        let goal = self.goal.or_else(|| first.points.last().copied())?;
+        Some((start, goal))
     }
 
-    fn bounds(&self, v: View) -> ((f64, f64), (f64, f64)) {
-        let mut lo = (f64::INFINITY, f64::INFINITY);
-        let mut hi = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        let mut add = |p: (f64, f64)| {
-            if p.0.is_finite() && p.1.is_finite() {
-                lo = (lo.0.min(p.0), lo.1.min(p.1));
-                hi = (hi.0.max(p.0), hi.1.max(p.1));
+    /// The side view's horizontal axis: x, or y when the (world-frame) baseline runs more
+    /// along y than along x.
+    pub fn side_axis(&self) -> usize {
+        match self.ends() {
+            Some((s, g)) if (g.y - s.y).abs() > (g.x - s.x).abs() => 1,
+            _ => 0,
+        }
+    }
+
+    /// The 3-D view: the chosen one, else along the baseline's normal, 30 degrees up.
+    pub fn view_3d(&self) -> View3d {
+        self.view.unwrap_or_else(|| {
+            View3d::along_normal_of(&self.ends().map_or(Vector3::x(), |(s, g)| g - s))
+        })
+    }
+
+    /// The bounding box of everything drawn (the table's surface under it included), or
+    /// `None` for an empty figure.
+    pub fn extent(&self) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        let mut add = |p: &Vector3<f64>, r: &Vector3<f64>| {
+            if p.iter().all(|v| v.is_finite()) {
+                lo = lo.inf(&(p - r));
+                hi = hi.sup(&(p + r));
             }
         };
-        for p in self.paths.iter().flat_map(|l| l.points.iter()) {
-            add((p[v.a], p[v.b]));
+        let zero = Vector3::zeros();
+        let points = self
+            .paths
+            .iter()
+            .flat_map(|l| l.points.iter())
+            .chain(self.sections.iter().flatten())
+            .chain(&self.markers)
+            .chain(self.start.iter())
+            .chain(self.goal.iter())
+            .chain(self.arm.iter().flat_map(|a| a.skeleton.iter()));
+        for p in points {
+            add(p, &zero);
         }
         for e in &self.ellipsoids {
-            Self::silhouette(e, v).into_iter().for_each(&mut add);
+            add(&e.center, &ellipsoid_half_extents(e));
         }
-        if let (Some(z), 2) = (self.table_z, v.b) {
-            let x = self
-                .paths
-                .first()
-                .and_then(|l| l.points.first())
-                .map_or(0.0, |p| p[v.a]);
-            add((x, z - 0.02));
+        for (p, q, r) in self.arm.iter().flat_map(|a| a.capsules.iter()) {
+            add(p, &Vector3::repeat(*r));
+            add(q, &Vector3::repeat(*r));
         }
-        if !lo.0.is_finite() {
+        if !lo.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if let Some(z) = self
+            .table
+            .and_then(|t| t.height_at((lo.x + hi.x) / 2.0, (lo.y + hi.y) / 2.0))
+        {
+            lo.z = lo.z.min(z - 0.02);
+            hi.z = hi.z.max(z);
+        }
+        Some((lo, hi))
+    }
+
+    /// The ranges of the 2-D panel of axes `(a, b)` whose plot is `aspect` times wider than
+    /// high: everything drawn, with equal scales on both axes (the shorter span padded) and a
+    /// 5 % margin.
+    pub fn panel_ranges(&self, a: usize, b: usize, aspect: f64) -> ((f64, f64), (f64, f64)) {
+        let Some((lo, hi)) = self.extent() else {
             return ((-0.1, 1.1), (-0.5, 0.5));
-        }
-        // Equal scales on both axes, so circles look round: pad the shorter span.
-        let (w, h) = (hi.0 - lo.0, hi.1 - lo.1);
-        let span = (w.max(h * 700.0 / 560.0)).max(0.1) * 1.1;
-        let (cx, cy) = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
-        let half_h = span * 560.0 / 700.0 / 2.0;
+        };
+        let (w, h) = (hi[a] - lo[a], hi[b] - lo[b]);
+        let width = w.max(h * aspect).max(0.1) * 1.1;
+        let height = width / aspect;
+        let (ca, cb) = ((lo[a] + hi[a]) / 2.0, (lo[b] + hi[b]) / 2.0);
         (
-            (cx - span / 2.0, cx + span / 2.0),
-            (cy - half_h, cy + half_h),
+            (ca - width / 2.0, ca + width / 2.0),
+            (cb - height / 2.0, cb + height / 2.0),
         )
     }
 
-    fn view<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-        v: View,
-    ) -> Result<(), String> {
-        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        let ((x0, x1), (y0, y1)) = self.bounds(v);
-        let axis = ["x", "y", "z"];
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!(
-                    "{}   [m]  horizontal {}, vertical {}",
-                    v.name, axis[v.a], axis[v.b]
-                ),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(30)
-            .y_label_area_size(45)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .light_line_style(WHITE.mix(0.0))
-            .draw()
-            .map_err(e)?;
-        if let (Some(z), 2) = (self.table_z, v.b) {
-            chart
-                .draw_series(std::iter::once(Rectangle::new(
-                    [(x0, y0), (x1, z)],
-                    RGBColor(160, 120, 80).mix(0.35).filled(),
-                )))
-                .map_err(e)?
-                .label("table")
-                .legend(|(x, y)| {
-                    Rectangle::new(
-                        [(x, y - 5), (x + 18, y + 5)],
-                        RGBColor(160, 120, 80).mix(0.35).filled(),
-                    )
-                });
+    /// The 3-D view's cube: its centre and side (the largest span, 5 % margin).
+    pub fn cube(&self) -> (Vector3<f64>, f64) {
+        match self.extent() {
+            Some((lo, hi)) => ((lo + hi) / 2.0, ((hi - lo).max() * 1.05).max(0.1)),
+            None => (Vector3::zeros(), 1.0),
         }
-        for el in &self.ellipsoids {
-            let outline = Self::silhouette(el, v);
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    outline.clone(),
-                    OBSTACLE.mix(0.6).filled(),
-                )))
-                .map_err(e)?;
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    outline,
-                    OBSTACLE.stroke_width(1),
-                )))
-                .map_err(e)?;
-        }
-        for s in &self.sections {
-            let mut pts: Vec<(f64, f64)> = s.iter().map(|p| (p[v.a], p[v.b])).collect();
-            if let Some(&first) = pts.first() {
-                pts.push(first);
-            }
-            chart
-                .draw_series(std::iter::once(PathElement::new(pts, RED.stroke_width(1))))
-                .map_err(e)?;
-        }
-        for layer in &self.paths {
-            let color = layer.color;
-            chart
-                .draw_series(LineSeries::new(
-                    layer.points.iter().map(|p| (p[v.a], p[v.b])),
-                    color.stroke_width(2),
-                ))
-                .map_err(e)?
-                .label(layer.label.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
-                });
-        }
-        chart
-            .draw_series(
-                self.markers
-                    .iter()
-                    .map(|p| Cross::new((p[v.a], p[v.b]), 5, BLACK.stroke_width(2))),
-            )
-            .map_err(e)?;
-        chart
-            .configure_series_labels()
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.85))
-            .position(SeriesLabelPosition::UpperRight)
-            .draw()
-            .map_err(e)?;
-        Ok(())
-    }
-}
-
-impl Figure for SceneFigure {
-    fn draw_on<DB: DrawingBackend>(
-        &self,
-        root: DrawingArea<DB, Shift>,
-    ) -> std::result::Result<(), String> {
-        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        root.fill(&WHITE).map_err(e)?;
-        let root = root.titled(&self.title, ("sans-serif", 24)).map_err(e)?;
-        let (left, right) = root.split_horizontally(700);
-        self.view(
-            &left,
-            View {
-                name: "top view (x-y)",
-                a: 0,
-                b: 1,
-            },
-        )?;
-        self.view(
-            &right,
-            View {
-                name: "side view (x-z)",
-                a: 0,
-                b: 2,
-            },
-        )?;
-        root.present().map_err(e)
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn draws_a_png_with_content() {
-        let dir = std::env::temp_dir().join(format!("swerve-plot-{}", std::process::id()));
-        let path = dir.join("scene.png");
-        let straight: Vec<_> = (0..=50)
-            .map(|i| Vector3::new(i as f64 / 50.0, 0.0, 0.0))
-            .collect();
-        let arc: Vec<_> = (0..=50)
-            .map(|i| {
-                let t = i as f64 / 50.0;
-                Vector3::new(t, 0.0, 0.3 * (std::f64::consts::PI * t).sin())
-            })
-            .collect();
-        let fig = SceneFigure {
-            title: "test".into(),
-            paths: vec![
-                PathLayer {
-                    label: "pre-planned".into(),
-                    points: straight,
-                    color: PREPLANNED,
-                },
-                PathLayer {
-                    label: "modulated".into(),
-                    points: arc,
-                    color: MODULATED,
-                },
-            ],
-            ellipsoids: vec![
-                Ellipsoid::axis_aligned(Vector3::new(0.5, 0.0, 0.0), Vector3::new(0.1, 0.08, 0.06))
-                    .unwrap(),
-            ],
-            sections: vec![],
-            markers: vec![Vector3::new(0.5, 0.0, 0.21)],
-            table_z: Some(-0.06),
-        };
-        fig.draw(&path).unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        assert_eq!(&bytes[1..4], b"PNG");
-        assert!(
-            bytes.len() > 10_000,
-            "a PNG of {} bytes has no content",
-            bytes.len()
-        );
-        fig.draw(&dir.join("scene.svg")).unwrap();
-        let svg = std::fs::read_to_string(dir.join("scene.svg")).unwrap();
-        assert!(svg.contains("modulated"));
-        if std::env::var_os("SWERVE_KEEP_FIGURES").is_none() {
-            std::fs::remove_dir_all(&dir).ok();
-        }
-    }
-}
+mod tests;

@@ -1,0 +1,262 @@
+//! The 3-D panel of a [`SceneFigure`], on plotters' 3-D chart with the view of
+//! [`super::projection`]: the ellipsoids as shaded surfaces (facets lit from the camera's
+//! upper left, the ones facing away left out), the table as a plane patch under the scene,
+//! the paths, the arm's capsules as thick segments, start, goal and detour points. Everything
+//! but the table is drawn far to near (painter's algorithm on each facet's and segment's
+//! mean depth), so a path behind an obstacle is hidden by it and one in front is not.
+
+use nalgebra::Vector3;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use swerve::geometry::ellipsoid::Ellipsoid;
+
+use crate::plot::palette::{DETOUR, GOAL, OBSTACLE, SECTION, START, TABLE, arm_color};
+use crate::plot::projection::{View3d, matrix, project};
+use crate::plot::scene::SceneFigure;
+
+/// Facets of an ellipsoid's surface: around and from pole to pole.
+const AROUND: usize = 28;
+const POLE_TO_POLE: usize = 14;
+/// Most segments a path is drawn with.
+const PATH_SEGMENTS: usize = 400;
+/// The share of the panel the cube's projection fills.
+const FILL: f64 = 0.8;
+
+type P3 = (f64, f64, f64);
+
+/// One thing to draw, with its depth.
+enum Item {
+    Facet([P3; 4], RGBColor),
+    Segment([P3; 2], RGBColor, u32),
+    Cross(P3),
+    Start(P3),
+    Goal(P3),
+}
+
+fn tuple(p: &Vector3<f64>) -> P3 {
+    (p.x, p.y, p.z)
+}
+
+/// The facets of `e` facing the camera, shaded, with their depths.
+fn facets(e: &Ellipsoid, view: &View3d, target: &Vector3<f64>, out: &mut Vec<(f64, Item)>) {
+    let toward = view.toward_camera();
+    let (right, up) = view.screen_axes();
+    let light = (toward * 0.8 + up * 0.5 - right * 0.3).normalize();
+    let unit = |i: usize, j: usize| {
+        let phi = std::f64::consts::TAU * i as f64 / AROUND as f64;
+        let theta = std::f64::consts::PI * j as f64 / POLE_TO_POLE as f64;
+        Vector3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        )
+    };
+    let surface = |u: Vector3<f64>| e.center + e.rotation * u.component_mul(&e.semi_axes);
+    for i in 0..AROUND {
+        for j in 0..POLE_TO_POLE {
+            let corners = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)].map(|(a, b)| unit(a, b));
+            let mid = corners.iter().sum::<Vector3<f64>>().normalize();
+            // The outward normal at `R diag(a) u` is `R diag(a)^-1 u`.
+            let normal = (e.rotation * mid.component_div(&e.semi_axes)).normalize();
+            if normal.dot(&toward) < -0.05 {
+                continue;
+            }
+            let shade = 0.55 + 0.45 * normal.dot(&light).max(0.0);
+            let c = |v: u8| (f64::from(v) * shade).round().min(255.0) as u8;
+            let points = corners.map(surface);
+            let depth = points
+                .iter()
+                .map(|p| project(view, target, p).z)
+                .sum::<f64>()
+                / 4.0;
+            out.push((
+                depth,
+                Item::Facet(
+                    points.map(|p| tuple(&p)),
+                    RGBColor(c(OBSTACLE.0), c(OBSTACLE.1), c(OBSTACLE.2)),
+                ),
+            ));
+        }
+    }
+}
+
+/// The segments of a polyline (at most [`PATH_SEGMENTS`]) with their depths.
+fn segments(
+    points: &[Vector3<f64>],
+    color: RGBColor,
+    width: u32,
+    view: &View3d,
+    target: &Vector3<f64>,
+    out: &mut Vec<(f64, Item)>,
+) {
+    let stride = points.len().div_ceil(PATH_SEGMENTS).max(1);
+    let mut kept: Vec<&Vector3<f64>> = points.iter().step_by(stride).collect();
+    if let Some(last) = points.last()
+        && points.len() % stride != 1
+    {
+        kept.push(last);
+    }
+    for w in kept.windows(2) {
+        let depth = project(view, target, &((w[0] + w[1]) / 2.0)).z;
+        out.push((
+            depth,
+            Item::Segment([tuple(w[0]), tuple(w[1])], color, width),
+        ));
+    }
+}
+
+/// Everything but the table, far to near.
+fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64) -> Vec<Item> {
+    let mut out = Vec::new();
+    for e in &fig.ellipsoids {
+        facets(e, view, target, &mut out);
+    }
+    for s in &fig.sections {
+        segments(s, SECTION, 1, view, target, &mut out);
+    }
+    for l in &fig.paths {
+        segments(&l.points, l.color, 2, view, target, &mut out);
+    }
+    let n = fig.arm.len();
+    for (k, pose) in fig.arm.iter().enumerate() {
+        let color = arm_color(k, n);
+        for (p, q, r) in &pose.capsules {
+            let width = (2.0 * r * px_per_m).round().max(2.0) as u32;
+            segments(&[*p, *q], color, width, view, target, &mut out);
+        }
+    }
+    let depth = |p: &Vector3<f64>| project(view, target, p).z;
+    for p in &fig.markers {
+        out.push((depth(p), Item::Cross(tuple(p))));
+    }
+    if let Some(p) = &fig.start {
+        out.push((depth(p), Item::Start(tuple(p))));
+    }
+    if let Some(p) = &fig.goal {
+        out.push((depth(p), Item::Goal(tuple(p))));
+    }
+    out.sort_by(|a, b| b.0.total_cmp(&a.0));
+    out.into_iter().map(|(_, item)| item).collect()
+}
+
+/// Draws the 3-D panel of `fig` on `area`.
+pub fn draw<DB: DrawingBackend>(
+    fig: &SceneFigure,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let view = fig.view_3d();
+    let (c, side) = fig.cube();
+    let range = |i: usize| c[i] - side / 2.0..c[i] + side / 2.0;
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            format!(
+                "3-D view, {} frame (az {:.0}, el {:.0} deg; orthographic)",
+                fig.frame.name(),
+                view.azimuth.to_degrees(),
+                view.elevation.to_degrees()
+            ),
+            ("sans-serif", 19),
+        )
+        .margin(12)
+        .build_cartesian_3d(range(0), range(1), range(2))
+        .map_err(e)?;
+    let (xs, ys) = chart.plotting_area().get_pixel_range();
+    let lo = chart
+        .as_coord_spec()
+        .map_3d(&range(0).start, &range(1).start, &range(2).start);
+    let hi = chart
+        .as_coord_spec()
+        .map_3d(&range(0).end, &range(1).end, &range(2).end);
+    let cube = f64::from(hi.0 - lo.0);
+    let m = matrix(&view, cube, &xs, &ys, FILL);
+    chart.with_projection(|_| m.into());
+    chart
+        .configure_axes()
+        .light_grid_style(BLACK.mix(0.06))
+        .bold_grid_style(BLACK.mix(0.12))
+        .label_style(("sans-serif", 14))
+        .x_labels(5)
+        .y_labels(5)
+        .z_labels(5)
+        .max_light_lines(1)
+        .draw()
+        .map_err(e)?;
+    let (right, _) = view.screen_axes();
+    let px_per_m = (m[0][0] * right.x + m[0][1] * right.y + m[0][2] * right.z).abs() * cube / side;
+    if let Some(t) = fig.table {
+        let (x0, x1, y0, y1) = (range(0).start, range(0).end, range(1).start, range(1).end);
+        let corners = [(x0, y0), (x1, y0), (x1, y1), (x0, y1)];
+        let patch: Option<Vec<P3>> = corners
+            .iter()
+            .map(|&(x, y)| t.height_at(x, y).map(|z| (x, y, z)))
+            .collect();
+        if let Some(patch) = patch {
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    patch,
+                    TABLE.mix(0.3).filled(),
+                )))
+                .map_err(e)?;
+        }
+    }
+    for item in items(fig, &view, &c, px_per_m) {
+        match item {
+            Item::Facet(p, color) => chart
+                .draw_series([
+                    Polygon::new(p.to_vec(), color.filled()).into_dyn(),
+                    PathElement::new(p.to_vec(), color.mix(0.9).stroke_width(1)).into_dyn(),
+                ])
+                .map(|_| ()),
+            Item::Segment(p, color, width) => chart
+                .draw_series(std::iter::once(PathElement::new(
+                    p.to_vec(),
+                    color.stroke_width(width),
+                )))
+                .map(|_| ()),
+            Item::Cross(p) => chart
+                .draw_series(std::iter::once(Cross::new(p, 6, DETOUR.stroke_width(2))))
+                .map(|_| ()),
+            Item::Start(p) => chart
+                .draw_series(std::iter::once(Circle::new(p, 6, START.filled())))
+                .map(|_| ()),
+            Item::Goal(p) => chart
+                .draw_series(std::iter::once(TriangleMarker::new(p, 8, GOAL.filled())))
+                .map(|_| ()),
+        }
+        .map_err(e)?;
+    }
+    triad(fig, &view, area, (xs.start + 45, ys.end - 45))
+}
+
+/// A small axis triad at pixel `at` of `area`: the drawn frame's x, y and z as the view turns
+/// them, each named at its tip.
+fn triad<DB: DrawingBackend>(
+    fig: &SceneFigure,
+    view: &View3d,
+    area: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let (right, up) = view.screen_axes();
+    let length = 34.0;
+    let (x0, y0) = (area.get_base_pixel().0, area.get_base_pixel().1);
+    let origin = (at.0 - x0, at.1 - y0);
+    for i in 0..3 {
+        let (dx, dy) = (right[i] * length, -up[i] * length);
+        let tip = (origin.0 + dx.round() as i32, origin.1 + dy.round() as i32);
+        area.draw(&PathElement::new(vec![origin, tip], BLACK.stroke_width(2)))
+            .map_err(e)?;
+        let label = (
+            origin.0 + (dx * 1.35).round() as i32 - 5,
+            origin.1 + (dy * 1.35).round() as i32 - 9,
+        );
+        area.draw(&Text::new(
+            fig.frame.axis_name(i).to_string(),
+            label,
+            ("sans-serif", 18).into_font(),
+        ))
+        .map_err(e)?;
+    }
+    Ok(())
+}
