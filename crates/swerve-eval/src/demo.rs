@@ -6,8 +6,14 @@
 //! first, a tall bottle standing on the path, has its centre above the path: left to itself,
 //! the avoidance term turns away from the centre, i.e. down into the table; the cost rings
 //! route it round. The second, a box, stands on the path too; the third, a ball, sits off it.
+//!
+//! With the arm ([`DemoOptions::arm`], the default of `swerve demo`), a Franka Emika Panda
+//! stands on the table and executes the motion, set up as `swerve reproduce arm` sets it up
+//! ([`crate::experiment::arm`]): the plan is made for its hand's collision box, with the arm's
+//! own base column as one more obstacle (drawn with the others), and the whole arm's clearance
+//! to the true solids is measured beside the box's.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use nalgebra::{Matrix3, Vector3};
 use swerve::action::dmp::{Dmp, DmpParams};
@@ -21,7 +27,9 @@ use swerve::perception::synthetic::{
 use swerve::planner::{ParameterPredictor, Plan, PlanRequest, Planner, PlannerOptions};
 
 use crate::error::Result;
-use crate::plot::scene::SceneFigure;
+use crate::experiment::arm::{Arm, ArmSummary, run_scene};
+use crate::plot::arm::ArmPose;
+use crate::plot::scene::{DrawFrame, FigureOptions, SceneFigure};
 use crate::report::{Table, metres};
 use crate::truth::{box_clearance, surface_samples};
 
@@ -144,6 +152,17 @@ pub fn run_tabletop<P: ParameterPredictor + ?Sized>(
         options,
     }
     .plan(&request)?;
+    let points = frame
+        .cloud
+        .points()
+        .iter()
+        .filter(|p| p.x.is_finite())
+        .count();
+    Ok(measure_tabletop(task, plan, points))
+}
+
+/// Both paths of `plan` measured against the task's true solids with its end-effector box.
+pub fn measure_tabletop(task: &TabletopTask, plan: Plan, points: usize) -> TabletopOutcome {
     let truth: Vec<(Solid, Vec<Vector3<f64>>)> = task
         .scene
         .objects
@@ -163,18 +182,13 @@ pub fn run_tabletop<P: ParameterPredictor + ?Sized>(
         .iter()
         .map(|p| p.z - task.end_effector.z - table_top)
         .fold(f64::INFINITY, f64::min);
-    Ok(TabletopOutcome {
+    TabletopOutcome {
         preplanned_clearance: measure(&plan.preplanned.positions),
         modulated_clearance: measure(&plan.modulated.positions),
         table_clearance,
-        points: frame
-            .cloud
-            .points()
-            .iter()
-            .filter(|p| p.x.is_finite())
-            .count(),
+        points,
         plan,
-    })
+    }
 }
 
 /// The paper's Table III layout for one task: pre-planned vs modulated.
@@ -218,20 +232,111 @@ pub fn table_iii_rows(
     }
 }
 
-/// Runs the demo: writes `demo.png` (the plan) in `out` and returns its Table III.
+/// How the demo runs and draws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemoOptions {
+    /// The figure's frame and 3-D view.
+    pub figure: FigureOptions,
+    /// Whether a Panda executes the motion (the plan is then made for its hand's box).
+    pub arm: bool,
+}
+
+impl Default for DemoOptions {
+    fn default() -> Self {
+        Self {
+            figure: FigureOptions::default(),
+            arm: true,
+        }
+    }
+}
+
+/// The Panda's part of the demo.
+#[derive(Debug, Clone)]
+pub struct DemoArm {
+    /// The robot's name.
+    pub robot: String,
+    /// Where its base stands (world, m).
+    pub base: Vector3<f64>,
+    /// The hand's box half-extents the plan was made for (m).
+    pub hand: Vector3<f64>,
+    /// The motion with the null-space avoidance of the links.
+    pub summary: ArmSummary,
+    /// The same without it.
+    pub without_avoidance: ArmSummary,
+    /// The name of the link that came closest (avoidance on).
+    pub closest_link: String,
+}
+
+/// What the demo made.
+#[derive(Debug, Clone)]
+pub struct Demo {
+    /// The plan and its measures.
+    pub outcome: TabletopOutcome,
+    /// Its Table III.
+    pub table: Table,
+    /// The arm's execution, if the demo has a robot.
+    pub arm: Option<DemoArm>,
+    /// The figure written.
+    pub figure: PathBuf,
+}
+
+/// How many instants of the arm the figure shows.
+const ARM_INSTANTS: usize = 5;
+
+/// Runs the demo: writes `demo.png` (the plan, and the arm at a few instants if it has one)
+/// in `out` and returns its Table III. With the arm, the plan is made for the Panda's hand
+/// box (as `swerve reproduce arm` makes it) and the clearances are the box's and the links'.
 pub fn run_demo<P: ParameterPredictor + ?Sized>(
     out: &Path,
     predictor: &P,
-) -> Result<(TabletopOutcome, Table)> {
+    options: DemoOptions,
+) -> Result<Demo> {
     let task = demo_task();
     let dmp = Dmp::straight_line(DmpParams::default())?;
-    let outcome = run_tabletop(&task, &dmp, predictor, PlannerOptions::default())?;
+    let (task, outcome, arm, poses) = if options.arm {
+        let arms = [Arm::new(-1.0)?, Arm::new(1.0)?];
+        let run = run_scene(&dmp, predictor, &arms, "demo", &task)?;
+        let arm = &arms[run.side];
+        let task = TabletopTask {
+            end_effector: arm.half_extents(),
+            ..task
+        };
+        let motion = &run.runs[1].0;
+        let n = motion.q.len().max(1);
+        let poses: Vec<ArmPose> = (0..ARM_INSTANTS)
+            .filter_map(|i| motion.q.get(i * (n - 1) / (ARM_INSTANTS - 1)))
+            .map(|q| arm.pose(q))
+            .collect();
+        let [(_, off), (_, on)] = &run.runs;
+        let demo_arm = DemoArm {
+            robot: arm.robot.name.clone(),
+            base: arm.robot.base.translation.vector,
+            hand: task.end_effector,
+            summary: *on,
+            without_avoidance: *off,
+            closest_link: arm
+                .robot
+                .links
+                .get(on.closest_link)
+                .map_or_else(String::new, |l| l.name.clone()),
+        };
+        let outcome = measure_tabletop(&task, run.plan, run.points);
+        (task, outcome, Some(demo_arm), poses)
+    } else {
+        let outcome = run_tabletop(&task, &dmp, predictor, PlannerOptions::default())?;
+        (task, outcome, None, Vec::new())
+    };
     let mut table = Table::new(
         format!(
-            "swerve demo: {} objects seen in {} points, clearance requested {} m (true solids, end-effector box)",
+            "swerve demo: {} objects seen in {} points, clearance requested {} m (true solids, {})",
             task.scene.objects.len(),
             outcome.points,
-            task.clearance
+            task.clearance,
+            if arm.is_some() {
+                "the Panda's hand box"
+            } else {
+                "end-effector box"
+            }
         ),
         &[
             "scene",
@@ -242,9 +347,29 @@ pub fn run_demo<P: ParameterPredictor + ?Sized>(
         ],
     );
     table_iii_rows("table-top", &task, &outcome, &mut table);
-    SceneFigure::from_plan(&outcome.plan, "swerve demo", Default::default())
-        .draw(&out.join("demo.png"))?;
-    Ok((outcome, table))
+    let figure = out.join("demo.png");
+    demo_figure(&outcome.plan, &poses, options.figure).draw(&figure)?;
+    Ok(Demo {
+        outcome,
+        table,
+        arm,
+        figure,
+    })
+}
+
+/// The demo's figure: the plan, and the arm at a few instants over it.
+fn demo_figure(plan: &Plan, poses: &[ArmPose], options: FigureOptions) -> SceneFigure {
+    let title = if poses.is_empty() {
+        "swerve demo".to_string()
+    } else {
+        format!("swerve demo, the Panda at {} instants", poses.len())
+    };
+    let mut fig = SceneFigure::from_plan(plan, &title, options);
+    fig.arm = match options.frame {
+        DrawFrame::World => poses.to_vec(),
+        DrawFrame::Local => poses.iter().map(|p| p.to_local(&plan.frame)).collect(),
+    };
+    fig
 }
 
 #[cfg(test)]
@@ -266,7 +391,11 @@ mod tests {
     #[test]
     fn demo_runs_end_to_end() {
         let dir = std::env::temp_dir().join(format!("swerve-demo-{}", std::process::id()));
-        let (outcome, table) = run_demo(&dir, &Fixed).unwrap();
+        let options = DemoOptions {
+            arm: false,
+            ..DemoOptions::default()
+        };
+        let Demo { outcome, table, .. } = run_demo(&dir, &Fixed, options).unwrap();
         eprintln!("{}", table.to_markdown());
         eprintln!(
             "{:?} {:?} table {}",
@@ -275,5 +404,38 @@ mod tests {
         assert_eq!(outcome.plan.obstacles.len(), 3);
         assert!(outcome.preplanned_clearance.iter().any(|&c| c < 0.0));
         assert!(dir.join("demo.png").exists());
+    }
+
+    #[test]
+    fn the_demo_s_panda_follows_the_motion_and_is_drawn() {
+        let dir = std::env::temp_dir().join(format!("swerve-demo-arm-{}", std::process::id()));
+        let demo = run_demo(&dir, &Fixed, DemoOptions::default()).unwrap();
+        let arm = demo.arm.as_ref().unwrap();
+        assert_eq!(arm.robot, "panda");
+        // The plan is the hand box's: the Panda's box, not the hand-set one.
+        assert!(arm.hand.x > 0.1, "{:?}", arm.hand);
+        assert!(arm.summary.link_clearance.is_finite());
+        assert!(arm.summary.unreachable > 0 || arm.summary.position_error < 1e-3);
+        assert!(demo.figure.exists());
+        // The figure holds the arm at five instants; in the local frame too, moved with it.
+        let poses: Vec<ArmPose> = (0..ARM_INSTANTS)
+            .map(|k| ArmPose {
+                capsules: vec![(
+                    demo.outcome.plan.frame.origin() + Vector3::z() * k as f64,
+                    Vector3::zeros(),
+                    0.05,
+                )],
+                skeleton: vec![*demo.outcome.plan.frame.origin()],
+            })
+            .collect();
+        let local = FigureOptions {
+            frame: DrawFrame::Local,
+            view: None,
+        };
+        let fig = demo_figure(&demo.outcome.plan, &poses, local);
+        assert_eq!(fig.arm.len(), ARM_INSTANTS);
+        assert!(fig.arm[0].skeleton[0].norm() < 1e-12);
+        assert!((fig.arm[2].capsules[0].0 - Vector3::z() * 2.0).norm() < 1e-12);
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -31,11 +31,12 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use swerve::action::dmp::Dmp;
 use swerve::action::trajectory::Trajectory;
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::perception::synthetic::Solid;
-use swerve::planner::{PlanRequest, Planner, PlannerOptions};
+use swerve::planner::{ParameterPredictor, Plan, PlanRequest, Planner, PlannerOptions};
 use swerve::scene::dilate_ellipsoid;
 use swerve_arm::clearance::Table;
 use swerve_arm::follow::{ArmMotion, FollowOptions, follow};
@@ -89,8 +90,8 @@ fn base_side(centres: impl Iterator<Item = Vector3<f64>>) -> usize {
 }
 
 /// The arm's set-up: the robot, its `ready` pose, the held orientation and the hand's box.
-struct Arm {
-    robot: Robot,
+pub(crate) struct Arm {
+    pub(crate) robot: Robot,
     ready: JointVector,
     rotation: UnitQuaternion<f64>,
     hand: HandBox,
@@ -101,7 +102,8 @@ struct Arm {
 }
 
 impl Arm {
-    fn new(side: f64) -> Result<Self> {
+    /// The Panda on the table at `(0, side * BASE_DISTANCE, 0)`, set up as the module says.
+    pub(crate) fn new(side: f64) -> Result<Self> {
         let robot = panda_on_table(side)?;
         let ready = robot.named_pose("ready")?;
         let mut k = Kinematics::new(&robot);
@@ -124,7 +126,7 @@ impl Arm {
     }
 
     /// The hand's box as the world-aligned half-extents the table-top tasks take.
-    fn half_extents(&self) -> Vector3<f64> {
+    pub(crate) fn half_extents(&self) -> Vector3<f64> {
         self.hand.world_half_extents(&self.rotation)
     }
 
@@ -177,7 +179,7 @@ impl Arm {
     }
 
     /// The capsules at joint values `q`, in the world.
-    fn pose(&self, q: &JointVector) -> ArmPose {
+    pub(crate) fn pose(&self, q: &JointVector) -> ArmPose {
         let mut k = Kinematics::new(&self.robot);
         k.update(q);
         ArmPose {
@@ -301,37 +303,58 @@ fn truth_clearance(arm: &Arm, m: &ArmMotion, solids: &[TrueSolid]) -> Vec<f64> {
 }
 
 /// One Table III scene (or the demo) executed by the arm, with and without avoidance.
-struct SceneRun {
+pub(crate) struct SceneRun {
     name: String,
     /// Which of the two bases (index into the arms: -y, +y).
-    side: usize,
+    pub(crate) side: usize,
     /// The end-effector box's clearance to the true solids along the modulated path (m).
-    box_clearance: f64,
+    pub(crate) box_clearance: f64,
     /// The box bottom's height above the table along the modulated path (m).
     box_table_clearance: f64,
     plan_obstacles: Vec<Ellipsoid>,
     path: Trajectory,
+    /// The plan for the hand's box (the base column its last obstacle).
+    pub(crate) plan: Plan,
+    /// Points the camera saw.
+    pub(crate) points: usize,
     /// Without and with the null-space avoidance.
-    runs: [(ArmMotion, ArmSummary); 2],
+    pub(crate) runs: [(ArmMotion, ArmSummary); 2],
 }
 
-fn run_scene(ctx: &Context, arms: &[Arm; 2], name: &str, task: &TabletopTask) -> Result<SceneRun> {
+/// Plans `task` for the hand's box of the arm on the side away from the objects, follows the
+/// modulated path with and without the null-space avoidance and measures both.
+pub(crate) fn run_scene<P: ParameterPredictor + ?Sized>(
+    dmp: &Dmp,
+    predictor: &P,
+    arms: &[Arm; 2],
+    name: &str,
+    task: &TabletopTask,
+) -> Result<SceneRun> {
     let side = base_side(task.scene.objects.iter().map(solid_center));
     let arm = &arms[side];
     let task = TabletopTask {
         end_effector: arm.half_extents(),
         ..task.clone()
     };
-    let plan = (|| -> Result<_> {
+    let (plan, points) = (|| -> Result<_> {
         let frame = task.render()?;
         let mut request = task.perceive(&frame)?;
         request.obstacles.push(arm.column);
-        Ok(Planner {
-            dmp: &ctx.dmp,
-            predictor: ctx.section_clearance,
+        let plan = Planner {
+            dmp,
+            predictor,
             options: PlannerOptions::default(),
         }
-        .plan(&request)?)
+        .plan(&request)?;
+        Ok((
+            plan,
+            frame
+                .cloud
+                .points()
+                .iter()
+                .filter(|p| p.x.is_finite())
+                .count(),
+        ))
     })()
     .map_err(|e| Error::Experiment(format!("arm, scene {name}: {e}")))?;
     let solids: Vec<TrueSolid> = task.scene.objects.iter().map(TrueSolid::new).collect();
@@ -366,6 +389,8 @@ fn run_scene(ctx: &Context, arms: &[Arm; 2], name: &str, task: &TabletopTask) ->
         plan_obstacles: obstacles.clone(),
         runs: [run(false)?, run(true)?],
         path,
+        plan,
+        points,
     })
 }
 
@@ -512,7 +537,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     let runs = scenes
         .par_iter()
         .map(|(name, task)| {
-            let r = run_scene(ctx, &arms, name, task);
+            let r = run_scene(&ctx.dmp, ctx.section_clearance, &arms, name, task);
             ctx.progress.advance(1);
             r
         })

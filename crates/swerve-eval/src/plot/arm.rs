@@ -25,6 +25,21 @@ pub struct ArmPose {
     pub skeleton: Vec<Vector3<f64>>,
 }
 
+impl ArmPose {
+    /// The pose in `frame`'s local coordinates.
+    pub fn to_local(&self, frame: &swerve::action::frame::LocalFrame) -> Self {
+        let at = |p: &Vector3<f64>| frame.to_local_point(p);
+        Self {
+            capsules: self
+                .capsules
+                .iter()
+                .map(|(p, q, r)| (at(p), at(q), *r))
+                .collect(),
+            skeleton: self.skeleton.iter().map(at).collect(),
+        }
+    }
+}
+
 /// What to draw.
 #[derive(Debug, Clone, Default)]
 pub struct ArmFigure {
