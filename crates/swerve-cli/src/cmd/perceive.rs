@@ -36,7 +36,7 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Draw the segmented cloud, the unified ellipsoids and (dashed) the superquadrics (top
-    /// and side views) into this PNG.
+    /// and side views; in the world frame with `--camera-pose`, axes named so) into this PNG.
     #[arg(long, value_name = "out.png")]
     pub plot: Option<PathBuf>,
 }
@@ -135,12 +135,27 @@ pub fn run(args: Args) -> CliResult {
             Some(pose) => cloud.transformed(&pose),
             None => cloud.clone(),
         };
-        // Top and side views look along the table normal when there is one, else along the
-        // world's z (with a camera pose) or the camera's -y (image up).
-        let up = match (&perception.table, options.camera_pose) {
-            (Some(t), _) => t.normal,
-            (None, Some(_)) => Vector3::z(),
-            (None, None) => -Vector3::y(),
+        // With a camera pose the views are the world's (top view x-y, side view x-z, axes
+        // named so); without one they look along the table normal when there is one, else
+        // along the camera's -y (image up), in the camera's frame.
+        let (up, names) = match (&perception.table, options.camera_pose) {
+            (_, Some(_)) => (Vector3::z(), ["world x [m]", "world y [m]", "world z [m]"]),
+            (Some(t), None) => (
+                t.normal,
+                [
+                    "camera frame, across the table normal [m]",
+                    "camera frame, across the table normal [m]",
+                    "camera frame, along the table normal [m]",
+                ],
+            ),
+            (None, None) => (
+                -Vector3::y(),
+                [
+                    "camera frame [m]",
+                    "camera frame [m]",
+                    "camera frame, image up [m]",
+                ],
+            ),
         };
         let ellipsoids: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
         // Drawn only when every obstacle has one (the colours follow the obstacles' order).
@@ -149,13 +164,14 @@ pub fn run(args: Args) -> CliResult {
             .iter()
             .map(|o| o.superquadric.map(|fit| fit.superquadric))
             .collect();
-        swerve_eval::plot::cloud::draw_segmented_cloud(
+        swerve_eval::plot::cloud::draw_segmented_cloud_named(
             path,
             world.points(),
             &perception.labels,
             &ellipsoids,
             superquadrics.as_deref().unwrap_or(&[]),
             &up,
+            names,
             (1400, 700),
         )?;
         eprintln!("wrote {}", path.display());

@@ -54,6 +54,32 @@ pub fn draw_segmented_cloud(
     up: &Vector3<f64>,
     size: (u32, u32),
 ) -> PlotResult {
+    let names = ["first axis [m]", "second axis [m]", "up [m]"];
+    draw_segmented_cloud_named(
+        path,
+        points,
+        labels,
+        ellipsoids,
+        superquadrics,
+        up,
+        names,
+        size,
+    )
+}
+
+/// [`draw_segmented_cloud`] with the names of the view frame's three axes (e.g.
+/// `world x [m]`), written under the horizontal axes and in the captions.
+#[allow(clippy::too_many_arguments)]
+pub fn draw_segmented_cloud_named(
+    path: &Path,
+    points: &[Vector3<f64>],
+    labels: &[u32],
+    ellipsoids: &[Ellipsoid],
+    superquadrics: &[Superquadric],
+    up: &Vector3<f64>,
+    names: [&str; 3],
+    size: (u32, u32),
+) -> PlotResult {
     if labels.len() != points.len() {
         return Err(format!("{} labels for {} points", labels.len(), points.len()).into());
     }
@@ -61,7 +87,15 @@ pub fn draw_segmented_cloud(
     init_fonts();
     draw_atomically(path, |temp| {
         let root = BitMapBackend::new(temp, size).into_drawing_area();
-        draw_views(root, &frame, points, labels, ellipsoids, superquadrics)
+        draw_views(
+            root,
+            &frame,
+            points,
+            labels,
+            ellipsoids,
+            superquadrics,
+            names,
+        )
     })
 }
 
@@ -73,6 +107,7 @@ fn draw_views<DB: DrawingBackend>(
     labels: &[u32],
     ellipsoids: &[Ellipsoid],
     superquadrics: &[Superquadric],
+    names: [&str; 3],
 ) -> PlotResult
 where
     DB::ErrorType: 'static,
@@ -120,12 +155,20 @@ where
         let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-3) * 0.55;
         let mid = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
         let mut chart = ChartBuilder::on(panel)
-            .caption(format!("{name} (m)"), ("sans-serif", 18))
+            .caption(
+                format!("{name}, vertical: {}", names[axes[1]]),
+                ("sans-serif", 18),
+            )
             .margin(10)
-            .x_label_area_size(30)
+            .x_label_area_size(45)
             .y_label_area_size(45)
             .build_cartesian_2d(mid.0 - span..mid.0 + span, mid.1 - span..mid.1 + span)?;
-        chart.configure_mesh().light_line_style(WHITE).draw()?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc(names[axes[0]])
+            .axis_desc_style(("sans-serif", 16))
+            .draw()?;
         chart.draw_series(
             projected
                 .iter()
