@@ -7,6 +7,8 @@
 
 use nalgebra::Vector3;
 use plotters::coord::Shift;
+use plotters::coord::ranged3d::Cartesian3d;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 
@@ -139,11 +141,19 @@ fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64)
     out.into_iter().map(|(_, item)| item).collect()
 }
 
-/// Draws the 3-D panel of `fig` on `area`.
-pub fn draw<DB: DrawingBackend>(
+/// The 3-D chart of the panel.
+type Chart3d<'a, DB> =
+    ChartContext<'a, DB, Cartesian3d<RangedCoordf64, RangedCoordf64, RangedCoordf64>>;
+
+/// A plotters projection matrix, as rows.
+type Matrix = [[f64; 4]; 4];
+
+/// The panel's chart on `area`: the cube of `fig` seen from its view, with the projection
+/// matrix of [`matrix`] installed (returned too, with the cube's side in pixels).
+fn chart<'a, DB: DrawingBackend>(
     fig: &SceneFigure,
-    area: &DrawingArea<DB, Shift>,
-) -> Result<(), String> {
+    area: &'a DrawingArea<DB, Shift>,
+) -> Result<(Chart3d<'a, DB>, Matrix, f64), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let view = fig.view_3d();
     let (c, side) = fig.cube();
@@ -171,6 +181,20 @@ pub fn draw<DB: DrawingBackend>(
     let cube = f64::from(hi.0 - lo.0);
     let m = matrix(&view, cube, &xs, &ys, FILL);
     chart.with_projection(|_| m.into());
+    Ok((chart, m, cube))
+}
+
+/// Draws the 3-D panel of `fig` on `area`.
+pub fn draw<DB: DrawingBackend>(
+    fig: &SceneFigure,
+    area: &DrawingArea<DB, Shift>,
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    let view = fig.view_3d();
+    let (c, side) = fig.cube();
+    let range = |i: usize| c[i] - side / 2.0..c[i] + side / 2.0;
+    let (mut chart, m, cube) = self::chart(fig, area)?;
+    let (xs, ys) = chart.plotting_area().get_pixel_range();
     chart
         .configure_axes()
         .light_grid_style(BLACK.mix(0.06))
@@ -259,4 +283,58 @@ fn triad<DB: DrawingBackend>(
         .map_err(e)?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plot::scene::PathLayer;
+
+    /// Plotters' chart, with the matrix installed, puts known points where the view's
+    /// geometry says: the cube's centre at the panel's centre, a point above it straight up
+    /// by `cos(el)` of its height, a point along the baseline straight to the right.
+    #[test]
+    fn the_chart_projects_as_the_view_says() {
+        let fig = SceneFigure {
+            paths: vec![PathLayer {
+                label: "p".into(),
+                points: vec![Vector3::new(0.2, 0.0, 0.1), Vector3::new(1.2, 0.0, 0.1)],
+                color: RGBColor(0, 0, 0),
+            }],
+            ..SceneFigure::default()
+        };
+        let view = fig.view_3d();
+        assert!((view.azimuth + std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, (700, 650)).into_drawing_area();
+            let (chart, _, cube) = chart(&fig, &root).unwrap();
+            let (xs, ys) = chart.plotting_area().get_pixel_range();
+            let (c, side) = fig.cube();
+            let at = |p: Vector3<f64>| chart.as_coord_spec().translate(&(p.x, p.y, p.z));
+            let centre = at(c);
+            assert!(
+                (centre.0 - (xs.start + xs.end) / 2).abs() <= 1,
+                "{centre:?}"
+            );
+            assert!(
+                (centre.1 - (ys.start + ys.end) / 2).abs() <= 1,
+                "{centre:?}"
+            );
+            let up = at(c + Vector3::z() * side / 2.0);
+            let right = at(c + Vector3::x() * side / 2.0);
+            assert!((up.0 - centre.0).abs() <= 1 && up.1 < centre.1, "{up:?}");
+            assert!(
+                (right.1 - centre.1).abs() <= 1 && right.0 > centre.0,
+                "{right:?}"
+            );
+            // The heights: up by cos(30 deg) of what right moves, to a pixel.
+            let (dx, dy) = (f64::from(right.0 - centre.0), f64::from(centre.1 - up.1));
+            assert!(
+                (dy - dx * 30f64.to_radians().cos()).abs() <= 2.0,
+                "{dx} {dy}"
+            );
+            assert!(cube > 100.0);
+        }
+    }
 }
