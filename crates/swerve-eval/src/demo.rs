@@ -23,7 +23,7 @@ use swerve::planner::{ParameterPredictor, Plan, PlanRequest, Planner, PlannerOpt
 use crate::error::Result;
 use crate::plot::scene::SceneFigure;
 use crate::report::{Table, metres};
-use crate::truth::{box_clearance, surface_samples};
+use crate::truth::box_clearance;
 
 /// A table-top task: the world the camera sees, the reach, the end-effector.
 #[derive(Debug, Clone)]
@@ -144,16 +144,11 @@ pub fn run_tabletop<P: ParameterPredictor + ?Sized>(
         options,
     }
     .plan(&request)?;
-    let truth: Vec<(Solid, Vec<Vector3<f64>>)> = task
-        .scene
-        .objects
-        .iter()
-        .map(|s| (*s, surface_samples(s, 0.004)))
-        .collect();
     let measure = |path: &[Vector3<f64>]| -> Vec<f64> {
-        truth
+        task.scene
+            .objects
             .iter()
-            .map(|(s, samples)| box_clearance(path, s, samples, &task.end_effector))
+            .map(|s| box_clearance(path, s, &task.end_effector))
             .collect()
     };
     let table_top = task.scene.table.map_or(f64::NEG_INFINITY, |t| t.center.z);

@@ -12,7 +12,7 @@ use swerve_eval::experiment::readme::run_all;
 use swerve_eval::experiment::{Context, Experiment, deadzone, perception, table1, tabletop};
 use swerve_eval::progress::Silent;
 use swerve_eval::scenario::Variant;
-use swerve_eval::truth::{box_clearance, surface_samples};
+use swerve_eval::truth::box_clearance;
 use swerve_learn::kernel::SweepScene;
 
 fn chain() -> RegressorChain {
@@ -169,9 +169,8 @@ fn routes_and_tabletop_meet_their_route_and_collision_targets() {
 fn tabletop_tasks_leave_room_for_delta_at_start_and_goal() {
     for (name, _, task) in tabletop::tasks(2019) {
         for solid in &task.scene.objects {
-            let samples = surface_samples(solid, 0.004);
             for end in [task.start, task.goal] {
-                let d = box_clearance(&[end], solid, &samples, &task.end_effector);
+                let d = box_clearance(&[end], solid, &task.end_effector);
                 assert!(d >= 0.2 - 1e-9, "{name}: {end:?} is {d} m from {solid:?}");
             }
         }

@@ -343,7 +343,7 @@ fn run_scene(ctx: &Context, arms: &[Arm; 2], name: &str, task: &TabletopTask) ->
     let half = task.end_effector;
     let box_clearance = solids
         .iter()
-        .map(|s| box_clearance(&path.positions, &s.solid, &s.samples, &half))
+        .map(|s| box_clearance(&path.positions, &s.solid, &half))
         .fold(f64::INFINITY, f64::min);
     let box_table_clearance = path
         .positions

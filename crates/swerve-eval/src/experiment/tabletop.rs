@@ -228,7 +228,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     ctx.progress.finish();
     out.table(ctx, "table3", t)?;
     out.notes.push(format!(
-        "One synthetic Kinect frame per scene (the camera of `tabletop_view`, depth noise 1.5e-3 z^2, occlusion), the perception pipeline with its defaults, end-effector box {:?} m (edges); the clearance is the distance between the end-effector box along the path and the true solids (surface samples 4 mm apart), not the fitted ellipsoids.",
+        "One synthetic Kinect frame per scene (the camera of `tabletop_view`, depth noise 1.5e-3 z^2, occlusion), the perception pipeline with its defaults, end-effector box {:?} m (edges); the clearance is the exact distance (GJK, EPA where they overlap) between the end-effector box along the path and the true solids, not the fitted ellipsoids.",
         END_EFFECTOR.map(|h| 2.0 * h)
     ));
     Ok(out)
