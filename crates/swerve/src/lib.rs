@@ -12,14 +12,21 @@
 //! This is the runtime library a robot's control loop links: it depends on nalgebra, serde and
 //! a k-d tree only, never spawns threads, never panics on user input and never allocates in
 //! [`action::controller::Controller::step`].
+//!
+//! The default feature `io` adds the file formats (point clouds, depth frames,
+//! demonstrations, model and trajectory files: `io`, `perception::io`) and the scene file
+//! (`scene`); without it (`default-features = false`) the crate is the core alone, with no
+//! file access and without toml and png.
 
 pub mod action;
 pub mod decision;
 pub mod error;
 pub mod geometry;
+#[cfg(feature = "io")]
 pub mod io;
 pub mod perception;
 pub mod planner;
+#[cfg(feature = "io")]
 pub mod scene;
 pub mod verdict;
 

@@ -10,11 +10,13 @@
 //! positions, optionally followed by `D` velocities and then `D` accelerations. A first line that is not numeric is a
 //! header; blank lines and lines starting with `#` are skipped. Every error names its line.
 
+#[cfg(feature = "io")]
 use std::path::Path;
 
 use nalgebra::{SVector, Vector2, Vector3};
 
 use crate::error::{Error, Result, ensure_finite};
+#[cfg(feature = "io")]
 use crate::io::limits::{InputKind, ReadLimits, read_bounded_string};
 
 /// Fewest samples a demonstration may have (three-point finite differences need three).
@@ -239,12 +241,14 @@ impl<const D: usize> Demonstration<D> {
         Self::new(t, positions, velocities, accelerations)
     }
 
+    #[cfg(feature = "io")]
     /// Reads a demonstration CSV file (see the module docs), of at most the default
     /// [`ReadLimits::demonstration`] bytes.
     pub fn read_csv(path: impl AsRef<Path>) -> Result<Self> {
         Self::read_csv_limited(path, ReadLimits::default().demonstration)
     }
 
+    #[cfg(feature = "io")]
     /// [`Demonstration::read_csv`] with a size limit of `max_bytes` (a regular file only:
     /// see [`crate::io::limits`]).
     pub fn read_csv_limited(path: impl AsRef<Path>, max_bytes: u64) -> Result<Self> {

@@ -2,11 +2,14 @@
 //! `t,x,y,z,vx,vy,vz` (with that header).
 
 use std::io::Write;
+#[cfg(feature = "io")]
 use std::path::Path;
 
 use nalgebra::Vector3;
 
+#[cfg(feature = "io")]
 use crate::error::Result;
+#[cfg(feature = "io")]
 use crate::io::atomic::write_atomically_with;
 
 /// Samples of a motion, all in one frame (the world frame unless the producer says otherwise).
@@ -82,6 +85,7 @@ impl Trajectory {
         Ok(())
     }
 
+    #[cfg(feature = "io")]
     /// Writes the CSV to `path`, creating missing parent directories; atomically (see
     /// [`crate::io::atomic`]): the file appears whole or not at all.
     pub fn write_csv(&self, path: impl AsRef<Path>) -> Result<()> {

@@ -17,11 +17,13 @@
 //! version, inconsistent layer sizes, non-finite weights or networks wider than [`MAX_WIDTH`]
 //! are errors that say what is wrong.
 
+#[cfg(feature = "io")]
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+#[cfg(feature = "io")]
 use crate::io::limits::{InputKind, ReadLimits, read_bounded_string};
 
 /// The `format` field of a model file.
@@ -418,6 +420,7 @@ impl ModelFile {
         Ok(model)
     }
 
+    #[cfg(feature = "io")]
     /// Reads and validates a model file (a regular file of at most
     /// [`ReadLimits::model`] bytes).
     pub fn load(path: &Path) -> Result<Self> {

@@ -12,6 +12,7 @@
 //! reported by [`RegressorChain::predict_flagged`]. Outputs are bounded by construction (a
 //! logistic output mapped to the training targets' range).
 
+#[cfg(feature = "io")]
 use std::path::Path;
 
 use crate::decision::model::{
@@ -96,6 +97,7 @@ impl RegressorChain {
     }
 
     /// Loads a model file.
+    #[cfg(feature = "io")]
     pub fn load(path: &Path) -> Result<Self> {
         ModelFile::load(path).map(Self::from_model)
     }

@@ -12,6 +12,7 @@ pub mod camera;
 pub mod cloud;
 pub mod cluster;
 pub mod dilation;
+#[cfg(feature = "io")]
 pub mod io;
 pub mod pipeline;
 pub mod plane;
