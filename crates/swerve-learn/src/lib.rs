@@ -22,5 +22,6 @@ pub mod lane_dynamics;
 pub mod lm;
 pub mod mlp;
 pub mod npy;
+pub mod recipe;
 pub mod sweep;
 pub mod train;

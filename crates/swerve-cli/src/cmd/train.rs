@@ -1,21 +1,23 @@
 //! `swerve train`: trains `RC(lambda')` and `RC(lambda', Delta)` (Sec. IV-C) on a sweep
 //! dataset by Levenberg-Marquardt, with the paper's recipe and with well-defined targets (see
 //! `swerve_learn::train`), prints Table I for both and their rollout checks (the predictions
-//! rolled out on the sweep's sections), and writes the better one as the model file.
+//! rolled out on the sweep's sections), and writes the model file of the recipe that
+//! `swerve_learn::recipe::choose_recipe` picks. Measure (`swerve_learn::recipe`), then report
+//! (here).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde_json::json;
 use swerve::action::dmp::{Dmp, DmpParams};
-use swerve::decision::model::{
-    FORMAT, FORMAT_VERSION, ModelFile, SECTION_CLEARANCE_INPUTS, SECTION_INPUTS, SweepProvenance,
-};
+use swerve::decision::model::{ModelFile, SweepProvenance};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve_learn::dataset::Dataset;
-use swerve_learn::evaluate::{FIG7_CLEARANCES, RolloutCheck, check_chain};
 use swerve_learn::kernel::{SweepScene, dmp_settings};
-use swerve_learn::train::{Recipe, TrainOptions, TrainedChain, samples, train_chain};
+use swerve_learn::recipe::{
+    CheckScenes, RECIPES, RecipeResult, choose_recipe, shipped_model, train_recipe,
+};
+use swerve_learn::train::{Recipe, TrainOptions};
 
 use crate::CliResult;
 
@@ -42,53 +44,6 @@ pub struct Args {
     epochs: usize,
 }
 
-/// Both chains of one recipe, their model file and their rollout checks.
-struct RecipeResult {
-    recipe: Recipe,
-    section: TrainedChain,
-    section_clearance: TrainedChain,
-    checks: Vec<RolloutCheck>,
-    model: ModelFile,
-    /// Wall time of training both chains (s).
-    train_seconds: f64,
-}
-
-impl RecipeResult {
-    /// Collisions over all checks, then the rollouts that do not converge, then the mean
-    /// clearance error of the requests.
-    fn score(&self) -> (usize, usize, f64) {
-        let collisions = self.checks.iter().map(|c| c.collisions).sum();
-        let unconverged = self.checks.iter().map(|c| c.unconverged).sum();
-        let errors: Vec<f64> = self
-            .checks
-            .iter()
-            .filter_map(|c| c.mean_abs_error)
-            .collect();
-        (
-            collisions,
-            unconverged,
-            errors.iter().sum::<f64>() / errors.len().max(1) as f64,
-        )
-    }
-
-    fn metrics(&self) -> serde_json::Value {
-        let chain = |c: &TrainedChain| {
-            json!({
-                "samples": c.samples,
-                "nmse": { "kappa": c.nmse[0], "psi": c.nmse[1], "alpha": c.nmse[2] },
-                "levenberg_marquardt": { "kappa": c.reports[0], "psi": c.reports[1], "alpha": c.reports[2] },
-            })
-        };
-        json!({
-            "recipe": self.recipe,
-            "train_seconds": self.train_seconds,
-            "rc_section": chain(&self.section),
-            "rc_section_clearance": chain(&self.section_clearance),
-            "rollout_checks": self.checks,
-        })
-    }
-}
-
 fn recipe_name(recipe: Recipe) -> &'static str {
     match recipe {
         Recipe::Paper => "paper",
@@ -97,25 +52,9 @@ fn recipe_name(recipe: Recipe) -> &'static str {
     }
 }
 
-/// Runs `swerve train`.
-pub fn run(args: Args) -> CliResult {
-    let started = Instant::now();
-    let ds = Dataset::load(&args.data)?;
-    let config = &ds.metadata.config;
-    let dmp = Dmp::straight_line(DmpParams::default())?;
-    if dmp_settings(&dmp) != config.dmp {
-        return Err(format!(
-            "the sweep in {} used other DMP settings than this build's default DMP; run the sweep again",
-            args.data.display()
-        )
-        .into());
-    }
-    let scenes = config
-        .sections
-        .iter()
-        .map(|s| SweepScene::new(&dmp, (s[0], s[1])))
-        .collect::<Result<Vec<_>, _>>()?;
-    let options = TrainOptions {
+/// The training options of the arguments.
+fn train_options(args: &Args) -> TrainOptions {
+    TrainOptions {
         hidden: args.hidden.clone(),
         seed: args.seed,
         max_fit_rows: args.max_fit_rows,
@@ -124,19 +63,38 @@ pub fn run(args: Args) -> CliResult {
             ..Default::default()
         },
         ..TrainOptions::default()
-    };
-    let spacing = [
-        config.grid.alpha.spacing,
-        config.grid.psi.spacing,
-        config.grid.kappa.spacing,
-    ];
-    println!(
-        "dataset {}: {} rows; training with hidden layers {:?}, at most {} rows per network",
-        args.data.display(),
-        ds.len(),
-        options.hidden,
-        options.max_fit_rows
-    );
+    }
+}
+
+/// The sweep's scenes, once its DMP is checked to be this build's default.
+fn sweep_scenes(ds: &Dataset, data: &Path) -> CliResult<Vec<SweepScene>> {
+    let config = &ds.metadata.config;
+    let dmp = Dmp::straight_line(DmpParams::default())?;
+    if dmp_settings(&dmp) != config.dmp {
+        return Err(format!(
+            "the sweep in {} used other DMP settings than this build's default DMP; run the sweep again",
+            data.display()
+        )
+        .into());
+    }
+    Ok(config
+        .sections
+        .iter()
+        .map(|s| SweepScene::new(&dmp, (s[0], s[1])))
+        .collect::<Result<Vec<_>, _>>()?)
+}
+
+/// Where the model file says its sweep came from.
+fn provenance(ds: &Dataset) -> SweepProvenance {
+    let config = &ds.metadata.config;
+    SweepProvenance {
+        seed: config.seed,
+        sections: config.sections.clone(),
+        settings: json!({ "grid": config.grid, "dmp": config.dmp, "rows": ds.metadata.rows, "rollouts": ds.metadata.rollouts }),
+    }
+}
+
+fn print_table1_header() {
     println!("\nTable I: NMSE per target (normalised targets, log scale for log-swept parameters)");
     println!(
         "{:<14} {:<11} {:>9} | {:>7} {:>7} | {:>7} {:>7} | {:>7} {:>7}",
@@ -146,71 +104,33 @@ pub fn run(args: Args) -> CliResult {
         "{:<14} {:<11} {:>9} | {:>7} {:>7} | {:>7} {:>7} | {:>7} {:>7}",
         "", "", "", "train", "test", "train", "test", "train", "test"
     );
-    let provenance = SweepProvenance {
-        seed: config.seed,
-        sections: config.sections.clone(),
-        settings: json!({ "grid": config.grid, "dmp": config.dmp, "rows": ds.metadata.rows, "rollouts": ds.metadata.rollouts }),
-    };
-    let mut results = Vec::new();
-    for recipe in [Recipe::Paper, Recipe::ShortestPath, Recipe::BestConvergence] {
-        let t = Instant::now();
-        let section = train_chain(
-            &samples(&ds, recipe, false, &options),
-            &SECTION_INPUTS,
-            spacing,
-            &options,
-        )?;
-        let section_clearance = train_chain(
-            &samples(&ds, recipe, true, &options),
-            &SECTION_CLEARANCE_INPUTS,
-            spacing,
-            &options,
-        )?;
-        for (name, c) in [("RC(l')", &section), ("RC(l',D)", &section_clearance)] {
-            println!(
-                "{:<14} {:<11} {:>9} | {:>7.4} {:>7.4} | {:>7.4} {:>7.4} | {:>7.4} {:>7.4}",
-                recipe_name(recipe),
-                name,
-                c.samples,
-                c.nmse[0].train,
-                c.nmse[0].test,
-                c.nmse[1].train,
-                c.nmse[1].test,
-                c.nmse[2].train,
-                c.nmse[2].test
-            );
-        }
-        let train_seconds = t.elapsed().as_secs_f64();
+}
+
+/// One recipe's Table I rows and training time.
+fn print_table1_rows(r: &RecipeResult) {
+    for (name, c) in [("RC(l')", &r.section), ("RC(l',D)", &r.section_clearance)] {
         println!(
-            "{:<14} both chains trained in {train_seconds:.1} s",
-            recipe_name(recipe)
+            "{:<14} {:<11} {:>9} | {:>7.4} {:>7.4} | {:>7.4} {:>7.4} | {:>7.4} {:>7.4}",
+            recipe_name(r.recipe),
+            name,
+            c.samples,
+            c.nmse[0].train,
+            c.nmse[0].test,
+            c.nmse[1].train,
+            c.nmse[1].test,
+            c.nmse[2].train,
+            c.nmse[2].test
         );
-        let model = ModelFile {
-            format: FORMAT.into(),
-            format_version: FORMAT_VERSION,
-            section: section.model.clone(),
-            section_clearance: section_clearance.model.clone(),
-            sweep: provenance.clone(),
-            training: serde_json::Value::Null,
-        };
-        let chain = RegressorChain::from_model(model.clone());
-        let mut checks = vec![check_chain(&chain, &scenes, &config.sections, None)?];
-        for d in FIG7_CLEARANCES {
-            checks.push(check_chain(&chain, &scenes, &config.sections, Some(d))?);
-        }
-        results.push(RecipeResult {
-            recipe,
-            section,
-            section_clearance,
-            checks,
-            model,
-            train_seconds,
-        });
     }
     println!(
-        "\nRollout checks: predictions rolled out on the {} sweep sections",
-        scenes.len()
+        "{:<14} both chains trained in {:.1} s",
+        recipe_name(r.recipe),
+        r.train_seconds
     );
+}
+
+fn print_rollout_checks(results: &[RecipeResult], scenes: usize) {
+    println!("\nRollout checks: predictions rolled out on the {scenes} sweep sections");
     println!(
         "{:<14} {:<9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
         "recipe",
@@ -223,9 +143,9 @@ pub fn run(args: Args) -> CliResult {
         "conv. mean",
         "conv. max"
     );
-    for r in &results {
+    let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
+    for r in results {
         for c in &r.checks {
-            let fmt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
             println!(
                 "{:<14} {:<9} {:>10} {:>10} {:>10.4} {:>10} {:>10} {:>10.4} {:>10.4}",
                 recipe_name(r.recipe),
@@ -241,27 +161,47 @@ pub fn run(args: Args) -> CliResult {
             );
         }
     }
-    let best = results
-        .iter()
-        .min_by(|a, b| {
-            let (sa, sb) = (a.score(), b.score());
-            sa.0.cmp(&sb.0)
-                .then(sa.1.cmp(&sb.1))
-                .then(sa.2.total_cmp(&sb.2))
-        })
-        .ok_or("no recipe trained")?;
-    let mut model = best.model.clone();
-    model.training = json!({
-        "chosen_recipe": best.recipe,
-        "choice": "fewest collisions over the rollout checks, then fewest rollouts ending over 3 cm from the goal, then the smallest mean |clearance - Delta|",
-        "options": options,
-        "seconds": started.elapsed().as_secs_f64(),
-        "recipes": results.iter().map(|r| r.metrics()).collect::<Vec<_>>(),
-    });
+}
+
+/// Writes the model file atomically, once it loads back as it will be used.
+fn write_model(model: &ModelFile, out: &Path) -> CliResult {
     let text = model.to_json()?;
-    // the file must load back as it will be used
-    RegressorChain::from_json(&text, &args.out.display().to_string())?;
-    swerve::io::write_atomically(&args.out, text.as_bytes())?;
+    RegressorChain::from_json(&text, &out.display().to_string())?;
+    swerve::io::write_atomically(out, text.as_bytes())?;
+    Ok(())
+}
+
+/// Runs `swerve train`.
+pub fn run(args: Args) -> CliResult {
+    let started = Instant::now();
+    let ds = Dataset::load(&args.data)?;
+    let scenes = sweep_scenes(&ds, &args.data)?;
+    let options = train_options(&args);
+    let grid = &ds.metadata.config.grid;
+    let spacing = [grid.alpha.spacing, grid.psi.spacing, grid.kappa.spacing];
+    println!(
+        "dataset {}: {} rows; training with hidden layers {:?}, at most {} rows per network",
+        args.data.display(),
+        ds.len(),
+        options.hidden,
+        options.max_fit_rows
+    );
+    print_table1_header();
+    let provenance = provenance(&ds);
+    let check = CheckScenes {
+        scenes: &scenes,
+        sections: &ds.metadata.config.sections,
+    };
+    let mut results = Vec::new();
+    for recipe in RECIPES {
+        let result = train_recipe(&ds, recipe, spacing, &options, &provenance, check)?;
+        print_table1_rows(&result);
+        results.push(result);
+    }
+    print_rollout_checks(&results, scenes.len());
+    let best = choose_recipe(&results).ok_or("no recipe trained")?;
+    let model = shipped_model(best, &results, &options, started.elapsed().as_secs_f64());
+    write_model(&model, &args.out)?;
     println!(
         "\nwrote {} (recipe {}), {:.1} s in all",
         args.out.display(),
