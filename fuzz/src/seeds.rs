@@ -163,7 +163,7 @@ fn demonstrations_and_model(corpus: &Path) -> Result {
             &std::fs::read(&p)?,
         )?;
     }
-    let model = std::fs::read(root.join("models/regressor_chain.json"))?;
+    let model = std::fs::read(root.join("crates/swerve/models/regressor_chain.json"))?;
     put(corpus, "model", "regressor_chain.json", &model)?;
     Ok(())
 }

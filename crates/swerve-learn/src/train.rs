@@ -26,7 +26,7 @@
 //! of early stopping. At most `max_fit_rows` training samples (a seeded subset, the same for
 //! every epoch) feed Levenberg-Marquardt; NMSE is reported on the whole training and test
 //! sets. Each `Y_i` is trained on the true values of the previous targets (the regressor
-//! chain of [17]).
+//! chain of \[17\]).
 
 use rand::SeedableRng;
 use rand::seq::SliceRandom;

@@ -8,7 +8,7 @@ use swerve::decision::model::{FORMAT_VERSION, ModelFile};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipse::Ellipse;
 
-const EMBEDDED: &str = include_str!("../../../models/regressor_chain.json");
+const EMBEDDED: &str = include_str!("../models/regressor_chain.json");
 
 fn shipped() -> RegressorChain {
     RegressorChain::embedded_default().expect("the embedded model loads")

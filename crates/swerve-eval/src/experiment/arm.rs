@@ -11,7 +11,7 @@
 //! hand through the robot's base). Each modulated path is followed tick by tick
 //! ([`swerve_arm::follow`]), with and without the null-space avoidance of the links; a path
 //! whose speed (up to ~1 m/s) exceeds a joint's velocity limit is slowed by the first factor
-//! of [`TIME_SCALES`] that the joints allow (the geometric path unchanged), and the factor
+//! of `TIME_SCALES` that the joints allow (the geometric path unchanged), and the factor
 //! reported.
 //!
 //! - **Table III and the demo**: each scene as [`super::tabletop`] builds it (one synthetic

@@ -21,7 +21,7 @@ use crate::decision::model::{
 use crate::error::{Error, Result};
 
 /// The shipped default model (trained by `swerve train` on the paper's sweep).
-const EMBEDDED_MODEL: &str = include_str!("../../../../models/regressor_chain.json");
+const EMBEDDED_MODEL: &str = include_str!("../../models/regressor_chain.json");
 
 /// The parameters of the dead-zone-free coupling term, eq. (8).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -102,7 +102,7 @@ impl RegressorChain {
         ModelFile::load(path).map(Self::from_model)
     }
 
-    /// The model shipped with the library (`models/regressor_chain.json`, embedded at build
+    /// The model shipped with the library (`crates/swerve/models/regressor_chain.json`, embedded at build
     /// time): works with no file around.
     pub fn embedded_default() -> Result<Self> {
         Self::from_json(EMBEDDED_MODEL, "embedded models/regressor_chain.json")

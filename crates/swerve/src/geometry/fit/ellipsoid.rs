@@ -122,7 +122,7 @@ impl LocalShape for EllipsoidShape {
 /// `options.cost` (eq. 11 or the radial distance) with Levenberg-Marquardt from a PCA
 /// initialisation; robust to noise, partial views and outliers when `options.robust`.
 ///
-/// Errors: fewer than [`MIN_POINTS`] points, a non-finite coordinate, coincident or collinear
+/// Errors: fewer than [`MIN_POINTS`](super::MIN_POINTS) points, a non-finite coordinate, coincident or collinear
 /// points, invalid options, a diverged fit.
 pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<EllipsoidFit> {
     let (center, rotation, axes) = pca_initialisation(points)?;

@@ -201,7 +201,7 @@ impl LocalShape for SuperquadricShape {
 /// without it). Started from the ellipsoid fit instead of a box, a fifth of the boxes end in
 /// a wrong basin (up to 21 cm off).
 ///
-/// Same errors as [`fit_ellipsoid`], and the geometric cost is refused (a superquadric has
+/// Same errors as [`fit_ellipsoid`](super::fit_ellipsoid), and the geometric cost is refused (a superquadric has
 /// no exact distance here).
 pub fn fit_superquadric(points: &[Vector3<f64>], options: &FitOptions) -> Result<SuperquadricFit> {
     let (_, pca, _) = pca_initialisation(points)?;
