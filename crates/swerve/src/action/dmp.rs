@@ -265,6 +265,20 @@ pub struct Motion {
 }
 
 /// A DMP learned from a demonstration (see the module docs for the formulation).
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use swerve::action::coupling::NoCoupling;
+/// use swerve::action::dmp::{Dmp, DmpParams};
+///
+/// // The primitive of a straight reach, rolled out from a start to a goal it never saw.
+/// let dmp = Dmp::straight_line(DmpParams::default())?;
+/// let (start, goal) = (Vector3::new(0.0, 0.0, 0.0), Vector3::new(0.4, 0.2, 0.1));
+/// let path = dmp.rollout(&start, &goal, 1.0, &NoCoupling)?;
+/// assert_eq!(path.positions[0], start);
+/// assert!((path.positions.last().unwrap() - goal).norm() < 0.01);
+/// # Ok::<(), swerve::Error>(())
+/// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Dmp {
     params: DmpParams,

@@ -197,6 +197,39 @@ fn plausible(bound: &Ellipsoid, center: &Vector3<f64>, semi_axes: &Vector3<f64>)
 ///
 /// Errors: invalid options (the end-effector's box, the fit options), a cloud the
 /// segmentation cannot take, an object whose points bound no ellipsoid.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use swerve::geometry::ellipsoid::Ellipsoid;
+/// use swerve::perception::synthetic::{
+///     Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
+/// };
+/// use swerve::perception::{PerceptionOptions, perceive};
+///
+/// // A ball of 6 cm radius on a table, seen by a simulated Kinect (seeded noise).
+/// let ball = Ellipsoid::new(
+///     Vector3::new(0.0, 0.0, 0.06),
+///     Vector3::repeat(0.06),
+///     nalgebra::Matrix3::identity(),
+/// )?;
+/// let scene = SyntheticScene {
+///     table: Some(TableTop::level()),
+///     objects: vec![Solid::Ellipsoid(ball)],
+/// };
+/// let frame = render(&scene, &SyntheticCamera::kinect(tabletop_view()?, 7))?;
+/// let options = PerceptionOptions {
+///     camera_pose: Some(frame.camera_pose),
+///     ..PerceptionOptions::default()
+/// };
+/// let seen = perceive(&frame.cloud, &options)?;
+/// assert!(seen.table.is_some());
+/// assert_eq!(seen.obstacles.len(), 1);
+/// // The unified ellipsoid contains the ball (dilated by the end-effector's box).
+/// let unified = &seen.obstacles[0].ellipsoid;
+/// assert!((unified.center - ball.center).norm() < 0.03);
+/// assert!(unified.semi_axes.min() > ball.semi_axes.max());
+/// # Ok::<(), swerve::Error>(())
+/// ```
 pub fn perceive(cloud: &PointCloud, options: &PerceptionOptions) -> Result<Perception> {
     perceive_points(cloud.points(), options)
 }

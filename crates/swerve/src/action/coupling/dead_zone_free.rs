@@ -21,6 +21,21 @@ use crate::error::Result;
 /// ([`DeadZoneFree::set_guidance_direction`]; in an [`super::ObstacleCoupling`] the desired
 /// heading of its guidance term), else local `+z` ("go over"), and local `+y` if that is parallel to `ydot`
 /// too. Zero when `|ydot| < 1e-12`.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use swerve::action::coupling::{CouplingTerm, DeadZoneFree};
+///
+/// // An obstacle straight ahead of a system moving along +x: the system is on the obstacle's
+/// // line, where eq. (8)'s steering angle vanishes; this term still turns it away.
+/// let term = DeadZoneFree::new(Vector3::new(0.3, 0.0, 0.0), 50.0, 0.5, 5.0)?;
+/// let (y, ydot) = (Vector3::zeros(), Vector3::new(0.2, 0.0, 0.0));
+/// let push = term.acceleration(&y, &ydot);
+/// assert!(push.norm() > 0.0);
+/// // Across the heading: it steers, it does not brake.
+/// assert!(push.dot(&ydot).abs() < 1e-9 * push.norm() * ydot.norm());
+/// # Ok::<(), swerve::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeadZoneFree {
     obstacle: Vector3<f64>,

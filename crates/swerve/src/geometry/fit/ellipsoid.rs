@@ -124,6 +124,23 @@ impl LocalShape for EllipsoidShape {
 ///
 /// Errors: fewer than [`MIN_POINTS`](super::MIN_POINTS) points, a non-finite coordinate, coincident or collinear
 /// points, invalid options, a diverged fit.
+///
+/// ```
+/// use nalgebra::{Matrix3, Vector3};
+/// use swerve::geometry::ellipsoid::Ellipsoid;
+/// use swerve::geometry::fit::{FitOptions, fit_ellipsoid};
+///
+/// let truth = Ellipsoid::new(
+///     Vector3::new(0.1, 0.2, 0.3),
+///     Vector3::new(0.12, 0.08, 0.05),
+///     Matrix3::identity(),
+/// )?;
+/// let fit = fit_ellipsoid(&truth.surface_samples(500), &FitOptions::default())?;
+/// assert!((fit.ellipsoid.center - truth.center).norm() < 1e-4);
+/// assert!((fit.ellipsoid.semi_axes - truth.semi_axes).abs().max() < 1e-4);
+/// assert!(fit.residual < 1e-4);
+/// # Ok::<(), swerve::Error>(())
+/// ```
 pub fn fit_ellipsoid(points: &[Vector3<f64>], options: &FitOptions) -> Result<EllipsoidFit> {
     let (center, rotation, axes) = pca_initialisation(points)?;
     let initial = Model {
