@@ -1,7 +1,7 @@
 //! # swerve-arm
 //!
 //! The arm, not only the hand: a serial robot read from its URDF (the Franka Emika Panda in
-//! the repository's `data/panda/`) executes the end-effector paths that `swerve` plans, and
+//! `crates/swerve-arm/panda/`, packaged with the crate) executes the end-effector paths that `swerve` plans, and
 //! its links keep clear of the obstacles. Beyond the paper, whose conclusion names the
 //! robot's links as what is left: [`model`] (the robot), [`kinematics`] (forward kinematics,
 //! Jacobians), [`ik`] (a per-tick inverse kinematics with null-space avoidance),

@@ -1,4 +1,4 @@
-//! The Franka Emika Panda of the repository's `data/panda/` (franka_description via
+//! The Franka Emika Panda of `crates/swerve-arm/panda/` (franka_description via
 //! example-robot-data, Apache 2.0): its primitive collision URDF and its SRDF, built into the
 //! crate so that benches, experiments and the command line need no path.
 
@@ -7,13 +7,13 @@ use crate::model::Robot;
 /// The primitive collision model (cylinders and spheres).
 pub const URDF: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../data/panda/urdf/panda_collision.urdf"
+    "/panda/urdf/panda_collision.urdf"
 ));
 
 /// The SRDF (named poses).
 pub const SRDF: &str = include_str!(concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../data/panda/srdf/panda.srdf"
+    "/panda/srdf/panda.srdf"
 ));
 
 /// The TCP link: between the fingertips.

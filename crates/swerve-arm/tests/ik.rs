@@ -11,12 +11,9 @@ use swerve_arm::model::Robot;
 
 const URDF: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../data/panda/urdf/panda_collision.urdf"
+    "/panda/urdf/panda_collision.urdf"
 );
-const SRDF: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/../../data/panda/srdf/panda.srdf"
-);
+const SRDF: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/panda/srdf/panda.srdf");
 
 fn panda() -> Robot {
     Robot::from_urdf_file(URDF, "panda_hand_tcp")

@@ -6,7 +6,7 @@ use swerve_arm::model::Robot;
 
 const URDF: &str = concat!(
     env!("CARGO_MANIFEST_DIR"),
-    "/../../data/panda/urdf/panda_collision.urdf"
+    "/panda/urdf/panda_collision.urdf"
 );
 
 fn text() -> String {
@@ -68,10 +68,7 @@ fn no_path_from_base_to_tcp_names_both_links() {
 
 #[test]
 fn mesh_collisions_and_bad_limits_are_errors() {
-    let mesh = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../data/panda/urdf/panda.urdf"
-    );
+    let mesh = concat!(env!("CARGO_MANIFEST_DIR"), "/panda/urdf/panda.urdf");
     let err = Robot::from_urdf_file(mesh, "panda_hand_tcp").unwrap_err();
     assert!(
         err.to_string().contains("panda_link0") && err.to_string().contains("primitive"),

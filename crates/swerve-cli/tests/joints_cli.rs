@@ -5,7 +5,7 @@ mod common;
 
 use common::{swerve, swerve_json};
 
-const PANDA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/panda");
+const PANDA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../swerve-arm/panda");
 
 fn scene(dir: &std::path::Path, robot: bool) -> std::path::PathBuf {
     let robot = if robot {

@@ -1,6 +1,6 @@
 //! The arm, not only the hand (beyond the paper, whose conclusion names the robot's links as
 //! what is left): Table III's three scenes and the demo, executed by a Franka Emika Panda
-//! (`data/panda/`), and 1,000 random table-top scenes.
+//! (`crates/swerve-arm/panda/`), and 1,000 random table-top scenes.
 //!
 //! The Panda stands on the table [`BASE_DISTANCE`] from the reach's line, on the side away
 //! from the objects' centroid, facing them, its hand pointing down as in its SRDF's `ready`
