@@ -1,7 +1,8 @@
 //! The model a shape fit adjusts (Sec. IV-B): a shape in its own frame ([`LocalShape`], one
-//! implementation per file beside this one) placed by a centre and a rotation. The rotation is
-//! perturbed on the right, `R exp([omega]x)`, so the pose has six parameters whatever the
-//! shape; the paper's Euler angles would have a gimbal lock in the fit.
+//! implementation per file beside this one) placed by a centre and a rotation. Eq. (11)
+//! minimises over the shape `lambda` only and leaves the pose implicit; here the pose is
+//! fitted too, its rotation perturbed on the right, `R exp([omega]x)` (six pose parameters
+//! whatever the shape, no Euler angles and so no gimbal lock).
 
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
