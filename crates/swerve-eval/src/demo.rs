@@ -31,7 +31,7 @@ use crate::experiment::arm::{Arm, ArmSummary, run_scene};
 use crate::plot::arm::ArmPose;
 use crate::plot::scene::{DrawFrame, FigureOptions, SceneFigure};
 use crate::report::{Table, metres};
-use crate::truth::{box_clearance, surface_samples};
+use crate::truth::box_clearance;
 
 /// A table-top task: the world the camera sees, the reach, the end-effector.
 #[derive(Debug, Clone)]
@@ -163,16 +163,11 @@ pub fn run_tabletop<P: ParameterPredictor + ?Sized>(
 
 /// Both paths of `plan` measured against the task's true solids with its end-effector box.
 pub fn measure_tabletop(task: &TabletopTask, plan: Plan, points: usize) -> TabletopOutcome {
-    let truth: Vec<(Solid, Vec<Vector3<f64>>)> = task
-        .scene
-        .objects
-        .iter()
-        .map(|s| (*s, surface_samples(s, 0.004)))
-        .collect();
     let measure = |path: &[Vector3<f64>]| -> Vec<f64> {
-        truth
+        task.scene
+            .objects
             .iter()
-            .map(|(s, samples)| box_clearance(path, s, samples, &task.end_effector))
+            .map(|s| box_clearance(path, s, &task.end_effector))
             .collect()
     };
     let table_top = task.scene.table.map_or(f64::NEG_INFINITY, |t| t.center.z);

@@ -1,6 +1,6 @@
 //! The arm, not only the hand (beyond the paper, whose conclusion names the robot's links as
 //! what is left): Table III's three scenes and the demo, executed by a Franka Emika Panda
-//! (`data/panda/`), and 1,000 random table-top scenes.
+//! (`crates/swerve-arm/panda/`), and 1,000 random table-top scenes.
 //!
 //! The Panda stands on the table [`BASE_DISTANCE`] from the reach's line, on the side away
 //! from the objects' centroid, facing them, its hand pointing down as in its SRDF's `ready`
@@ -11,7 +11,7 @@
 //! hand through the robot's base). Each modulated path is followed tick by tick
 //! ([`swerve_arm::follow`]), with and without the null-space avoidance of the links; a path
 //! whose speed (up to ~1 m/s) exceeds a joint's velocity limit is slowed by the first factor
-//! of [`TIME_SCALES`] that the joints allow (the geometric path unchanged), and the factor
+//! of `TIME_SCALES` that the joints allow (the geometric path unchanged), and the factor
 //! reported.
 //!
 //! - **Table III and the demo**: each scene as [`super::tabletop`] builds it (one synthetic
@@ -366,7 +366,7 @@ pub(crate) fn run_scene<P: ParameterPredictor + ?Sized>(
     let half = task.end_effector;
     let box_clearance = solids
         .iter()
-        .map(|s| box_clearance(&path.positions, &s.solid, &s.samples, &half))
+        .map(|s| box_clearance(&path.positions, &s.solid, &half))
         .fold(f64::INFINITY, f64::min);
     let box_table_clearance = path
         .positions

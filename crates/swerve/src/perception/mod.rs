@@ -15,11 +15,13 @@ pub mod camera;
 pub mod cloud;
 pub mod cluster;
 pub mod dilation;
+#[cfg(feature = "io")]
 pub mod io;
 pub mod pipeline;
 pub mod plane;
 pub mod rng;
 pub mod segmentation;
+#[cfg(feature = "io")]
 pub mod stream;
 pub mod synthetic;
 pub mod track;
@@ -29,5 +31,6 @@ pub use camera::PinholeIntrinsics;
 pub use cloud::PointCloud;
 pub use pipeline::{PerceivedObstacle, Perception, PerceptionOptions, perceive, perceive_points};
 pub use plane::TablePlane;
+#[cfg(feature = "io")]
 pub use stream::{DepthStream, StreamFrame, TrackedObstacle};
 pub use track::{Track, TrackUpdate, Tracker, TrackerOptions};
