@@ -39,6 +39,7 @@ fn with_context<T>(name: &str, novel: usize, f: impl FnOnce(&Context) -> T) -> T
         model: Some(chain.model()),
         familiar: familiar.into_iter().take(20).collect(),
         novel_scenarios: novel,
+        dynamic_scenes: 2,
         dataset: None,
         scans: Some(PathBuf::from(concat!(
             env!("CARGO_MANIFEST_DIR"),

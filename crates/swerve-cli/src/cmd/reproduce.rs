@@ -18,7 +18,7 @@ use crate::CliResult;
 /// Arguments of `swerve reproduce`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// deadzone, table1, familiar, novel, routes, tabletop, perception, demonstrations, arm or all.
+    /// deadzone, table1, familiar, novel, routes, tabletop, perception, demonstrations, arm, dynamic or all.
     pub experiment: String,
     /// Output folder.
     #[arg(long, default_value = "reports")]
@@ -32,6 +32,9 @@ pub struct Args {
     /// Scenarios per baseline of `novel` (the paper: 1,000).
     #[arg(long, default_value_t = 1000)]
     pub scenarios: usize,
+    /// Scenes per family and demonstration of `dynamic` (the issue: 1,000).
+    #[arg(long, default_value_t = swerve_eval::experiment::dynamic::DEFAULT_SCENES)]
+    pub scenes: usize,
     /// The merged sweep the model was trained on (`swerve sweep --out`): Table I is then
     /// also recomputed from it.
     #[arg(long)]
@@ -103,7 +106,7 @@ pub fn run(args: Args) -> CliResult {
         "all" => None,
         name => Some(Experiment::from_name(name).ok_or_else(|| {
             format!(
-                "unknown experiment `{name}`: expected deadzone, table1, familiar, novel, routes, tabletop, perception, demonstrations, arm or all"
+                "unknown experiment `{name}`: expected deadzone, table1, familiar, novel, routes, tabletop, perception, demonstrations, arm, dynamic or all"
             )
         })?),
     };
@@ -124,6 +127,7 @@ pub fn run(args: Args) -> CliResult {
         model: Some(chain.model()),
         familiar: familiar_sections(chain.model())?,
         novel_scenarios: args.scenarios,
+        dynamic_scenes: args.scenes,
         dataset: args.dataset.clone(),
         scans: args.scans.clone().or_else(default_scans),
         progress: &bars,

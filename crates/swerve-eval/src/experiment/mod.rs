@@ -8,6 +8,7 @@
 pub mod arm;
 pub mod deadzone;
 pub mod demonstrations;
+pub mod dynamic;
 pub mod familiar;
 pub mod novel;
 pub mod perception;
@@ -48,6 +49,8 @@ pub struct Context<'a> {
     pub familiar: Vec<(f64, f64)>,
     /// Scenarios per baseline of the novel-scenario experiment (the paper: 1,000).
     pub novel_scenarios: usize,
+    /// Scenes per family and demonstration of the dynamic experiment (the issue: 1,000).
+    pub dynamic_scenes: usize,
     /// The merged sweep the model was trained on: Table I is then also recomputed from it.
     pub dataset: Option<PathBuf>,
     /// The folder of the real scans (`mosd/`, `pcl/`): the perception experiment reads them.
@@ -77,11 +80,13 @@ pub enum Experiment {
     Demonstrations,
     /// Table III's scenes and random ones executed by a Panda arm (beyond the paper).
     Arm,
+    /// Obstacles that appear and move while the robot moves (beyond the paper).
+    Dynamic,
 }
 
 impl Experiment {
     /// All, in the order of the paper.
-    pub const ALL: [Experiment; 9] = [
+    pub const ALL: [Experiment; 10] = [
         Experiment::Deadzone,
         Experiment::Table1,
         Experiment::Familiar,
@@ -91,6 +96,7 @@ impl Experiment {
         Experiment::Perception,
         Experiment::Demonstrations,
         Experiment::Arm,
+        Experiment::Dynamic,
     ];
 
     /// The command-line name, also the sub-folder of its outputs.
@@ -105,6 +111,7 @@ impl Experiment {
             Experiment::Perception => "perception",
             Experiment::Demonstrations => "demonstrations",
             Experiment::Arm => "arm",
+            Experiment::Dynamic => "dynamic",
         }
     }
 
@@ -122,6 +129,7 @@ impl Experiment {
                 "Any demonstrated motion: LASA shapes with obstacles (Sec. IV-A, IV-E)"
             }
             Experiment::Arm => "The arm, not only the hand: a Panda executes the modulated paths",
+            Experiment::Dynamic => "Obstacles that appear and move while the robot moves (Sec. I)",
         }
     }
 
@@ -143,6 +151,7 @@ impl Experiment {
             Experiment::Perception => perception::run(ctx),
             Experiment::Demonstrations => demonstrations::run(ctx),
             Experiment::Arm => arm::run(ctx),
+            Experiment::Dynamic => dynamic::run(ctx),
         }?;
         outcome.seconds = started.elapsed().as_secs_f64();
         Ok(outcome)

@@ -6,6 +6,7 @@
 pub mod arm;
 pub mod chart;
 pub mod cloud;
+pub mod dynamic;
 pub mod grid;
 
 use std::path::Path;
