@@ -59,9 +59,9 @@ use crate::report::{Table, metres};
 
 /// The requested clearance `Delta` (m).
 pub const DELTA: f64 = 0.05;
-/// Scenes per family and demonstration when none is asked for (the issue asks 1,000; see
-/// the README for the time they take).
-pub const DEFAULT_SCENES: usize = 250;
+/// Scenes per family and demonstration when none is asked for: the issue's 1,000 (8,000
+/// scenes, three methods each: about 40 s on two shared cores).
+pub const DEFAULT_SCENES: usize = 1000;
 /// Perception's frame rate (Hz).
 pub const RATE: f64 = 30.0;
 /// The obstacles' semi-axes range (m).
@@ -307,12 +307,16 @@ fn last_arc(demo: &Demonstrated, r: f64) -> f64 {
     demo.length() - r - DELTA - 0.01
 }
 
-/// Whether the start and the goal are more than `Delta` (and 1 cm) from `e` (a path may
-/// come back near its goal: the arc length alone does not tell).
-fn ends_clear(demo: &Demonstrated, e: &Ellipsoid) -> bool {
-    [demo.start, demo.goal]
-        .iter()
-        .all(|p| e.signed_distance(p) > DELTA + 0.01)
+/// Whether the start (at `t = 0`) and the goal (from half the nominal duration to three
+/// times it) are more than `Delta` (and 1 cm) from `o`: no motion could keep `Delta` there,
+/// and a path may come back near its goal (the arc length alone does not tell).
+fn ends_clear(demo: &Demonstrated, o: &MovingEllipsoid) -> bool {
+    let far = |e: Option<Ellipsoid>, p: &Vector3<f64>| {
+        e.is_none_or(|e| e.signed_distance(p) > DELTA + 0.01)
+    };
+    let duration = demo.dmp.duration();
+    far(o.at(0.0), &demo.start)
+        && (0..=50).all(|k| far(o.at(duration * (0.5 + k as f64 / 20.0)), &demo.goal))
 }
 
 /// An obstacle appearing on the path at 20-80 % of the duration, or `None` when 20 draws
@@ -329,11 +333,11 @@ fn appearing(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Option<Drawn>>
         }
         let s = rng.random_range(from..to);
         e.center = demo.at_arc(s).0;
-        if !ends_clear(demo, &e) {
-            continue;
-        }
         let mut obstacle = MovingEllipsoid::fixed(e);
         obstacle.appears_at = t;
+        if !ends_clear(demo, &obstacle) {
+            continue;
+        }
         return Ok(Some(Drawn {
             obstacle,
             ahead: s - here,
@@ -343,25 +347,32 @@ fn appearing(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Option<Drawn>>
     Ok(None)
 }
 
-/// An obstacle crossing the path at 30-70 % of its length, from either side.
-fn crossing(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Drawn> {
-    let s = rng.random_range(0.3..0.7) * demo.length();
-    let (point, tangent) = demo.at_arc(s);
-    let across = Vector3::z()
-        .cross(&tangent)
-        .try_normalize(1e-9)
-        .unwrap_or_else(Vector3::y);
-    let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
-    let speed = rng.random_range(SPEEDS.0..SPEEDS.1);
-    let meets = demo.time_at_arc(s) + rng.random_range(-CROSSING_JITTER..CROSSING_JITTER);
-    let velocity = across * (-side * speed);
-    let mut obstacle = MovingEllipsoid::fixed(random_ellipsoid(rng, point - velocity * meets)?);
-    obstacle.motion = ObstacleMotion::Velocity(velocity);
-    Ok(Drawn {
-        obstacle,
-        ahead: s,
-        speed,
-    })
+/// An obstacle crossing the path at 30-70 % of its length, from either side, or `None`
+/// when 20 draws all come near the start or the goal.
+fn crossing(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Option<Drawn>> {
+    for _ in 0..20 {
+        let s = rng.random_range(0.3..0.7) * demo.length();
+        let (point, tangent) = demo.at_arc(s);
+        let across = Vector3::z()
+            .cross(&tangent)
+            .try_normalize(1e-9)
+            .unwrap_or_else(Vector3::y);
+        let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let speed = rng.random_range(SPEEDS.0..SPEEDS.1);
+        let meets = demo.time_at_arc(s) + rng.random_range(-CROSSING_JITTER..CROSSING_JITTER);
+        let velocity = across * (-side * speed);
+        let mut obstacle = MovingEllipsoid::fixed(random_ellipsoid(rng, point - velocity * meets)?);
+        obstacle.motion = ObstacleMotion::Velocity(velocity);
+        if !ends_clear(demo, &obstacle) {
+            continue;
+        }
+        return Ok(Some(Drawn {
+            obstacle,
+            ahead: s,
+            speed,
+        }));
+    }
+    Ok(None)
 }
 
 /// An obstacle appearing on the path ahead (at 0-40 % of the duration) and coming back
@@ -378,13 +389,6 @@ fn head_on(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Option<Drawn>> {
             continue;
         }
         let s0 = rng.random_range(from..to);
-        let e = Ellipsoid {
-            center: demo.at_arc(s0).0,
-            ..e
-        };
-        if !ends_clear(demo, &e) {
-            continue;
-        }
         // Waypoints every 2 cm of the path, from s0 back to the start.
         let steps = (s0 / 0.02).ceil().max(1.0) as usize;
         let waypoints = (0..=steps)
@@ -397,6 +401,9 @@ fn head_on(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Option<Drawn>> {
         obstacle.appears_at = t;
         obstacle.vanishes_at = t + s0 / speed;
         obstacle.motion = ObstacleMotion::Waypoints(waypoints);
+        if !ends_clear(demo, &obstacle) {
+            continue;
+        }
         return Ok(Some(Drawn {
             obstacle,
             ahead: s0 - here,
@@ -410,14 +417,14 @@ fn head_on(rng: &mut ChaCha8Rng, demo: &Demonstrated) -> Result<Option<Drawn>> {
 fn draw(rng: &mut ChaCha8Rng, demo: &Demonstrated, family: Family) -> Result<Option<Vec<Drawn>>> {
     Ok(match family {
         Family::Appears => appearing(rng, demo)?.map(|d| vec![d]),
-        Family::Crosses => Some(vec![crossing(rng, demo)?]),
+        Family::Crosses => crossing(rng, demo)?.map(|d| vec![d]),
         Family::HeadOn => head_on(rng, demo)?.map(|d| vec![d]),
         Family::Several => {
             let n = rng.random_range(2..=3);
             let mut all = Vec::with_capacity(n);
             for _ in 0..n {
                 let one = match rng.random_bool(0.5) {
-                    true => Some(crossing(rng, demo)?),
+                    true => crossing(rng, demo)?,
                     false => head_on(rng, demo)?,
                 };
                 let Some(one) = one else { return Ok(None) };
@@ -846,6 +853,9 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     outcome.notes.push(format!(
         "Curved demonstration: LASA {CURVED_SHAPE} scaled to a {CURVED_LENGTH} m path, flat. The decided-once method plans for the obstacles present at t = 0 where they are then; an obstacle that appears later is not in its plan."
     ));
+    outcome.notes.push(
+        "Online, each re-decision is the regressor chain's prediction for the section, from the current state, without the plan-time refinement of the requested clearance that `Planner::plan` adds (a rollout per correction); on the curved demonstration, whose bends the chain (trained on one straight 1 m motion) does not know, the raw predictions fall short of Delta, as the static plans of the demonstrations experiment do before their refinement.".into(),
+    );
     outcome.notes.push(
         "Times are wall-clock on a shared machine, scenes run in parallel: they vary from run to run. The time per decision is the loop's whole simulation (every control tick included) over its decisions, so it bounds a re-decision's cost from above.".into(),
     );
