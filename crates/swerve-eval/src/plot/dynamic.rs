@@ -72,7 +72,7 @@ impl Figure for DynamicFigure {
         root.fill(&WHITE).map_err(e)?;
         let root = root
             .titled(
-                "World x-y [m]: pre-planned (blue), executed online (red), obstacle tracks (dashed), obstacles and system at 20/40/60/80 % of the motion (light to dark)",
+                "Top view, world x-y [m] (detours above or below do not show): pre-planned (blue), executed online (red), tracks (dashed), obstacles and system at 20/40/60/80 % of the motion (light to dark)",
                 ("sans-serif", 16),
             )
             .map_err(e)?;
