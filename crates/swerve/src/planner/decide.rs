@@ -200,10 +200,14 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 } else {
                     u
                 };
-                let guided = !self.options.guide_only_needed
-                    || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2;
+                // No heading to guide along when the guidance would start on the detour point
+                // itself (online, the system can stand there).
+                let heading = route.detour - start;
+                let guided = (!self.options.guide_only_needed
+                    || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2)
+                    && heading.norm() > 1e-9;
                 let guidance = guided.then(|| Guidance {
-                    heading: route.detour - start,
+                    heading,
                     window: Window {
                         from: start_plane,
                         until: Some(Plane {

@@ -10,6 +10,11 @@
 //!   its predicted track, and the volume it sweeps while the system passes it
 //!   ([`swept`]: from `w` before to `w` after that instant, `w = (r + Delta) / v`, `r` its
 //!   largest semi-axis and `v` the system's speed there);
+//! - the plan's refinement, online: the rest of the motion is rolled out under the decided
+//!   terms up to where it has passed the engaged obstacles, and each engaged obstacle whose
+//!   clearance missed `Delta` gets its requested clearance corrected by the miss and is
+//!   decided for again, at most [`ONLINE_REFINEMENT`] times; the best decisions are kept (the
+//!   chain, trained on a straight line, predicts weak terms on curved paths without it);
 //! - the duration is decided again with the decisions: the remaining nominal duration is
 //!   scaled by the time scaling (Sec. IV-E) of the rest of the path through the new detour
 //!   points. The primitive runs at its own pace (the duration, not the pace, is scaled:
@@ -19,6 +24,7 @@
 use nalgebra::Vector3;
 
 use super::decide::{Asks, Engaged};
+use super::metrics::min_signed_distance;
 use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
 use crate::action::coupling::{Composition, NoCoupling};
@@ -28,6 +34,14 @@ use crate::decision::regressor_chain::CouplingParameters;
 use crate::error::{Error, Result};
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::moving::swept;
+
+/// Corrections of the requested clearances per re-decision (at most; fewer when
+/// [`super::PlannerOptions::refinement`] is lower, none for the paper's open loop).
+const ONLINE_REFINEMENT: usize = 2;
+
+/// Samples the refinement's check rollout runs past the last engaged obstacle's passing (and
+/// a quarter more): its clearance is made there.
+const PAST_PASSING: usize = 40;
 
 /// The slowest speed (m/s) the sweep window of a moving obstacle divides by.
 const MIN_PASSING_SPEED: f64 = 0.05;
@@ -337,18 +351,67 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 false => Passing::baseline(&e.center),
             })
             .collect();
-        let requested = vec![self.request.clearance; local.len()];
+        let delta = self.request.clearance;
+        let mut requested = vec![delta; local.len()];
         let routes = vec![None; local.len()];
-        let asks = Asks {
-            engaged: &engaged_set,
-            passings: &passings,
-            requested: &requested,
-            routes: &routes,
+        // The refinement of the plan, online: the rest of the motion under the decided terms,
+        // up to where it has passed the engaged obstacles, and each engaged obstacle's
+        // request corrected by its miss, a few times; the best decisions are kept.
+        let rounds = self.planner.options.refinement.min(ONLINE_REFINEMENT);
+        let mut best: Option<(f64, Vec<Engaged>, f64, Composition)> = None;
+        for round in 0..=rounds {
+            let asks = Asks {
+                engaged: &engaged_set,
+                passings: &passings,
+                requested: &requested,
+                routes: &routes,
+            };
+            let engaged = self
+                .planner
+                .decide(&frame, &self.request, &local, asks, &here)?;
+            let (time_scale, coupling) = self.planner.couple(&here, &goal, &engaged)?;
+            if engaged.is_empty() || rounds == 0 {
+                best = Some((0.0, engaged, time_scale, coupling));
+                break;
+            }
+            let horizon = engaged
+                .iter()
+                .map(|e| e.passing.sample)
+                .max()
+                .map_or(ahead.len(), |s| s + s / 4 + PAST_PASSING)
+                .min(ahead.len().saturating_sub(1))
+                .max(1);
+            let check = self.planner.dmp.continue_local(
+                self.controller.movement(),
+                *self.controller.local_state(),
+                self.ticks,
+                horizon,
+                &coupling,
+            );
+            let per: Vec<f64> = engaged
+                .iter()
+                .map(|e| min_signed_distance(&check, &local[e.index]))
+                .collect();
+            let score = online_score(&per, delta);
+            let kept = per
+                .iter()
+                .all(|&c| c >= 0.98 * delta && c <= 1.2 * delta + 0.005);
+            for (e, c) in engaged.iter().zip(&per) {
+                requested[e.index] = (requested[e.index] + delta - c).clamp(
+                    0.5 * delta,
+                    delta + self.planner.options.tuning.max_correction,
+                );
+            }
+            if best.as_ref().is_none_or(|b| score > b.0) {
+                best = Some((score, engaged, time_scale, coupling));
+            }
+            if kept || round == rounds {
+                break;
+            }
+        }
+        let Some((_, engaged, time_scale, coupling)) = best else {
+            return Ok(());
         };
-        let engaged = self
-            .planner
-            .decide(&frame, &self.request, &local, asks, &here)?;
-        let (time_scale, coupling) = self.planner.couple(&here, &goal, &engaged)?;
         self.coupling.replace(coupling.terms().iter().copied())?;
         let remaining = self
             .controller
@@ -364,6 +427,22 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         self.decisions += 1;
         Ok(())
     }
+}
+
+/// How well the clearances `per` of the engaged obstacles keep `delta`: a collision is worst,
+/// then the shortfall of the smallest, then (a quarter as much) the mean excess.
+fn online_score(per: &[f64], delta: f64) -> f64 {
+    let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
+    let d = delta.max(1e-3);
+    if worst <= 0.0 {
+        return -1e3 + worst / d;
+    }
+    let excess = per
+        .iter()
+        .map(|&c| (c - delta).clamp(0.0, delta))
+        .sum::<f64>()
+        / per.len() as f64;
+    -(delta - worst).max(0.0) / d - 0.25 * excess / d
 }
 
 /// Whether the path `points` passes `e` closer than `threshold` (the exact distance only
