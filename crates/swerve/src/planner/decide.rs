@@ -206,7 +206,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 let guided = (!self.options.guide_only_needed
                     || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2)
                     && heading.norm() > 1e-9;
-                let guidance = guided.then(|| Guidance {
+                let guidance = guided.then_some(Guidance {
                     heading,
                     window: Window {
                         from: start_plane,
