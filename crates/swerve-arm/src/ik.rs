@@ -60,7 +60,7 @@ pub struct IkOptions {
     pub joint_centering: f64,
     /// Whether the null space pushes the links away from the obstacles and the table.
     pub avoidance: bool,
-    /// The push's gain `k` (1/s; default 40).
+    /// The push's gain `k` (1/s; default 100).
     pub avoidance_gain: f64,
     /// The influence distance `d_i` (m; default 0.15): links farther than this are not pushed.
     pub influence: f64,
@@ -83,7 +83,7 @@ impl Default for IkOptions {
             manipulability_threshold: 0.01,
             joint_centering: 0.5,
             avoidance: true,
-            avoidance_gain: 40.0,
+            avoidance_gain: 100.0,
             influence: 0.15,
             distance_tolerance: 1e-4,
             position_tolerance: 1e-3,

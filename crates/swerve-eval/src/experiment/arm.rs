@@ -16,7 +16,10 @@
 //!
 //! - **Table III and the demo**: each scene as [`super::tabletop`] builds it (one synthetic
 //!   Kinect frame, the perception pipeline), the arm's start and goal being the box centre's.
-//!   The avoidance pushes the links from the perceived unified ellipsoids; the clearances are
+//!   The avoidance pushes the links from the ellipsoids fitted to each object's own points
+//!   (not the unified ellipsoids the plan avoids: those are dilated by the hand's box, which
+//!   the links are not, and a link next to the hand lies deep inside them, so the push would
+//!   saturate the joints instead of steering the elbow); the clearances are
 //!   measured against the TRUE solids (their surfaces sampled every 5 mm, every 4th tick):
 //!   the end-effector box (as in Table III) and every link's capsules. The table clearance
 //!   leaves out the base column, which stands on the table.
@@ -35,7 +38,9 @@ use swerve::action::dmp::Dmp;
 use swerve::action::trajectory::Trajectory;
 use swerve::decision::cost_rings::TableConstraint;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::perception::synthetic::Solid;
+use swerve::perception::dilation::EndEffectorBox;
+use swerve::perception::pipeline::{PerceptionOptions, perceive};
+use swerve::perception::synthetic::{Solid, SyntheticFrame};
 use swerve::planner::{ParameterPredictor, Plan, PlanRequest, Planner, PlannerOptions};
 use swerve::scene::dilate_ellipsoid;
 use swerve_arm::clearance::Table;
@@ -302,6 +307,21 @@ fn truth_clearance(arm: &Arm, m: &ArmMotion, solids: &[TrueSolid]) -> Vec<f64> {
     out
 }
 
+/// The objects' own ellipsoids as the camera saw them (the fits to their points, not
+/// dilated), in the order of the request's obstacles: what the links keep clear of.
+fn seen_objects(task: &TabletopTask, frame: &SyntheticFrame) -> Result<Vec<Ellipsoid>> {
+    let mut options = PerceptionOptions {
+        camera_pose: Some(frame.camera_pose),
+        ..PerceptionOptions::default()
+    };
+    options.end_effector = EndEffectorBox::axis_aligned(task.end_effector);
+    Ok(perceive(&frame.cloud, &options)?
+        .obstacles
+        .iter()
+        .map(|o| o.raw.ellipsoid)
+        .collect())
+}
+
 /// One Table III scene (or the demo) executed by the arm, with and without avoidance.
 pub(crate) struct SceneRun {
     name: String,
@@ -311,6 +331,7 @@ pub(crate) struct SceneRun {
     pub(crate) box_clearance: f64,
     /// The box bottom's height above the table along the modulated path (m).
     box_table_clearance: f64,
+    /// The objects' own perceived ellipsoids (undilated): what the links keep clear of.
     plan_obstacles: Vec<Ellipsoid>,
     path: Trajectory,
     /// The plan for the hand's box (the base column its last obstacle).
@@ -336,8 +357,9 @@ pub(crate) fn run_scene<P: ParameterPredictor + ?Sized>(
         end_effector: arm.half_extents(),
         ..task.clone()
     };
-    let (plan, points) = (|| -> Result<_> {
+    let (plan, points, objects) = (|| -> Result<_> {
         let frame = task.render()?;
+        let objects = seen_objects(&task, &frame)?;
         let mut request = task.perceive(&frame)?;
         request.obstacles.push(arm.column);
         let plan = Planner {
@@ -354,14 +376,16 @@ pub(crate) fn run_scene<P: ParameterPredictor + ?Sized>(
                 .iter()
                 .filter(|p| p.x.is_finite())
                 .count(),
+            objects,
         ))
     })()
     .map_err(|e| Error::Experiment(format!("arm, scene {name}: {e}")))?;
     let solids: Vec<TrueSolid> = task.scene.objects.iter().map(TrueSolid::new).collect();
     let table = Table::level(task.scene.table.map_or(0.0, |t| t.center.z));
-    // The perceived objects (the column, last, is the arm's own).
-    let seen = plan.obstacles.len() - 1;
-    let obstacles: Vec<Ellipsoid> = plan.obstacles[..seen].iter().map(|o| o.ellipsoid).collect();
+    // The links keep clear of the objects' own ellipsoids: the plan's (the column, last, is
+    // the arm's own) are dilated by the hand's box, which a link is always inside of when the
+    // hand passes close, so the avoidance would push at full strength all the way.
+    let obstacles = objects;
     let path = plan.modulated.clone();
     let half = task.end_effector;
     let box_clearance = solids
@@ -729,6 +753,29 @@ mod tests {
             assert!(e.signed_distance(&s1) > 0.2 && e.signed_distance(&g1) > 0.2);
         }
         assert_ne!(random_scene(2019, 8).unwrap().2, o1);
+    }
+
+    /// The demo's bottle (a cylinder 26 cm tall) passes 3.4 cm from the hand's box, and the
+    /// wrist (link 6, 8 cm round, beside and above the box) grazes it: 0.9 mm deep without
+    /// the null-space avoidance. With it, pushing from the objects' own ellipsoids, every link
+    /// keeps clear of every true solid, the path tracked to 0.1 mm at its own speed.
+    #[test]
+    fn the_demo_links_keep_clear_of_the_solids_with_the_avoidance() {
+        use swerve::action::dmp::DmpParams;
+        use swerve::decision::regressor_chain::RegressorChain;
+        let chain = RegressorChain::embedded_default().unwrap();
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        let arms = [Arm::new(-1.0).unwrap(), Arm::new(1.0).unwrap()];
+        let r = run_scene(&dmp, &chain, &arms, "demo", &demo_task()).unwrap();
+        let [(_, off), (_, on)] = &r.runs;
+        let link6 = arms[r.side].robot.link_index("panda_link6").unwrap();
+        assert_eq!(off.closest_link, link6);
+        assert!(off.link_clearance < 0.0, "{off:?}");
+        assert!(on.link_clearance > 0.003, "{on:?}");
+        assert!(on.table_clearance > 0.0, "{on:?}");
+        assert!(on.position_error < 1e-4 && on.unreachable == 0, "{on:?}");
+        assert_eq!(on.time_scale, 1.0);
+        assert!(on.velocity_ratio < 1.0, "{on:?}");
     }
 
     #[test]
