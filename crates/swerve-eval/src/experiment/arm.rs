@@ -726,7 +726,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         metres(super::median(&boxes))
     ));
     out.notes.push(
-        "With the hand's pose held, the Panda's null space is one-dimensional (the elbow's swivel about the shoulder-wrist line): it moves the elbow and the upper arm, hardly the forearm's end or the wrist next to the hand. The links that come within Delta/2 of an object are mostly the hand, the wrist (links 6-7, wider than the hand: 8 and 7 cm radii) and the forearm's lower end, which the dilation's box (the hand and fingers only) does not cover; so the avoidance changes the shares little.".into(),
+        "With the hand's pose held, the Panda's null space is one-dimensional (the elbow's swivel about the shoulder-wrist line): it moves the elbow and the upper arm most, and the wrist (link 6, turned about the hand's axis by joint 7) a few millimetres: in the demo that takes the wrist from 0.9 mm inside the bottle to 5.5 mm clear. The links that come within Delta/2 of an object are mostly the hand, the wrist (links 6-7, wider than the hand: 8 and 7 cm radii) and the forearm's lower end, which the dilation's box (the hand and fingers only) does not cover; so the avoidance changes the shares little.".into(),
     );
     Ok(out)
 }
