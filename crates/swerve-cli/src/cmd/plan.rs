@@ -6,7 +6,9 @@
 //! A scene whose obstacles move, appear or vanish (time keys, or a depth stream) is executed
 //! in the simulated closed loop instead (`swerve::planner::Planner::execute`): the trajectory
 //! is the executed motion, the metrics and the verdict are measured against where each
-//! obstacle was at each tick, and `--json` lists each re-decision.
+//! obstacle was at each tick, `--json` lists each re-decision, and `--plot` draws each moving
+//! obstacle's track and the obstacles and the robot at a few instants
+//! (`swerve_eval::plot::moving`).
 //!
 //! With `--batch DIR`, every scene of the folder is planned in parallel ([`super::batch`]).
 
@@ -14,6 +16,7 @@ use std::path::{Path, PathBuf};
 
 use serde_json::Value;
 use swerve::decision::regressor_chain::RegressorChain;
+use swerve::geometry::moving::MovingEllipsoid;
 use swerve::io::ReadLimits;
 use swerve::planner::{ClosedLoopOptions, Plan, Planner, Redecision};
 use swerve::scene::Scene;
@@ -158,6 +161,8 @@ pub struct Outcome {
     pub verdict: Verdict,
     /// The closed loop's re-decisions and frames, when obstacles move or appear.
     pub closed_loop: Option<(Vec<Redecision>, usize)>,
+    /// The obstacles as they move, appear and vanish (indexed as the plan's), when they do.
+    pub moving: Option<Vec<MovingEllipsoid>>,
 }
 
 /// Everything one scene's planning needs.
@@ -214,6 +219,7 @@ impl Context<'_> {
                 plan: run.plan,
                 verdict,
                 closed_loop: Some((run.redecisions, run.frames)),
+                moving: Some(moving.clone()),
             });
         }
         let plan = planner.plan(&world.request)?;
@@ -223,6 +229,7 @@ impl Context<'_> {
             plan,
             verdict,
             closed_loop: None,
+            moving: None,
         })
     }
 
@@ -236,9 +243,13 @@ impl Context<'_> {
         title: &str,
     ) -> swerve::Result<Option<PathBuf>> {
         if let Some(png) = plot {
-            SceneFigure::from_plan(&outcome.plan, title, self.args.figure.options())
-                .draw(png)
-                .map_err(|e| swerve::Error::invalid("figure", e.to_string()))?;
+            let figure = SceneFigure::from_plan(&outcome.plan, title, self.args.figure.options());
+            match &outcome.moving {
+                Some(moving) => figure.with_motion(&outcome.plan, moving),
+                None => figure,
+            }
+            .draw(png)
+            .map_err(|e| swerve::Error::invalid("figure", e.to_string()))?;
         }
         if outcome.verdict.passed() || self.args.allow_unsafe {
             outcome.plan.modulated.write_csv(csv)?;

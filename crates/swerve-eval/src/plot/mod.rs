@@ -7,6 +7,7 @@ pub mod arm;
 pub mod chart;
 pub mod cloud;
 pub mod grid;
+pub mod moving;
 pub mod palette;
 pub mod projection;
 pub mod scene;

@@ -1,7 +1,8 @@
 //! One palette and one legend for every scene figure (the plan's, the demo's, the reports', the
 //! arm's): pre-planned blue and modulated red as in the paper's figures, obstacles pink, the
 //! P-plane sections dark red, the table brown, detour points black crosses, start and goal as
-//! green and purple marks, the arm blue-grey from light (early) to dark (late).
+//! green and purple marks, the arm blue-grey from light (early) to dark (late), moving obstacles
+//! and the robot at a few instants pink from light (early) to dark (late), their tracks plum.
 //!
 //! The legend is a strip under the figure's title, one entry per kind of thing drawn, so the
 //! panels stay clear of boxes and every figure reads the same way.
@@ -39,6 +40,21 @@ pub fn arm_color(k: usize, n: usize) -> RGBColor {
     };
     let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
     RGBColor(mix(170.0, 20.0), mix(190.0, 60.0), mix(220.0, 140.0))
+}
+
+/// The tracks of moving obstacles.
+pub const TRACK: RGBColor = RGBColor(120, 40, 80);
+
+/// A moving obstacle's (and the robot's) colour at instant `k` of `n`: the obstacles' pink,
+/// light (early) to dark (late).
+pub fn instant_color(k: usize, n: usize) -> RGBColor {
+    let t = if n > 1 {
+        k as f64 / (n - 1) as f64
+    } else {
+        1.0
+    };
+    let mix = |a: f64, b: f64| (a + (b - a) * t).round() as u8;
+    RGBColor(mix(245.0, 120.0), mix(190.0, 20.0), mix(210.0, 70.0))
 }
 
 /// How a legend entry is drawn.

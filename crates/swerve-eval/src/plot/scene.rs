@@ -22,6 +22,7 @@ use swerve::planner::{Plan, ellipsoid_to_local};
 
 use crate::error::Result;
 use crate::plot::arm::ArmPose;
+use crate::plot::moving::Instant;
 use crate::plot::palette::{MODULATED, PREPLANNED};
 use crate::plot::projection::View3d;
 use crate::plot::render;
@@ -151,6 +152,10 @@ pub struct SceneFigure {
     pub table: Option<TablePlane>,
     /// The arm at a few instants, in time order.
     pub arm: Vec<ArmPose>,
+    /// The tracks of the obstacles that move (their centres over time).
+    pub tracks: Vec<Vec<Vector3<f64>>>,
+    /// The moving obstacles and the robot at a few instants, in time order.
+    pub instants: Vec<Instant>,
     /// The 3-D view (default: along the baseline's normal, 30 degrees up).
     pub view: Option<View3d>,
 }
@@ -246,6 +251,8 @@ impl SceneFigure {
             goal: plan.preplanned.positions.last().map(world_point),
             table,
             arm: Vec::new(),
+            tracks: Vec::new(),
+            instants: Vec::new(),
             view: options.view,
         }
     }
@@ -300,11 +307,14 @@ impl SceneFigure {
             .chain(&self.markers)
             .chain(self.start.iter())
             .chain(self.goal.iter())
-            .chain(self.arm.iter().flat_map(|a| a.skeleton.iter()));
+            .chain(self.arm.iter().flat_map(|a| a.skeleton.iter()))
+            .chain(self.tracks.iter().flatten())
+            .chain(self.instants.iter().map(|i| &i.robot));
         for p in points {
             add(p, &zero);
         }
-        for e in &self.ellipsoids {
+        let moments = self.instants.iter().flat_map(|i| i.obstacles.iter());
+        for e in self.ellipsoids.iter().chain(moments) {
             add(&e.center, &ellipsoid_half_extents(e));
         }
         for (p, q, r) in self.arm.iter().flat_map(|a| a.capsules.iter()) {

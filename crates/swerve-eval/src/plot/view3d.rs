@@ -12,7 +12,9 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 
-use crate::plot::palette::{DETOUR, GOAL, OBSTACLE, SECTION, START, TABLE, arm_color};
+use crate::plot::palette::{
+    DETOUR, GOAL, OBSTACLE, SECTION, START, TABLE, TRACK, arm_color, instant_color,
+};
 use crate::plot::projection::{View3d, matrix, project};
 use crate::plot::scene::SceneFigure;
 
@@ -31,6 +33,7 @@ enum Item {
     Facet([P3; 4], RGBColor),
     Segment([P3; 2], RGBColor, u32),
     Cross(P3),
+    Dot(P3, RGBColor),
     Start(P3),
     Goal(P3),
 }
@@ -39,8 +42,14 @@ fn tuple(p: &Vector3<f64>) -> P3 {
     (p.x, p.y, p.z)
 }
 
-/// The facets of `e` facing the camera, shaded, with their depths.
-fn facets(e: &Ellipsoid, view: &View3d, target: &Vector3<f64>, out: &mut Vec<(f64, Item)>) {
+/// The facets of `e` facing the camera, shaded from `color`, with their depths.
+fn facets(
+    e: &Ellipsoid,
+    color: RGBColor,
+    view: &View3d,
+    target: &Vector3<f64>,
+    out: &mut Vec<(f64, Item)>,
+) {
     let toward = view.toward_camera();
     let (right, up) = view.screen_axes();
     let light = (toward * 0.8 + up * 0.5 - right * 0.3).normalize();
@@ -75,7 +84,7 @@ fn facets(e: &Ellipsoid, view: &View3d, target: &Vector3<f64>, out: &mut Vec<(f6
                 depth,
                 Item::Facet(
                     points.map(|p| tuple(&p)),
-                    RGBColor(c(OBSTACLE.0), c(OBSTACLE.1), c(OBSTACLE.2)),
+                    RGBColor(c(color.0), c(color.1), c(color.2)),
                 ),
             ));
         }
@@ -111,7 +120,17 @@ fn segments(
 fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64) -> Vec<Item> {
     let mut out = Vec::new();
     for e in &fig.ellipsoids {
-        facets(e, view, target, &mut out);
+        facets(e, OBSTACLE, view, target, &mut out);
+    }
+    let moments = fig.instants.len();
+    for (k, instant) in fig.instants.iter().enumerate() {
+        let color = instant_color(k, moments);
+        for e in &instant.obstacles {
+            facets(e, color, view, target, &mut out);
+        }
+    }
+    for t in &fig.tracks {
+        segments(t, TRACK, 1, view, target, &mut out);
     }
     for s in &fig.sections {
         segments(s, SECTION, 1, view, target, &mut out);
@@ -130,6 +149,10 @@ fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64)
     let depth = |p: &Vector3<f64>| project(view, target, p).z;
     for p in &fig.markers {
         out.push((depth(p), Item::Cross(tuple(p))));
+    }
+    for (k, instant) in fig.instants.iter().enumerate() {
+        let p = &instant.robot;
+        out.push((depth(p), Item::Dot(tuple(p), instant_color(k, moments))));
     }
     if let Some(p) = &fig.start {
         out.push((depth(p), Item::Start(tuple(p))));
@@ -240,6 +263,12 @@ pub fn draw<DB: DrawingBackend>(
                 .map(|_| ()),
             Item::Cross(p) => chart
                 .draw_series(std::iter::once(Cross::new(p, 6, DETOUR.stroke_width(2))))
+                .map(|_| ()),
+            Item::Dot(p, color) => chart
+                .draw_series([
+                    Circle::new(p, 6, color.filled()),
+                    Circle::new(p, 6, BLACK.stroke_width(1)),
+                ])
                 .map(|_| ()),
             Item::Start(p) => chart
                 .draw_series(std::iter::once(Circle::new(p, 6, START.filled())))

@@ -12,8 +12,8 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 
 use crate::plot::Figure;
 use crate::plot::palette::{
-    DETOUR, GOAL, LegendEntry, OBSTACLE, OBSTACLE_EDGE, SECTION, START, Swatch, TABLE, arm_color,
-    draw_legend,
+    DETOUR, GOAL, LegendEntry, OBSTACLE, OBSTACLE_EDGE, SECTION, START, Swatch, TABLE, TRACK,
+    arm_color, draw_legend, instant_color,
 };
 use crate::plot::scene::SceneFigure;
 use crate::plot::view3d;
@@ -89,6 +89,22 @@ impl SceneFigure {
                 format!("arm at {} instants (light: early)", self.arm.len()),
             ));
         }
+        if !self.tracks.is_empty() {
+            out.push(LegendEntry::new(Swatch::Line(TRACK, 1), "obstacle tracks"));
+        }
+        let n = self.instants.len();
+        for (k, i) in self.instants.iter().enumerate() {
+            out.push(LegendEntry::new(
+                Swatch::Fill(instant_color(k, n)),
+                format!("t = {:.2} s", i.time),
+            ));
+        }
+        if n > 0 {
+            out.push(LegendEntry::new(
+                Swatch::Dot(instant_color(n - 1, n)),
+                "robot then",
+            ));
+        }
         out
     }
 
@@ -149,6 +165,27 @@ impl SceneFigure {
                 ])
                 .map_err(e)?;
         }
+        for t in &self.tracks {
+            chart
+                .draw_series(LineSeries::new(
+                    t.iter().map(|p| (p[a], p[b])),
+                    TRACK.stroke_width(1),
+                ))
+                .map_err(e)?;
+        }
+        let moments = self.instants.len();
+        for (k, instant) in self.instants.iter().enumerate() {
+            let color = instant_color(k, moments);
+            for el in &instant.obstacles {
+                let outline = silhouette(el, a, b);
+                chart
+                    .draw_series([
+                        Polygon::new(outline.clone(), color.mix(0.45).filled()).into_dyn(),
+                        PathElement::new(outline, color.stroke_width(2)).into_dyn(),
+                    ])
+                    .map_err(e)?;
+            }
+        }
         let n = self.arm.len();
         for (k, pose) in self.arm.iter().enumerate() {
             let color = arm_color(k, n);
@@ -187,6 +224,15 @@ impl SceneFigure {
                 .map_err(e)?;
         }
         let at = |p: &Vector3<f64>| (p[a], p[b]);
+        for (k, instant) in self.instants.iter().enumerate() {
+            let color = instant_color(k, moments);
+            chart
+                .draw_series([
+                    Circle::new(at(&instant.robot), 6, color.filled()),
+                    Circle::new(at(&instant.robot), 6, BLACK.stroke_width(1)),
+                ])
+                .map_err(e)?;
+        }
         chart
             .draw_series(
                 self.markers
