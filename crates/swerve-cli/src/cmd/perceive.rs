@@ -35,9 +35,10 @@ pub struct Args {
     /// Seed of the RANSAC sampling.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Draw the segmented cloud, the unified ellipsoids and (dashed) the superquadrics (top
-    /// and side views; in the world frame with `--camera-pose`, axes named so) into this PNG.
-    #[arg(long, value_name = "out.png")]
+    /// Draw the segmented cloud, the unified ellipsoids and (dashed) the superquadrics (top,
+    /// side and 3-D views; in the world frame with `--camera-pose`, axes named so) into this
+    /// PNG, or SVG for a path ending in `.svg`.
+    #[arg(long, value_name = "out.png|.svg")]
     pub plot: Option<PathBuf>,
 }
 
@@ -172,7 +173,7 @@ pub fn run(args: Args) -> CliResult {
             superquadrics.as_deref().unwrap_or(&[]),
             &up,
             names,
-            (1400, 700),
+            (2100, 700),
         )?;
         eprintln!("wrote {}", path.display());
     }

@@ -1,7 +1,8 @@
-//! The perception figure: a segmented point cloud seen from the top and from the side, points
-//! coloured by cluster, with the outlines of the fitted ellipsoids (their orthographic
-//! projections, exact ellipses) and, dashed, of the fitted superquadrics (traced by their
-//! support points).
+//! The perception figure: a segmented point cloud seen from the top, from the side and in a
+//! 3-D view, points coloured by cluster, with the outlines of the fitted ellipsoids (their
+//! orthographic projections, exact ellipses; in the 3-D view, wireframes of three families of
+//! rings) and, dashed, of the fitted superquadrics (traced by their support points; 2-D views
+//! only). PNG, or SVG for a path ending in `.svg`.
 
 use std::path::Path;
 
@@ -14,7 +15,9 @@ use swerve::perception::Perception;
 
 use plotters::coord::Shift;
 
-use super::{draw_atomically, init_fonts};
+use super::projection::View3d;
+use super::view3d::{cube_chart, triad};
+use super::{Figure, render};
 
 /// Errors of the figure (I/O or drawing), as the message chain of the backend.
 pub type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
@@ -84,36 +87,191 @@ pub fn draw_segmented_cloud_named(
         return Err(format!("{} labels for {} points", labels.len(), points.len()).into());
     }
     let frame = frame_around(up).ok_or("the up direction must be a finite non-zero vector")?;
-    init_fonts();
-    draw_atomically(path, |temp| {
-        let root = BitMapBackend::new(temp, size).into_drawing_area();
-        draw_views(
-            root,
-            &frame,
-            points,
-            labels,
-            ellipsoids,
-            superquadrics,
-            names,
-        )
-    })
+    let figure = CloudFigure {
+        frame,
+        points,
+        labels,
+        ellipsoids,
+        superquadrics,
+        names,
+    };
+    render(&figure, path, size)?;
+    Ok(())
 }
 
-/// The two views of [`draw_segmented_cloud`] on `root`.
+/// Most points the 3-D view draws (every k-th point beyond).
+const POINTS_3D: usize = 40_000;
+
+/// What [`draw_segmented_cloud_named`] draws.
+pub struct CloudFigure<'a> {
+    /// The view frame: columns the top view's two axes and `up`.
+    pub frame: Matrix3<f64>,
+    /// The points (NaN skipped).
+    pub points: &'a [Vector3<f64>],
+    /// Their labels.
+    pub labels: &'a [u32],
+    /// The fitted ellipsoids.
+    pub ellipsoids: &'a [Ellipsoid],
+    /// The fitted superquadrics.
+    pub superquadrics: &'a [Superquadric],
+    /// The names of the view frame's axes.
+    pub names: [&'a str; 3],
+}
+
+impl CloudFigure<'_> {
+    /// The finite points in the view frame's coordinates.
+    fn in_view(&self) -> impl Iterator<Item = (Vector3<f64>, u32)> + '_ {
+        self.points
+            .iter()
+            .zip(self.labels)
+            .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
+            .map(|(p, &l)| (self.frame.transpose() * p, l))
+    }
+
+    /// The 3-D view's cube in the view frame: its centre and side (the largest span of the
+    /// points and the ellipsoids' bounding boxes, 5 % margin).
+    pub fn cube(&self) -> (Vector3<f64>, f64) {
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for (p, _) in self.in_view() {
+            lo = lo.inf(&p);
+            hi = hi.sup(&p);
+        }
+        for e in self.ellipsoids {
+            let c = self.frame.transpose() * e.center;
+            let m = self.frame.transpose() * e.rotation * Matrix3::from_diagonal(&e.semi_axes);
+            let h = Vector3::from_fn(|i, _| m.row(i).norm());
+            lo = lo.inf(&(c - h));
+            hi = hi.sup(&(c + h));
+        }
+        if !lo.iter().all(|v| v.is_finite()) {
+            return (Vector3::zeros(), 1.0);
+        }
+        ((lo + hi) / 2.0, ((hi - lo).max() * 1.05).max(1e-3))
+    }
+
+    /// The 3-D view: from the top view's -y side (its second axis), 30 degrees up.
+    pub fn view_3d(&self) -> View3d {
+        View3d::degrees(-90.0, 30.0)
+    }
+
+    /// The 3-D panel on `area`.
+    fn panel_3d<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+        let view = self.view_3d();
+        let (c, side) = self.cube();
+        let caption = format!(
+            "3-D view (az {:.0}, el {:.0} deg; orthographic)",
+            view.azimuth.to_degrees(),
+            view.elevation.to_degrees()
+        );
+        let (mut chart, _, _) = cube_chart(area, &caption, &c, side, &view)?;
+        let (xs, ys) = chart.plotting_area().get_pixel_range();
+        chart
+            .configure_axes()
+            .light_grid_style(BLACK.mix(0.06))
+            .bold_grid_style(BLACK.mix(0.12))
+            .label_style(("sans-serif", 14))
+            .x_labels(5)
+            .y_labels(5)
+            .z_labels(5)
+            .max_light_lines(1)
+            .draw()
+            .map_err(e)?;
+        let count = self.in_view().count();
+        let stride = count.div_ceil(POINTS_3D).max(1);
+        chart
+            .draw_series(
+                self.in_view()
+                    .step_by(stride)
+                    .map(|(p, l)| Pixel::new((p.x, p.y, p.z), label_color(l))),
+            )
+            .map_err(e)?;
+        for (k, el) in self.ellipsoids.iter().enumerate() {
+            let color = label_color(Perception::obstacle_label(k));
+            for ring in wireframe(el) {
+                let ring: Vec<(f64, f64, f64)> = ring
+                    .iter()
+                    .map(|p| self.frame.transpose() * p)
+                    .map(|q| (q.x, q.y, q.z))
+                    .collect();
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        ring,
+                        color.stroke_width(1),
+                    )))
+                    .map_err(e)?;
+            }
+        }
+        let names = [0, 1, 2].map(|i| self.names[i].split(' ').next().unwrap_or(""));
+        let short = if names.iter().all(|n| *n == "world") {
+            ["x", "y", "z"]
+        } else {
+            ["1", "2", "up"]
+        };
+        triad(short, &view, area, (xs.start + 45, ys.end - 45))
+    }
+}
+
+/// Rings on the surface of `e` (world frame): four meridians and three parallels of its own
+/// axes.
+fn wireframe(e: &Ellipsoid) -> Vec<Vec<Vector3<f64>>> {
+    let point = |theta: f64, phi: f64| {
+        let u = Vector3::new(
+            theta.sin() * phi.cos(),
+            theta.sin() * phi.sin(),
+            theta.cos(),
+        );
+        e.center + e.rotation * u.component_mul(&e.semi_axes)
+    };
+    let steps = |f: &dyn Fn(f64) -> Vector3<f64>| -> Vec<Vector3<f64>> {
+        (0..=48)
+            .map(|i| f(std::f64::consts::TAU * f64::from(i) / 48.0))
+            .collect()
+    };
+    let mut rings = Vec::new();
+    for k in 0..4 {
+        let phi = std::f64::consts::PI * f64::from(k) / 4.0;
+        rings.push(steps(&|t| point(t, phi)));
+    }
+    for theta in [0.25, 0.5, 0.75].map(|f| std::f64::consts::PI * f) {
+        rings.push(steps(&|p| point(theta, p)));
+    }
+    rings
+}
+
+impl Figure for CloudFigure<'_> {
+    fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        let panels = root.split_evenly((1, 3));
+        draw_views(
+            &root,
+            &panels[..2],
+            &self.frame,
+            self.points,
+            self.labels,
+            self.ellipsoids,
+            self.superquadrics,
+            self.names,
+        )?;
+        self.panel_3d(&panels[2])?;
+        root.present().map_err(|e| e.to_string())
+    }
+}
+
+/// The two 2-D views of [`draw_segmented_cloud`] on `panels` of `root`.
+#[allow(clippy::too_many_arguments)]
 fn draw_views<DB: DrawingBackend>(
-    root: DrawingArea<DB, Shift>,
+    root: &DrawingArea<DB, Shift>,
+    panels: &[DrawingArea<DB, Shift>],
     frame: &Matrix3<f64>,
     points: &[Vector3<f64>],
     labels: &[u32],
     ellipsoids: &[Ellipsoid],
     superquadrics: &[Superquadric],
     names: [&str; 3],
-) -> PlotResult
-where
-    DB::ErrorType: 'static,
-{
-    root.fill(&WHITE)?;
-    let panels = root.split_evenly((1, 2));
+) -> Result<(), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
+    root.fill(&WHITE).map_err(e)?;
     let views = [("top view", [0usize, 1]), ("side view", [0, 2])];
     for (panel, (name, axes)) in panels.iter().zip(views) {
         let project = |p: &Vector3<f64>| {
@@ -162,28 +320,35 @@ where
             .margin(10)
             .x_label_area_size(45)
             .y_label_area_size(45)
-            .build_cartesian_2d(mid.0 - span..mid.0 + span, mid.1 - span..mid.1 + span)?;
+            .build_cartesian_2d(mid.0 - span..mid.0 + span, mid.1 - span..mid.1 + span)
+            .map_err(e)?;
         chart
             .configure_mesh()
             .light_line_style(WHITE)
             .x_desc(names[axes[0]])
             .axis_desc_style(("sans-serif", 16))
-            .draw()?;
-        chart.draw_series(
-            projected
-                .iter()
-                .map(|&(a, b, l)| Pixel::new((a, b), label_color(l))),
-        )?;
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(
+                projected
+                    .iter()
+                    .map(|&(a, b, l)| Pixel::new((a, b), label_color(l))),
+            )
+            .map_err(e)?;
         for (k, line) in outlines.into_iter().enumerate() {
             let color = label_color(Perception::obstacle_label(k));
-            chart.draw_series(LineSeries::new(line, color.stroke_width(2)))?;
+            chart
+                .draw_series(LineSeries::new(line, color.stroke_width(2)))
+                .map_err(e)?;
         }
         for (k, line) in dashed.into_iter().enumerate() {
             let color = label_color(Perception::obstacle_label(k));
-            chart.draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(2)))?;
+            chart
+                .draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(2)))
+                .map_err(e)?;
         }
     }
-    root.present()?;
     Ok(())
 }
 
@@ -271,6 +436,71 @@ mod tests {
         // Near the corner (0.2, 0.3) from the centre: well beyond the inscribed ellipse.
         let corner = max(&|q| (q.0 - 1.0) / 0.2 + (q.1 - 2.0) / 0.3);
         assert!(corner > 1.9, "{corner}");
+    }
+
+    fn cloud() -> (Vec<Vector3<f64>>, Vec<u32>, Vec<Ellipsoid>) {
+        let points: Vec<Vector3<f64>> = (0..500)
+            .map(|i| {
+                let a = f64::from(i) * 0.37;
+                Vector3::new(
+                    0.4 + 0.2 * a.cos(),
+                    -0.3 + 0.1 * a.sin(),
+                    0.7 + 2e-4 * f64::from(i),
+                )
+            })
+            .chain(std::iter::once(Vector3::repeat(f64::NAN)))
+            .collect();
+        let labels = (0..points.len()).map(|i| (i % 3) as u32).collect();
+        let e = Ellipsoid::sphere(Vector3::new(0.45, -0.3, 0.8), 0.05).unwrap();
+        (points, labels, vec![e])
+    }
+
+    /// The 3-D view's cube contains every finite point and the ellipsoid's box, in the view
+    /// frame (the world's for `up = z`), and is centred on them.
+    #[test]
+    fn the_cube_contains_the_cloud() {
+        let (points, labels, ellipsoids) = cloud();
+        let fig = CloudFigure {
+            frame: frame_around(&Vector3::z()).unwrap(),
+            points: &points,
+            labels: &labels,
+            ellipsoids: &ellipsoids,
+            superquadrics: &[],
+            names: ["world x [m]", "world y [m]", "world z [m]"],
+        };
+        let (c, side) = fig.cube();
+        let inside = |p: Vector3<f64>| (p - c).amax() <= side / 2.0;
+        assert!(
+            points
+                .iter()
+                .filter(|p| p.x.is_finite())
+                .all(|p| inside(*p))
+        );
+        assert!(inside(Vector3::new(0.45, -0.3, 0.85)));
+        // The span along x is the cloud's 0.4 m, with 5 % margin.
+        assert!((side - 0.4 * 1.05).abs() < 1e-3, "{side}");
+        assert!((c.z - (0.7 + 0.85) / 2.0).abs() < 1e-3, "{c}");
+    }
+
+    /// The figure has three panels: their captions are in the SVG.
+    #[test]
+    fn the_figure_has_three_panels() {
+        let (points, labels, ellipsoids) = cloud();
+        let fig = CloudFigure {
+            frame: Matrix3::identity(),
+            points: &points,
+            labels: &labels,
+            ellipsoids: &ellipsoids,
+            superquadrics: &[],
+            names: ["world x [m]", "world y [m]", "world z [m]"],
+        };
+        super::super::init_fonts();
+        let mut svg = String::new();
+        fig.draw_on(SVGBackend::with_string(&mut svg, (1200, 400)).into_drawing_area())
+            .unwrap();
+        for caption in ["top view", "side view", "3-D view"] {
+            assert!(svg.contains(caption), "{caption}");
+        }
     }
 
     #[test]

@@ -165,11 +165,11 @@ fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64)
 }
 
 /// The 3-D chart of the panel.
-type Chart3d<'a, DB> =
+pub type Chart3d<'a, DB> =
     ChartContext<'a, DB, Cartesian3d<RangedCoordf64, RangedCoordf64, RangedCoordf64>>;
 
 /// A plotters projection matrix, as rows.
-type Matrix = [[f64; 4]; 4];
+pub type Matrix = [[f64; 4]; 4];
 
 /// The panel's chart on `area`: the cube of `fig` seen from its view, with the projection
 /// matrix of [`matrix`] installed (returned too, with the cube's side in pixels).
@@ -177,20 +177,31 @@ fn chart<'a, DB: DrawingBackend>(
     fig: &SceneFigure,
     area: &'a DrawingArea<DB, Shift>,
 ) -> Result<(Chart3d<'a, DB>, Matrix, f64), String> {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let view = fig.view_3d();
     let (c, side) = fig.cube();
+    let caption = format!(
+        "3-D view, {} frame (az {:.0}, el {:.0} deg; orthographic)",
+        fig.frame.name(),
+        view.azimuth.to_degrees(),
+        view.elevation.to_degrees()
+    );
+    cube_chart(area, &caption, &c, side, &view)
+}
+
+/// A 3-D chart on `area` of the cube of centre `c` and side `side`, seen from `view`, with
+/// the projection matrix of [`matrix`] installed (returned too, with the cube's side in
+/// pixels).
+pub fn cube_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    c: &Vector3<f64>,
+    side: f64,
+    view: &View3d,
+) -> Result<(Chart3d<'a, DB>, Matrix, f64), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let range = |i: usize| c[i] - side / 2.0..c[i] + side / 2.0;
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!(
-                "3-D view, {} frame (az {:.0}, el {:.0} deg; orthographic)",
-                fig.frame.name(),
-                view.azimuth.to_degrees(),
-                view.elevation.to_degrees()
-            ),
-            ("sans-serif", 19),
-        )
+        .caption(caption, ("sans-serif", 19))
         .margin(12)
         .build_cartesian_3d(range(0), range(1), range(2))
         .map_err(e)?;
@@ -202,7 +213,7 @@ fn chart<'a, DB: DrawingBackend>(
         .as_coord_spec()
         .map_3d(&range(0).end, &range(1).end, &range(2).end);
     let cube = f64::from(hi.0 - lo.0);
-    let m = matrix(&view, cube, &xs, &ys, FILL);
+    let m = matrix(view, cube, &xs, &ys, FILL);
     chart.with_projection(|_| m.into());
     Ok((chart, m, cube))
 }
@@ -279,13 +290,14 @@ pub fn draw<DB: DrawingBackend>(
         }
         .map_err(e)?;
     }
-    triad(fig, &view, area, (xs.start + 45, ys.end - 45))
+    let names = [0, 1, 2].map(|i| fig.frame.axis_name(i));
+    triad(names, &view, area, (xs.start + 45, ys.end - 45))
 }
 
 /// A small axis triad at pixel `at` of `area`: the drawn frame's x, y and z as the view turns
-/// them, each named at its tip.
-fn triad<DB: DrawingBackend>(
-    fig: &SceneFigure,
+/// them, each named at its tip (`names`).
+pub fn triad<DB: DrawingBackend>(
+    names: [&str; 3],
     view: &View3d,
     area: &DrawingArea<DB, Shift>,
     at: (i32, i32),
@@ -305,7 +317,7 @@ fn triad<DB: DrawingBackend>(
             origin.1 + (dy * 1.35).round() as i32 - 9,
         );
         area.draw(&Text::new(
-            fig.frame.axis_name(i).to_string(),
+            names[i].to_string(),
             label,
             ("sans-serif", 18).into_font(),
         ))
