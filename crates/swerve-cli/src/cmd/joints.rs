@@ -21,7 +21,9 @@ use swerve_arm::ik::IkOptions;
 use swerve_arm::kinematics::Kinematics;
 use swerve_arm::model::{JointVector, Robot};
 
-use swerve_eval::plot::arm::{ArmFigure, ArmPose};
+use swerve::geometry::moving::MovingEllipsoid;
+use swerve_eval::plot::arm::ArmPose;
+use swerve_eval::plot::scene::{FigureOptions, SceneFigure};
 
 use crate::CliResult;
 
@@ -160,11 +162,20 @@ pub fn figure_path(plot: &Path) -> std::path::PathBuf {
     plot.with_file_name(format!("{stem}_arm.{ext}"))
 }
 
-/// Draws the arm at five instants over the plan's obstacles (top, side and perspective views).
-pub fn draw(arm: &Arm, motion: &ArmMotion, plan: &Plan, scene: &Scene, path: &Path) -> CliResult {
+/// Draws the arm at five instants over the plan (top, side and 3-D views), in the frame and
+/// from the viewpoint `options` chooses; with `moving`, the obstacles' tracks and instants
+/// as the plan's figure draws them.
+pub fn draw(
+    arm: &Arm,
+    motion: &ArmMotion,
+    plan: &Plan,
+    moving: Option<&[MovingEllipsoid]>,
+    options: FigureOptions,
+    path: &Path,
+) -> CliResult {
     let mut k = Kinematics::new(&arm.robot);
     let n = motion.q.len();
-    let poses = (0..5)
+    let poses: Vec<ArmPose> = (0..5)
         .map(|i| {
             k.update(&motion.q[(i * n.saturating_sub(1)) / 4]);
             ArmPose {
@@ -173,17 +184,12 @@ pub fn draw(arm: &Arm, motion: &ArmMotion, plan: &Plan, scene: &Scene, path: &Pa
             }
         })
         .collect();
-    let table_z = scene
-        .table
-        .filter(|t| t.normal[2].abs() > 0.9 * Vector3::from(t.normal).norm())
-        .map(|t| -t.offset / t.normal[2]);
-    ArmFigure {
-        title: format!("`{}` at five instants", arm.robot.name),
-        poses,
-        path: plan.modulated.positions.clone(),
-        ellipsoids: plan.obstacles.iter().map(|o| o.ellipsoid).collect(),
-        table_z,
+    let title = format!("`{}` at five instants", arm.robot.name);
+    let mut figure = SceneFigure::from_plan(plan, &title, options).with_arm(plan, &poses);
+    figure.title = title;
+    if let Some(moving) = moving {
+        figure = figure.with_motion(plan, moving);
     }
-    .draw(path)?;
+    figure.draw(path)?;
     Ok(())
 }

@@ -397,7 +397,9 @@ fn run_one(context: &Context, path: &Path) -> CliResult {
         _ => None,
     };
     if let (Some(arm), Some(m), Some(png)) = (&arm, &motion, &args.plot) {
-        joints::draw(arm, m, &outcome.plan, &scene, &joints::figure_path(png))?;
+        let moving = outcome.moving.as_deref();
+        let (plan, options) = (&outcome.plan, args.figure.options());
+        joints::draw(arm, m, plan, moving, options, &joints::figure_path(png))?;
     }
     eprint!("{}", verdict_lines(&name, &outcome.verdict));
     if args.json {

@@ -2,7 +2,8 @@
 //! world frame (top, side and 3-D views, the common palette and legend), with the
 //! end-effector path, the obstacles and the table. Each capsule of the arm is drawn as its
 //! projection, the convex hull of its two end circles (a thick segment in 3-D); the instants
-//! go from light to dark.
+//! go from light to dark. [`SceneFigure::with_arm`] draws the arm over a plan's figure
+//! instead, in the frame the plan's figure is drawn in.
 
 use std::path::Path;
 
@@ -37,6 +38,18 @@ impl ArmPose {
                 .collect(),
             skeleton: self.skeleton.iter().map(at).collect(),
         }
+    }
+}
+
+impl SceneFigure {
+    /// Adds the arm at a few instants (`poses`, world frame) to the figure of `plan`, in the
+    /// figure's frame.
+    pub fn with_arm(mut self, plan: &swerve::planner::Plan, poses: &[ArmPose]) -> Self {
+        self.arm = match self.frame {
+            DrawFrame::World => poses.to_vec(),
+            DrawFrame::Local => poses.iter().map(|p| p.to_local(&plan.frame)).collect(),
+        };
+        self
     }
 }
 
