@@ -8,6 +8,7 @@ pub mod chart;
 pub mod cloud;
 pub mod dynamic;
 pub mod grid;
+pub mod moving;
 pub mod palette;
 pub mod projection;
 pub mod scene;

@@ -12,7 +12,9 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 
-use crate::plot::palette::{DETOUR, GOAL, OBSTACLE, SECTION, START, TABLE, arm_color};
+use crate::plot::palette::{
+    DETOUR, GOAL, OBSTACLE, SECTION, START, TABLE, TRACK, arm_color, instant_color,
+};
 use crate::plot::projection::{View3d, matrix, project};
 use crate::plot::scene::SceneFigure;
 
@@ -31,6 +33,7 @@ enum Item {
     Facet([P3; 4], RGBColor),
     Segment([P3; 2], RGBColor, u32),
     Cross(P3),
+    Dot(P3, RGBColor),
     Start(P3),
     Goal(P3),
 }
@@ -39,8 +42,14 @@ fn tuple(p: &Vector3<f64>) -> P3 {
     (p.x, p.y, p.z)
 }
 
-/// The facets of `e` facing the camera, shaded, with their depths.
-fn facets(e: &Ellipsoid, view: &View3d, target: &Vector3<f64>, out: &mut Vec<(f64, Item)>) {
+/// The facets of `e` facing the camera, shaded from `color`, with their depths.
+fn facets(
+    e: &Ellipsoid,
+    color: RGBColor,
+    view: &View3d,
+    target: &Vector3<f64>,
+    out: &mut Vec<(f64, Item)>,
+) {
     let toward = view.toward_camera();
     let (right, up) = view.screen_axes();
     let light = (toward * 0.8 + up * 0.5 - right * 0.3).normalize();
@@ -75,7 +84,7 @@ fn facets(e: &Ellipsoid, view: &View3d, target: &Vector3<f64>, out: &mut Vec<(f6
                 depth,
                 Item::Facet(
                     points.map(|p| tuple(&p)),
-                    RGBColor(c(OBSTACLE.0), c(OBSTACLE.1), c(OBSTACLE.2)),
+                    RGBColor(c(color.0), c(color.1), c(color.2)),
                 ),
             ));
         }
@@ -111,7 +120,17 @@ fn segments(
 fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64) -> Vec<Item> {
     let mut out = Vec::new();
     for e in &fig.ellipsoids {
-        facets(e, view, target, &mut out);
+        facets(e, OBSTACLE, view, target, &mut out);
+    }
+    let moments = fig.instants.len();
+    for (k, instant) in fig.instants.iter().enumerate() {
+        let color = instant_color(k, moments);
+        for e in &instant.obstacles {
+            facets(e, color, view, target, &mut out);
+        }
+    }
+    for t in &fig.tracks {
+        segments(t, TRACK, 1, view, target, &mut out);
     }
     for s in &fig.sections {
         segments(s, SECTION, 1, view, target, &mut out);
@@ -131,6 +150,10 @@ fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64)
     for p in &fig.markers {
         out.push((depth(p), Item::Cross(tuple(p))));
     }
+    for (k, instant) in fig.instants.iter().enumerate() {
+        let p = &instant.robot;
+        out.push((depth(p), Item::Dot(tuple(p), instant_color(k, moments))));
+    }
     if let Some(p) = &fig.start {
         out.push((depth(p), Item::Start(tuple(p))));
     }
@@ -142,11 +165,11 @@ fn items(fig: &SceneFigure, view: &View3d, target: &Vector3<f64>, px_per_m: f64)
 }
 
 /// The 3-D chart of the panel.
-type Chart3d<'a, DB> =
+pub type Chart3d<'a, DB> =
     ChartContext<'a, DB, Cartesian3d<RangedCoordf64, RangedCoordf64, RangedCoordf64>>;
 
 /// A plotters projection matrix, as rows.
-type Matrix = [[f64; 4]; 4];
+pub type Matrix = [[f64; 4]; 4];
 
 /// The panel's chart on `area`: the cube of `fig` seen from its view, with the projection
 /// matrix of [`matrix`] installed (returned too, with the cube's side in pixels).
@@ -154,20 +177,31 @@ fn chart<'a, DB: DrawingBackend>(
     fig: &SceneFigure,
     area: &'a DrawingArea<DB, Shift>,
 ) -> Result<(Chart3d<'a, DB>, Matrix, f64), String> {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let view = fig.view_3d();
     let (c, side) = fig.cube();
+    let caption = format!(
+        "3-D view, {} frame (az {:.0}, el {:.0} deg; orthographic)",
+        fig.frame.name(),
+        view.azimuth.to_degrees(),
+        view.elevation.to_degrees()
+    );
+    cube_chart(area, &caption, &c, side, &view)
+}
+
+/// A 3-D chart on `area` of the cube of centre `c` and side `side`, seen from `view`, with
+/// the projection matrix of [`matrix`] installed (returned too, with the cube's side in
+/// pixels).
+pub fn cube_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    c: &Vector3<f64>,
+    side: f64,
+    view: &View3d,
+) -> Result<(Chart3d<'a, DB>, Matrix, f64), String> {
+    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let range = |i: usize| c[i] - side / 2.0..c[i] + side / 2.0;
     let mut chart = ChartBuilder::on(area)
-        .caption(
-            format!(
-                "3-D view, {} frame (az {:.0}, el {:.0} deg; orthographic)",
-                fig.frame.name(),
-                view.azimuth.to_degrees(),
-                view.elevation.to_degrees()
-            ),
-            ("sans-serif", 19),
-        )
+        .caption(caption, ("sans-serif", 19))
         .margin(12)
         .build_cartesian_3d(range(0), range(1), range(2))
         .map_err(e)?;
@@ -179,7 +213,7 @@ fn chart<'a, DB: DrawingBackend>(
         .as_coord_spec()
         .map_3d(&range(0).end, &range(1).end, &range(2).end);
     let cube = f64::from(hi.0 - lo.0);
-    let m = matrix(&view, cube, &xs, &ys, FILL);
+    let m = matrix(view, cube, &xs, &ys, FILL);
     chart.with_projection(|_| m.into());
     Ok((chart, m, cube))
 }
@@ -241,6 +275,12 @@ pub fn draw<DB: DrawingBackend>(
             Item::Cross(p) => chart
                 .draw_series(std::iter::once(Cross::new(p, 6, DETOUR.stroke_width(2))))
                 .map(|_| ()),
+            Item::Dot(p, color) => chart
+                .draw_series([
+                    Circle::new(p, 6, color.filled()),
+                    Circle::new(p, 6, BLACK.stroke_width(1)),
+                ])
+                .map(|_| ()),
             Item::Start(p) => chart
                 .draw_series(std::iter::once(Circle::new(p, 6, START.filled())))
                 .map(|_| ()),
@@ -250,13 +290,14 @@ pub fn draw<DB: DrawingBackend>(
         }
         .map_err(e)?;
     }
-    triad(fig, &view, area, (xs.start + 45, ys.end - 45))
+    let names = [0, 1, 2].map(|i| fig.frame.axis_name(i));
+    triad(names, &view, area, (xs.start + 45, ys.end - 45))
 }
 
 /// A small axis triad at pixel `at` of `area`: the drawn frame's x, y and z as the view turns
-/// them, each named at its tip.
-fn triad<DB: DrawingBackend>(
-    fig: &SceneFigure,
+/// them, each named at its tip (`names`).
+pub fn triad<DB: DrawingBackend>(
+    names: [&str; 3],
     view: &View3d,
     area: &DrawingArea<DB, Shift>,
     at: (i32, i32),
@@ -276,7 +317,7 @@ fn triad<DB: DrawingBackend>(
             origin.1 + (dy * 1.35).round() as i32 - 9,
         );
         area.draw(&Text::new(
-            fig.frame.axis_name(i).to_string(),
+            names[i].to_string(),
             label,
             ("sans-serif", 18).into_font(),
         ))
