@@ -1,7 +1,8 @@
 //! Speed figures of the online loop (`swerve::planner::OnlineAvoidance`): `online_redecide_3obs`
 //! (a re-decision for three obstacles mid-motion, one of them moving: the rest of the
 //! pre-planned motion, the prediction, routes, sections, parameters, composition and
-//! duration), `online_step_5obs` (one control tick under five obstacles' terms) and
+//! duration, and the online refinement's check rollouts; `_unrefined` without them),
+//! `online_step_5obs` (one control tick under five obstacles' terms) and
 //! `closed_loop_execute_2obs` (a whole simulated motion: 2.5 s at 200 Hz with 30 Hz
 //! perception, an obstacle appearing and one crossing), with the ratio of the re-decision to
 //! a 1 kHz tick (1 ms).
@@ -46,11 +47,20 @@ pub fn run(report: &mut Report) -> crate::CliResult {
             seen_at: 0.5,
         },
     ];
-    let mut online = OnlineAvoidance::new(planner(), request.clone(), 8, 0.005)?;
-    for _ in 0..100 {
-        online.step(None)?;
-    }
-    if report.wants("online_redecide_3obs") {
+    // With the online refinement (the default) and without it (the chain's prediction alone).
+    for (name, refinement) in [
+        ("online_redecide_3obs", PlannerOptions::default().refinement),
+        ("online_redecide_3obs_unrefined", 0),
+    ] {
+        if !report.wants(name) {
+            continue;
+        }
+        let mut p = planner();
+        p.options.refinement = refinement;
+        let mut online = OnlineAvoidance::new(p, request.clone(), 8, 0.005)?;
+        for _ in 0..100 {
+            online.step(None)?;
+        }
         // Alternate two obstacle sets farther apart than the tolerance, so that every call
         // re-decides.
         let mut shifted = tracks;
@@ -60,8 +70,8 @@ pub fn run(report: &mut Report) -> crate::CliResult {
             flip = !flip;
             online.update_tracks(if flip { &tracks } else { &shifted })
         });
-        report.figure("online_redecide_3obs", ns / 1e3, "us");
-        report.figure("online_redecide_3obs_per_1khz_tick", ns / 1e6, "ratio");
+        report.figure(name, ns / 1e3, "us");
+        report.figure(&format!("{name}_per_1khz_tick"), ns / 1e6, "ratio");
     }
     let five: Vec<Ellipsoid> = (0..5)
         .map(|i| ball(0.3 + 0.12 * i as f64, 0.03 * (i as f64 - 2.0)))

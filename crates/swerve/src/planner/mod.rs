@@ -8,7 +8,7 @@
 //!
 //! The decisions, in order, for the obstacles the pre-planned path passes closer than
 //! `Delta` ("engaged"; the others need no modulation and get none):
-//! 1. **Route** (Sec. IV-D): cost rings in the local frame ([`CostRings`]) choose the side
+//! 1. **Route** (Sec. IV-D): cost rings in the local frame ([`crate::decision::cost_rings::CostRings`]) choose the side
 //!    `u` of each obstacle, in order along the baseline.
 //! 2. **Descriptor** (Sec. IV-B): the section of the obstacle's ellipsoid by the plane through
 //!    its centre spanned by the baseline direction and `u` (the plane the avoidance then acts
@@ -36,7 +36,7 @@
 //! or the goal leaves no room for `Delta` there) lowers the requests instead, and gives the
 //! later rollouts more time (a detour near the goal is made at the primitive's slow end,
 //! which the polyline of the time scaling does not see). The plan that best keeps every
-//! clearance and reaches the goal ([`score`]) is kept. Obstacles the modulated
+//! clearance and reaches the goal (`refine::score`) is kept. Obstacles the modulated
 //! path passes too close join the engaged ones. A route that still leads into an obstacle
 //! (eq. 12's ring sees one obstacle at a time, not the neighbours a side leads into) is
 //! retried round another side of that obstacle's ring, and a plan that still collides or

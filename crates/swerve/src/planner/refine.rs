@@ -14,7 +14,7 @@ use crate::action::dmp::Motion;
 use crate::error::Result;
 use nalgebra::Vector3;
 
-/// The plan-time refinement's tuning ([`PlannerOptions::tuning`]): how a rollout that missed
+/// The plan-time refinement's tuning ([`super::PlannerOptions::tuning`]): how a rollout that missed
 /// is corrected, and when a route is retried. The defaults are the values every report was
 /// measured with.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -34,10 +34,10 @@ pub struct Tuning {
     /// goal.
     pub more_time: f64,
     /// How far (rad) a retried route's direction lies at least from every side tried before
-    /// ([`PlannerOptions::route_retries`]): another side, not a nudge of the same one.
+    /// ([`super::PlannerOptions::route_retries`]): another side, not a nudge of the same one.
     pub route_spread: f64,
     /// The convergence (m) beyond which a plan with several engaged obstacles also tries the
-    /// joint route ([`PlannerOptions::route_retries`]).
+    /// joint route ([`super::PlannerOptions::route_retries`]).
     pub joint_route_convergence: f64,
     /// The planning budget: the most rollouts one plan makes (at least 1), refinement and
     /// route retries included. When the search wants more, it keeps the best rollout made
