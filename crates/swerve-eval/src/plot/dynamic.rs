@@ -10,6 +10,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::error::Result;
+use crate::plot::palette::{MODULATED, PREPLANNED};
 use crate::plot::{Figure, render};
 
 /// The obstacles and the system at one instant.
@@ -49,10 +50,8 @@ pub struct DynamicFigure {
 pub const COLUMNS: usize = 2;
 /// Pixels per panel.
 const PANEL: (u32, u32) = (560, 420);
-/// The pre-planned path's colour.
-const PREPLANNED: RGBColor = RGBColor(31, 119, 180);
-/// The executed path's colour.
-const EXECUTED: RGBColor = RGBColor(214, 39, 40);
+/// The executed path's colour: the modulated path's of every figure.
+const EXECUTED: RGBColor = MODULATED;
 
 impl DynamicFigure {
     /// Draws the figure at `path` (PNG, or SVG by extension), written atomically.
