@@ -26,16 +26,21 @@ fn plan(dir: &std::path::Path, flags: &[&str]) -> Value {
     report
 }
 
-/// The default plan retries the route that collides and is collision-free; `--route-retries
-/// 0` (one route per obstacle) and `--paper` collide, and their verdicts say so; a bad value
-/// is a clear error.
+/// Without the clearance barrier, the default plan retries the route that collides and is
+/// collision-free, `--route-retries 0` (one route per obstacle) and `--paper` collide, and
+/// their verdicts say so; with the barrier one route per obstacle is collision-free too; a bad
+/// value is a clear error.
 #[test]
 fn route_retries_are_on_by_default_and_set_by_the_flag() {
     let dir = std::env::temp_dir().join(format!("swerve-plan-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let retried = plan(&dir, &[]);
-    let once = plan(&dir, &["--route-retries", "0"]);
+    let retried = plan(&dir, &["--no-barrier"]);
+    let default = plan(&dir, &[]);
+    assert_eq!(default["modulated"]["collisions"], 0, "{default}");
+    let once = plan(&dir, &["--route-retries", "0", "--no-barrier"]);
     let paper = plan(&dir, &["--paper"]);
+    let guarded = plan(&dir, &["--route-retries", "0"]);
+    assert_eq!(guarded["modulated"]["collisions"], 0, "{guarded}");
     assert_eq!(retried["modulated"]["collisions"], 0, "{retried}");
     assert!(retried["modulated"]["clearance"].as_f64().unwrap() > 0.02);
     assert!(

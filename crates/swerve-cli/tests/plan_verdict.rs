@@ -71,16 +71,25 @@ fn a_safe_plan_exits_0_and_writes_its_trajectory() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// A ball of 9 cm 1 cm in front of the start: the motion, still at rest, has no room to turn
-/// and grazes it (the plan's clearance is -9 mm): exit 3, not "fine". (`"dt": 1e-9` no longer
-/// collides: the coupling acts in the DMP's phase time, whatever the control period.)
+/// A ball of 9 cm 1 cm in front of the start: without the clearance barrier the motion,
+/// still at rest, has no room to turn and grazes it (the plan's clearance is -9 mm): exit 3,
+/// not "fine". (`"dt": 1e-9` no longer collides: the coupling acts in the DMP's phase time,
+/// whatever the control period.) With the barrier (the default) it slides round, 9 mm clear
+/// (0.9 times the room at the start), still below the requested clearance: exit 3 too.
 #[test]
 fn a_plan_that_collides_exits_3_and_writes_nothing_unless_allowed() {
     let dir = scratch("collides");
     let scene = json!({"start": [0, 0, 0], "goal": [1, 0, 0],
                        "obstacles": [{"type": "ellipsoid", "center": [0.1, 0, 0],
                                       "semi_axes": [0.09, 0.09, 0.09]}]});
-    let (code, report, stderr, out) = plan(&dir, "dt.json", &scene, &[]);
+    let (code, report, stderr, _) = plan(&dir, "guarded.json", &scene, &[]);
+    assert_eq!(code, 3, "{stderr}");
+    assert!(
+        !kinds(&report).contains(&"collision".to_string()),
+        "{report}"
+    );
+    assert!(stderr.contains("below the requested clearance"), "{stderr}");
+    let (code, report, stderr, out) = plan(&dir, "dt.json", &scene, &["--no-barrier"]);
     assert_eq!(code, 3, "{stderr}");
     assert_eq!(kinds(&report)[0], "collision", "{report}");
     assert_eq!(report["verdict"]["failures"][0]["obstacles"], json!([0]));
@@ -98,7 +107,8 @@ fn a_plan_that_collides_exits_3_and_writes_nothing_unless_allowed() {
     assert!(stderr.contains("--allow-unsafe"), "{stderr}");
     assert_eq!(report["trajectory"], Value::Null);
     assert!(!out.exists());
-    let (code, report, stderr, out) = plan(&dir, "dt.json", &scene, &["--allow-unsafe"]);
+    let (code, report, stderr, out) =
+        plan(&dir, "dt.json", &scene, &["--allow-unsafe", "--no-barrier"]);
     assert_eq!(code, 0, "{stderr}");
     assert_eq!(kinds(&report)[0], "collision");
     assert!(stderr.contains("unsafe:"), "{stderr}");

@@ -142,9 +142,20 @@ fn a_depth_frame_scene_is_perceived_and_planned() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The plans of the scene file `tests/data/{file}` with the shipped chain: one route per
-/// obstacle (no route retries), and the default planner's (two retries, then the joint route).
+/// The plans of the scene file `tests/data/{file}` with the shipped chain and no clearance
+/// barrier (so that the route retries are what is tested): one route per obstacle (no route
+/// retries), and the default planner's (two retries, then the joint route).
 fn with_and_without_route_retries(file: &str) -> (Plan, Plan) {
+    plans(file, |route_retries| PlannerOptions {
+        route_retries,
+        barrier: None,
+        ..PlannerOptions::default()
+    })
+}
+
+/// The plans of the scene file `tests/data/{file}` with the shipped chain and the options
+/// `options(0)` and `options(2)` (no route retries; the default two).
+fn plans(file: &str, options: impl Fn(usize) -> PlannerOptions) -> (Plan, Plan) {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
     let chain = RegressorChain::embedded_default().unwrap();
     let path = format!("{}/tests/data/{file}", env!("CARGO_MANIFEST_DIR"));
@@ -155,10 +166,7 @@ fn with_and_without_route_retries(file: &str) -> (Plan, Plan) {
         Planner {
             dmp: &dmp,
             predictor: &chain,
-            options: PlannerOptions {
-                route_retries,
-                ..PlannerOptions::default()
-            },
+            options: options(route_retries),
         }
         .plan(&request)
         .unwrap()
@@ -229,4 +237,37 @@ fn crowded_obstacles_that_zigzag_the_path_share_one_joint_side() {
     assert!(joint.metrics.convergence <= 0.02, "{:?}", joint.metrics);
     let joint_sides = sides(&joint);
     assert!(joint_sides.len() > 1 && joint_sides.iter().all(|&s| s == joint_sides[0]));
+}
+
+/// The same two scenes with the clearance barrier (the default) and no route retries: the
+/// barrier alone keeps the plan collision-free and arriving (the routes of one ring at a time
+/// led the learned terms into an obstacle, or zigzagged), every obstacle at least 0.9 of its
+/// guard's level away: 0.95 Delta, or 0.9 times the room it leaves at the start or the goal.
+#[test]
+fn the_barrier_keeps_crowded_scenes_clear_without_retries() {
+    for file in ["crowded_baseline.json", "zigzag_baseline.json"] {
+        let (once, _) = plans(file, |route_retries| PlannerOptions {
+            route_retries,
+            ..PlannerOptions::default()
+        });
+        let delta = once.clearance;
+        let start = once.modulated.positions[0];
+        let goal = *once.preplanned.positions.last().unwrap();
+        assert_eq!(once.metrics.collisions, 0, "{file}: {:?}", once.metrics);
+        assert!(once.metrics.arrived, "{file}: {:?}", once.metrics);
+        for (i, o) in once.obstacles.iter().enumerate() {
+            let e = &o.ellipsoid;
+            let room = e.signed_distance(&start).min(e.signed_distance(&goal));
+            let level = (0.95 * delta).min(0.9 * room);
+            eprintln!(
+                "{file}: obstacle {i}: clearance {:.3}, level {level:.3}",
+                o.clearance
+            );
+            assert!(
+                o.clearance >= 0.9 * level,
+                "{file}: obstacle {i}: {}",
+                o.clearance
+            );
+        }
+    }
 }

@@ -49,6 +49,9 @@ pub struct PlannerArgs {
     /// Directions of each cost ring (default 72).
     #[arg(long)]
     pub directions: Option<usize>,
+    /// No clearance barrier under the learned terms (on by default, off with --paper).
+    #[arg(long)]
+    pub no_barrier: bool,
 }
 
 impl PlannerArgs {
@@ -68,6 +71,9 @@ impl PlannerArgs {
         }
         if let Some(d) = self.directions {
             o.directions = d;
+        }
+        if self.no_barrier {
+            o.barrier = None;
         }
         o
     }

@@ -68,6 +68,19 @@ pub const CLEARANCE: f64 = 0.15;
 /// its velocity limit (the planner's paths reach ~1 m/s, more than the folded arm allows
 /// near its base).
 const TIME_SCALES: [f64; 4] = [1.0, 1.5, 2.0, 3.0];
+/// The planner's options for the hand's path: the defaults without the clearance barrier
+/// ([`PlannerOptions::barrier`]). With it, the barrier's turn sends the hand of the demo scene
+/// over the arm's own base column (an obstacle of the hand's path here) instead of round
+/// the front: the hand keeps its clearance but the arm cannot follow (0.6 m of tracking
+/// error, 112 unreachable ticks). The barrier knows no route; until it does, the arm follows
+/// the learned terms' path, which Table III's scenes and the demo keep clear.
+fn hand_path_options() -> PlannerOptions {
+    PlannerOptions {
+        barrier: None,
+        ..PlannerOptions::default()
+    }
+}
+
 /// Radius of the base column's ellipsoid (m): the first links' capsules are 9 cm round.
 const COLUMN_RADIUS: f64 = 0.13;
 /// Half the height of the base column's ellipsoid (m), from the table to the shoulder.
@@ -365,7 +378,7 @@ pub(crate) fn run_scene<P: ParameterPredictor + ?Sized>(
         let plan = Planner {
             dmp,
             predictor,
-            options: PlannerOptions::default(),
+            options: hand_path_options(),
         }
         .plan(&request)?;
         Ok((
@@ -497,7 +510,7 @@ fn run_random(ctx: &Context, arms: &[Arm; 2], index: u64) -> Result<RandomRun> {
     let plan = Planner {
         dmp: &ctx.dmp,
         predictor: ctx.section_clearance,
-        options: PlannerOptions::default(),
+        options: hand_path_options(),
     }
     .plan(&request)?;
     let table = Table::level(0.0);

@@ -540,8 +540,16 @@ impl Dmp {
         let f = self.forcing_at(movement, n);
         // The coupling sees the phase-time velocity z (see the module docs).
         let c = coupling.acceleration(&state.y, &state.z);
-        let zdot =
+        let mut zdot =
             (alpha_z * (beta_z * (movement.goal - state.y) - state.z) + f + c) * movement.inv_tau; // eq 1
+        // A constraining term's correction of the physical acceleration (zero for the
+        // paper's terms; see `CouplingTerm::correction`).
+        let correction = coupling.correction(
+            &state.y,
+            &(state.z * movement.inv_tau),
+            &(zdot * movement.inv_tau),
+        );
+        zdot += correction * movement.tau;
         state.z += zdot * dt;
         state.y += state.z * movement.position_rate; // eq 2
         zdot * movement.inv_tau

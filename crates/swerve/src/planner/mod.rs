@@ -42,10 +42,15 @@
 //! retried round another side of that obstacle's ring, and a plan that still collides or
 //! does not arrive tries all engaged obstacles round one joint side
 //! ([`PlannerOptions::route_retries`]).
+//! Under the learned terms, the clearance barrier ([`PlannerOptions::barrier`],
+//! [`crate::action::coupling::ClearanceBarrier`]) keeps every obstacle and the table at
+//! least 0.95 `Delta` away where the predicted parameters fall short. A plan under it that
+//! does not arrive is searched again without it, and the better is kept.
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
 mod closed_loop;
 mod decide;
+mod guard;
 mod metrics;
 mod online;
 mod refine;
@@ -58,6 +63,7 @@ pub use closed_loop::{
     ClosedLoop, ClosedLoopOptions, Execution, Frame, Redecision, Sensor, SimulatedSensor, simulate,
 };
 pub use decide::{CouplingDecision, Guidance, HEADING_STEP, MIN_DESCRIPTOR, couple};
+pub use guard::BarrierOptions;
 pub use metrics::{
     NEAR_GOAL, PathBounds, PathMetrics, min_signed_distance, moving_path_metrics, path_metrics,
 };
@@ -66,7 +72,7 @@ pub use refine::Tuning;
 
 use nalgebra::Vector3;
 
-use crate::action::coupling::NoCoupling;
+use crate::action::coupling::{ClearanceBarrier, NoCoupling};
 use crate::action::dmp::{Arrival, Dmp};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
@@ -158,6 +164,11 @@ pub struct PlannerOptions {
     pub path_relative: bool,
     /// When a motion is over: rollouts run past `tau T` until they arrive.
     pub arrival: Arrival,
+    /// The clearance barrier under the learned terms (beyond the paper; default on, off in
+    /// [`PlannerOptions::paper`]): every obstacle is kept at least [`BarrierOptions::level`]
+    /// `Delta` away whatever the predicted parameters do
+    /// ([`crate::action::coupling::ClearanceBarrier`]).
+    pub barrier: Option<BarrierOptions>,
 }
 
 impl Default for PlannerOptions {
@@ -173,6 +184,7 @@ impl Default for PlannerOptions {
             tuning: Tuning::default(),
             path_relative: true,
             arrival: Arrival::default(),
+            barrier: Some(BarrierOptions::default()),
         }
     }
 }
@@ -189,6 +201,7 @@ impl PlannerOptions {
             equivalent_section: false,
             route_retries: 0,
             path_relative: false,
+            barrier: None,
             ..Self::default()
         }
     }
@@ -268,6 +281,8 @@ pub(crate) struct Setting<'a> {
     local: Vec<Ellipsoid>,
     /// Where the pre-planned path passes each obstacle (found when it is engaged).
     passings: Passings,
+    /// The clearance barrier every rollout runs under, if on.
+    barrier: Option<ClearanceBarrier>,
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -351,11 +366,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let (preplanned_metrics, pre_per) =
             path_metrics(&preplanned, &request.obstacles, &goal, clearance);
         let passings = Passings::new(local_path, &local, self.options.path_relative);
+        let barrier = self.barrier_for(request, &frame, &preplanned.trajectory.velocities)?;
         let setting = Setting {
             frame,
             request,
             local,
             passings,
+            barrier,
         };
         let mut engaged_set: Vec<bool> = pre_per
             .iter()
@@ -365,8 +382,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let mut budget = Budget::new(self.options.tuning.max_rollouts);
         let (first, searched) = self.search(&setting, &mut engaged_set, &no_routes, &mut budget)?;
         let first = first.ok_or_else(|| Error::degenerate("plan", "no rollout was made"))?;
-        let (mut best, retried) =
-            self.retry_routes(&setting, &mut engaged_set, first, &mut budget)?;
+        let (best, retried) = self.retry_routes(&setting, &mut engaged_set, first, &mut budget)?;
+        let (mut best, unguarded) =
+            self.without_barrier(&setting, &mut engaged_set, best, &mut budget)?;
         // The rollouts measured the obstacles far from them by a bound: the plan kept is
         // measured exactly.
         (best.metrics, best.per) =
@@ -378,8 +396,67 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             preplanned_metrics,
             &pre_per,
             best,
-            (searched + retried, budget.exhausted()),
+            (searched + retried + unguarded, budget.exhausted()),
         ))
+    }
+}
+
+impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
+    /// A plan under the barrier that does not reach the goal (the barrier held the system
+    /// against an obstacle the learned terms would have passed closer) is searched again
+    /// without it; the better by [`refine`]'s score is kept (a collision scores worst, so
+    /// the barrier's plan stays unless the other is collision-free and arrives).
+    fn without_barrier(
+        &self,
+        setting: &Setting,
+        engaged_set: &mut [bool],
+        best: Candidate,
+        budget: &mut Budget,
+    ) -> Result<(Candidate, usize)> {
+        let late = best.metrics.convergence > self.options.tuning.convergence_tolerance;
+        if setting.barrier.is_none() || !late || budget.exhausted() {
+            return Ok((best, 0));
+        }
+        let unguarded = Setting {
+            frame: setting.frame,
+            request: setting.request,
+            local: setting.local.clone(),
+            passings: setting.passings.clone(),
+            barrier: None,
+        };
+        let routes = vec![None; setting.local.len()];
+        let (candidate, made) = self.search(&unguarded, engaged_set, &routes, budget)?;
+        Ok(match candidate {
+            Some(c) if c.score > best.score => (c, made),
+            _ => (best, made),
+        })
+    }
+
+    /// The barrier guarding every still obstacle of `request` for a motion with the
+    /// pre-planned `velocities`, if the options want one.
+    fn barrier_for(
+        &self,
+        request: &PlanRequest,
+        frame: &LocalFrame,
+        velocities: &[Vector3<f64>],
+    ) -> Result<Option<ClearanceBarrier>> {
+        let Some(options) = &self.options.barrier else {
+            return Ok(None);
+        };
+        let dt = self.dmp.params().dt;
+        let speed = guard::peak_speed(velocities);
+        let delta = request.clearance;
+        let mut barrier = options.barrier(request.obstacles.len(), speed, delta, dt)?;
+        let still = Vector3::zeros();
+        barrier.replace(
+            request
+                .obstacles
+                .iter()
+                .map(|e| options.guard(frame, (e, &still), delta, (&request.start, &request.goal))),
+        )?;
+        let ends = (&request.start, &request.goal);
+        barrier.set_floor(request.table.as_ref().map(|t| guard::floor(frame, t, ends)))?;
+        Ok(Some(barrier))
     }
 }
 

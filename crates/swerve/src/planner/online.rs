@@ -153,6 +153,29 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         };
         online.ids.extend(0..online.request.obstacles.len());
         let ahead = online.ahead();
+        if let Some(options) = &online.planner.options.barrier {
+            let dt = online.planner.dmp.params().dt;
+            let speed = ahead
+                .windows(2)
+                .map(|w| (w[1] - w[0]).norm() / dt)
+                .fold(0.0, f64::max);
+            let delta = online.request.clearance;
+            let mut barrier = options.barrier(capacity, speed, delta, dt)?;
+            let request = &online.request;
+            let ends = (&request.start, &request.goal);
+            let frame = online.controller.frame();
+            barrier.set_floor(
+                request
+                    .table
+                    .as_ref()
+                    .map(|t| super::guard::floor(frame, t, ends)),
+            )?;
+            online.coupling.set_barrier(barrier);
+        }
+        let still = Vector3::zeros();
+        let obstacles = std::mem::take(&mut online.request.obstacles);
+        online.guard(obstacles.iter().map(|e| (e, &still)))?;
+        online.request.obstacles = obstacles;
         online.redecide(&ahead)?;
         Ok(online)
     }
@@ -203,7 +226,26 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 ));
             }
         }
+        let still = Vector3::zeros();
+        self.guard(obstacles.iter().map(|e| (e, &still)))?;
         self.accept(obstacles.to_vec(), (0..obstacles.len()).collect(), None)
+    }
+
+    /// Guards `obstacles` (world frame, each with its velocity) by the clearance barrier, if
+    /// the options want one; never allocates (the barrier has the capacity).
+    fn guard<'e>(
+        &mut self,
+        obstacles: impl Iterator<Item = (&'e Ellipsoid, &'e Vector3<f64>)>,
+    ) -> Result<()> {
+        let Some(options) = self.planner.options.barrier else {
+            return Ok(());
+        };
+        let frame = *self.controller.frame();
+        let delta = self.request.clearance;
+        let ends = (&self.position(), &self.request.goal);
+        self.coupling
+            .barrier_mut()
+            .replace(obstacles.map(|o| options.guard(&frame, o, delta, ends)))
     }
 
     /// Gives the obstacles as perception tracks them. Each is decided for where it will be
@@ -226,14 +268,19 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         let now = self.controller.time();
         let dt = self.planner.dmp.params().dt;
         let clearance = self.request.clearance;
+        let current: Vec<Ellipsoid> = tracks
+            .iter()
+            .map(|t| Ellipsoid {
+                center: t.ellipsoid.center + t.velocity * (now - t.seen_at),
+                ..t.ellipsoid
+            })
+            .collect();
+        self.guard(current.iter().zip(tracks.iter().map(|t| &t.velocity)))?;
         let (ids, predicted) = tracks
             .iter()
             .enumerate()
             .filter_map(|(i, t)| {
-                let current = Ellipsoid {
-                    center: t.ellipsoid.center + t.velocity * (now - t.seen_at),
-                    ..t.ellipsoid
-                };
+                let current = current[i];
                 if current.signed_distance(&here) <= 0.0 {
                     return None;
                 }
@@ -298,6 +345,9 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     /// [`PlannerOptions::arrival`]: super::PlannerOptions::arrival
     pub fn step(&mut self, measured: Option<(Vector3<f64>, Vector3<f64>)>) -> Result<State> {
         let mut state = self.controller.step(measured, &self.coupling)?;
+        self.coupling
+            .barrier_mut()
+            .advance(self.planner.dmp.params().dt);
         self.ticks += 1;
         let arrival = &self.planner.options.arrival;
         let arrived = arrival.reached(

@@ -90,6 +90,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             request,
             local,
             passings,
+            barrier,
         } = setting;
         let PlanRequest {
             start,
@@ -123,7 +124,11 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 };
                 let from = Vector3::zeros();
                 let engaged = self.decide(frame, request, local, asks, &from)?;
-                let (tau, coupling) = self.couple(&from, &frame.to_local_point(goal), &engaged)?;
+                let (tau, mut coupling) =
+                    self.couple(&from, &frame.to_local_point(goal), &engaged)?;
+                if let Some(barrier) = barrier {
+                    coupling.set_barrier(barrier.clone());
+                }
                 let tau = tau.max(tau_floor);
                 let modulated = self.dmp.rollout_arriving(
                     start,

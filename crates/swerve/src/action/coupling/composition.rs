@@ -1,9 +1,10 @@
 //! Composition of coupling terms (Sec. III-C): `C = sum_i C_OA^i + C_HG^i`, one pair per
-//! obstacle.
+//! obstacle, and (beyond the paper) the clearance barrier that guards every obstacle
+//! ([`ClearanceBarrier`], empty unless set).
 
 use nalgebra::Vector3;
 
-use super::{CouplingTerm, DeadZoneFree, HeadingGuidance};
+use super::{ClearanceBarrier, CouplingTerm, DeadZoneFree, HeadingGuidance};
 use crate::error::{Error, Result};
 
 /// The pair of terms for one obstacle: dead-zone-free avoidance (eq 8) and, optionally,
@@ -35,9 +36,11 @@ impl CouplingTerm for ObstacleCoupling {
 
 /// `C = sum_i C_OA^i + C_HG^i` over a set of obstacles, in storage preallocated for a fixed
 /// number of them: replacing or updating the obstacles between control ticks never allocates.
+/// Its [`CouplingTerm::correction`] is the barrier's.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Composition {
     terms: Vec<ObstacleCoupling>,
+    barrier: ClearanceBarrier,
 }
 
 impl Composition {
@@ -45,7 +48,23 @@ impl Composition {
     pub fn with_capacity(capacity: usize) -> Self {
         Self {
             terms: Vec::with_capacity(capacity),
+            barrier: ClearanceBarrier::default(),
         }
+    }
+
+    /// The clearance barrier (empty unless set).
+    pub fn barrier(&self) -> &ClearanceBarrier {
+        &self.barrier
+    }
+
+    /// The clearance barrier, to update in place (between ticks, without allocating).
+    pub fn barrier_mut(&mut self) -> &mut ClearanceBarrier {
+        &mut self.barrier
+    }
+
+    /// Sets the clearance barrier.
+    pub fn set_barrier(&mut self, barrier: ClearanceBarrier) {
+        self.barrier = barrier;
     }
 
     /// How many obstacles fit without allocating.
@@ -115,6 +134,16 @@ impl CouplingTerm for Composition {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         self.terms.as_slice().acceleration(y, ydot)
+    }
+
+    #[inline]
+    fn correction(
+        &self,
+        y: &Vector3<f64>,
+        ydot: &Vector3<f64>,
+        yddot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.barrier.correction(y, ydot, yddot)
     }
 }
 

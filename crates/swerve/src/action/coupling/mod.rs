@@ -15,15 +15,19 @@
 //!   the obstacle.
 //! - [`HeadingGuidance`] (eq 9): a temporary pull towards a desired heading.
 //! - [`ObstacleCoupling`] and [`Composition`] (Sec. III-C): `sum_i C_OA^i + C_HG^i`.
+//! - [`ClearanceBarrier`] (beyond the paper): no acceleration of its own, a correction of
+//!   the whole acceleration that keeps a clearance ([`CouplingTerm::correction`]).
 //! - [`NoCoupling`]: the unperturbed DMP.
 //!
 //! References (`&T`), slices (`[T]`) and `Vec<T>` of terms are terms too (their sum).
 
+mod barrier;
 mod composition;
 mod dead_zone_free;
 mod heading_guidance;
 mod hoffmann;
 
+pub use barrier::{ClearanceBarrier, Floor, Guard};
 pub use composition::{Composition, ObstacleCoupling};
 pub use dead_zone_free::DeadZoneFree;
 pub use heading_guidance::{HeadingGuidance, Plane, Window};
@@ -38,6 +42,19 @@ use crate::error::{Error, Result, ensure_finite};
 pub trait CouplingTerm {
     /// The coupling acceleration `C(y, ydot)`.
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64>;
+
+    /// A correction of the whole acceleration `yddot` (eq 1 with every term, physical units:
+    /// `ydot` and `yddot` are the velocity and acceleration in m/s and m/s^2), for terms that
+    /// constrain the motion rather than add to it ([`ClearanceBarrier`]); zero for the others.
+    #[inline]
+    fn correction(
+        &self,
+        _y: &Vector3<f64>,
+        _ydot: &Vector3<f64>,
+        _yddot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        Vector3::zeros()
+    }
 }
 
 /// The zero coupling term: the unperturbed DMP.
@@ -55,6 +72,16 @@ impl<T: CouplingTerm + ?Sized> CouplingTerm for &T {
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         (**self).acceleration(y, ydot)
     }
+
+    #[inline]
+    fn correction(
+        &self,
+        y: &Vector3<f64>,
+        ydot: &Vector3<f64>,
+        yddot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        (**self).correction(y, ydot, yddot)
+    }
 }
 
 impl<T: CouplingTerm> CouplingTerm for [T] {
@@ -64,12 +91,35 @@ impl<T: CouplingTerm> CouplingTerm for [T] {
             sum + term.acceleration(y, ydot)
         })
     }
+
+    /// The terms' corrections one after another, each on the acceleration the previous left.
+    #[inline]
+    fn correction(
+        &self,
+        y: &Vector3<f64>,
+        ydot: &Vector3<f64>,
+        yddot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.iter().fold(Vector3::zeros(), |sum, term| {
+            sum + term.correction(y, ydot, &(yddot + sum))
+        })
+    }
 }
 
 impl<T: CouplingTerm> CouplingTerm for Vec<T> {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         self.as_slice().acceleration(y, ydot)
+    }
+
+    #[inline]
+    fn correction(
+        &self,
+        y: &Vector3<f64>,
+        ydot: &Vector3<f64>,
+        yddot: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        self.as_slice().correction(y, ydot, yddot)
     }
 }
 
