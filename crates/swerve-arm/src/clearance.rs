@@ -21,8 +21,10 @@
 //! is at an end, exactly.
 //!
 //! **Culling.** [`bounding_distance`] bounds the distance below from the ellipsoid's
-//! bounding sphere (centre, longest semi-axis) in a few flops, so a control tick computes the
-//! exact distance only for the pairs near enough to matter.
+//! bounding sphere (centre, longest semi-axis) and from the unit sphere of its scaled frame in
+//! a few flops, so a control tick computes the exact distance only for the pairs near enough
+//! to matter; [`bounding_sphere_distance`] is its first half alone, cheaper (no rotation, no
+//! division by the axes), enough to cull most far pairs.
 
 use nalgebra::{Unit, Vector3};
 use swerve::geometry::ellipsoid::Ellipsoid;
@@ -101,6 +103,9 @@ struct Segment<'a> {
     e: &'a Ellipsoid,
     a: Vector3<f64>,
     ab: Vector3<f64>,
+    /// `1 / lambda_i^2`, the diagonal of the shape matrix in the ellipsoid's frame (once per
+    /// query, not per sample).
+    inverse_squares: Vector3<f64>,
 }
 
 impl Segment<'_> {
@@ -109,9 +114,11 @@ impl Segment<'_> {
     fn sample(&self, s: f64) -> Sample {
         let point = self.a + self.ab * s;
         let (closest, f) = self.e.closest_point_and_signed_distance(&point);
-        let a = &self.e.semi_axes;
-        let gradient =
-            self.e.rotation * self.e.to_local(&closest).component_div(&a.component_mul(a));
+        let gradient = self.e.rotation
+            * self
+                .e
+                .to_local(&closest)
+                .component_mul(&self.inverse_squares);
         let normal = gradient.try_normalize(1e-300).unwrap_or_else(|| {
             (point - self.e.center)
                 .try_normalize(1e-300)
@@ -167,6 +174,7 @@ pub fn capsule_ellipsoid_within(
         e,
         a: *a,
         ab: b - a,
+        inverse_squares: e.semi_axes.map(|l| 1.0 / (l * l)),
     };
     if segment.ab.norm_squared() < 1e-24 {
         let at_a = segment.sample(0.0);
@@ -275,6 +283,21 @@ fn segment_origin_distance(a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
         0.0
     };
     (a + ab * s).norm()
+}
+
+/// The first of [`bounding_distance`]'s two bounds alone, from the ellipsoid's bounding
+/// sphere: the distance from the centre to the axis segment, less the longest semi-axis and
+/// the capsule's radius (never above [`bounding_distance`], bit for bit: a caller that culls
+/// by it needs the second bound only for the pairs it does not cull).
+#[inline]
+pub fn bounding_sphere_distance(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    radius: f64,
+    e: &Ellipsoid,
+) -> f64 {
+    let (la, lb) = (a - e.center, b - e.center);
+    (segment_origin_distance(&la, &lb) - e.semi_axes.max()) - radius
 }
 
 /// A lower bound of the capsule-ellipsoid distance in a few flops, the larger of two:

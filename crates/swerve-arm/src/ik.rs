@@ -32,17 +32,25 @@
 //! The distances of step 3 are exact (to 0.1 mm) for the pairs whose cheap lower bound
 //! ([`crate::clearance::bounding_distance`]) is within the influence distance, and the
 //! search of a pair stops once its lower bound passes that distance: the others are farther
-//! and push nothing. Each pair's search starts from where the last tick found its minimum. [`Ik::tick`] never allocates: every buffer is
-//! made by [`Ik::new`].
+//! and push nothing; the ellipsoid's bounding sphere alone
+//! ([`crate::clearance::bounding_sphere_distance`]) culls most far pairs before the full bound
+//! is computed. Each pair's search starts from where the last tick found its minimum.
+//!
+//! Steps 2 and 3 share one factorisation: `J J^T` is formed once (its Cholesky factor gives
+//! `w`), and each solve of step 4 factors `J J^T + lambda^2 I` of the free joints once and
+//! solves it once for the task and the projected wish together,
+//! `qdot = wish + J^T (J J^T + lambda^2 I)^(-1) (v - J wish)`. [`Ik::tick`] never allocates:
+//! every buffer is made by [`Ik::new`].
 
 use nalgebra::{Cholesky, SMatrix, SVector, UnitQuaternion, Vector3};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
 use crate::clearance::{
-    Table, bounding_distance, capsule_ellipsoid_within, capsule_table, table_exempt,
+    Table, bounding_distance, bounding_sphere_distance, capsule_ellipsoid_within, capsule_table,
+    table_exempt,
 };
-use crate::kinematics::{Jacobian, Kinematics, PointJacobian};
+use crate::kinematics::{Jacobian, Kinematics};
 use crate::model::{JointVector, MAX_JOINTS, Robot};
 
 /// Options of the inverse kinematics.
@@ -348,24 +356,29 @@ impl Ik {
         let o = self.options;
         let mut min_obstacle = f64::INFINITY;
         let mut min_table = f64::INFINITY;
-        let mut jp = PointJacobian::zeros();
         let capsules = self.kinematics.capsules().len();
         for c in 0..capsules {
             let capsule = self.kinematics.capsules()[c];
             let frame = self.kinematics.capsule_frame(c);
             let link = self.kinematics.capsule_link(c);
-            let mut push = |kinematics: &Kinematics,
-                            d: f64,
-                            point: &Vector3<f64>,
-                            normal: &Vector3<f64>,
-                            out: &mut JointVector| {
+            let push = |kinematics: &Kinematics,
+                        d: f64,
+                        point: &Vector3<f64>,
+                        normal: &Vector3<f64>,
+                        out: &mut JointVector| {
                 if o.avoidance && d < o.influence {
                     let w = o.avoidance_gain * ((o.influence - d) / o.influence).powi(2);
-                    kinematics.point_jacobian(point, frame, &mut jp);
-                    *out += (jp.transpose() * normal) * w;
+                    kinematics.add_point_jacobian_transpose(point, frame, normal, w, out);
                 }
             };
             for (k, e) in obstacles.iter().enumerate() {
+                // The bounding sphere alone culls most far pairs: it never exceeds the full
+                // bound, so a pair it puts beyond both the influence and the smallest
+                // clearance so far changes neither the push nor that minimum.
+                let sphere = bounding_sphere_distance(&capsule.a, &capsule.b, capsule.radius, e);
+                if sphere >= o.influence && sphere >= min_obstacle {
+                    continue;
+                }
                 let bound = bounding_distance(&capsule.a, &capsule.b, capsule.radius, e);
                 if bound >= o.influence {
                     min_obstacle = min_obstacle.min(bound);
@@ -445,7 +458,10 @@ impl Ik {
             };
         }
 
-        let full = jacobian_manipulability(&j);
+        // `J J^T` once: its Cholesky factor gives the manipulability, and the first solve
+        // (no joint saturated) factors it plus the damping.
+        let jjt = j * j.transpose();
+        let full = manipulability(&jjt);
         let damping_sq = if full < o.manipulability_threshold {
             o.max_damping.powi(2) * (1.0 - (full / o.manipulability_threshold).powi(2))
         } else {
@@ -454,30 +470,28 @@ impl Ik {
         let mut saturated = [None::<Bound>; MAX_JOINTS];
         let mut qdot = JointVector::zeros();
         let mut first_saturated = None;
-        for _ in 0..=n {
+        for round in 0..=n {
             // Solve with the free joints; the saturated ones at their bounds.
             let mut jf = j;
             let mut fixed = JointVector::zeros();
-            for i in 0..n {
-                if saturated[i].is_some() {
-                    fixed[i] = qdot[i];
-                    jf.column_mut(i).fill(0.0);
-                }
-            }
-            let a = jf * jf.transpose() + Matrix6::identity() * (damping_sq + REGULARISATION);
-            let Some(chol) = Cholesky::new(a) else {
-                break;
-            };
-            let rhs = v - j * fixed;
-            let task = jf.transpose() * chol.solve(&rhs);
             let mut free_wish = wish;
             for i in 0..n {
                 if saturated[i].is_some() {
+                    fixed[i] = qdot[i];
                     free_wish[i] = 0.0;
+                    jf.column_mut(i).fill(0.0);
                 }
             }
-            let null = free_wish - jf.transpose() * chol.solve(&(jf * free_wish));
-            let candidate = fixed + task + null;
+            let jfjt = if round == 0 { jjt } else { jf * jf.transpose() };
+            let a = jfjt + Matrix6::identity() * (damping_sq + REGULARISATION);
+            let Some(chol) = Cholesky::new(a) else {
+                break;
+            };
+            // The task and the projected wish with one solve of the factored system:
+            // `J^T A^-1 (v - J fixed) + (I - J^T A^-1 J) wish
+            //  = wish + J^T A^-1 (v - J fixed - J wish)` (the free columns only).
+            let rhs = v - j * fixed - jf * free_wish;
+            let candidate = fixed + free_wish + jf.transpose() * chol.solve(&rhs);
             // The free joint that overshoots its bound most (relative to its velocity limit).
             let mut worst: Option<(usize, f64, f64, Bound)> = None;
             for i in 0..n {
@@ -588,9 +602,10 @@ impl Ik {
     }
 }
 
-/// `sqrt(det J J^T)`, by the Cholesky factor's diagonal (0 when it fails: singular).
-fn jacobian_manipulability(j: &Jacobian) -> f64 {
-    match Cholesky::new(j * j.transpose()) {
+/// `sqrt(det J J^T)` from `J J^T`, by the Cholesky factor's diagonal (0 when it fails:
+/// singular).
+fn manipulability(jjt: &Matrix6) -> f64 {
+    match Cholesky::new(*jjt) {
         Some(c) => c.l_dirty().diagonal().iter().product::<f64>().abs(),
         None => 0.0,
     }

@@ -169,6 +169,29 @@ impl Kinematics {
         }
     }
 
+    /// Adds `weight J_p^T n` to `out`, `J_p` the linear Jacobian of the world point `p` moving
+    /// with chain frame `frame` ([`Kinematics::point_jacobian`]): the joint velocities that
+    /// push `p` along `n`, without forming `J_p` (its columns past `frame` are zero and add
+    /// nothing).
+    #[inline]
+    pub fn add_point_jacobian_transpose(
+        &self,
+        p: &Vector3<f64>,
+        frame: usize,
+        n: &Vector3<f64>,
+        weight: f64,
+        out: &mut JointVector,
+    ) {
+        for k in 0..frame.min(self.dof()) {
+            let z = self.axes[k];
+            let column = match self.joints[k].kind {
+                JointKind::Revolute => z.cross(&(p - self.frames[k + 1].translation.vector)),
+                JointKind::Prismatic => z,
+            };
+            out[k] += (column.x * n.x + column.y * n.y + column.z * n.z) * weight;
+        }
+    }
+
     /// The geometric Jacobian of the world point `p` moving with the last chain frame (the
     /// TCP's): linear velocity of `p`, angular velocity of the hand.
     pub fn jacobian(&self, p: &Vector3<f64>, out: &mut Jacobian) {
