@@ -5,8 +5,12 @@
 //!
 //! **Capsule to ellipsoid.** The capsule is the points within `r` of the segment
 //! `p(s) = a + s (b - a)`, `s` in `[0, 1]`, so its signed distance to the ellipsoid is
-//! `min_s f(s) - r` with `f` the exact signed point-ellipsoid distance
-//! ([`Ellipsoid::closest_point_and_signed_distance`], Eberly's root finding). The signed
+//! `min_s f(s) - r` with `f` the exact signed point-ellipsoid distance (Eberly's root finding,
+//! as in [`Ellipsoid::closest_point_and_signed_distance`], here run in the ellipsoid's own
+//! frame: the segment is moved there and the axes sorted once per query, and the root found
+//! at the last query's minimum warm-starts the next query's first evaluation, see
+//! [`WarmStart`]; the general routine answers the queries on the plane of the two longest
+//! axes). The signed
 //! distance to a convex body is a convex function, so `f` is convex along the segment and its
 //! derivative is `f'(s) = n(s) . (b - a)`, `n` the outward unit normal at the closest surface
 //! point. The minimum is found on the bracket where `f'` changes sign by safeguarded secant
@@ -88,7 +92,8 @@ pub struct Proximity {
     pub normal: Vector3<f64>,
 }
 
-/// One evaluation along the segment: `f(s)`, `f'(s)`, the point and the normal.
+/// One evaluation along the segment: `f(s)`, `f'(s)`, the point, the normal and the root of
+/// the point-ellipsoid search (a warm start for a query near it).
 #[derive(Debug, Clone, Copy)]
 struct Sample {
     s: f64,
@@ -96,29 +101,88 @@ struct Sample {
     slope: f64,
     point: Vector3<f64>,
     normal: Vector3<f64>,
+    root: f64,
 }
 
-/// The segment and the ellipsoid of one query.
+/// Newton/bisection steps of the point-ellipsoid root at most (a few suffice; the cap bounds
+/// the loop for non-finite inputs).
+const ROOT_ITERATIONS: usize = 128;
+
+/// The segment and the ellipsoid of one query, the segment also in the ellipsoid's frame and
+/// the axes sorted once for all the samples.
 struct Segment<'a> {
     e: &'a Ellipsoid,
     a: Vector3<f64>,
     ab: Vector3<f64>,
-    /// `1 / lambda_i^2`, the diagonal of the shape matrix in the ellipsoid's frame (once per
-    /// query, not per sample).
+    /// `a` and `b - a` in the ellipsoid's frame.
+    local_a: Vector3<f64>,
+    local_ab: Vector3<f64>,
+    /// `order[k]`: the frame axis of the `k`-th longest semi-axis.
+    order: [usize; 3],
+    /// The semi-axes, longest first.
+    sorted: [f64; 3],
+    /// `(e_k / e_2)^2 - 1` and `(e_k / e_2)^2` of the sorted axes.
+    r_minus_1: [f64; 3],
+    r: [f64; 3],
+    /// `1 / lambda_i^2`, the diagonal of the shape matrix in the ellipsoid's frame.
     inverse_squares: Vector3<f64>,
 }
 
-impl Segment<'_> {
-    /// `f(s)`, its slope and the outward unit normal at the closest point.
+impl<'a> Segment<'a> {
+    fn new(e: &'a Ellipsoid, a: &Vector3<f64>, b: &Vector3<f64>) -> Self {
+        let l = e.semi_axes;
+        let mut order = [0usize, 1, 2];
+        if l[order[0]] < l[order[1]] {
+            order.swap(0, 1);
+        }
+        if l[order[1]] < l[order[2]] {
+            order.swap(1, 2);
+        }
+        if l[order[0]] < l[order[1]] {
+            order.swap(0, 1);
+        }
+        let sorted = order.map(|i| l[i]);
+        let inverse_last = 1.0 / sorted[2];
+        let ratio = sorted.map(|x| x * inverse_last);
+        Self {
+            e,
+            a: *a,
+            ab: b - a,
+            local_a: e.to_local(a),
+            local_ab: e.rotation.tr_mul(&(b - a)),
+            order,
+            sorted,
+            r_minus_1: ratio.map(|x| (x - 1.0) * (x + 1.0)),
+            r: ratio.map(|x| x * x),
+            inverse_squares: l.map(|x| 1.0 / (x * x)),
+        }
+    }
+
+    /// `f(s)`, its slope and the outward unit normal at the closest point; `root` warm-starts
+    /// the point-ellipsoid search (NaN for none).
     #[inline]
-    fn sample(&self, s: f64) -> Sample {
+    fn sample(&self, s: f64, root: f64) -> Sample {
         let point = self.a + self.ab * s;
-        let (closest, f) = self.e.closest_point_and_signed_distance(&point);
-        let gradient = self.e.rotation
-            * self
-                .e
-                .to_local(&closest)
-                .component_mul(&self.inverse_squares);
+        let q = self.local_a + self.local_ab * s;
+        let e = &self.sorted;
+        let y = self.order.map(|i| q[i].abs());
+        let z = [y[0] / e[0], y[1] / e[1], y[2] / e[2]];
+        let g = z[0] * z[0] + z[1] * z[1] + z[2] * z[2] - 1.0;
+        let (local, f, root) = if y[2] > 0.0 && g != 0.0 {
+            let (x, root) = self.lagrange(&z, g, root);
+            let d = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
+            let mut local = Vector3::zeros();
+            for k in 0..3 {
+                local[self.order[k]] = x[k].copysign(q[self.order[k]]);
+            }
+            (local, if g < 0.0 { -d } else { d }, root)
+        } else {
+            // On the plane of the two longest axes (or on the surface): the general routine's
+            // own cases.
+            let (closest, f) = self.e.closest_point_and_signed_distance(&point);
+            (self.e.to_local(&closest), f, f64::NAN)
+        };
+        let gradient = self.e.rotation * local.component_mul(&self.inverse_squares);
         let normal = gradient.try_normalize(1e-300).unwrap_or_else(|| {
             (point - self.e.center)
                 .try_normalize(1e-300)
@@ -130,7 +194,78 @@ impl Segment<'_> {
             slope: normal.dot(&self.ab),
             point,
             normal,
+            root,
         }
+    }
+
+    /// The closest point to `y = e z` (`z >= 0`, `z_2 > 0`, `g = |z|^2 - 1 != 0`) on the
+    /// sorted axis-aligned ellipsoid, and its root: Eberly's multiplier `t` shifted and scaled,
+    /// `w = t / e_2^2 + 1`, the root in `w > 0` of `S(w) = sum (r_k z_k / (w + r_k - 1))^2 = 1`
+    /// (convex, decreasing), by Newton on `S^(-1/2) = 1` safeguarded by bisection on
+    /// `[max(z_2, max_k r_k z_k - r_k + 1), 1]` inside or `[.., |r z|]` outside, started from
+    /// `root` when it lies in that bracket, else from the root of the tangent at `w = 1`. The
+    /// same search as [`Ellipsoid::closest_point_and_signed_distance`]'s, here with the axes
+    /// sorted once per query and a root carried from the last tick.
+    #[inline]
+    fn lagrange(&self, z: &[f64; 3], g: f64, root: f64) -> ([f64; 3], f64) {
+        let (r, r_minus_1, e) = (&self.r, &self.r_minus_1, &self.sorted);
+        let rz = [r[0] * z[0], r[1] * z[1], r[2] * z[2]];
+        let mut lo = z[2];
+        for k in 0..3 {
+            lo = lo.max(rz[k] - r_minus_1[k]);
+        }
+        let mut hi = if g < 0.0 {
+            1.0
+        } else {
+            (rz[0] * rz[0] + rz[1] * rz[1] + rz[2] * rz[2]).sqrt()
+        };
+        let mut w = if root > lo && root < hi {
+            root
+        } else {
+            let curvature = z[0] * z[0] / r[0] + z[1] * z[1] / r[1] + z[2] * z[2] / r[2];
+            let tangent = 1.0 + 0.5 * g / curvature;
+            if tangent > lo && tangent < hi {
+                tangent
+            } else {
+                lo
+            }
+        };
+        for _ in 0..ROOT_ITERATIONS {
+            let (mut sum, mut slope) = (0.0, 0.0);
+            for k in 0..3 {
+                let inverse = 1.0 / (w + r_minus_1[k]);
+                let term = rz[k] * inverse;
+                let sq = term * term;
+                sum += sq;
+                slope -= 2.0 * sq * inverse;
+            }
+            if sum > 1.0 {
+                lo = w;
+            } else if sum < 1.0 {
+                hi = w;
+            } else {
+                break;
+            }
+            let newton = w + 2.0 * sum * (1.0 - sum.sqrt()) / slope;
+            if (newton - w).abs() <= 1e-8 * w {
+                w = newton.max(lo).min(hi);
+                break;
+            }
+            w = if newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            if hi - lo <= 4.0 * f64::EPSILON * hi {
+                break;
+            }
+        }
+        let x = [
+            e[0] * rz[0] / (w + r_minus_1[0]),
+            e[1] * rz[1] / (w + r_minus_1[1]),
+            e[2] * rz[2] / (w + r_minus_1[2]),
+        ];
+        (x, w)
     }
 }
 
@@ -170,51 +305,100 @@ pub fn capsule_ellipsoid_within(
     hint: f64,
     enough: f64,
 ) -> Proximity {
-    let segment = Segment {
-        e,
-        a: *a,
-        ab: b - a,
-        inverse_squares: e.semi_axes.map(|l| 1.0 / (l * l)),
+    let mut warm = WarmStart {
+        s: hint,
+        root: f64::NAN,
     };
+    capsule_ellipsoid_warm(a, b, radius, e, tolerance, &mut warm, enough)
+}
+
+/// Where the last query of a capsule-ellipsoid pair found its minimum: a warm start for the
+/// next one ([`capsule_ellipsoid_warm`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmStart {
+    /// The parameter `s` of the minimum along the segment (NaN for none).
+    pub s: f64,
+    /// The point-ellipsoid search's root there (NaN for none).
+    pub root: f64,
+}
+
+impl WarmStart {
+    /// No warm start.
+    pub const NONE: Self = Self {
+        s: f64::NAN,
+        root: f64::NAN,
+    };
+}
+
+/// [`capsule_ellipsoid_within`] warm-started by `warm` (the segment's parameter as `hint`,
+/// and the point-ellipsoid search's root at that parameter), which receives this query's.
+pub fn capsule_ellipsoid_warm(
+    a: &Vector3<f64>,
+    b: &Vector3<f64>,
+    radius: f64,
+    e: &Ellipsoid,
+    tolerance: f64,
+    warm: &mut WarmStart,
+    enough: f64,
+) -> Proximity {
+    let segment = Segment::new(e, a, b);
+    let (hint, root) = (warm.s, warm.root);
+    let best = search(&segment, radius, tolerance, hint, root, enough);
+    *warm = WarmStart {
+        s: best.0.s,
+        root: best.0.root,
+    };
+    proximity(&best.0, best.1, radius)
+}
+
+/// The search of [`capsule_ellipsoid_within`]: the best sample and the lower bound.
+fn search(
+    segment: &Segment<'_>,
+    radius: f64,
+    tolerance: f64,
+    hint: f64,
+    root: f64,
+    enough: f64,
+) -> (Sample, f64) {
     if segment.ab.norm_squared() < 1e-24 {
-        let at_a = segment.sample(0.0);
-        return proximity(&at_a, at_a.f, radius);
+        let at_a = segment.sample(0.0, root);
+        return (at_a, at_a.f);
     }
     // The bracket [lo, hi] with f'(lo) < 0 < f'(hi), or an end that is the minimum.
     let (mut lo, mut hi) = if hint > 0.0 && hint < 1.0 {
-        let h = segment.sample(hint);
+        let h = segment.sample(hint, root);
         if h.slope < 0.0 {
-            let end = segment.sample(1.0);
+            let end = segment.sample(1.0, f64::NAN);
             if end.slope <= 0.0 {
-                return proximity(&end, end.f, radius);
+                return (end, end.f);
             }
             (h, end)
         } else {
-            let start = segment.sample(0.0);
+            let start = segment.sample(0.0, f64::NAN);
             if start.slope >= 0.0 {
-                return proximity(&start, start.f, radius);
+                return (start, start.f);
             }
             (start, h)
         }
     } else if hint >= 1.0 {
         // The last minimum was at the end: look there first.
-        let end = segment.sample(1.0);
+        let end = segment.sample(1.0, root);
         if end.slope <= 0.0 {
-            return proximity(&end, end.f, radius);
+            return (end, end.f);
         }
-        let start = segment.sample(0.0);
+        let start = segment.sample(0.0, f64::NAN);
         if start.slope >= 0.0 {
-            return proximity(&start, start.f, radius);
+            return (start, start.f);
         }
         (start, end)
     } else {
-        let start = segment.sample(0.0);
+        let start = segment.sample(0.0, root);
         if start.slope >= 0.0 {
-            return proximity(&start, start.f, radius);
+            return (start, start.f);
         }
-        let end = segment.sample(1.0);
+        let end = segment.sample(1.0, f64::NAN);
         if end.slope <= 0.0 {
-            return proximity(&end, end.f, radius);
+            return (end, end.f);
         }
         (start, end)
     };
@@ -239,7 +423,7 @@ pub fn capsule_ellipsoid_within(
         } else {
             secant.clamp(lo.s + 0.05 * width, hi.s - 0.05 * width)
         };
-        let next = segment.sample(s);
+        let next = segment.sample(s, f64::NAN);
         if next.f < best.f {
             best = next;
         }
@@ -252,7 +436,7 @@ pub fn capsule_ellipsoid_within(
             break;
         }
     }
-    proximity(&best, lower, radius)
+    (best, lower)
 }
 
 /// The signed distance between the capsule and the table (exact: at an end of its axis).
@@ -401,4 +585,79 @@ pub fn link_clearances(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Rotation3, Vector3};
+    use swerve::geometry::ellipsoid::Ellipsoid;
+
+    use super::Segment;
+
+    /// The frame-local samples, cold and warm-started by the last sample's root, agree with
+    /// the general point-ellipsoid routine along segments through, beside and far from
+    /// rotated ellipsoids of ratios up to 20:1 (inside and outside, on the principal planes):
+    /// distances to 1e-12 m, normals to 1e-6 outside.
+    #[test]
+    fn local_samples_match_the_general_distance() {
+        let mut state = 0x2019_u64;
+        let mut uniform = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut worst = 0.0f64;
+        for case in 0..400 {
+            let axes = Vector3::new(
+                0.01 + 0.2 * uniform(),
+                0.01 + 0.2 * uniform(),
+                0.01 + 0.2 * uniform(),
+            );
+            let rotation =
+                Rotation3::from_euler_angles(6.0 * uniform(), 6.0 * uniform(), 6.0 * uniform());
+            let center = Vector3::new(uniform(), uniform(), uniform());
+            let e = Ellipsoid::new(center, axes, rotation.into_inner()).unwrap();
+            let spread = if case % 2 == 0 { 0.1 } else { 0.6 };
+            let mut point = || {
+                center + Vector3::new(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5) * spread
+            };
+            let (a, mut b) = (point(), point());
+            if case % 7 == 0 {
+                // Along a principal plane of the ellipsoid: the shortest axis's coordinate 0.
+                let shortest = axes.imin();
+                let mut local = e.to_local(&b);
+                local[shortest] = -e.to_local(&a)[shortest];
+                b = e.center + e.rotation * local;
+                let mid = 0.5 * (a + b);
+                let segment = Segment::new(&e, &a, &b);
+                let at = segment.sample(0.5, f64::NAN);
+                let (_, reference) = e.closest_point_and_signed_distance(&mid);
+                worst = worst.max((at.f - reference).abs());
+            }
+            let segment = Segment::new(&e, &a, &b);
+            let mut root = f64::NAN;
+            for i in 0..=20 {
+                let s = i as f64 / 20.0;
+                for warm in [f64::NAN, root] {
+                    let at = segment.sample(s, warm);
+                    let (closest, reference) =
+                        e.closest_point_and_signed_distance(&(a + (b - a) * s));
+                    worst = worst.max((at.f - reference).abs());
+                    // Outside, the closest point is unique and the normal points from it to
+                    // the query (inside, near the plane of the longest axes, two mirrored
+                    // closest points tie: the distances agree, the normals need not).
+                    let outward = at.point - closest;
+                    if reference > 1e-6 {
+                        assert!(
+                            (at.normal - outward.normalize()).norm() < 1e-6,
+                            "case {case} s {s}: {at:?} vs {closest}"
+                        );
+                    }
+                    root = at.root;
+                }
+            }
+        }
+        assert!(worst < 1e-12, "{worst}");
+    }
 }

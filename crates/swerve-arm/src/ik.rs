@@ -47,8 +47,8 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
 use crate::clearance::{
-    Table, bounding_distance, bounding_sphere_distance, capsule_ellipsoid_within, capsule_table,
-    table_exempt,
+    Table, WarmStart, bounding_distance, bounding_sphere_distance, capsule_ellipsoid_warm,
+    capsule_table, table_exempt,
 };
 use crate::kinematics::{Jacobian, Kinematics};
 use crate::model::{JointVector, MAX_JOINTS, Robot};
@@ -257,7 +257,7 @@ pub struct Ik {
     /// Per link: left out of the table's clearance (the base column).
     exempt: Vec<bool>,
     /// Warm starts per (capsule, obstacle).
-    hints: Vec<f64>,
+    hints: Vec<WarmStart>,
     /// The joint values the kinematics was last updated to.
     updated_at: JointVector,
 }
@@ -306,7 +306,7 @@ impl Ik {
             velocity,
             reach,
             exempt: table_exempt(robot),
-            hints: vec![f64::NAN; capsules * options.max_obstacles],
+            hints: vec![WarmStart::NONE; capsules * options.max_obstacles],
         })
     }
 
@@ -385,18 +385,18 @@ impl Ik {
                     continue;
                 }
                 let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
-                let hint = slot.map_or(f64::NAN, |s| self.hints[s]);
-                let p = capsule_ellipsoid_within(
+                let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
+                let p = capsule_ellipsoid_warm(
                     &capsule.a,
                     &capsule.b,
                     capsule.radius,
                     e,
                     o.distance_tolerance,
-                    hint,
+                    &mut warm,
                     o.influence,
                 );
                 if let Some(s) = slot {
-                    self.hints[s] = p.s;
+                    self.hints[s] = warm;
                 }
                 min_obstacle = min_obstacle.min(p.lower_bound);
                 push(&self.kinematics, p.distance, &p.point, &p.normal, out);
