@@ -219,7 +219,7 @@ impl<'a> Segment<'a> {
         } else {
             (rz[0] * rz[0] + rz[1] * rz[1] + rz[2] * rz[2]).sqrt()
         };
-        let mut w = if root > lo && root < hi {
+        let mut w = if root > lo && root <= hi {
             root
         } else {
             let curvature = z[0] * z[0] / r[0] + z[1] * z[1] / r[1] + z[2] * z[2] / r[2];
@@ -251,7 +251,8 @@ impl<'a> Segment<'a> {
                 w = newton.max(lo).min(hi);
                 break;
             }
-            w = if newton > lo && newton < hi {
+            // (Up to hi included: a sphere's root is hi itself.)
+            w = if newton > lo && newton <= hi {
                 newton
             } else {
                 0.5 * (lo + hi)
@@ -423,7 +424,7 @@ fn search(
         } else {
             secant.clamp(lo.s + 0.05 * width, hi.s - 0.05 * width)
         };
-        let next = segment.sample(s, f64::NAN);
+        let next = segment.sample(s, best.root);
         if next.f < best.f {
             best = next;
         }

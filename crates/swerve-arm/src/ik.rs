@@ -356,19 +356,20 @@ impl Ik {
         let o = self.options;
         let mut min_obstacle = f64::INFINITY;
         let mut min_table = f64::INFINITY;
+        // Per chain frame, the pushes' sum and moment about the origin (one `J^T` at the end).
+        let mut force = [Vector3::zeros(); MAX_JOINTS + 1];
+        let mut moment = [Vector3::zeros(); MAX_JOINTS + 1];
         let capsules = self.kinematics.capsules().len();
         for c in 0..capsules {
             let capsule = self.kinematics.capsules()[c];
             let frame = self.kinematics.capsule_frame(c);
             let link = self.kinematics.capsule_link(c);
-            let push = |kinematics: &Kinematics,
-                        d: f64,
-                        point: &Vector3<f64>,
-                        normal: &Vector3<f64>,
-                        out: &mut JointVector| {
+            let mut push = |d: f64, point: &Vector3<f64>, normal: &Vector3<f64>| {
                 if o.avoidance && d < o.influence {
                     let w = o.avoidance_gain * ((o.influence - d) / o.influence).powi(2);
-                    kinematics.add_point_jacobian_transpose(point, frame, normal, w, out);
+                    let f = normal * w;
+                    force[frame] += f;
+                    moment[frame] += point.cross(&f);
                 }
             };
             for (k, e) in obstacles.iter().enumerate() {
@@ -399,16 +400,19 @@ impl Ik {
                     self.hints[s] = warm;
                 }
                 min_obstacle = min_obstacle.min(p.lower_bound);
-                push(&self.kinematics, p.distance, &p.point, &p.normal, out);
+                push(p.distance, &p.point, &p.normal);
             }
             if let Some(t) = table
                 && !self.exempt[link]
             {
                 let p = capsule_table(&capsule.a, &capsule.b, capsule.radius, t);
                 min_table = min_table.min(p.distance);
-                push(&self.kinematics, p.distance, &p.point, &p.normal, out);
+                push(p.distance, &p.point, &p.normal);
             }
         }
+        let frames = self.dof + 1;
+        self.kinematics
+            .add_wrenches_jacobian_transpose(&force[..frames], &moment[..frames], out);
         (min_obstacle, min_table)
     }
 

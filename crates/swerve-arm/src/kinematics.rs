@@ -192,6 +192,36 @@ impl Kinematics {
         }
     }
 
+    /// Adds the joint velocities `sum_j w_j J_j^T n_j` of many pushes at once: `force[f]` and
+    /// `moment[f]` (one per chain frame, `dof + 1`) are the sums `sum w n` and
+    /// `sum p x (w n)` (about the world origin) over the pushes at points `p` moving with frame
+    /// `f`. Joint `k`'s share is `z_k . (M - o_k x F)` (revolute) or `z_k . F` (prismatic),
+    /// `F` and `M` summed over the frames after `k`: what
+    /// [`Kinematics::add_point_jacobian_transpose`] adds push by push, in `O(dof)` per tick
+    /// instead of per push.
+    pub fn add_wrenches_jacobian_transpose(
+        &self,
+        force: &[Vector3<f64>],
+        moment: &[Vector3<f64>],
+        out: &mut JointVector,
+    ) {
+        let mut f = Vector3::zeros();
+        let mut m = Vector3::zeros();
+        for k in (0..self.dof()).rev() {
+            if let (Some(fk), Some(mk)) = (force.get(k + 1), moment.get(k + 1)) {
+                f += fk;
+                m += mk;
+            }
+            let z = self.axes[k];
+            out[k] += match self.joints[k].kind {
+                JointKind::Revolute => {
+                    z.dot(&(m - self.frames[k + 1].translation.vector.cross(&f)))
+                }
+                JointKind::Prismatic => z.dot(&f),
+            };
+        }
+    }
+
     /// The geometric Jacobian of the world point `p` moving with the last chain frame (the
     /// TCP's): linear velocity of `p`, angular velocity of the hand.
     pub fn jacobian(&self, p: &Vector3<f64>, out: &mut Jacobian) {

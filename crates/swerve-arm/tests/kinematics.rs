@@ -274,3 +274,43 @@ fn the_hand_box_bounds_the_hand_and_fingers() {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(15), ..ProptestConfig::default() })]
+
+    /// Pushes summed per frame as forces and moments give the joint velocities of the point
+    /// Jacobians' transposes, push by push.
+    #[test]
+    fn wrenches_match_the_point_jacobians(
+        u in proptest::array::uniform7(0.0f64..1.0),
+        pushes in proptest::collection::vec(
+            (0usize..8, proptest::array::uniform3(-1.0f64..1.0), proptest::array::uniform3(-1.0f64..1.0), 0.0f64..100.0),
+            1..12,
+        ),
+    ) {
+        let robot = panda();
+        let mut q = JointVector::zeros();
+        for (i, j) in robot.joints.iter().enumerate() {
+            q[i] = j.lower + u[i] * (j.upper - j.lower);
+        }
+        let mut k = Kinematics::new(&robot);
+        k.update(&q);
+        let mut force = [Vector3::zeros(); 8];
+        let mut moment = [Vector3::zeros(); 8];
+        let (mut by_matrix, mut by_push, mut by_wrench) =
+            (JointVector::zeros(), JointVector::zeros(), JointVector::zeros());
+        let mut jp = PointJacobian::zeros();
+        for (frame, p, n, w) in pushes {
+            let (p, n) = (Vector3::from(p), Vector3::from(n));
+            k.point_jacobian(&p, frame, &mut jp);
+            by_matrix += jp.transpose() * n * w;
+            k.add_point_jacobian_transpose(&p, frame, &n, w, &mut by_push);
+            force[frame] += n * w;
+            moment[frame] += p.cross(&(n * w));
+        }
+        k.add_wrenches_jacobian_transpose(&force, &moment, &mut by_wrench);
+        let scale = 1.0 + by_matrix.norm();
+        prop_assert!((by_push - by_matrix).norm() <= 1e-12 * scale);
+        prop_assert!((by_wrench - by_matrix).norm() <= 1e-12 * scale, "{by_wrench} vs {by_matrix}");
+    }
+}
