@@ -108,15 +108,13 @@ struct Sample {
 /// the loop for non-finite inputs).
 const ROOT_ITERATIONS: usize = 128;
 
-/// The segment and the ellipsoid of one query, the segment also in the ellipsoid's frame and
-/// the axes sorted once for all the samples.
-struct Segment<'a> {
-    e: &'a Ellipsoid,
-    a: Vector3<f64>,
-    ab: Vector3<f64>,
-    /// `a` and `b - a` in the ellipsoid's frame.
-    local_a: Vector3<f64>,
-    local_ab: Vector3<f64>,
+/// An ellipsoid made ready for capsule queries ([`capsule_ellipsoid_warm`]): its axes sorted
+/// and the ratios of the point-ellipsoid search computed once, for all the capsules of a
+/// tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PreparedEllipsoid {
+    /// The ellipsoid.
+    pub ellipsoid: Ellipsoid,
     /// `order[k]`: the frame axis of the `k`-th longest semi-axis.
     order: [usize; 3],
     /// The semi-axes, longest first.
@@ -128,8 +126,9 @@ struct Segment<'a> {
     inverse_squares: Vector3<f64>,
 }
 
-impl<'a> Segment<'a> {
-    fn new(e: &'a Ellipsoid, a: &Vector3<f64>, b: &Vector3<f64>) -> Self {
+impl PreparedEllipsoid {
+    /// `e` made ready.
+    pub fn new(e: &Ellipsoid) -> Self {
         let l = e.semi_axes;
         let mut order = [0usize, 1, 2];
         if l[order[0]] < l[order[1]] {
@@ -145,16 +144,37 @@ impl<'a> Segment<'a> {
         let inverse_last = 1.0 / sorted[2];
         let ratio = sorted.map(|x| x * inverse_last);
         Self {
-            e,
-            a: *a,
-            ab: b - a,
-            local_a: e.to_local(a),
-            local_ab: e.rotation.tr_mul(&(b - a)),
+            ellipsoid: *e,
             order,
             sorted,
             r_minus_1: ratio.map(|x| (x - 1.0) * (x + 1.0)),
             r: ratio.map(|x| x * x),
             inverse_squares: l.map(|x| 1.0 / (x * x)),
+        }
+    }
+}
+
+/// The segment and the ellipsoid of one query, the segment also in the ellipsoid's frame.
+struct Segment<'a> {
+    e: &'a Ellipsoid,
+    p: &'a PreparedEllipsoid,
+    a: Vector3<f64>,
+    ab: Vector3<f64>,
+    /// `a` and `b - a` in the ellipsoid's frame.
+    local_a: Vector3<f64>,
+    local_ab: Vector3<f64>,
+}
+
+impl<'a> Segment<'a> {
+    fn new(p: &'a PreparedEllipsoid, a: &Vector3<f64>, b: &Vector3<f64>) -> Self {
+        let e = &p.ellipsoid;
+        Self {
+            e,
+            p,
+            a: *a,
+            ab: b - a,
+            local_a: e.to_local(a),
+            local_ab: e.rotation.tr_mul(&(b - a)),
         }
     }
 
@@ -164,8 +184,8 @@ impl<'a> Segment<'a> {
     fn sample(&self, s: f64, root: f64) -> Sample {
         let point = self.a + self.ab * s;
         let q = self.local_a + self.local_ab * s;
-        let e = &self.sorted;
-        let y = self.order.map(|i| q[i].abs());
+        let e = &self.p.sorted;
+        let y = self.p.order.map(|i| q[i].abs());
         let z = [y[0] / e[0], y[1] / e[1], y[2] / e[2]];
         let g = z[0] * z[0] + z[1] * z[1] + z[2] * z[2] - 1.0;
         let (local, f, root) = if y[2] > 0.0 && g != 0.0 {
@@ -173,7 +193,7 @@ impl<'a> Segment<'a> {
             let d = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
             let mut local = Vector3::zeros();
             for k in 0..3 {
-                local[self.order[k]] = x[k].copysign(q[self.order[k]]);
+                local[self.p.order[k]] = x[k].copysign(q[self.p.order[k]]);
             }
             (local, if g < 0.0 { -d } else { d }, root)
         } else {
@@ -182,7 +202,7 @@ impl<'a> Segment<'a> {
             let (closest, f) = self.e.closest_point_and_signed_distance(&point);
             (self.e.to_local(&closest), f, f64::NAN)
         };
-        let gradient = self.e.rotation * local.component_mul(&self.inverse_squares);
+        let gradient = self.e.rotation * local.component_mul(&self.p.inverse_squares);
         let normal = gradient.try_normalize(1e-300).unwrap_or_else(|| {
             (point - self.e.center)
                 .try_normalize(1e-300)
@@ -208,7 +228,7 @@ impl<'a> Segment<'a> {
     /// sorted once per query and a root carried from the last tick.
     #[inline]
     fn lagrange(&self, z: &[f64; 3], g: f64, root: f64) -> ([f64; 3], f64) {
-        let (r, r_minus_1, e) = (&self.r, &self.r_minus_1, &self.sorted);
+        let (r, r_minus_1, e) = (&self.p.r, &self.p.r_minus_1, &self.p.sorted);
         let rz = [r[0] * z[0], r[1] * z[1], r[2] * z[2]];
         let mut lo = z[2];
         for k in 0..3 {
@@ -310,7 +330,15 @@ pub fn capsule_ellipsoid_within(
         s: hint,
         root: f64::NAN,
     };
-    capsule_ellipsoid_warm(a, b, radius, e, tolerance, &mut warm, enough)
+    capsule_ellipsoid_warm(
+        a,
+        b,
+        radius,
+        &PreparedEllipsoid::new(e),
+        tolerance,
+        &mut warm,
+        enough,
+    )
 }
 
 /// Where the last query of a capsule-ellipsoid pair found its minimum: a warm start for the
@@ -331,13 +359,14 @@ impl WarmStart {
     };
 }
 
-/// [`capsule_ellipsoid_within`] warm-started by `warm` (the segment's parameter as `hint`,
-/// and the point-ellipsoid search's root at that parameter), which receives this query's.
+/// [`capsule_ellipsoid_within`] for a prepared ellipsoid, warm-started by `warm` (the
+/// segment's parameter as `hint`, and the point-ellipsoid search's root at that parameter),
+/// which receives this query's.
 pub fn capsule_ellipsoid_warm(
     a: &Vector3<f64>,
     b: &Vector3<f64>,
     radius: f64,
-    e: &Ellipsoid,
+    e: &PreparedEllipsoid,
     tolerance: f64,
     warm: &mut WarmStart,
     enough: f64,
@@ -593,7 +622,7 @@ mod tests {
     use nalgebra::{Rotation3, Vector3};
     use swerve::geometry::ellipsoid::Ellipsoid;
 
-    use super::Segment;
+    use super::{PreparedEllipsoid, Segment};
 
     /// The frame-local samples, cold and warm-started by the last sample's root, agree with
     /// the general point-ellipsoid routine along segments through, beside and far from
@@ -631,12 +660,14 @@ mod tests {
                 local[shortest] = -e.to_local(&a)[shortest];
                 b = e.center + e.rotation * local;
                 let mid = 0.5 * (a + b);
-                let segment = Segment::new(&e, &a, &b);
+                let prepared = PreparedEllipsoid::new(&e);
+                let segment = Segment::new(&prepared, &a, &b);
                 let at = segment.sample(0.5, f64::NAN);
                 let (_, reference) = e.closest_point_and_signed_distance(&mid);
                 worst = worst.max((at.f - reference).abs());
             }
-            let segment = Segment::new(&e, &a, &b);
+            let prepared = PreparedEllipsoid::new(&e);
+            let segment = Segment::new(&prepared, &a, &b);
             let mut root = f64::NAN;
             for i in 0..=20 {
                 let s = i as f64 / 20.0;

@@ -47,8 +47,8 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
 use crate::clearance::{
-    Table, WarmStart, bounding_distance, bounding_sphere_distance, capsule_ellipsoid_warm,
-    capsule_table, table_exempt,
+    PreparedEllipsoid, Table, WarmStart, bounding_distance, bounding_sphere_distance,
+    capsule_ellipsoid_warm, capsule_table, table_exempt,
 };
 use crate::kinematics::{Jacobian, Kinematics};
 use crate::model::{JointVector, MAX_JOINTS, Robot};
@@ -258,6 +258,9 @@ pub struct Ik {
     exempt: Vec<bool>,
     /// Warm starts per (capsule, obstacle).
     hints: Vec<WarmStart>,
+    /// The obstacles of the current tick made ready for the capsule queries (capacity
+    /// `max_obstacles`; further obstacles are made ready per query).
+    prepared: Vec<PreparedEllipsoid>,
     /// The joint values the kinematics was last updated to.
     updated_at: JointVector,
 }
@@ -307,6 +310,7 @@ impl Ik {
             reach,
             exempt: table_exempt(robot),
             hints: vec![WarmStart::NONE; capsules * options.max_obstacles],
+            prepared: Vec::with_capacity(options.max_obstacles),
         })
     }
 
@@ -354,6 +358,13 @@ impl Ik {
         out: &mut JointVector,
     ) -> (f64, f64) {
         let o = self.options;
+        self.prepared.clear();
+        self.prepared.extend(
+            obstacles
+                .iter()
+                .take(o.max_obstacles)
+                .map(PreparedEllipsoid::new),
+        );
         let mut min_obstacle = f64::INFINITY;
         let mut min_table = f64::INFINITY;
         // Per chain frame, the pushes' sum and moment about the origin (one `J^T` at the end).
@@ -387,11 +398,19 @@ impl Ik {
                 }
                 let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
                 let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
+                let beyond;
+                let prepared = match self.prepared.get(k) {
+                    Some(p) => p,
+                    None => {
+                        beyond = PreparedEllipsoid::new(e);
+                        &beyond
+                    }
+                };
                 let p = capsule_ellipsoid_warm(
                     &capsule.a,
                     &capsule.b,
                     capsule.radius,
-                    e,
+                    prepared,
                     o.distance_tolerance,
                     &mut warm,
                     o.influence,
