@@ -30,7 +30,7 @@
 //! to matter; [`bounding_sphere_distance`] is its first half alone, cheaper (no rotation, no
 //! division by the axes), enough to cull most far pairs.
 
-use nalgebra::{Unit, Vector3};
+use nalgebra::{Matrix3, Unit, Vector3};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
@@ -124,6 +124,11 @@ pub struct PreparedEllipsoid {
     r: [f64; 3],
     /// `1 / lambda_i^2`, the diagonal of the shape matrix in the ellipsoid's frame.
     inverse_squares: Vector3<f64>,
+    /// `diag(1 / lambda) R^T`: the map to the frame where the ellipsoid is the unit ball.
+    to_unit: Matrix3<f64>,
+    /// The longest and the shortest semi-axis.
+    longest: f64,
+    shortest: f64,
 }
 
 impl PreparedEllipsoid {
@@ -150,7 +155,25 @@ impl PreparedEllipsoid {
             r_minus_1: ratio.map(|x| (x - 1.0) * (x + 1.0)),
             r: ratio.map(|x| x * x),
             inverse_squares: l.map(|x| 1.0 / (x * x)),
+            to_unit: Matrix3::from_diagonal(&l.map(|x| 1.0 / x)) * e.rotation.transpose(),
+            longest: l.max(),
+            shortest: l.min(),
         }
+    }
+
+    /// [`bounding_distance`] with the map to the unit ball formed once (equal to rounding).
+    #[inline]
+    pub fn bounding_distance(&self, a: &Vector3<f64>, b: &Vector3<f64>, radius: f64) -> f64 {
+        let e = &self.ellipsoid;
+        let (la, lb) = (a - e.center, b - e.center);
+        let sphere = segment_origin_distance(&la, &lb) - self.longest;
+        let m = segment_origin_distance(&(self.to_unit * la), &(self.to_unit * lb)) - 1.0;
+        let scaled = if m >= 0.0 {
+            self.shortest * m
+        } else {
+            self.longest * m
+        };
+        sphere.max(scaled) - radius
     }
 }
 
@@ -627,7 +650,8 @@ mod tests {
     /// The frame-local samples, cold and warm-started by the last sample's root, agree with
     /// the general point-ellipsoid routine along segments through, beside and far from
     /// rotated ellipsoids of ratios up to 20:1 (inside and outside, on the principal planes):
-    /// distances to 1e-12 m, normals to 1e-6 outside.
+    /// distances to 1e-12 m, normals to 1e-6 outside; and the prepared bound equals the
+    /// general one.
     #[test]
     fn local_samples_match_the_general_distance() {
         let mut state = 0x2019_u64;
@@ -667,6 +691,8 @@ mod tests {
                 worst = worst.max((at.f - reference).abs());
             }
             let prepared = PreparedEllipsoid::new(&e);
+            let bound = super::bounding_distance(&a, &b, 0.01, &e);
+            assert!((prepared.bounding_distance(&a, &b, 0.01) - bound).abs() < 1e-12);
             let segment = Segment::new(&prepared, &a, &b);
             let mut root = f64::NAN;
             for i in 0..=20 {

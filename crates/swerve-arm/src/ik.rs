@@ -47,8 +47,8 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
 use crate::clearance::{
-    PreparedEllipsoid, Table, WarmStart, bounding_distance, bounding_sphere_distance,
-    capsule_ellipsoid_warm, capsule_table, table_exempt,
+    PreparedEllipsoid, Table, WarmStart, bounding_sphere_distance, capsule_ellipsoid_warm,
+    capsule_table, table_exempt,
 };
 use crate::kinematics::{Jacobian, Kinematics};
 use crate::model::{JointVector, MAX_JOINTS, Robot};
@@ -391,13 +391,6 @@ impl Ik {
                 if sphere >= o.influence && sphere >= min_obstacle {
                     continue;
                 }
-                let bound = bounding_distance(&capsule.a, &capsule.b, capsule.radius, e);
-                if bound >= o.influence {
-                    min_obstacle = min_obstacle.min(bound);
-                    continue;
-                }
-                let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
-                let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
                 let beyond;
                 let prepared = match self.prepared.get(k) {
                     Some(p) => p,
@@ -406,6 +399,13 @@ impl Ik {
                         &beyond
                     }
                 };
+                let bound = prepared.bounding_distance(&capsule.a, &capsule.b, capsule.radius);
+                if bound >= o.influence {
+                    min_obstacle = min_obstacle.min(bound);
+                    continue;
+                }
+                let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
+                let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
                 let p = capsule_ellipsoid_warm(
                     &capsule.a,
                     &capsule.b,
