@@ -155,7 +155,13 @@ impl PreparedEllipsoid {
             r_minus_1: ratio.map(|x| (x - 1.0) * (x + 1.0)),
             r: ratio.map(|x| x * x),
             inverse_squares: l.map(|x| 1.0 / (x * x)),
-            to_unit: Matrix3::from_diagonal(&l.map(|x| 1.0 / x)) * e.rotation.transpose(),
+            to_unit: {
+                let mut m = e.rotation.transpose();
+                for i in 0..3 {
+                    m.row_mut(i).scale_mut(1.0 / l[i]);
+                }
+                m
+            },
             longest: l.max(),
             shortest: l.min(),
         }

@@ -17,7 +17,9 @@
 //!    capsule and obstacle (or the table) nearer than the influence distance `d_i`, a push
 //!    `k ((d_i - d) / d_i)^2 J_c^T n` (`J_c` the linear Jacobian of the capsule's closest
 //!    point, `n` the direction away from the obstacle), projected by
-//!    `I - J^T (J J^T + lambda^2 I)^(-1) J` so it leaves the hand's motion alone.
+//!    `I - J^T (J J^T + lambda^2 I)^(-1) J` so it leaves the hand's motion alone. The pushes
+//!    are summed per chain frame as a force `sum w n` and a moment `sum p x w n`, and all of
+//!    them go through one `J^T` ([`Kinematics::add_wrenches_jacobian_transpose`]).
 //! 4. Limits (the saturation in the null space of Flacco et al., "Control of redundant robots
 //!    under hard joint constraints", 2015, without its task scaling): each joint's velocity is
 //!    bounded by its velocity limit and by what keeps it inside its position limits over the

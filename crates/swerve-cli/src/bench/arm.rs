@@ -1,8 +1,8 @@
 //! Speed figures of the arm: `arm_ik_tick_5obs` (one inverse-kinematics tick of the Panda, 7
 //! joints, with the distances of its 13 capsules to 5 obstacles and the table, the
 //! null-space avoidance on; the obstacles stand 5-11 cm from the hand, the forearm, the
-//! elbow and the base, so 19 of the 65 pairs pass the bounding test and are computed
-//! exactly),
+//! elbow and the base, so about 21 of the 65 pairs pass the bounding test and are computed
+//! exactly, about 20 of them within the push's influence, over the circle the hand follows),
 //! `arm_fk` (forward kinematics: 8 frames, 13 capsules) and `arm_capsule_ellipsoid` (one
 //! exact capsule-ellipsoid distance, no warm start).
 
