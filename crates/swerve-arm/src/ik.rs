@@ -17,7 +17,9 @@
 //!    capsule and obstacle (or the table) nearer than the influence distance `d_i`, a push
 //!    `k ((d_i - d) / d_i)^2 J_c^T n` (`J_c` the linear Jacobian of the capsule's closest
 //!    point, `n` the direction away from the obstacle), projected by
-//!    `I - J^T (J J^T + lambda^2 I)^(-1) J` so it leaves the hand's motion alone.
+//!    `I - J^T (J J^T + lambda^2 I)^(-1) J` so it leaves the hand's motion alone. The pushes
+//!    are summed per chain frame as a force `sum w n` and a moment `sum p x w n`, and all of
+//!    them go through one `J^T` ([`Kinematics::add_wrenches_jacobian_transpose`]).
 //! 4. Limits (the saturation in the null space of Flacco et al., "Control of redundant robots
 //!    under hard joint constraints", 2015, without its task scaling): each joint's velocity is
 //!    bounded by its velocity limit and by what keeps it inside its position limits over the
@@ -32,17 +34,25 @@
 //! The distances of step 3 are exact (to 0.1 mm) for the pairs whose cheap lower bound
 //! ([`crate::clearance::bounding_distance`]) is within the influence distance, and the
 //! search of a pair stops once its lower bound passes that distance: the others are farther
-//! and push nothing. Each pair's search starts from where the last tick found its minimum. [`Ik::tick`] never allocates: every buffer is
-//! made by [`Ik::new`].
+//! and push nothing; the ellipsoid's bounding sphere alone
+//! ([`crate::clearance::bounding_sphere_distance`]) culls most far pairs before the full bound
+//! is computed. Each pair's search starts from where the last tick found its minimum.
+//!
+//! Steps 2 and 3 share one factorisation: `J J^T` is formed once (its Cholesky factor gives
+//! `w`), and each solve of step 4 factors `J J^T + lambda^2 I` of the free joints once and
+//! solves it once for the task and the projected wish together,
+//! `qdot = wish + J^T (J J^T + lambda^2 I)^(-1) (v - J wish)`. [`Ik::tick`] never allocates:
+//! every buffer is made by [`Ik::new`].
 
 use nalgebra::{Cholesky, SMatrix, SVector, UnitQuaternion, Vector3};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
 use crate::clearance::{
-    Table, bounding_distance, capsule_ellipsoid_within, capsule_table, table_exempt,
+    PreparedEllipsoid, Table, WarmStart, bounding_sphere_distance, capsule_ellipsoid_warm,
+    capsule_table, table_exempt,
 };
-use crate::kinematics::{Jacobian, Kinematics, PointJacobian};
+use crate::kinematics::{Jacobian, Kinematics};
 use crate::model::{JointVector, MAX_JOINTS, Robot};
 
 /// Options of the inverse kinematics.
@@ -249,7 +259,10 @@ pub struct Ik {
     /// Per link: left out of the table's clearance (the base column).
     exempt: Vec<bool>,
     /// Warm starts per (capsule, obstacle).
-    hints: Vec<f64>,
+    hints: Vec<WarmStart>,
+    /// The obstacles of the current tick made ready for the capsule queries (capacity
+    /// `max_obstacles`; further obstacles are made ready per query).
+    prepared: Vec<PreparedEllipsoid>,
     /// The joint values the kinematics was last updated to.
     updated_at: JointVector,
 }
@@ -298,7 +311,8 @@ impl Ik {
             velocity,
             reach,
             exempt: table_exempt(robot),
-            hints: vec![f64::NAN; capsules * options.max_obstacles],
+            hints: vec![WarmStart::NONE; capsules * options.max_obstacles],
+            prepared: Vec::with_capacity(options.max_obstacles),
         })
     }
 
@@ -346,56 +360,80 @@ impl Ik {
         out: &mut JointVector,
     ) -> (f64, f64) {
         let o = self.options;
+        self.prepared.clear();
+        self.prepared.extend(
+            obstacles
+                .iter()
+                .take(o.max_obstacles)
+                .map(PreparedEllipsoid::new),
+        );
         let mut min_obstacle = f64::INFINITY;
         let mut min_table = f64::INFINITY;
-        let mut jp = PointJacobian::zeros();
+        // Per chain frame, the pushes' sum and moment about the origin (one `J^T` at the end).
+        let mut force = [Vector3::zeros(); MAX_JOINTS + 1];
+        let mut moment = [Vector3::zeros(); MAX_JOINTS + 1];
         let capsules = self.kinematics.capsules().len();
         for c in 0..capsules {
             let capsule = self.kinematics.capsules()[c];
             let frame = self.kinematics.capsule_frame(c);
             let link = self.kinematics.capsule_link(c);
-            let mut push = |kinematics: &Kinematics,
-                            d: f64,
-                            point: &Vector3<f64>,
-                            normal: &Vector3<f64>,
-                            out: &mut JointVector| {
+            let mut push = |d: f64, point: &Vector3<f64>, normal: &Vector3<f64>| {
                 if o.avoidance && d < o.influence {
                     let w = o.avoidance_gain * ((o.influence - d) / o.influence).powi(2);
-                    kinematics.point_jacobian(point, frame, &mut jp);
-                    *out += (jp.transpose() * normal) * w;
+                    let f = normal * w;
+                    force[frame] += f;
+                    moment[frame] += point.cross(&f);
                 }
             };
             for (k, e) in obstacles.iter().enumerate() {
-                let bound = bounding_distance(&capsule.a, &capsule.b, capsule.radius, e);
+                // The bounding sphere alone culls most far pairs: it never exceeds the full
+                // bound, so a pair it puts beyond both the influence and the smallest
+                // clearance so far changes neither the push nor that minimum.
+                let sphere = bounding_sphere_distance(&capsule.a, &capsule.b, capsule.radius, e);
+                if sphere >= o.influence && sphere >= min_obstacle {
+                    continue;
+                }
+                let beyond;
+                let prepared = match self.prepared.get(k) {
+                    Some(p) => p,
+                    None => {
+                        beyond = PreparedEllipsoid::new(e);
+                        &beyond
+                    }
+                };
+                let bound = prepared.bounding_distance(&capsule.a, &capsule.b, capsule.radius);
                 if bound >= o.influence {
                     min_obstacle = min_obstacle.min(bound);
                     continue;
                 }
                 let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
-                let hint = slot.map_or(f64::NAN, |s| self.hints[s]);
-                let p = capsule_ellipsoid_within(
+                let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
+                let p = capsule_ellipsoid_warm(
                     &capsule.a,
                     &capsule.b,
                     capsule.radius,
-                    e,
+                    prepared,
                     o.distance_tolerance,
-                    hint,
+                    &mut warm,
                     o.influence,
                 );
                 if let Some(s) = slot {
-                    self.hints[s] = p.s;
+                    self.hints[s] = warm;
                 }
                 min_obstacle = min_obstacle.min(p.lower_bound);
-                push(&self.kinematics, p.distance, &p.point, &p.normal, out);
+                push(p.distance, &p.point, &p.normal);
             }
             if let Some(t) = table
                 && !self.exempt[link]
             {
                 let p = capsule_table(&capsule.a, &capsule.b, capsule.radius, t);
                 min_table = min_table.min(p.distance);
-                push(&self.kinematics, p.distance, &p.point, &p.normal, out);
+                push(p.distance, &p.point, &p.normal);
             }
         }
+        let frames = self.dof + 1;
+        self.kinematics
+            .add_wrenches_jacobian_transpose(&force[..frames], &moment[..frames], out);
         (min_obstacle, min_table)
     }
 
@@ -445,7 +483,10 @@ impl Ik {
             };
         }
 
-        let full = jacobian_manipulability(&j);
+        // `J J^T` once: its Cholesky factor gives the manipulability, and the first solve
+        // (no joint saturated) factors it plus the damping.
+        let jjt = j * j.transpose();
+        let full = manipulability(&jjt);
         let damping_sq = if full < o.manipulability_threshold {
             o.max_damping.powi(2) * (1.0 - (full / o.manipulability_threshold).powi(2))
         } else {
@@ -454,30 +495,28 @@ impl Ik {
         let mut saturated = [None::<Bound>; MAX_JOINTS];
         let mut qdot = JointVector::zeros();
         let mut first_saturated = None;
-        for _ in 0..=n {
+        for round in 0..=n {
             // Solve with the free joints; the saturated ones at their bounds.
             let mut jf = j;
             let mut fixed = JointVector::zeros();
-            for i in 0..n {
-                if saturated[i].is_some() {
-                    fixed[i] = qdot[i];
-                    jf.column_mut(i).fill(0.0);
-                }
-            }
-            let a = jf * jf.transpose() + Matrix6::identity() * (damping_sq + REGULARISATION);
-            let Some(chol) = Cholesky::new(a) else {
-                break;
-            };
-            let rhs = v - j * fixed;
-            let task = jf.transpose() * chol.solve(&rhs);
             let mut free_wish = wish;
             for i in 0..n {
                 if saturated[i].is_some() {
+                    fixed[i] = qdot[i];
                     free_wish[i] = 0.0;
+                    jf.column_mut(i).fill(0.0);
                 }
             }
-            let null = free_wish - jf.transpose() * chol.solve(&(jf * free_wish));
-            let candidate = fixed + task + null;
+            let jfjt = if round == 0 { jjt } else { jf * jf.transpose() };
+            let a = jfjt + Matrix6::identity() * (damping_sq + REGULARISATION);
+            let Some(chol) = Cholesky::new(a) else {
+                break;
+            };
+            // The task and the projected wish with one solve of the factored system:
+            // `J^T A^-1 (v - J fixed) + (I - J^T A^-1 J) wish
+            //  = wish + J^T A^-1 (v - J fixed - J wish)` (the free columns only).
+            let rhs = v - j * fixed - jf * free_wish;
+            let candidate = fixed + free_wish + jf.transpose() * chol.solve(&rhs);
             // The free joint that overshoots its bound most (relative to its velocity limit).
             let mut worst: Option<(usize, f64, f64, Bound)> = None;
             for i in 0..n {
@@ -588,9 +627,10 @@ impl Ik {
     }
 }
 
-/// `sqrt(det J J^T)`, by the Cholesky factor's diagonal (0 when it fails: singular).
-fn jacobian_manipulability(j: &Jacobian) -> f64 {
-    match Cholesky::new(j * j.transpose()) {
+/// `sqrt(det J J^T)` from `J J^T`, by the Cholesky factor's diagonal (0 when it fails:
+/// singular).
+fn manipulability(jjt: &Matrix6) -> f64 {
+    match Cholesky::new(*jjt) {
         Some(c) => c.l_dirty().diagonal().iter().product::<f64>().abs(),
         None => 0.0,
     }
