@@ -67,3 +67,41 @@ fn route_retries_are_on_by_default_and_set_by_the_flag() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--route-retries"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `--json` is the library's serialized decisions and metrics: per obstacle its ellipsoid as
+/// the scene gave it, its route with the whole cost ring, its parameters; the modulated
+/// path's clearance is the least of the obstacles' own.
+#[test]
+fn the_json_report_is_the_serialized_plan() {
+    let dir = std::env::temp_dir().join(format!("swerve-plan-json-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let report = plan(&dir, &[]);
+    let scene: Value = serde_json::from_str(&std::fs::read_to_string(CROWDED).unwrap()).unwrap();
+    let obstacles = report["obstacles"].as_array().unwrap();
+    assert_eq!(
+        obstacles.len(),
+        scene["obstacles"].as_array().unwrap().len()
+    );
+    for (o, s) in obstacles.iter().zip(scene["obstacles"].as_array().unwrap()) {
+        assert_eq!(o["ellipsoid"]["center"], s["center"], "{o}");
+        assert_eq!(o["ellipsoid"]["rotation"].as_array().unwrap().len(), 9);
+        if o["engaged"] == true {
+            let ring = o["route"]["ring"].as_array().unwrap();
+            assert_eq!(ring.len(), 72, "the default cost ring");
+            let omega = o["route"]["omega"].as_f64().unwrap();
+            assert!(ring.iter().any(|c| c["omega"].as_f64() == Some(omega)));
+            assert!(o["parameters"]["alpha"].as_f64().unwrap() > 0.0, "{o}");
+        } else {
+            assert!(o["route"].is_null() && o["parameters"].is_null(), "{o}");
+        }
+    }
+    let least = obstacles
+        .iter()
+        .map(|o| o["clearance"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    assert_eq!(report["modulated"]["clearance"].as_f64(), Some(least));
+    for key in ["arrived", "overshoot", "length", "below_clearance"] {
+        assert!(!report["preplanned"][key].is_null(), "{key}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -60,32 +60,59 @@
 use crate::lane::{F64s, Lane, Vec3};
 use crate::lane_dynamics::{self, DeadZoneFreeLanes};
 use nalgebra::{Vector2, Vector3};
+use serde::Serialize;
 use swerve::Result;
 use swerve::action::coupling::DeadZoneFree;
-use swerve::action::dmp::{Dmp, Movement};
+use swerve::action::dmp::{Dmp, DmpParams, Movement};
 #[cfg(doc)]
 use swerve::action::time_scaling::polyline_length;
 use swerve::action::time_scaling::time_scaling;
 use swerve::decision::regressor_chain::CouplingParameters;
 use swerve::geometry::ellipse::Ellipse;
 
-/// The DMP settings a sweep records in its metadata.
+/// The DMP and kernel settings a sweep records in its metadata ([`dmp_settings`]): the DMP's
+/// constants (serialized [`DmpParams`], flattened) and what the kernel does with them.
+#[derive(Debug, Clone, Serialize)]
+pub struct DmpSettings {
+    /// How the DMP was made.
+    pub demonstration: &'static str,
+    /// Its constants.
+    #[serde(flatten)]
+    pub params: DmpParams,
+    /// Its duration `T` (s).
+    pub duration: f64,
+    /// The coupling the rollouts use.
+    pub coupling: &'static str,
+    /// The temporal scaling the rollouts use.
+    pub tau: &'static str,
+    /// Start of every rollout (local frame, the P-plane).
+    pub start: [f64; 2],
+    /// Goal of every rollout.
+    pub goal: [f64; 2],
+    /// Centre of every section ellipse.
+    pub ellipse_centre: [f64; 2],
+}
+
+impl DmpSettings {
+    /// The settings of `dmp` in the sweep's kernel.
+    pub fn of(dmp: &Dmp) -> Self {
+        Self {
+            demonstration: "minimum-jerk straight line (Dmp::straight_line)",
+            params: *dmp.params(),
+            duration: dmp.duration(),
+            coupling: "DeadZoneFree (eq. 8) only, degenerate-heading fallback +y",
+            tau: "2 sqrt(0.25 + lambda2^2) (Sec. IV-E)",
+            start: [0.0, 0.0],
+            goal: [1.0, 0.0],
+            ellipse_centre: [0.5, 0.0],
+        }
+    }
+}
+
+/// The DMP settings a sweep records in its metadata, as JSON ([`DmpSettings`]; the keys
+/// every recorded sweep has).
 pub fn dmp_settings(dmp: &Dmp) -> serde_json::Value {
-    let p = dmp.params();
-    serde_json::json!({
-        "demonstration": "minimum-jerk straight line (Dmp::straight_line)",
-        "n_basis": p.n_basis,
-        "alpha_k": p.alpha_k,
-        "alpha_z": p.alpha_z,
-        "beta_z": p.beta_z,
-        "dt": p.dt,
-        "duration": dmp.duration(),
-        "coupling": "DeadZoneFree (eq. 8) only, degenerate-heading fallback +y",
-        "tau": "2 sqrt(0.25 + lambda2^2) (Sec. IV-E)",
-        "start": [0.0, 0.0],
-        "goal": [1.0, 0.0],
-        "ellipse_centre": [0.5, 0.0],
-    })
+    serde_json::to_value(DmpSettings::of(dmp)).unwrap_or(serde_json::Value::Null)
 }
 
 impl Outcome {
@@ -491,7 +518,17 @@ impl SweepScene {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swerve::action::dmp::DmpParams;
+
+    /// The serialized settings are the ones the shipped model's sweep recorded, key for key.
+    #[test]
+    fn dmp_settings_are_those_the_shipped_sweep_recorded() {
+        let model: serde_json::Value =
+            serde_json::from_str(include_str!("../../swerve/models/regressor_chain.json")).unwrap();
+        let recorded = &model["sweep"]["settings"]["dmp"];
+        assert!(recorded.is_object(), "no recorded settings");
+        let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
+        assert_eq!(&dmp_settings(&dmp), recorded);
+    }
 
     fn params(count: usize) -> Vec<CouplingParameters> {
         (0..count)

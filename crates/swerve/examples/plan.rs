@@ -1,37 +1,18 @@
-//! The README's library example: plan past one ellipsoid with the shipped regressor chain.
+//! The README's library example, also the crate's first doctest: plan past one ellipsoid
+//! with the shipped regressor chain.
 //!
 //! `cargo run --release -p swerve --example plan`
 
 use nalgebra::Vector3;
-use swerve::action::dmp::{Dmp, DmpParams};
-use swerve::decision::regressor_chain::RegressorChain;
-use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::planner::{PlanRequest, Planner, PlannerOptions};
+use swerve::prelude::*;
 
-fn main() -> Result<(), swerve::Error> {
+fn main() -> Result<()> {
     let dmp = Dmp::straight_line(DmpParams::default())?;
     let chain = RegressorChain::embedded_default()?;
-    let request = PlanRequest {
-        start: Vector3::zeros(),
-        goal: Vector3::new(1.0, 0.0, 0.0),
-        clearance: 0.15,
-        obstacles: vec![Ellipsoid::axis_aligned(
-            Vector3::new(0.5, 0.05, 0.0),
-            Vector3::new(0.1, 0.08, 0.06),
-        )?],
-        table: None,
-        workspace: None,
-    };
-    let plan = Planner {
-        dmp: &dmp,
-        predictor: &chain,
-        options: PlannerOptions::default(),
-    }
-    .plan(&request)?;
-    println!(
-        "clearance {:.3} m, convergence {:.1} mm",
-        plan.metrics.clearance,
-        plan.metrics.convergence * 1e3
-    );
+    let ball = Ellipsoid::axis_aligned([0.5, 0.05, 0.0].into(), [0.1, 0.08, 0.06].into())?;
+    let request = PlanRequest::new(Vector3::zeros(), Vector3::x(), 0.15).obstacles(vec![ball]);
+    let plan = Planner::new(&dmp, &chain).plan(&request)?;
+    let (clearance, miss) = (plan.metrics.clearance, plan.metrics.convergence * 1e3);
+    println!("clearance {clearance:.3} m, convergence {miss:.1} mm");
     Ok(())
 }

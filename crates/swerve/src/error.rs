@@ -3,6 +3,8 @@
 //! Every fallible function returns [`Result`]; the message names what was wrong and where, so a
 //! user can act on it without reading the source. A message never echoes more than a short
 //! excerpt of the input ([`excerpt`]): a 200 kB line or a 200 MB path is cut to its two ends.
+//! A caller that handles some failures itself matches on [`Error::kind`] (an [`ErrorKind`]),
+//! never on the message.
 
 use std::borrow::Cow;
 use std::path::PathBuf;
@@ -58,6 +60,98 @@ pub enum Error {
         /// Details (iterations, residual).
         why: String,
     },
+    /// An obstacle's unified ellipsoid encloses the start: the end-effector is already in
+    /// collision, there is nothing to avoid.
+    #[error(
+        "degenerate obstacle {obstacle}: its unified ellipsoid encloses the start: the \
+         end-effector is already in collision"
+    )]
+    StartInObstacle {
+        /// The obstacle's index in the request.
+        obstacle: usize,
+    },
+    /// An obstacle's unified ellipsoid encloses the goal: no motion can arrive clear of it.
+    #[error("degenerate obstacle {obstacle}: its unified ellipsoid encloses the goal")]
+    GoalInObstacle {
+        /// The obstacle's index in the request.
+        obstacle: usize,
+    },
+    /// Start and goal coincide (closer than [`crate::action::frame::MIN_BASELINE`]): there is
+    /// no baseline, hence no local frame and no motion to modulate.
+    #[error("degenerate {}: {}", excerpt(.what, MAX_WHAT), excerpt(.why, MAX_WHY))]
+    DegenerateBaseline {
+        /// Where: `"start-goal baseline"`, `"start and goal"`, a demonstration.
+        what: String,
+        /// The positions and their distance.
+        why: String,
+    },
+    /// Perception found no object where one was expected (a scene's cloud obstacle).
+    #[error("degenerate {}: {}", excerpt(.what, MAX_WHAT), excerpt(.why, MAX_WHY))]
+    NoObject {
+        /// The input, e.g. `"obstacles[2]"`.
+        what: String,
+        /// Where perception looked.
+        why: String,
+    },
+}
+
+/// What kind of failure an [`Error`] is, for a caller that handles some itself:
+/// `if e.kind() == ErrorKind::StartInObstacle { ... }`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum ErrorKind {
+    /// [`Error::InvalidInput`]: a value out of its domain.
+    InvalidInput,
+    /// [`Error::Degenerate`]: valid input that is geometrically degenerate for the operation
+    /// (other than the kinds below).
+    Degenerate,
+    /// [`Error::StartInObstacle`].
+    StartInObstacle,
+    /// [`Error::GoalInObstacle`].
+    GoalInObstacle,
+    /// [`Error::DegenerateBaseline`]: start = goal.
+    DegenerateBaseline,
+    /// [`Error::NoObject`]: perception found no object.
+    NoObject,
+    /// [`Error::Io`].
+    Io,
+    /// [`Error::Format`]: a file or byte stream that does not follow its format.
+    Format,
+    /// [`Error::NoConvergence`].
+    NoConvergence,
+}
+
+impl Error {
+    /// What kind of failure this is.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::InvalidInput { .. } => ErrorKind::InvalidInput,
+            Error::Degenerate { .. } => ErrorKind::Degenerate,
+            Error::StartInObstacle { .. } => ErrorKind::StartInObstacle,
+            Error::GoalInObstacle { .. } => ErrorKind::GoalInObstacle,
+            Error::DegenerateBaseline { .. } => ErrorKind::DegenerateBaseline,
+            Error::NoObject { .. } => ErrorKind::NoObject,
+            Error::Io { .. } => ErrorKind::Io,
+            Error::Format { .. } => ErrorKind::Format,
+            Error::NoConvergence { .. } => ErrorKind::NoConvergence,
+        }
+    }
+
+    /// Shorthand for [`Error::DegenerateBaseline`].
+    pub fn degenerate_baseline(what: impl Into<String>, why: impl Into<String>) -> Self {
+        Error::DegenerateBaseline {
+            what: what.into(),
+            why: why.into(),
+        }
+    }
+
+    /// Shorthand for [`Error::NoObject`].
+    pub fn no_object(what: impl Into<String>, why: impl Into<String>) -> Self {
+        Error::NoObject {
+            what: what.into(),
+            why: why.into(),
+        }
+    }
 }
 
 impl Error {
@@ -119,6 +213,14 @@ impl Error {
                 why,
             },
             Error::NoConvergence { what, why } => Error::NoConvergence {
+                what: format!("{file}: {what}"),
+                why,
+            },
+            Error::DegenerateBaseline { what, why } => Error::DegenerateBaseline {
+                what: format!("{file}: {what}"),
+                why,
+            },
+            Error::NoObject { what, why } => Error::NoObject {
                 what: format!("{file}: {what}"),
                 why,
             },

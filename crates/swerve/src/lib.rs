@@ -17,6 +17,15 @@
 //! demonstrations, model and trajectory files: `io`, `perception::io`) and the scene file
 //! (`scene`); without it (`default-features = false`) the crate is the core alone, with no
 //! file access and without toml and png.
+//!
+//! ## A plan in eight lines
+//!
+//! [`prelude`] has what a user needs; the README's example (`examples/plan.rs`) plans past
+//! one ellipsoid with the shipped model:
+//!
+//! ```
+#![doc = include_str!("../examples/plan.rs")]
+//! ```
 
 pub mod action;
 pub mod decision;
@@ -26,9 +35,10 @@ pub mod geometry;
 pub mod io;
 pub mod perception;
 pub mod planner;
+pub mod prelude;
 #[cfg(feature = "io")]
 pub mod scene;
 pub mod verdict;
 
-pub use error::{Error, Result};
+pub use error::{Error, ErrorKind, Result};
 pub use verdict::{Verdict, VerdictOptions};

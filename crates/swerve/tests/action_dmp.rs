@@ -2,11 +2,11 @@
 //! goals, time scaling, demonstrations from CSV, degenerate inputs.
 
 use nalgebra::Vector3;
-use swerve::Error;
 use swerve::action::coupling::NoCoupling;
 use swerve::action::demonstration::Demonstration;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::action::frame::LocalFrame;
+use swerve::{Error, ErrorKind};
 
 fn rms(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     assert_eq!(a.len(), b.len());
@@ -144,7 +144,7 @@ fn degenerate_and_non_finite_inputs_are_errors() {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
     let p = Vector3::new(0.2, 0.3, 0.4);
     let err = dmp.rollout(&p, &p, 1.0, &NoCoupling).unwrap_err();
-    assert!(matches!(err, Error::Degenerate { .. }), "{err}");
+    assert_eq!(err.kind(), ErrorKind::DegenerateBaseline, "{err}");
     let nan = Vector3::new(f64::NAN, 0.0, 0.0);
     for (s, g, tau) in [
         (nan, Vector3::x(), 1.0),
@@ -161,7 +161,7 @@ fn degenerate_and_non_finite_inputs_are_errors() {
     let loop_back = vec![Vector3::zeros(), Vector3::x(), Vector3::zeros()];
     let demo = Demonstration::new(t, loop_back, None, None).unwrap();
     let err = Dmp::learn(&demo, DmpParams::default()).unwrap_err();
-    assert!(matches!(err, Error::Degenerate { .. }), "{err}");
+    assert_eq!(err.kind(), ErrorKind::DegenerateBaseline, "{err}");
 }
 
 #[test]

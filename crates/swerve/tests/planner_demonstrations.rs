@@ -127,16 +127,12 @@ fn with_decisions_round_the_baseline_the_same_scene_is_worse() {
         workspace: None,
     };
     let along = plan(&demo, vec![obstacle], 0.05, 0.005);
-    let baseline = Planner {
-        dmp: &dmp,
-        predictor: &chain,
-        options: PlannerOptions {
-            path_relative: false,
-            ..PlannerOptions::default()
-        },
-    }
-    .plan(&request)
-    .unwrap();
+    let mut options = PlannerOptions::default();
+    options.path_relative = false;
+    let baseline = Planner::new(&dmp, &chain)
+        .options(options)
+        .plan(&request)
+        .unwrap();
     let score = |p: &Plan| (p.metrics.clearance - 0.05).abs();
     assert!(
         score(&along) < score(&baseline),

@@ -108,10 +108,8 @@ fn an_obstacle_crossing_the_path_at_0_2_m_s_is_avoided_where_it_will_be() {
     assert!(per[0] >= 0.8 * 0.05, "clearance {}", per[0]);
     assert!(arrived);
     // Decided for where it was seen (no prediction), the same loop passes it closer.
-    let seen = ClosedLoopOptions {
-        predict: false,
-        ..ClosedLoopOptions::default()
-    };
+    let mut seen = ClosedLoopOptions::default();
+    seen.predict = false;
     let (per_seen, _) = outcome(&run(&dmp, &obstacles, &seen), &obstacles);
     assert!(per_seen[0] < per[0] - 0.01, "{} vs {}", per_seen[0], per[0]);
     // The decisions were taken for a volume ahead of where it was seen, along its motion.
@@ -291,10 +289,8 @@ fn a_depth_stream_scene_is_perceived_tracked_and_avoided() {
         predictor: &chain,
         options: PlannerOptions::default(),
     };
-    let options = ClosedLoopOptions {
-        latency: world.sensing.latency(),
-        ..ClosedLoopOptions::default()
-    };
+    let mut options = ClosedLoopOptions::default();
+    options.latency = world.sensing.latency();
     let run = planner
         .execute_sensed(&world.request, &mut frames.into_iter(), &truth, &options)
         .unwrap();

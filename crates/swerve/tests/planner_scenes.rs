@@ -152,16 +152,10 @@ fn with_and_without_route_retries(file: &str) -> (Plan, Plan) {
         .unwrap()
         .request;
     let plan = |route_retries| {
-        Planner {
-            dmp: &dmp,
-            predictor: &chain,
-            options: PlannerOptions {
-                route_retries,
-                ..PlannerOptions::default()
-            },
-        }
-        .plan(&request)
-        .unwrap()
+        Planner::new(&dmp, &chain)
+            .route_retries(route_retries)
+            .plan(&request)
+            .unwrap()
     };
     assert_eq!(PlannerOptions::default().route_retries, 2);
     (plan(0), plan(2))

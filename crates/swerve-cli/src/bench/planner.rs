@@ -48,14 +48,7 @@ pub fn run(report: &mut Report) -> crate::CliResult {
     report.time("plan_5obs", "ms", 5, 11, || {
         planner.plan(&five).map(|p| p.rollouts)
     });
-    let open_loop = Planner {
-        dmp: &dmp,
-        predictor: &chain,
-        options: PlannerOptions {
-            refinement: 0,
-            ..PlannerOptions::default()
-        },
-    };
+    let open_loop = Planner::new(&dmp, &chain).refinement(0);
     report.time("plan_5obs_one_rollout", "ms", 5, 11, || {
         open_loop.plan(&five).map(|p| p.rollouts)
     });

@@ -119,7 +119,9 @@ fn run_job(context: &Context, job: &Job) -> CliResult<Status> {
             };
             eprint!("{}", verdict_lines(&name, &outcome.verdict));
             let text = if args.json {
-                let mut v = outcome_json(&outcome, written.as_deref());
+                let mut v = outcome_json(&outcome, written.as_deref()).unwrap_or_else(
+                    |e| json!({"error": format!("the report does not serialize: {e}")}),
+                );
                 if let serde_json::Value::Object(m) = &mut v {
                     m.insert("scene".into(), json!(job.scene));
                     m.insert(

@@ -4,9 +4,9 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use serde_json::{Value, json};
+use serde::Serialize;
 use swerve::decision::regressor_chain::RegressorChain;
-use swerve::planner::{Plan, PlannerOptions};
+use swerve::planner::{ObstacleDecision, PathMetrics, Plan, PlannerOptions};
 
 use crate::CliResult;
 use crate::exit::emit;
@@ -145,37 +145,37 @@ pub fn format_plan(name: &str, plan: &Plan) -> String {
     s
 }
 
-/// The plan's decisions and metrics as JSON.
-pub fn plan_json(plan: &Plan) -> Value {
-    let v3 = |v: &nalgebra::Vector3<f64>| json!([v.x, v.y, v.z]);
-    let metrics = |m: &swerve::planner::PathMetrics| {
-        json!({"clearance": m.clearance, "convergence": m.convergence, "collisions": m.collisions,
-               "below_clearance": m.below_clearance, "length": m.length})
-    };
-    json!({
-        "tau": plan.tau,
-        "clearance_requested": plan.clearance,
-        "rollouts": plan.rollouts,
-        "budget_exhausted": plan.budget_exhausted,
-        "obstacles": plan.obstacles.iter().map(|o| {
-            let rows: Vec<Value> = (0..3).map(|r| json!([o.ellipsoid.rotation[(r, 0)], o.ellipsoid.rotation[(r, 1)], o.ellipsoid.rotation[(r, 2)]])).collect();
-            json!({
-                "center": v3(&o.ellipsoid.center),
-                "semi_axes": v3(&o.ellipsoid.semi_axes),
-                "rotation": rows,
-                "engaged": o.engaged,
-                "route_deg": o.route.as_ref().map(|r| r.omega.to_degrees()),
-                "detour_local": o.route.as_ref().map(|r| v3(&r.detour)),
-                "section": o.section.map(|c| json!([c.lambda.x, c.lambda.y])),
-                "descriptor": o.descriptor.map(|(a, b)| json!([a, b])),
-                "requested_clearance": o.requested_clearance,
-                "parameters": o.parameters.map(|c| json!({"alpha": c.alpha, "psi": c.psi, "kappa": c.kappa})),
-                "guided": o.guided,
-                "clearance": o.clearance,
-                "preplanned_clearance": o.preplanned_clearance,
-            })
-        }).collect::<Vec<_>>(),
-        "preplanned": metrics(&plan.preplanned_metrics),
-        "modulated": metrics(&plan.metrics),
-    })
+/// The plan's part of the JSON report: its decisions and metrics (the library's serialized
+/// [`ObstacleDecision`]s and [`PathMetrics`]), without its trajectories (those go to the CSV).
+#[derive(Debug, Serialize)]
+pub struct PlanReport<'a> {
+    /// The temporal scaling used.
+    pub tau: f64,
+    /// The requested clearance `Delta`.
+    pub clearance_requested: f64,
+    /// Rollouts made.
+    pub rollouts: usize,
+    /// Whether the search stopped at its rollout budget.
+    pub budget_exhausted: bool,
+    /// Per obstacle, its decisions.
+    pub obstacles: &'a [ObstacleDecision],
+    /// Metrics of the pre-planned path.
+    pub preplanned: &'a PathMetrics,
+    /// Metrics of the modulated path.
+    pub modulated: &'a PathMetrics,
+}
+
+impl<'a> PlanReport<'a> {
+    /// The report of `plan`.
+    pub fn new(plan: &'a Plan) -> Self {
+        Self {
+            tau: plan.tau,
+            clearance_requested: plan.clearance,
+            rollouts: plan.rollouts,
+            budget_exhausted: plan.budget_exhausted,
+            obstacles: &plan.obstacles,
+            preplanned: &plan.preplanned_metrics,
+            modulated: &plan.metrics,
+        }
+    }
 }

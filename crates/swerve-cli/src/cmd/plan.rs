@@ -14,6 +14,7 @@
 
 use std::path::{Path, PathBuf};
 
+use serde::Serialize;
 use serde_json::Value;
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::moving::MovingEllipsoid;
@@ -28,7 +29,7 @@ use swerve_eval::plot::projection::View3d;
 use swerve_eval::plot::scene::{DrawFrame, FigureOptions, SceneFigure};
 
 use crate::CliResult;
-use crate::cmd::common::{ModelArgs, PlannerArgs, format_plan, plan_json};
+use crate::cmd::common::{ModelArgs, PlanReport, PlannerArgs, format_plan};
 use crate::cmd::joints;
 use crate::exit::{ExitStatus, PLAN_FAILED, emit};
 
@@ -200,10 +201,8 @@ impl Context<'_> {
             options: self.args.planner.options(),
         };
         if let Some(moving) = &world.moving {
-            let options = ClosedLoopOptions {
-                latency: world.sensing.latency(),
-                ..ClosedLoopOptions::default()
-            };
+            let mut options = ClosedLoopOptions::default();
+            options.latency = world.sensing.latency();
             let run = match &world.stream {
                 Some(frames) => planner.execute_sensed(
                     &world.request,
@@ -273,47 +272,29 @@ pub fn verdict_lines(name: &str, verdict: &Verdict) -> String {
     s
 }
 
-/// The JSON report of one plan: the plan's, with its verdict and where its trajectory went.
-pub fn outcome_json(outcome: &Outcome, trajectory: Option<&Path>) -> Value {
-    let mut v = plan_json(&outcome.plan);
-    if let Value::Object(map) = &mut v {
-        map.insert(
-            "verdict".into(),
-            serde_json::to_value(&outcome.verdict).unwrap_or(Value::Null),
-        );
-        if let Some((redecisions, frames)) = &outcome.closed_loop {
-            map.insert("frames".into(), (*frames).into());
-            map.insert("redecisions".into(), redecisions_json(redecisions));
-        }
-        map.insert(
-            "trajectory".into(),
-            trajectory.map_or(Value::Null, |p| Value::String(p.display().to_string())),
-        );
-    }
-    v
+/// The JSON report of one scene: the plan's ([`PlanReport`]), its verdict, the closed loop's
+/// re-decisions when obstacles move or appear, and where its trajectory went.
+#[derive(Serialize)]
+struct OutcomeReport<'a> {
+    #[serde(flatten)]
+    plan: PlanReport<'a>,
+    verdict: &'a Verdict,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    frames: Option<usize>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    redecisions: Option<&'a [Redecision]>,
+    trajectory: Option<String>,
 }
 
-/// The closed loop's re-decisions: when, and per engaged obstacle its identity, route and
-/// parameters.
-fn redecisions_json(redecisions: &[Redecision]) -> Value {
-    let v3 = |v: &nalgebra::Vector3<f64>| serde_json::json!([v.x, v.y, v.z]);
-    redecisions
-        .iter()
-        .map(|r| {
-            serde_json::json!({
-                "time": r.time,
-                "decisions": r.decisions.iter().map(|d| serde_json::json!({
-                    "obstacle": d.obstacle,
-                    "route": v3(&d.route),
-                    "route_deg": d.omega.to_degrees(),
-                    "decided_for": {"center": v3(&d.decided_for.center), "semi_axes": v3(&d.decided_for.semi_axes)},
-                    "descriptor": [d.descriptor.0, d.descriptor.1],
-                    "parameters": {"alpha": d.parameters.alpha, "psi": d.parameters.psi, "kappa": d.parameters.kappa},
-                    "guided": d.guided,
-                })).collect::<Vec<_>>(),
-            })
-        })
-        .collect()
+/// The JSON report of one plan: the plan's, with its verdict and where its trajectory went.
+pub fn outcome_json(outcome: &Outcome, trajectory: Option<&Path>) -> serde_json::Result<Value> {
+    serde_json::to_value(OutcomeReport {
+        plan: PlanReport::new(&outcome.plan),
+        verdict: &outcome.verdict,
+        frames: outcome.closed_loop.as_ref().map(|(_, frames)| *frames),
+        redecisions: outcome.closed_loop.as_ref().map(|(r, _)| r.as_slice()),
+        trajectory: trajectory.map(|p| p.display().to_string()),
+    })
 }
 
 /// The text report of one plan.
@@ -403,7 +384,7 @@ fn run_one(context: &Context, path: &Path) -> CliResult {
     }
     eprint!("{}", verdict_lines(&name, &outcome.verdict));
     if args.json {
-        let text = serde_json::to_string_pretty(&outcome_json(&outcome, written.as_deref()))?;
+        let text = serde_json::to_string_pretty(&outcome_json(&outcome, written.as_deref())?)?;
         emit(&format!("{text}\n"))?;
     } else {
         emit(&outcome_text(&name, &outcome, written.as_deref()))?;

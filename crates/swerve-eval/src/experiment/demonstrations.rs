@@ -103,10 +103,11 @@ impl Method {
     pub fn options(self) -> PlannerOptions {
         match self {
             Method::Paper => PlannerOptions::paper(),
-            Method::Baseline => PlannerOptions {
-                path_relative: false,
-                ..PlannerOptions::default()
-            },
+            Method::Baseline => {
+                let mut o = PlannerOptions::default();
+                o.path_relative = false;
+                o
+            }
             Method::Swerve => PlannerOptions::default(),
         }
     }

@@ -602,11 +602,9 @@ fn run_scene(ctx: &Context, demos: &[Demonstrated], scene: &Scene) -> Result<Sce
     let (online, online_s, _) =
         closed_loop(ctx, demo, scene, &ClosedLoopOptions::default()).map_err(context)?;
     let (decided, once_s) = once(ctx, demo, scene).map_err(context)?;
-    let every = ClosedLoopOptions {
-        predict: false,
-        tolerance: 1e-9,
-        ..ClosedLoopOptions::default()
-    };
+    let mut every = ClosedLoopOptions::default();
+    every.predict = false;
+    every.tolerance = 1e-9;
     let (seen, seen_s, executed) = closed_loop(ctx, demo, scene, &every).map_err(context)?;
     let replans = match scene.draw < REPLAN_SCENES {
         true => replans(ctx, demo, scene, &executed),

@@ -72,7 +72,7 @@ pub const REFERENCE_DURATION: f64 = (DEFAULT_SAMPLES - 1) as f64 * 0.005;
 pub const FORCING_FADE: f64 = 0.1;
 
 /// The DMP's constants.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct DmpParams {
     /// Number of RBFs `N` of the forcing term.
     pub n_basis: usize,
@@ -336,7 +336,7 @@ impl Dmp {
                 } else {
                     format!("demonstration {i}")
                 };
-                Error::degenerate(
+                Error::degenerate_baseline(
                     which,
                     format!("its first and last positions define no local frame: {e}"),
                 )

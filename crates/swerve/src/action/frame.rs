@@ -7,7 +7,7 @@
 //!
 //! Degenerate cases, both deterministic:
 //! - `|g - s| < 1e-9`: there is no direction to move in, [`LocalFrame::new`] returns
-//!   [`Error::Degenerate`];
+//!   [`Error::DegenerateBaseline`];
 //! - a vertical baseline (`|up - (up . x) x| < 1e-9`): "up and orthogonal to x" does not
 //!   exist, so world `+y` is used as the reference instead of world `+z`.
 //!
@@ -37,14 +37,14 @@ impl LocalFrame {
     /// The local frame of the baseline `start -> goal`; see the module docs for the axes.
     ///
     /// Errors: a non-finite coordinate ([`Error::InvalidInput`]), `start == goal`
-    /// ([`Error::Degenerate`]).
+    /// ([`Error::DegenerateBaseline`]).
     pub fn new(start: &Vector3<f64>, goal: &Vector3<f64>) -> Result<Self> {
         ensure_finite("start", start.as_slice())?;
         ensure_finite("goal", goal.as_slice())?;
         let baseline = goal - start;
         let length = baseline.norm();
         if length < MIN_BASELINE {
-            return Err(Error::degenerate(
+            return Err(Error::degenerate_baseline(
                 "start-goal baseline",
                 format!(
                     "start {:?} and goal {:?} are {length:e} m apart (< {MIN_BASELINE:e} m): \
@@ -161,7 +161,11 @@ mod tests {
     fn start_equal_to_goal_is_degenerate() {
         let p = Vector3::new(0.1, 0.2, 0.3);
         let err = LocalFrame::new(&p, &p).unwrap_err();
-        assert!(matches!(err, Error::Degenerate { .. }), "{err}");
+        assert_eq!(
+            err.kind(),
+            crate::error::ErrorKind::DegenerateBaseline,
+            "{err}"
+        );
     }
 
     #[test]

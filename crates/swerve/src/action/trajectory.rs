@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::Path;
 
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 #[cfg(feature = "io")]
 use crate::error::Result;
@@ -13,7 +14,7 @@ use crate::error::Result;
 use crate::io::atomic::write_atomically_with;
 
 /// Samples of a motion, all in one frame (the world frame unless the producer says otherwise).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Trajectory {
     /// Time stamps (s), starting at 0.
     pub t: Vec<f64>,

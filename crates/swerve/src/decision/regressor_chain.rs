@@ -15,6 +15,8 @@
 #[cfg(feature = "io")]
 use std::path::Path;
 
+use serde::{Deserialize, Serialize};
+
 use crate::decision::model::{
     ChainModel, ModelFile, Normaliser, Regressor, SECTION_CLEARANCE_INPUTS, SECTION_INPUTS,
 };
@@ -24,7 +26,7 @@ use crate::error::{Error, Result};
 const EMBEDDED_MODEL: &str = include_str!("../../models/regressor_chain.json");
 
 /// The parameters of the dead-zone-free coupling term, eq. (8).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CouplingParameters {
     /// Strength `alpha`.
     pub alpha: f64,

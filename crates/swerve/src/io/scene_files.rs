@@ -125,15 +125,11 @@ impl Scene {
         };
         let path = self.resolve(path);
         let intrinsics = crate::perception::PinholeIntrinsics::default();
-        let read = match format.as_deref().map(str::to_ascii_lowercase).as_deref() {
+        let read = match format {
             None => io::read_path_limited(&path, &intrinsics, limits),
             Some(f) => read_bounded(&path, InputKind::Cloud, limits.cloud).and_then(|bytes| {
-                let format = match f {
-                    "pcd" => CloudFormat::Pcd,
-                    "ply" => CloudFormat::Ply,
-                    _ => CloudFormat::Xyz,
-                };
-                io::read_bytes(&bytes, format, &intrinsics).map_err(|e| e.in_file(&path))
+                io::read_bytes(&bytes, CloudFormat::from(*f), &intrinsics)
+                    .map_err(|e| e.in_file(&path))
             }),
         };
         read.map_err(|e| under_key(&key, e))

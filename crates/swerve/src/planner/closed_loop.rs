@@ -104,6 +104,7 @@ impl Sensor for SimulatedSensor<'_> {
 
 /// Options of the simulated loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct ClosedLoopOptions {
     /// Time from a frame to its obstacles reaching the controller (s; default one frame at
     /// 30 Hz).
@@ -127,7 +128,8 @@ impl Default for ClosedLoopOptions {
 }
 
 /// One re-decision of the loop.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[non_exhaustive]
 pub struct Redecision {
     /// When (s).
     pub time: f64,
@@ -137,6 +139,7 @@ pub struct Redecision {
 
 /// The executed motion of a simulated loop and its decisions.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct ClosedLoop {
     /// The executed motion, from the start until it arrived or its time limit (its nominal
     /// sample at the duration as last decided).
@@ -241,6 +244,7 @@ fn named(decided: &[OnlineDecision], seen: &[(usize, Tracked)]) -> Vec<OnlineDec
 
 /// A scene with obstacles that move or appear, executed in the simulated loop.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Execution {
     /// The plan's view of it: the executed motion as the modulated path, every obstacle (as
     /// it is when it appears) with the last decisions taken for it and its clearance measured

@@ -10,13 +10,15 @@
 //! planner's rollouts pass the obstacles far from them at the cost of a few box tests each.
 
 use nalgebra::Vector3;
+use serde::Serialize;
 
 use crate::action::dmp::Motion;
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::moving::MovingEllipsoid;
 
 /// Metrics of one path.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[non_exhaustive]
 pub struct PathMetrics {
     /// Minimum signed distance to any obstacle (m; +inf without obstacles).
     pub clearance: f64,

@@ -65,6 +65,7 @@ pub use online::{OnlineAvoidance, OnlineDecision, Tracked};
 pub use refine::Tuning;
 
 use nalgebra::Vector3;
+use serde::Serialize;
 
 use crate::action::coupling::NoCoupling;
 use crate::action::dmp::{Arrival, Dmp};
@@ -102,7 +103,8 @@ impl ParameterPredictor for SectionOnly<'_> {
     }
 }
 
-/// A request for a plan (world frame).
+/// A request for a plan (world frame): [`PlanRequest::new`], then the builder methods for
+/// what there is besides start, goal and clearance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanRequest {
     /// Start position.
@@ -119,8 +121,46 @@ pub struct PlanRequest {
     pub workspace: Option<Workspace>,
 }
 
-/// Options of the planner.
+impl PlanRequest {
+    /// A request from `start` to `goal` keeping `clearance` (`Delta`, m) from every obstacle,
+    /// with no obstacles, table or workspace yet. The values are checked when planning.
+    pub fn new(start: Vector3<f64>, goal: Vector3<f64>, clearance: f64) -> Self {
+        Self {
+            start,
+            goal,
+            clearance,
+            obstacles: Vec::new(),
+            table: None,
+            workspace: None,
+        }
+    }
+
+    /// The request with these obstacles (unified system-obstacle ellipsoids, world frame).
+    #[must_use]
+    pub fn obstacles(mut self, obstacles: Vec<Ellipsoid>) -> Self {
+        self.obstacles = obstacles;
+        self
+    }
+
+    /// The request with a table to keep off.
+    #[must_use]
+    pub fn table(mut self, table: TableConstraint) -> Self {
+        self.table = Some(table);
+        self
+    }
+
+    /// The request with a workspace to stay in.
+    #[must_use]
+    pub fn workspace(mut self, workspace: Workspace) -> Self {
+        self.workspace = Some(workspace);
+        self
+    }
+}
+
+/// Options of the planner: [`PlannerOptions::default`] or [`PlannerOptions::paper`], then
+/// field assignment (the struct is `#[non_exhaustive]`: new options may come).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct PlannerOptions {
     /// Directions of each cost ring (default 72).
     pub directions: usize,
@@ -195,7 +235,8 @@ impl PlannerOptions {
 }
 
 /// The decisions for one obstacle.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[non_exhaustive]
 pub struct ObstacleDecision {
     /// The obstacle (world frame).
     pub ellipsoid: Ellipsoid,
@@ -222,7 +263,8 @@ pub struct ObstacleDecision {
 }
 
 /// A plan: both paths, the decisions and the metrics.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
+#[non_exhaustive]
 pub struct Plan {
     /// The local frame of start and goal.
     pub frame: LocalFrame,
@@ -271,6 +313,22 @@ pub(crate) struct Setting<'a> {
 }
 
 /// The planner: a DMP and a parameter predictor.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use swerve::prelude::*;
+///
+/// let dmp = Dmp::straight_line(DmpParams::default())?;
+/// let chain = RegressorChain::embedded_default()?;
+/// let ball = Ellipsoid::axis_aligned(Vector3::new(0.5, 0.0, 0.0), Vector3::repeat(0.1))?;
+/// let request = PlanRequest::new(Vector3::zeros(), Vector3::x(), 0.1).obstacles(vec![ball]);
+/// // The paper's open-loop method, with 36 directions per cost ring.
+/// let planner = Planner::new(&dmp, &chain).paper().directions(36);
+/// let plan = planner.plan(&request)?;
+/// assert_eq!(plan.metrics.collisions, 0);
+/// assert!(plan.obstacles[0].engaged);
+/// # Ok::<(), swerve::Error>(())
+/// ```
 pub struct Planner<'a, P: ParameterPredictor + ?Sized> {
     /// The movement primitive.
     pub dmp: &'a Dmp,
@@ -286,6 +344,61 @@ pub fn ellipsoid_to_local(frame: &LocalFrame, e: &Ellipsoid) -> Ellipsoid {
         center: frame.to_local_point(&e.center),
         semi_axes: e.semi_axes,
         rotation: frame.rotation().transpose() * e.rotation,
+    }
+}
+
+impl<'a, P: ParameterPredictor + ?Sized> Planner<'a, P> {
+    /// A planner of `dmp` with `predictor` (the [`RegressorChain`]) and the default options;
+    /// the methods below change them.
+    pub fn new(dmp: &'a Dmp, predictor: &'a P) -> Self {
+        Self {
+            dmp,
+            predictor,
+            options: PlannerOptions::default(),
+        }
+    }
+
+    /// The planner with these options.
+    #[must_use]
+    pub fn options(mut self, options: PlannerOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// The planner with the paper's open-loop method ([`PlannerOptions::paper`]).
+    #[must_use]
+    pub fn paper(self) -> Self {
+        self.options(PlannerOptions::paper())
+    }
+
+    /// The planner with `n` plan-time corrections of the requested clearance
+    /// ([`PlannerOptions::refinement`]; 0 = open loop).
+    #[must_use]
+    pub fn refinement(mut self, n: usize) -> Self {
+        self.options.refinement = n;
+        self
+    }
+
+    /// The planner with `n` route retries ([`PlannerOptions::route_retries`]).
+    #[must_use]
+    pub fn route_retries(mut self, n: usize) -> Self {
+        self.options.route_retries = n;
+        self
+    }
+
+    /// The planner with `n` directions per cost ring ([`PlannerOptions::directions`]).
+    #[must_use]
+    pub fn directions(mut self, n: usize) -> Self {
+        self.options.directions = n;
+        self
+    }
+
+    /// The planner with the time scaling of Sec. IV-E on or off
+    /// ([`PlannerOptions::time_scaling`]).
+    #[must_use]
+    pub fn time_scaling(mut self, on: bool) -> Self {
+        self.options.time_scaling = on;
+        self
     }
 }
 
@@ -322,16 +435,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 continue;
             }
             if e.signed_distance(&start) <= 0.0 {
-                return Err(Error::degenerate(
-                    format!("obstacle {i}"),
-                    "its unified ellipsoid encloses the start: the end-effector is already in collision",
-                ));
+                return Err(Error::StartInObstacle { obstacle: i });
             }
             if e.signed_distance(&goal) <= 0.0 {
-                return Err(Error::degenerate(
-                    format!("obstacle {i}"),
-                    "its unified ellipsoid encloses the goal",
-                ));
+                return Err(Error::GoalInObstacle { obstacle: i });
             }
         }
         let local: Vec<Ellipsoid> = request

@@ -70,7 +70,8 @@ impl Tracked {
 }
 
 /// One engaged obstacle's decisions as [`OnlineAvoidance`] last took them (world frame).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[non_exhaustive]
 pub struct OnlineDecision {
     /// The obstacle's index in the update it was decided in.
     pub obstacle: usize,

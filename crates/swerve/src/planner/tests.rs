@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::action::dmp::DmpParams;
+use crate::error::ErrorKind;
 use nalgebra::{Matrix3, Rotation3};
 
 /// A hand-set parameter table: strong enough for clearances of ~0.1-0.2 m round
@@ -459,23 +460,22 @@ fn bad_requests_are_errors() {
         predictor: &Fixed,
         options: PlannerOptions::default(),
     };
-    let mut r = request(vec![sphere([0.0, 0.0, 0.0], 0.1)]);
-    assert!(
-        planner
-            .plan(&r)
-            .unwrap_err()
-            .to_string()
-            .contains("encloses the start")
-    );
+    let kind = |r: &PlanRequest| planner.plan(r).unwrap_err().kind();
+    let mut r = request(vec![
+        sphere([0.5, 0.0, 0.0], 0.1),
+        sphere([0.0, 0.0, 0.0], 0.1),
+    ]);
+    let e = planner.plan(&r).unwrap_err();
+    assert!(matches!(e, Error::StartInObstacle { obstacle: 1 }), "{e}");
     r.obstacles = vec![sphere([1.0, 0.0, 0.0], 0.1)];
-    assert!(planner.plan(&r).unwrap_err().to_string().contains("goal"));
+    assert_eq!(kind(&r), ErrorKind::GoalInObstacle);
     r.obstacles.clear();
     r.goal = r.start;
-    assert!(planner.plan(&r).is_err());
+    assert_eq!(kind(&r), ErrorKind::DegenerateBaseline);
     let mut r = request(vec![]);
     r.clearance = f64::NAN;
-    assert!(planner.plan(&r).is_err());
+    assert_eq!(kind(&r), ErrorKind::InvalidInput);
     r.clearance = 0.1;
     r.start.x = f64::INFINITY;
-    assert!(planner.plan(&r).is_err());
+    assert_eq!(kind(&r), ErrorKind::InvalidInput);
 }

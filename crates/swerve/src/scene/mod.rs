@@ -65,6 +65,7 @@ use crate::error::{Error, Result, ensure_finite};
 use crate::geometry::ensure_rotation;
 use crate::io::limits::{InputKind, ReadLimits, read_bounded_string};
 use crate::perception::PinholeIntrinsics;
+use crate::perception::io::CloudFormat;
 use crate::verdict::MAX_CLEARANCE;
 
 fn default_clearance() -> f64 {
@@ -209,9 +210,10 @@ pub enum ObstacleSpec {
     Cloud {
         /// The file.
         path: PathBuf,
-        /// Format override (`pcd`, `ply`, `xyz`); default by extension.
+        /// Format override (`pcd`, `ply`, `xyz` or `csv`); default by the file's first bytes
+        /// or its extension. Any other value is an error naming the key.
         #[serde(default, skip_serializing_if = "Option::is_none")]
-        format: Option<String>,
+        format: Option<CloudFileFormat>,
         /// When it appears (s; default 0: there from the start).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         appears_at: Option<f64>,
@@ -225,6 +227,48 @@ pub enum ObstacleSpec {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         waypoints: Option<Vec<[f64; 4]>>,
     },
+}
+
+/// The format of a scene's cloud file (`"format"` of a `cloud` obstacle), in any case. Any
+/// other value is an error that names the key and the accepted values (the scene's
+/// obstacles are tagged by `type`, so serde's own message would name only the obstacle).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CloudFileFormat {
+    /// Point Cloud Library's PCD.
+    Pcd,
+    /// Stanford PLY.
+    Ply,
+    /// Text, one point per line (whitespace-separated).
+    Xyz,
+    /// Text, one point per line (comma- or semicolon-separated): read as [`Self::Xyz`].
+    Csv,
+}
+
+impl<'de> Deserialize<'de> for CloudFileFormat {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        match name.to_ascii_lowercase().as_str() {
+            "pcd" => Ok(Self::Pcd),
+            "ply" => Ok(Self::Ply),
+            "xyz" => Ok(Self::Xyz),
+            "csv" => Ok(Self::Csv),
+            _ => Err(serde::de::Error::custom(format!(
+                "unknown cloud `format` `{}` (pcd, ply, xyz or csv)",
+                crate::error::excerpt(&name, 40)
+            ))),
+        }
+    }
+}
+
+impl From<CloudFileFormat> for CloudFormat {
+    fn from(f: CloudFileFormat) -> Self {
+        match f {
+            CloudFileFormat::Pcd => CloudFormat::Pcd,
+            CloudFileFormat::Ply => CloudFormat::Ply,
+            CloudFileFormat::Xyz | CloudFileFormat::Csv => CloudFormat::Xyz,
+        }
+    }
 }
 
 /// A rotation: a 3x3 matrix by rows (columns = the body's axes in the world) or a unit
@@ -562,7 +606,7 @@ impl Scene {
                 ensure_finite("goal", goal)?;
                 let baseline = (Vector3::from(*goal) - Vector3::from(*start)).norm();
                 if baseline < 1e-9 {
-                    return Err(Error::degenerate(
+                    return Err(Error::degenerate_baseline(
                         "start and goal",
                         "they coincide: there is no motion to modulate",
                     ));
@@ -644,20 +688,9 @@ impl Scene {
                         r.matrix(&format!("obstacles[{i}].rotation"))?;
                     }
                 }
-                ObstacleSpec::Cloud { path, format, .. } => {
+                ObstacleSpec::Cloud { path, .. } => {
                     if path.as_os_str().is_empty() {
                         return Err(Error::invalid(format!("obstacles[{i}].path"), "is empty"));
-                    }
-                    if let Some(f) = format
-                        && !matches!(
-                            f.to_ascii_lowercase().as_str(),
-                            "pcd" | "ply" | "xyz" | "csv"
-                        )
-                    {
-                        return Err(Error::invalid(
-                            format!("obstacles[{i}].format"),
-                            format!("unknown format `{f}` (pcd, ply, xyz or csv)"),
-                        ));
                     }
                 }
             }
@@ -801,6 +834,38 @@ rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
             r#"{"start": [0,0,0], "goal": [1,0,0], "obstacles": [{"type": "ellipsoid", "center": [0,0,0], "semi_axes": [0.1, 0.1, 0.1], "colour": "red"}]}"#,
         );
         assert!(e.contains("colour"), "{e}");
+    }
+
+    #[test]
+    fn the_cloud_format_is_one_of_four_or_an_error_naming_the_key() {
+        let scene = |format: &str| {
+            format!(
+                r#"{{"start": [0,0,0], "goal": [1,0,0],
+                    "obstacles": [{{"type": "cloud", "path": "a.txt", "format": "{format}"}}]}}"#
+            )
+        };
+        for (name, format) in [
+            ("pcd", CloudFileFormat::Pcd),
+            ("PLY", CloudFileFormat::Ply),
+            ("xyz", CloudFileFormat::Xyz),
+            ("CSV", CloudFileFormat::Csv),
+        ] {
+            let s = Scene::parse_json(&scene(name), "s").unwrap();
+            assert!(
+                matches!(s.obstacles[0], ObstacleSpec::Cloud { format: Some(f), .. } if f == format),
+                "{name}"
+            );
+        }
+        assert_eq!(CloudFormat::from(CloudFileFormat::Csv), CloudFormat::Xyz);
+        // Once a silent fallback to XYZ: now an error naming the key and the accepted values.
+        let e = Scene::parse_json(&scene("las"), "s").unwrap_err();
+        assert_eq!(e.kind(), crate::ErrorKind::Format);
+        let e = e.to_string();
+        assert!(e.contains("obstacles") && e.contains("format"), "{e}");
+        assert!(
+            e.contains("las") && e.contains("pcd") && e.contains("csv"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -113,7 +113,7 @@ impl SceneWorld {
                     let seen =
                         perceive(&cloud, &options(None, false)).map_err(|e| e.in_file(&path))?;
                     if seen.obstacles.is_empty() {
-                        return Err(Error::degenerate(
+                        return Err(Error::no_object(
                             format!("obstacles[{i}]"),
                             format!("no object found in the cloud {}", path.display()),
                         ));
@@ -302,6 +302,12 @@ mod tests {
         assert!(e.contains("nope.pcd"), "{e}");
         std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"empty.xyz\"\n").unwrap();
         assert!(SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).is_err());
+        // A cloud of a few scattered points has no object in it: a kind a caller can match.
+        let scattered: String = (0..6).map(|i| format!("{} 0 {}\n", i, i % 2)).collect();
+        std::fs::write(dir.join("scattered.xyz"), scattered).unwrap();
+        std::fs::write(&scene_path, "start = [0, 0, 0]\ngoal = [1, 0, 0]\n[[obstacles]]\ntype = \"cloud\"\npath = \"scattered.xyz\"\n").unwrap();
+        let e = SceneWorld::from_scene(&Scene::from_path(&scene_path).unwrap()).unwrap_err();
+        assert_eq!(e.kind(), crate::ErrorKind::NoObject, "{e}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
