@@ -65,10 +65,8 @@ impl TabletopTask {
     /// Perception of `frame` (table and unified ellipsoids, world frame) as the request for
     /// this task's reach; the end-effector's half-height is the table margin.
     pub fn perceive(&self, frame: &SyntheticFrame) -> Result<PlanRequest> {
-        let mut perception = PerceptionOptions {
-            camera_pose: Some(frame.camera_pose),
-            ..PerceptionOptions::default()
-        };
+        let mut perception = PerceptionOptions::default();
+        perception.camera_pose = Some(frame.camera_pose);
         perception.end_effector = EndEffectorBox::axis_aligned(self.end_effector);
         let seen = perceive(&frame.cloud, &perception)?;
         let table = seen

@@ -169,10 +169,8 @@ fn single_objects_are_completed_and_a_pile_is_not() {
     let seen = |name: &str| {
         let (_, _, task) = tasks.iter().find(|(n, _, _)| *n == name).unwrap();
         let frame = task.render().unwrap();
-        let options = PerceptionOptions {
-            camera_pose: Some(frame.camera_pose),
-            ..PerceptionOptions::default()
-        };
+        let mut options = PerceptionOptions::default();
+        options.camera_pose = Some(frame.camera_pose);
         perceive(&frame.cloud, &options).unwrap().obstacles
     };
     for o in seen("irregular").iter().chain(&seen("regular")) {

@@ -83,13 +83,12 @@ pub fn options(
             ));
         }
     };
-    let options = FitOptions {
-        cost,
-        robust,
-        max_iterations,
-        inlier_threshold,
-        volume_floor,
-    };
+    let mut options = FitOptions::default();
+    options.cost = cost;
+    options.robust = robust;
+    options.max_iterations = max_iterations;
+    options.inlier_threshold = inlier_threshold;
+    options.volume_floor = volume_floor;
     options.validate().py_err()?;
     Ok(options)
 }

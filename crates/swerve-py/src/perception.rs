@@ -36,10 +36,8 @@ fn options(
     ee_box: Option<&Bound<'_, PyAny>>,
     kwargs: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<PerceptionOptions> {
-    let mut o = PerceptionOptions {
-        camera_pose: camera_pose.map(|p| pose(p, "camera_pose")).transpose()?,
-        ..PerceptionOptions::default()
-    };
+    let mut o = PerceptionOptions::default();
+    o.camera_pose = camera_pose.map(|p| pose(p, "camera_pose")).transpose()?;
     if let Some(b) = ee_box {
         o.end_effector = EndEffectorBox::axis_aligned(vector3(b, "ee_box")?);
     }

@@ -173,11 +173,9 @@ fn ellipsoid_outliers_partial_view() {
 
 #[test]
 fn eq11_cost_fits_clean_and_partial_views() {
-    let options = FitOptions {
-        cost: FitCost::SolinaBajcsy,
-        robust: false,
-        ..FitOptions::default()
-    };
+    let mut options = FitOptions::default();
+    options.cost = FitCost::SolinaBajcsy;
+    options.robust = false;
     let clean = ellipsoid_case(6, View::Full, 0.0, 0.0, &options);
     let partial = ellipsoid_case(7, View::Partial, NOISE, 0.0, &options);
     let radial = ellipsoid_case(7, View::Partial, NOISE, 0.0, &FitOptions::default());
@@ -257,10 +255,8 @@ fn rejects_degenerate_clouds() {
     nan[17].y = f64::NAN;
     assert!(fit_ellipsoid(&nan, &options).is_err());
     assert!(fit_superquadric(&nan, &options).is_err());
-    let bad = FitOptions {
-        inlier_threshold: f64::NAN,
-        ..options
-    };
+    let mut bad = options;
+    bad.inlier_threshold = f64::NAN;
     let sphere: Vec<Vector3<f64>> = {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         (0..100).map(|_| unit_vector(&mut rng)).collect()
@@ -318,7 +314,8 @@ proptest::proptest! {
         robust in proptest::prelude::any::<bool>(),
     ) {
         let points: Vec<Vector3<f64>> = coords.chunks_exact(3).map(|c| Vector3::new(c[0], c[1], c[2])).collect();
-        let options = FitOptions { robust, ..FitOptions::default() };
+        let mut options = FitOptions::default();
+        options.robust = robust;
         if let Ok(fit) = fit_ellipsoid(&points, &options) {
             proptest::prop_assert!(fit.ellipsoid.semi_axes.iter().all(|a| a.is_finite() && *a > 0.0));
             proptest::prop_assert!(fit.residual.is_finite() && fit.inliers <= points.len());
@@ -340,10 +337,8 @@ fn all_cases(options: &FitOptions) -> [f64; 5] {
 
 #[test]
 fn geometric_cost_meets_the_targets_and_wins_on_partial_views() {
-    let options = FitOptions {
-        cost: FitCost::Geometric,
-        ..FitOptions::default()
-    };
+    let mut options = FitOptions::default();
+    options.cost = FitCost::Geometric;
     let e = all_cases(&options);
     eprintln!(
         "fit_ellipsoid geometric cost: clean {:.5} / noise {:.4} / partial {:.4} / outliers {:.4} / partial + outliers {:.4} mm",
@@ -370,10 +365,8 @@ fn geometric_cost_meets_the_targets_and_wins_on_partial_views() {
 
 #[test]
 fn eq11_cost_with_the_robust_loss_meets_the_targets() {
-    let options = FitOptions {
-        cost: FitCost::SolinaBajcsy,
-        ..FitOptions::default()
-    };
+    let mut options = FitOptions::default();
+    options.cost = FitCost::SolinaBajcsy;
     let e = all_cases(&options);
     eprintln!(
         "fit_ellipsoid eq. (11) robust: clean {:.5} / noise {:.4} / partial {:.4} / outliers {:.4} / partial + outliers {:.4} mm",
@@ -425,15 +418,11 @@ fn a_superquadric_with_the_volume_floor_recovers_a_box_from_three_faces() {
             })
             .fold(0.0, f64::max)
     };
-    let plain = FitOptions {
-        cost: FitCost::SolinaBajcsy,
-        robust: false,
-        ..FitOptions::default()
-    };
-    let floored = FitOptions {
-        volume_floor: 3e-3,
-        ..plain
-    };
+    let mut plain = FitOptions::default();
+    plain.cost = FitCost::SolinaBajcsy;
+    plain.robust = false;
+    let mut floored = plain;
+    floored.volume_floor = 3e-3;
     let without = fit_superquadric(&points, &plain).unwrap().superquadric;
     let with = fit_superquadric(&points, &floored).unwrap().superquadric;
     eprintln!(
@@ -446,17 +435,20 @@ fn a_superquadric_with_the_volume_floor_recovers_a_box_from_three_faces() {
     assert!(with.eps1 < 0.3 && with.eps2 < 0.3, "{with:?}");
     // The floor is eq. (11)'s and nothing else's, and must be a finite non-negative number.
     for bad in [
-        FitOptions {
-            cost: FitCost::Radial,
-            ..floored
+        {
+            let mut o = floored;
+            o.cost = FitCost::Radial;
+            o
         },
-        FitOptions {
-            volume_floor: -1e-3,
-            ..floored
+        {
+            let mut o = floored;
+            o.volume_floor = -1e-3;
+            o
         },
-        FitOptions {
-            volume_floor: f64::NAN,
-            ..floored
+        {
+            let mut o = floored;
+            o.volume_floor = f64::NAN;
+            o
         },
     ] {
         assert!(fit_superquadric(&points, &bad).is_err(), "{bad:?}");
@@ -534,11 +526,9 @@ fn an_ellipsoid_fitted_to_a_whole_cube_overshoots_its_extents_by_a_third() {
         }
     }
     for (cost, ratio) in [(FitCost::Radial, 1.2808), (FitCost::SolinaBajcsy, 1.3012)] {
-        let options = FitOptions {
-            cost,
-            robust: false,
-            ..FitOptions::default()
-        };
+        let mut options = FitOptions::default();
+        options.cost = cost;
+        options.robust = false;
         let fit = fit_ellipsoid(&points, &options).unwrap().ellipsoid;
         assert!((fit.center - center).norm() < 1e-6, "{cost:?}: {fit:?}");
         for axis in fit.semi_axes.iter() {

@@ -25,10 +25,8 @@ fn synthetic_table_top_in_the_world_frame() {
     let pose = tabletop_view().unwrap();
     let scene = SyntheticScene::tabletop();
     let frame = render(&scene, &SyntheticCamera::kinect(pose, 7)).unwrap();
-    let options = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..PerceptionOptions::default()
-    };
+    let mut options = PerceptionOptions::default();
+    options.camera_pose = Some(pose);
     let perception = perceive(&frame.cloud, &options).unwrap();
 
     // The table top is z = 0 in the world: normal +z (up, towards the camera), offset 0.
@@ -117,16 +115,12 @@ fn the_camera_pose_only_moves_the_results() {
         UnitQuaternion::from_euler_angles(0.3, -0.2, 1.1),
     );
     let ee = EndEffectorBox::axis_aligned(Vector3::new(0.03, 0.04, 0.05));
-    let local = PerceptionOptions {
-        // The box's axes are world axes: in the camera frame they are turned by the pose.
-        end_effector: ee.rotated(&pose.rotation.to_rotation_matrix().into_inner().transpose()),
-        ..PerceptionOptions::default()
-    };
-    let world = PerceptionOptions {
-        camera_pose: Some(pose),
-        end_effector: ee,
-        ..PerceptionOptions::default()
-    };
+    let mut local = PerceptionOptions::default();
+    // The box's axes are world axes: in the camera frame they are turned by the pose.
+    local.end_effector = ee.rotated(&pose.rotation.to_rotation_matrix().into_inner().transpose());
+    let mut world = PerceptionOptions::default();
+    world.camera_pose = Some(pose);
+    world.end_effector = ee;
     let a = perceive(&frame.cloud, &local).unwrap();
     let b = perceive(&frame.cloud, &world).unwrap();
     assert_eq!(a.labels, b.labels);
@@ -243,10 +237,8 @@ fn a_face_on_box_keeps_a_plausible_ellipsoid() {
     };
     let pose = tabletop_view().unwrap();
     let frame = render(&scene, &SyntheticCamera::kinect(pose, 3)).unwrap();
-    let options = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..PerceptionOptions::default()
-    };
+    let mut options = PerceptionOptions::default();
+    options.camera_pose = Some(pose);
     let seen = perceive(&frame.cloud, &options).unwrap();
     assert_eq!(seen.obstacles.len(), 1);
     let raw = seen.obstacles[0].raw.ellipsoid;
@@ -332,13 +324,11 @@ fn superquadric_options_are_checked_and_optional() {
     }
     let err = perceive(&cloud, &bad).unwrap_err().to_string();
     assert!(err.contains("volume_floor"), "{err}");
-    let uncompleted = perceive(
-        &cloud,
-        &PerceptionOptions {
-            complete_unseen: false,
-            ..options.clone()
-        },
-    )
+    let uncompleted = perceive(&cloud, &{
+        let mut o = options.clone();
+        o.complete_unseen = false;
+        o
+    })
     .unwrap();
     options.superquadric = None;
     let without = perceive(&cloud, &options).unwrap();
@@ -360,10 +350,8 @@ fn superquadric_options_are_checked_and_optional() {
 /// ellipsoid (m; negative: all inside), and the ellipsoid's volume (m^3).
 fn uncovered_corners(count: u64, options: &PerceptionOptions) -> Vec<(f64, f64)> {
     let pose = tabletop_view().unwrap();
-    let options = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..options.clone()
-    };
+    let mut options = options.clone();
+    options.camera_pose = Some(pose);
     let ee = options.end_effector.half_extents;
     let sign = |bits: usize, axis: usize| if bits >> axis & 1 == 1 { 1.0 } else { -1.0 };
     let corner = |bits: usize, half: &Vector3<f64>| {
@@ -424,9 +412,10 @@ fn the_unified_ellipsoid_covers_the_side_the_camera_did_not_see() {
         (outside[12], outside[23], volume[12])
     };
     let with = stats(&PerceptionOptions::default());
-    let without = stats(&PerceptionOptions {
-        complete_unseen: false,
-        ..PerceptionOptions::default()
+    let without = stats(&{
+        let mut o = PerceptionOptions::default();
+        o.complete_unseen = false;
+        o
     });
     eprintln!(
         "corners outside (median / worst) and median volume: with the superquadric \

@@ -46,7 +46,7 @@ proptest! {
 
     #[test]
     fn clusters_are_connected_components(points in cloud(300), tolerance in 0.02f64..0.2) {
-        let options = ClusterOptions { tolerance, min_size: 1, max_size: usize::MAX };
+        let options = ClusterOptions::new(tolerance, 1, usize::MAX);
         let clusters = euclidean_clusters(&points, &options).unwrap();
         let mut of = vec![usize::MAX; points.len()];
         for (k, c) in clusters.iter().enumerate() {

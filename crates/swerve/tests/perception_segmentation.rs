@@ -23,11 +23,9 @@ fn sac_plane_test_matches_pcl() {
     let cloud = load("pcl/sac_plane_test.pcd");
     assert_eq!(cloud.len(), 3283);
     for seed in 0..5 {
-        let options = RansacOptions {
-            threshold: 0.03,
-            seed,
-            ..RansacOptions::default()
-        };
+        let mut options = RansacOptions::default();
+        options.threshold = 0.03;
+        options.seed = seed;
         let plane = ransac(cloud.points(), &options).unwrap();
         assert!(
             plane.inliers > 2000,

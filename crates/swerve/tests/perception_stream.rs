@@ -41,10 +41,8 @@ fn example_camera() -> (PinholeIntrinsics, Isometry3<f64>, f64) {
 
 fn open(pattern: impl AsRef<Path>) -> DepthStream {
     let (intrinsics, pose, rate) = example_camera();
-    let options = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..PerceptionOptions::default()
-    };
+    let mut options = PerceptionOptions::default();
+    options.camera_pose = Some(pose);
     DepthStream::open(pattern, rate, intrinsics, options, ReadLimits::default()).unwrap()
 }
 
@@ -160,10 +158,8 @@ fn crossing_objects_keep_their_ids_when_the_gate_allows() {
 
 #[test]
 fn a_vanished_object_coasts_then_its_track_ends() {
-    let options = TrackerOptions {
-        max_missed: 3,
-        ..TrackerOptions::default()
-    };
+    let mut options = TrackerOptions::default();
+    options.max_missed = 3;
     let mut t = Tracker::new(options).unwrap();
     let v = Vector3::new(0.3, 0.0, 0.0);
     let moving = |time: f64| Ellipsoid::sphere(Vector3::new(0.0, 0.0, 0.1) + v * time, 0.04);

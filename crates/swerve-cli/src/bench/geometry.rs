@@ -76,14 +76,13 @@ pub fn run(report: &mut Report) -> crate::CliResult {
             .take(150)
             .copied()
             .collect();
-        let options = PerceptionOptions::default()
-            .superquadric
-            .unwrap_or(FitOptions {
-                cost: FitCost::SolinaBajcsy,
-                robust: false,
-                volume_floor: 3e-3,
-                ..FitOptions::default()
-            });
+        let options = PerceptionOptions::default().superquadric.unwrap_or({
+            let mut o = FitOptions::default();
+            o.cost = FitCost::SolinaBajcsy;
+            o.robust = false;
+            o.volume_floor = 3e-3;
+            o
+        });
         fit_superquadric(&points, &options)?;
         report.time("fit_superquadric_150", "ms", 5, 11, || {
             fit_superquadric(black_box(&points), &options).map(|fit| fit.residual)

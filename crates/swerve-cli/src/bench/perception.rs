@@ -58,10 +58,8 @@ fn stream_frame(
         .collect::<Result<_, _>>()
         .map_err(|e| format!("{STREAM_DIR}: {e} (run `swerve bench` from the checkout's root)"))?;
     let intrinsics = PinholeIntrinsics::default();
-    let posed = PerceptionOptions {
-        camera_pose: Some(tabletop_view()?),
-        ..options.clone()
-    };
+    let mut posed = options.clone();
+    posed.camera_pose = Some(tabletop_view()?);
     let mut tracker = Tracker::new(TrackerOptions::default())?;
     let mut k = 0usize;
     let mut step = || -> swerve::Result<usize> {

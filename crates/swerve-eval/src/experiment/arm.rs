@@ -310,10 +310,8 @@ fn truth_clearance(arm: &Arm, m: &ArmMotion, solids: &[TrueSolid]) -> Vec<f64> {
 /// The objects' own ellipsoids as the camera saw them (the fits to their points, not
 /// dilated), in the order of the request's obstacles: what the links keep clear of.
 fn seen_objects(task: &TabletopTask, frame: &SyntheticFrame) -> Result<Vec<Ellipsoid>> {
-    let mut options = PerceptionOptions {
-        camera_pose: Some(frame.camera_pose),
-        ..PerceptionOptions::default()
-    };
+    let mut options = PerceptionOptions::default();
+    options.camera_pose = Some(frame.camera_pose);
     options.end_effector = EndEffectorBox::axis_aligned(task.end_effector);
     Ok(perceive(&frame.cloud, &options)?
         .obstacles

@@ -121,10 +121,8 @@ pub fn synthetic_views(
 ) -> Result<Vec<SyntheticView>> {
     let pose = tabletop_view()?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ if cylinders { 0xC1 } else { 0xB0 });
-    let with = PerceptionOptions {
-        camera_pose: Some(pose),
-        ..options.clone()
-    };
+    let mut with = options.clone();
+    with.camera_pose = Some(pose);
     let mut without = with.clone();
     if let Some(fit) = without.superquadric.as_mut() {
         fit.volume_floor = 0.0;
@@ -239,11 +237,9 @@ pub fn whole_box_fits(
         &raw.rotation,
         &raw.semi_axes,
     ));
-    let eq11 = FitOptions {
-        cost: FitCost::SolinaBajcsy,
-        robust: false,
-        ..FitOptions::default()
-    };
+    let mut eq11 = FitOptions::default();
+    eq11.cost = FitCost::SolinaBajcsy;
+    eq11.robust = false;
     let printed = fit_ellipsoid(&points, &eq11)?.ellipsoid;
     rows.push(row(
         "ellipsoid (eq. 11 as printed)",

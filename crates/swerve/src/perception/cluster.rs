@@ -9,6 +9,7 @@ use crate::error::{Error, Result};
 
 /// Options of [`euclidean_clusters`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct ClusterOptions {
     /// Two points closer than this are in the same cluster (m).
     pub tolerance: f64,
@@ -16,6 +17,18 @@ pub struct ClusterOptions {
     pub min_size: usize,
     /// Larger components are dropped.
     pub max_size: usize,
+}
+
+impl ClusterOptions {
+    /// Options linking points closer than `tolerance` (m) and keeping the components of
+    /// `min_size..=max_size` points (checked by [`euclidean_clusters`]).
+    pub fn new(tolerance: f64, min_size: usize, max_size: usize) -> Self {
+        Self {
+            tolerance,
+            min_size,
+            max_size,
+        }
+    }
 }
 
 /// The clusters of `points` (finite), as point indices in increasing order, largest cluster

@@ -29,6 +29,7 @@ use crate::perception::segmentation::{FIRST_OBJECT, SegmentationOptions, segment
 
 /// Options of [`perceive`].
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct PerceptionOptions {
     /// Voxel size, table detection, plane threshold and RANSAC seed, cluster tolerance and
     /// min/max cluster sizes (in voxels), footprint rules.
@@ -217,10 +218,8 @@ fn plausible(bound: &Ellipsoid, center: &Vector3<f64>, semi_axes: &Vector3<f64>)
 ///     objects: vec![Solid::Ellipsoid(ball)],
 /// };
 /// let frame = render(&scene, &SyntheticCamera::kinect(tabletop_view()?, 7))?;
-/// let options = PerceptionOptions {
-///     camera_pose: Some(frame.camera_pose),
-///     ..PerceptionOptions::default()
-/// };
+/// let mut options = PerceptionOptions::default();
+/// options.camera_pose = Some(frame.camera_pose);
 /// let seen = perceive(&frame.cloud, &options)?;
 /// assert!(seen.table.is_some());
 /// assert_eq!(seen.obstacles.len(), 1);

@@ -50,6 +50,7 @@ impl TablePlane {
 
 /// Options of [`ransac`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct RansacOptions {
     /// Inlier distance to the plane (m).
     pub threshold: f64,

@@ -45,6 +45,7 @@ pub const FIRST_OBJECT: u32 = 2;
 
 /// Options of [`segment`].
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[non_exhaustive]
 pub struct SegmentationOptions {
     /// Side of the down-sampling voxels (m).
     pub voxel_size: f64,

@@ -29,6 +29,7 @@ use crate::geometry::ellipsoid::Ellipsoid;
 /// Options of a [`Tracker`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct TrackerOptions {
     /// The largest distance (m) between a track's predicted centre and a detection's centre
     /// for the two to match. It must cover what an object moves between two frames beyond

@@ -79,7 +79,7 @@ fn bounding_box(points: &[Vector3<f64>]) -> Aabb {
         .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
 }
 
-/// A path's samples bounded by boxes: the whole path's, and one per run of [`RUN`]
+/// A path's samples bounded by boxes: the whole path's, and one per run of `RUN` (16)
 /// consecutive samples.
 pub struct PathBounds<'a> {
     points: &'a [Vector3<f64>],

@@ -193,7 +193,7 @@ pub struct PlannerOptions {
     /// The refinement's and the retries' tuning.
     pub tuning: Tuning,
     /// Take the decisions where the pre-planned path passes each obstacle, across its
-    /// heading there (default on; [`Passing`]); off takes them across the baseline start ->
+    /// heading there (default on; [`Passing`](crate::decision::passing::Passing)); off takes them across the baseline start ->
     /// goal, as the paper's straight-line experiments do. On a straight line both agree.
     pub path_relative: bool,
     /// When a motion is over: rollouts run past `tau T` until they arrive.

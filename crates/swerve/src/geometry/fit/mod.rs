@@ -87,6 +87,7 @@ pub enum FitCost {
 
 /// Options of [`fit_ellipsoid`] and [`fit_superquadric`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct FitOptions {
     /// The residual.
     pub cost: FitCost,
