@@ -7,9 +7,12 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
-use serde_json::json;
+use serde::Serialize;
+use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::perception::dilation::EndEffectorBox;
-use swerve::perception::{PerceptionOptions, PinholeIntrinsics, io, perceive};
+use swerve::perception::{
+    PerceivedObstacle, PerceptionOptions, PinholeIntrinsics, TablePlane, io, perceive,
+};
 
 use crate::CliResult;
 
@@ -58,8 +61,96 @@ fn numbers(what: &str, text: &str, n: usize) -> CliResult<Vec<f64>> {
 }
 
 /// A 3x3 matrix as its rows.
-fn rows(m: &Matrix3<f64>) -> Vec<[f64; 3]> {
-    (0..3).map(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]).collect()
+/// A 3x3 matrix serialized by rows (its columns are the body's axes), as scene files take it.
+struct Rows(Matrix3<f64>);
+
+impl Serialize for Rows {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        let m = &self.0;
+        let rows: [[f64; 3]; 3] = std::array::from_fn(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]);
+        rows.serialize(serializer)
+    }
+}
+
+/// A posed shape as `swerve perceive` prints it.
+#[derive(Serialize)]
+struct Pose {
+    center: Vector3<f64>,
+    semi_axes: Vector3<f64>,
+    rotation: Rows,
+}
+
+impl Pose {
+    fn of(e: &Ellipsoid) -> Self {
+        Self {
+            center: e.center,
+            semi_axes: e.semi_axes,
+            rotation: Rows(e.rotation),
+        }
+    }
+}
+
+/// The fit of the object alone.
+#[derive(Serialize)]
+struct RawReport {
+    #[serde(flatten)]
+    pose: Pose,
+    residual: f64,
+}
+
+/// The object's superquadric.
+#[derive(Serialize)]
+struct SuperquadricReport {
+    center: Vector3<f64>,
+    semi_axes: Vector3<f64>,
+    exponents: [f64; 2],
+    rotation: Rows,
+    residual: f64,
+}
+
+/// One perceived obstacle: its unified ellipsoid, its fits.
+#[derive(Serialize)]
+struct ObstacleReport {
+    #[serde(flatten)]
+    pose: Pose,
+    points: usize,
+    residual: f64,
+    completed: bool,
+    raw: RawReport,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    superquadric: Option<SuperquadricReport>,
+}
+
+impl ObstacleReport {
+    fn new(o: &PerceivedObstacle) -> Self {
+        Self {
+            pose: Pose::of(&o.ellipsoid),
+            points: o.points,
+            residual: o.residual,
+            completed: o.completed,
+            raw: RawReport {
+                pose: Pose::of(&o.raw.ellipsoid),
+                residual: o.raw.residual,
+            },
+            superquadric: o.superquadric.as_ref().map(|fit| {
+                let q = &fit.superquadric;
+                SuperquadricReport {
+                    center: q.center,
+                    semi_axes: q.semi_axes,
+                    exponents: [q.eps1, q.eps2],
+                    rotation: Rows(q.rotation),
+                    residual: fit.residual,
+                }
+            }),
+        }
+    }
+}
+
+/// What `swerve perceive` prints: the table (the library's [`TablePlane`]) and the obstacles.
+#[derive(Serialize)]
+struct PerceiveReport<'a> {
+    table: Option<&'a TablePlane>,
+    obstacles: Vec<ObstacleReport>,
 }
 
 /// Runs `swerve perceive`.
@@ -88,42 +179,14 @@ pub fn run(args: Args) -> CliResult {
 
     let cloud = io::read_path(&args.cloud, &PinholeIntrinsics::default())?;
     let perception = perceive(&cloud, &options).map_err(|e| e.in_file(&args.cloud))?;
-    let obstacles: Vec<_> = perception
-        .obstacles
-        .iter()
-        .map(|o| {
-            let e = &o.raw.ellipsoid;
-            let mut obstacle = json!({
-                "center": o.ellipsoid.center.as_slice(),
-                "semi_axes": o.ellipsoid.semi_axes.as_slice(),
-                "rotation": rows(&o.ellipsoid.rotation),
-                "points": o.points,
-                "residual": o.residual,
-                "completed": o.completed,
-                "raw": {
-                    "center": e.center.as_slice(),
-                    "semi_axes": e.semi_axes.as_slice(),
-                    "rotation": rows(&e.rotation),
-                    "residual": o.raw.residual,
-                },
-            });
-            if let Some(fit) = &o.superquadric {
-                let s = &fit.superquadric;
-                obstacle["superquadric"] = json!({
-                    "center": s.center.as_slice(),
-                    "semi_axes": s.semi_axes.as_slice(),
-                    "exponents": [s.eps1, s.eps2],
-                    "rotation": rows(&s.rotation),
-                    "residual": fit.residual,
-                });
-            }
-            obstacle
-        })
-        .collect();
-    let table = perception
-        .table
-        .map(|t| json!({"normal": t.normal.as_slice(), "offset": t.offset, "inliers": t.inliers}));
-    let report = json!({"table": table, "obstacles": obstacles});
+    let report = PerceiveReport {
+        table: perception.table.as_ref(),
+        obstacles: perception
+            .obstacles
+            .iter()
+            .map(ObstacleReport::new)
+            .collect(),
+    };
     // Written, not printed: a closed pipe is an error to report, not a panic.
     writeln!(
         std::io::stdout().lock(),
