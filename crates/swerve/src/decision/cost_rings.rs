@@ -174,6 +174,7 @@ impl RingCost {
 
 /// The route chosen for one obstacle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct RouteDecision {
     /// `omega_d`.
     pub omega: f64,

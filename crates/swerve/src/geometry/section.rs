@@ -39,6 +39,7 @@ pub enum SectionPlane {
 /// when `xdot` is parallel to `o - x` ("go over"). The system thus lies at `v >= 0` in
 /// plane coordinates and passes the obstacle on that side, past [`PPlaneSection::extreme_point`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct PPlaneSection {
     /// The plane, with origin at the ellipsoid's centre, `u` the heading, `v` as above.
     pub frame: PlaneFrame,

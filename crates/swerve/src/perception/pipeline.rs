@@ -102,6 +102,7 @@ impl Default for PerceptionOptions {
 
 /// One perceived object.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct PerceivedObstacle {
     /// The unified system-obstacle ellipsoid: fitted to the object dilated by the
     /// end-effector's box (Sec. IV-B).
@@ -123,6 +124,7 @@ pub struct PerceivedObstacle {
 
 /// What the camera saw.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Perception {
     /// The table plane (normal towards the camera), if one was looked for.
     pub table: Option<TablePlane>,

@@ -29,6 +29,7 @@ pub const MAX_FRAMES: usize = 1 << 20;
 
 /// One obstacle of a frame, with its identity across frames.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct TrackedObstacle {
     /// Its track's id ([`crate::perception::track::Track::id`]): the same while the obstacle
     /// moves.
@@ -51,6 +52,7 @@ pub struct TrackedObstacle {
 
 /// One frame of a [`DepthStream`].
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct StreamFrame {
     /// Its index in the stream (from 0).
     pub index: usize,

@@ -117,6 +117,7 @@ impl TrackerOptions {
 
 /// One obstacle followed across frames.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Track {
     /// The obstacle's identity: unique within a [`Tracker`], increasing in order of
     /// appearance, never reused.
@@ -157,6 +158,7 @@ impl Track {
 
 /// What one [`Tracker::update`] did.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct TrackUpdate {
     /// Per detection, in the frame's order: the id of its track (an existing one it matched
     /// or one it started), `None` when [`TrackerOptions::max_tracks`] left it untracked.

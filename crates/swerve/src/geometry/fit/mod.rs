@@ -141,6 +141,7 @@ impl Default for FitOptions {
 
 /// A fitted ellipsoid.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct EllipsoidFit {
     /// The ellipsoid.
     pub ellipsoid: Ellipsoid,
@@ -152,6 +153,7 @@ pub struct EllipsoidFit {
 
 /// A fitted superquadric.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct SuperquadricFit {
     /// The superquadric.
     pub superquadric: Superquadric,
