@@ -146,10 +146,11 @@ fn a_depth_frame_scene_is_perceived_and_planned() {
 /// barrier (so that the route retries are what is tested): one route per obstacle (no route
 /// retries), and the default planner's (two retries, then the joint route).
 fn with_and_without_route_retries(file: &str) -> (Plan, Plan) {
-    plans(file, |route_retries| PlannerOptions {
-        route_retries,
-        barrier: None,
-        ..PlannerOptions::default()
+    plans(file, |route_retries| {
+        let mut o = PlannerOptions::default();
+        o.route_retries = route_retries;
+        o.barrier = None;
+        o
     })
 }
 
@@ -163,13 +164,10 @@ fn plans(file: &str, options: impl Fn(usize) -> PlannerOptions) -> (Plan, Plan) 
         .unwrap()
         .request;
     let plan = |route_retries| {
-        Planner {
-            dmp: &dmp,
-            predictor: &chain,
-            options: options(route_retries),
-        }
-        .plan(&request)
-        .unwrap()
+        Planner::new(&dmp, &chain)
+            .options(options(route_retries))
+            .plan(&request)
+            .unwrap()
     };
     assert_eq!(PlannerOptions::default().route_retries, 2);
     (plan(0), plan(2))
@@ -246,9 +244,10 @@ fn crowded_obstacles_that_zigzag_the_path_share_one_joint_side() {
 #[test]
 fn the_barrier_keeps_crowded_scenes_clear_without_retries() {
     for file in ["crowded_baseline.json", "zigzag_baseline.json"] {
-        let (once, _) = plans(file, |route_retries| PlannerOptions {
-            route_retries,
-            ..PlannerOptions::default()
+        let (once, _) = plans(file, |route_retries| {
+            let mut o = PlannerOptions::default();
+            o.route_retries = route_retries;
+            o
         });
         let delta = once.clearance;
         let start = once.modulated.positions[0];

@@ -75,10 +75,9 @@ const TIME_SCALES: [f64; 4] = [1.0, 1.5, 2.0, 3.0];
 /// error, 112 unreachable ticks). The barrier knows no route; until it does, the arm follows
 /// the learned terms' path, which Table III's scenes and the demo keep clear.
 fn hand_path_options() -> PlannerOptions {
-    PlannerOptions {
-        barrier: None,
-        ..PlannerOptions::default()
-    }
+    let mut options = PlannerOptions::default();
+    options.barrier = None;
+    options
 }
 
 /// Radius of the base column's ellipsoid (m): the first links' capsules are 9 cm round.
@@ -323,10 +322,8 @@ fn truth_clearance(arm: &Arm, m: &ArmMotion, solids: &[TrueSolid]) -> Vec<f64> {
 /// The objects' own ellipsoids as the camera saw them (the fits to their points, not
 /// dilated), in the order of the request's obstacles: what the links keep clear of.
 fn seen_objects(task: &TabletopTask, frame: &SyntheticFrame) -> Result<Vec<Ellipsoid>> {
-    let mut options = PerceptionOptions {
-        camera_pose: Some(frame.camera_pose),
-        ..PerceptionOptions::default()
-    };
+    let mut options = PerceptionOptions::default();
+    options.camera_pose = Some(frame.camera_pose);
     options.end_effector = EndEffectorBox::axis_aligned(task.end_effector);
     Ok(perceive(&frame.cloud, &options)?
         .obstacles

@@ -174,6 +174,7 @@ impl RingCost {
 
 /// The route chosen for one obstacle.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct RouteDecision {
     /// `omega_d`.
     pub omega: f64,
@@ -181,7 +182,9 @@ pub struct RouteDecision {
     pub direction: Vector3<f64>,
     /// The chosen detour point (support point + clearance, local frame).
     pub detour: Vector3<f64>,
-    /// The whole ring, for plots and reports.
+    /// The whole ring, for plots and reports (left out of serialized plans: 72 entries an
+    /// obstacle).
+    #[serde(skip_serializing, default)]
     pub ring: Vec<RingCost>,
 }
 

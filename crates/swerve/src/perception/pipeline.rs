@@ -29,6 +29,7 @@ use crate::perception::segmentation::{FIRST_OBJECT, SegmentationOptions, segment
 
 /// Options of [`perceive`].
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct PerceptionOptions {
     /// Voxel size, table detection, plane threshold and RANSAC seed, cluster tolerance and
     /// min/max cluster sizes (in voxels), footprint rules.
@@ -101,6 +102,7 @@ impl Default for PerceptionOptions {
 
 /// One perceived object.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct PerceivedObstacle {
     /// The unified system-obstacle ellipsoid: fitted to the object dilated by the
     /// end-effector's box (Sec. IV-B).
@@ -122,6 +124,7 @@ pub struct PerceivedObstacle {
 
 /// What the camera saw.
 #[derive(Debug, Clone)]
+#[non_exhaustive]
 pub struct Perception {
     /// The table plane (normal towards the camera), if one was looked for.
     pub table: Option<TablePlane>,
@@ -217,10 +220,8 @@ fn plausible(bound: &Ellipsoid, center: &Vector3<f64>, semi_axes: &Vector3<f64>)
 ///     objects: vec![Solid::Ellipsoid(ball)],
 /// };
 /// let frame = render(&scene, &SyntheticCamera::kinect(tabletop_view()?, 7))?;
-/// let options = PerceptionOptions {
-///     camera_pose: Some(frame.camera_pose),
-///     ..PerceptionOptions::default()
-/// };
+/// let mut options = PerceptionOptions::default();
+/// options.camera_pose = Some(frame.camera_pose);
 /// let seen = perceive(&frame.cloud, &options)?;
 /// assert!(seen.table.is_some());
 /// assert_eq!(seen.obstacles.len(), 1);

@@ -29,6 +29,7 @@ use crate::geometry::ellipsoid::Ellipsoid;
 /// Options of a [`Tracker`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
+#[non_exhaustive]
 pub struct TrackerOptions {
     /// The largest distance (m) between a track's predicted centre and a detection's centre
     /// for the two to match. It must cover what an object moves between two frames beyond
@@ -116,6 +117,7 @@ impl TrackerOptions {
 
 /// One obstacle followed across frames.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct Track {
     /// The obstacle's identity: unique within a [`Tracker`], increasing in order of
     /// appearance, never reused.
@@ -156,6 +158,7 @@ impl Track {
 
 /// What one [`Tracker::update`] did.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[non_exhaustive]
 pub struct TrackUpdate {
     /// Per detection, in the frame's order: the id of its track (an existing one it matched
     /// or one it started), `None` when [`TrackerOptions::max_tracks`] left it untracked.

@@ -10,13 +10,15 @@
 //! planner's rollouts pass the obstacles far from them at the cost of a few box tests each.
 
 use nalgebra::Vector3;
+use serde::Serialize;
 
 use crate::action::dmp::Motion;
 use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::moving::MovingEllipsoid;
 
 /// Metrics of one path.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[non_exhaustive]
 pub struct PathMetrics {
     /// Minimum signed distance to any obstacle (m; +inf without obstacles).
     pub clearance: f64,
@@ -77,7 +79,7 @@ fn bounding_box(points: &[Vector3<f64>]) -> Aabb {
         .fold((first, first), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
 }
 
-/// A path's samples bounded by boxes: the whole path's, and one per run of [`RUN`]
+/// A path's samples bounded by boxes: the whole path's, and one per run of `RUN` (16)
 /// consecutive samples.
 pub struct PathBounds<'a> {
     points: &'a [Vector3<f64>],
