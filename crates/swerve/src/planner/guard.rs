@@ -113,7 +113,73 @@ pub fn floor(
     }
 }
 
+/// How far (in `Delta`, at least [`NEAR_MIN`]) an obstacle may lie from the pre-planned path
+/// and still be guarded in every rollout; farther ones are guarded once a rollout passes them
+/// closer than `Delta` (they are then engaged).
+pub const NEAR: f64 = 3.0;
+
+/// The least distance (m) within which an obstacle counts as near the pre-planned path.
+pub const NEAR_MIN: f64 = 0.05;
+
+/// Per obstacle of `local`, whether the pre-planned `path` (same frame) passes it within
+/// [`NEAR`] `delta` (a bound by the path's boxes first: far obstacles cost no exact distance).
+pub(super) fn near(path: &[Vector3<f64>], local: &[Ellipsoid], delta: f64) -> Vec<bool> {
+    let bounds = super::metrics::PathBounds::new(path);
+    let cap = (NEAR * delta).max(NEAR_MIN);
+    local
+        .iter()
+        .map(|e| bounds.clearance(e, cap) <= cap)
+        .collect()
+}
+
+/// The barrier `full` (guarding every obstacle, in their order) reduced to the obstacles
+/// `kept` marks.
+pub(super) fn select(
+    full: &ClearanceBarrier,
+    kept: impl Fn(usize) -> bool,
+) -> Result<ClearanceBarrier> {
+    let mut barrier = full.clone();
+    barrier.replace(
+        full.guards()
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| kept(*i))
+            .map(|(_, g)| *g),
+    )?;
+    Ok(barrier)
+}
+
 /// The largest speed of `velocities` (m/s).
 pub(super) fn peak_speed(velocities: &[Vector3<f64>]) -> f64 {
     velocities.iter().map(|v| v.norm()).fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_obstacles_near_the_path_are_guarded_from_the_start() {
+        let path: Vec<Vector3<f64>> = (0..=100)
+            .map(|i| Vector3::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
+        let sphere = |y: f64| Ellipsoid::sphere(Vector3::new(0.5, y, 0.0), 0.05).unwrap();
+        // Delta 0.05: within 3 Delta = 0.15 m of the path is near.
+        let local = [sphere(0.1), sphere(0.19), sphere(0.21), sphere(1.0)];
+        assert_eq!(near(&path, &local, 0.05), [true, true, false, false]);
+        let options = BarrierOptions::default();
+        let mut full = options.barrier(4, 0.5, 0.05, 0.005).unwrap();
+        let still = Vector3::zeros();
+        let frame = LocalFrame::new(&Vector3::zeros(), &Vector3::x()).unwrap();
+        let ends = (&Vector3::zeros(), &Vector3::x());
+        full.replace(
+            local
+                .iter()
+                .map(|e| options.guard(&frame, (e, &still), 0.05, ends)),
+        )
+        .unwrap();
+        let kept = select(&full, |i| i == 1 || i == 3).unwrap();
+        assert_eq!(kept.guards(), &[full.guards()[1], full.guards()[3]]);
+        assert_eq!(kept.guards()[0].level, 0.95 * 0.05);
+    }
 }

@@ -323,8 +323,11 @@ pub(crate) struct Setting<'a> {
     local: Vec<Ellipsoid>,
     /// Where the pre-planned path passes each obstacle (found when it is engaged).
     passings: Passings,
-    /// The clearance barrier every rollout runs under, if on.
+    /// The clearance barrier every rollout runs under, if on, guarding every obstacle.
     barrier: Option<ClearanceBarrier>,
+    /// Per obstacle, whether it is near the pre-planned path ([`guard::near`]): a rollout's
+    /// barrier guards these and the engaged ones, not the far ones.
+    near: Vec<bool>,
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -472,6 +475,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             .collect();
         let (preplanned_metrics, pre_per) =
             path_metrics(&preplanned, &request.obstacles, &goal, clearance);
+        let near = guard::near(&local_path, &local, clearance);
         let passings = Passings::new(local_path, &local, self.options.path_relative);
         let barrier = self.barrier_for(request, &frame, &preplanned.trajectory.velocities)?;
         let setting = Setting {
@@ -480,6 +484,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             local,
             passings,
             barrier,
+            near,
         };
         let mut engaged_set: Vec<bool> = pre_per
             .iter()
@@ -530,6 +535,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             local: setting.local.clone(),
             passings: setting.passings.clone(),
             barrier: None,
+            near: setting.near.clone(),
         };
         let routes = vec![None; setting.local.len()];
         let (candidate, made) = self.search(&unguarded, engaged_set, &routes, budget)?;

@@ -91,6 +91,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             local,
             passings,
             barrier,
+            near,
         } = setting;
         let PlanRequest {
             start,
@@ -127,7 +128,8 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 let (tau, mut coupling) =
                     self.couple(&from, &frame.to_local_point(goal), &engaged)?;
                 if let Some(barrier) = barrier {
-                    coupling.set_barrier(barrier.clone());
+                    let guarded = |i: usize| engaged_set[i] || near[i];
+                    coupling.set_barrier(super::guard::select(barrier, guarded)?);
                 }
                 let tau = tau.max(tau_floor);
                 let modulated = self.dmp.rollout_arriving(
