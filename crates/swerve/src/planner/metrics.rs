@@ -132,17 +132,27 @@ impl<'a> PathBounds<'a> {
             .enumerate()
             .map(|(k, b)| (box_distance(b, &e.center) - reach, k))
             .collect();
-        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        if order[0].0 > cap {
-            return order[0].0;
+        let run = |k: usize| &self.points[k * RUN..((k + 1) * RUN).min(self.points.len())];
+        // The nearest run first (a linear scan), then only the runs that can beat it, nearest
+        // first: a far obstacle sorts nothing.
+        let Some(first) = order
+            .iter()
+            .copied()
+            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+        else {
+            return coarse;
+        };
+        if first.0 > cap {
+            return first.0;
         }
-        let mut best = f64::INFINITY;
+        let mut best = min_signed_distance_from(run(first.1), e, f64::INFINITY);
+        order.retain(|&(bound, k)| k != first.1 && bound < best);
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         for (bound, k) in order {
             if bound >= best {
                 break;
             }
-            let run = &self.points[k * RUN..((k + 1) * RUN).min(self.points.len())];
-            best = min_signed_distance_from(run, e, best);
+            best = min_signed_distance_from(run(k), e, best);
         }
         best
     }
