@@ -133,12 +133,14 @@ pub(super) fn near(path: &[Vector3<f64>], local: &[Ellipsoid], delta: f64) -> Ve
 }
 
 /// The barrier `full` (guarding every obstacle, in their order) reduced to the obstacles
-/// `kept` marks.
+/// `kept` marks (sized for them: a rollout does not copy the far obstacles' guards).
 pub(super) fn select(
     full: &ClearanceBarrier,
     kept: impl Fn(usize) -> bool,
 ) -> Result<ClearanceBarrier> {
-    let mut barrier = full.clone();
+    let count = (0..full.guards().len()).filter(|&i| kept(i)).count();
+    let mut barrier = ClearanceBarrier::with_capacity(count, full.rate())?;
+    barrier.set_floor(full.floor().copied())?;
     barrier.replace(
         full.guards()
             .iter()
