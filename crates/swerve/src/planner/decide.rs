@@ -13,7 +13,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::{ParameterPredictor, PlanRequest, Planner};
 use crate::action::coupling::{
-    Composition, DeadZoneFree, HeadingGuidance, ObstacleCoupling, Plane, Window,
+    Composition, DeadZoneFree, GoalRelease, HeadingGuidance, ObstacleCoupling, Plane, Window,
 };
 use crate::action::frame::LocalFrame;
 use crate::action::time_scaling::relative_time_scaling;
@@ -41,6 +41,8 @@ pub(super) struct Engaged {
     /// `lambda'` as given to the predictor.
     pub(super) descriptor: (f64, f64),
     pub(super) requested: f64,
+    /// How much farther than `Delta` the goal is from the obstacle (m; negative when nearer).
+    pub(super) goal_room: f64,
     /// The coupling it gets.
     pub(super) coupling: CouplingDecision,
 }
@@ -223,6 +225,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     section: cut,
                     descriptor,
                     requested: asks.requested[index],
+                    goal_room: e.signed_distance(&goal_local) - request.clearance,
                     coupling: CouplingDecision {
                         centre,
                         parameters,
@@ -251,9 +254,22 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             1.0
         };
         let decisions: Vec<CouplingDecision> = engaged.iter().map(|e| e.coupling).collect();
-        let coupling = couple(&decisions, self.dmp.params().dt, self.dmp.pace())?;
+        let mut coupling = couple(&decisions, self.dmp.params().dt, self.dmp.pace())?;
+        if self.options.goal_release && !engaged.is_empty() {
+            coupling.set_release(GoalRelease::new(*goal, release_radius(engaged))?);
+        }
         Ok((time_scale, coupling))
     }
+}
+
+/// The release radius round the goal ([`GoalRelease`]): what the goal leaves beyond `Delta`
+/// to the closest engaged obstacle (0 when it leaves nothing).
+fn release_radius(engaged: &[Engaged]) -> f64 {
+    let room = engaged
+        .iter()
+        .map(|e| e.goal_room)
+        .fold(f64::INFINITY, f64::min);
+    if room.is_finite() { room.max(0.0) } else { 0.0 }
 }
 
 /// Where the guidance towards the first obstacle's detour starts: `from`, the path's start

@@ -209,6 +209,10 @@ pub struct PlannerOptions {
     /// `Delta` away whatever the predicted parameters do
     /// ([`crate::action::coupling::ClearanceBarrier`]).
     pub barrier: Option<BarrierOptions>,
+    /// Release the obstacle terms near the goal, where no engaged obstacle needs them
+    /// (beyond the paper; default on, off in [`PlannerOptions::paper`];
+    /// [`crate::action::coupling::GoalRelease`]): the motion ends as the primitive does.
+    pub goal_release: bool,
 }
 
 impl Default for PlannerOptions {
@@ -225,6 +229,7 @@ impl Default for PlannerOptions {
             path_relative: true,
             arrival: Arrival::default(),
             barrier: Some(BarrierOptions::default()),
+            goal_release: true,
         }
     }
 }
@@ -242,6 +247,7 @@ impl PlannerOptions {
             route_retries: 0,
             path_relative: false,
             barrier: None,
+            goal_release: false,
             ..Self::default()
         }
     }

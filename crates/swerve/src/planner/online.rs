@@ -464,6 +464,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             return Ok(());
         };
         self.coupling.replace(coupling.terms().iter().copied())?;
+        self.coupling.set_release(*coupling.release());
         let remaining = self
             .controller
             .movement()

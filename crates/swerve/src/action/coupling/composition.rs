@@ -1,10 +1,11 @@
 //! Composition of coupling terms (Sec. III-C): `C = sum_i C_OA^i + C_HG^i`, one pair per
 //! obstacle, and (beyond the paper) the clearance barrier that guards every obstacle
-//! ([`ClearanceBarrier`], empty unless set).
+//! ([`ClearanceBarrier`], empty unless set) and the release of the obstacle terms near the
+//! goal ([`GoalRelease`], none unless set).
 
 use nalgebra::Vector3;
 
-use super::{ClearanceBarrier, CouplingTerm, DeadZoneFree, HeadingGuidance};
+use super::{ClearanceBarrier, CouplingTerm, DeadZoneFree, GoalRelease, HeadingGuidance};
 use crate::error::{Error, Result};
 
 /// The pair of terms for one obstacle: dead-zone-free avoidance (eq 8) and, optionally,
@@ -36,11 +37,12 @@ impl CouplingTerm for ObstacleCoupling {
 
 /// `C = sum_i C_OA^i + C_HG^i` over a set of obstacles, in storage preallocated for a fixed
 /// number of them: replacing or updating the obstacles between control ticks never allocates.
-/// Its [`CouplingTerm::correction`] is the barrier's.
+/// Its [`CouplingTerm::correction`] is the barrier's; the sum is weighed by the release.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Composition {
     terms: Vec<ObstacleCoupling>,
     barrier: ClearanceBarrier,
+    release: GoalRelease,
 }
 
 impl Composition {
@@ -49,7 +51,18 @@ impl Composition {
         Self {
             terms: Vec::with_capacity(capacity),
             barrier: ClearanceBarrier::default(),
+            release: GoalRelease::default(),
         }
+    }
+
+    /// Where the obstacle terms are released (never unless set).
+    pub fn release(&self) -> &GoalRelease {
+        &self.release
+    }
+
+    /// Sets where the obstacle terms are released.
+    pub fn set_release(&mut self, release: GoalRelease) {
+        self.release = release;
     }
 
     /// The clearance barrier (empty unless set).
@@ -133,7 +146,15 @@ impl Composition {
 impl CouplingTerm for Composition {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
-        self.terms.as_slice().acceleration(y, ydot)
+        if self.terms.is_empty() {
+            return Vector3::zeros();
+        }
+        let w = self.release.weight(y);
+        if w <= 0.0 {
+            return Vector3::zeros();
+        }
+        let sum = self.terms.as_slice().acceleration(y, ydot);
+        if w < 1.0 { sum * w } else { sum }
     }
 
     #[inline]
@@ -199,5 +220,26 @@ mod tests {
         c.replace([pair(0.1, false)]).unwrap();
         assert_eq!(c.len(), 1);
         assert_eq!(c.capacity(), 2);
+    }
+
+    #[test]
+    fn release_silences_the_terms_near_the_goal_but_not_the_barrier() {
+        let mut c = Composition::with_capacity(1);
+        c.push(pair(0.5, true)).unwrap();
+        let goal = Vector3::new(1.0, 0.0, 0.0);
+        let v = Vector3::new(1.0, 0.0, 0.0);
+        let far = Vector3::new(0.3, 0.01, 0.0);
+        let before = c.acceleration(&far, &v);
+        c.set_release(GoalRelease::new(goal, 0.2).unwrap());
+        assert_eq!(c.acceleration(&far, &v), before);
+        assert_eq!(
+            c.acceleration(&Vector3::new(0.95, 0.01, 0.0), &v),
+            Vector3::zeros()
+        );
+        let between = Vector3::new(0.85, 0.01, 0.0);
+        let w = c.release().weight(&between);
+        assert!(w > 0.0 && w < 1.0);
+        let full = c.terms()[0].acceleration(&between, &v);
+        assert!((c.acceleration(&between, &v) - full * w).norm() <= 1e-15 * full.norm());
     }
 }

@@ -17,6 +17,8 @@
 //! - [`ObstacleCoupling`] and [`Composition`] (Sec. III-C): `sum_i C_OA^i + C_HG^i`.
 //! - [`ClearanceBarrier`] (beyond the paper): no acceleration of its own, a correction of
 //!   the whole acceleration that keeps a clearance ([`CouplingTerm::correction`]).
+//! - [`GoalRelease`] (beyond the paper): the obstacle terms of a [`Composition`] released
+//!   near the goal, where no obstacle needs them.
 //! - [`NoCoupling`]: the unperturbed DMP.
 //!
 //! References (`&T`), slices (`[T]`) and `Vec<T>` of terms are terms too (their sum).
@@ -26,12 +28,14 @@ mod composition;
 mod dead_zone_free;
 mod heading_guidance;
 mod hoffmann;
+mod release;
 
 pub use barrier::{ClearanceBarrier, Floor, Guard};
 pub use composition::{Composition, ObstacleCoupling};
 pub use dead_zone_free::DeadZoneFree;
 pub use heading_guidance::{HeadingGuidance, Plane, Window};
 pub use hoffmann::Hoffmann;
+pub use release::GoalRelease;
 
 use nalgebra::Vector3;
 
