@@ -9,7 +9,9 @@ use swerve::planner::SectionOnly;
 use swerve_eval::experiment::familiar::{Model, familiar_sections, run_one};
 use swerve_eval::experiment::novel::{BASELINES, Method, runs};
 use swerve_eval::experiment::readme::run_all;
-use swerve_eval::experiment::{Context, Experiment, deadzone, perception, table1, tabletop};
+use swerve_eval::experiment::{
+    Context, Experiment, deadzone, perception, routes, table1, tabletop,
+};
 use swerve_eval::progress::Silent;
 use swerve_eval::scenario::Variant;
 use swerve_eval::truth::box_clearance;
@@ -139,7 +141,30 @@ fn novel_scenarios_refined_planner_is_collision_free() {
 #[test]
 fn routes_and_tabletop_meet_their_route_and_collision_targets() {
     with_context("routes", 0, |ctx| {
-        let routes = Experiment::Routes.run(ctx).unwrap();
+        let m = routes::measure(ctx).unwrap();
+        // Fig. 4a: the guided path goes over the obstacle's top, the reactive one does not.
+        let e = m.fig4a.obstacle;
+        let top = e.center.z + e.semi_axes.z;
+        assert!(m.fig4a.guided.highest > top, "{}", m.fig4a.guided.highest);
+        assert!(
+            m.fig4a.reactive.highest < top,
+            "{}",
+            m.fig4a.reactive.highest
+        );
+        // Every path of Figs 4 and 6 but the reactive one of Fig. 6 is collision-free; that
+        // one goes into the table, the planned one stays above it and keeps Delta.
+        assert_eq!(m.paths().len(), 7);
+        for p in m.paths() {
+            if (p.figure, p.path) != ("6", "reactive") {
+                assert_eq!(p.metrics.collisions, 0, "{} {}", p.figure, p.path);
+            }
+        }
+        assert!(m.fig6.into_table(&m.fig6.reactive.trajectory));
+        assert!(!m.fig6.into_table(&m.fig6.plan.modulated));
+        assert!(m.fig6.guided.lowest > 0.0, "{}", m.fig6.guided.lowest);
+        // The report checks what was measured.
+        let routes = routes::report(ctx, &m).unwrap();
+        assert_eq!(routes.checks.len(), 3);
         for c in &routes.checks {
             assert!(c.passed, "{}: {}", c.target, c.measured);
         }
@@ -225,28 +250,32 @@ fn all_writes_every_file_its_readme_links() {
 #[test]
 fn perception_measures_every_scanned_object() {
     with_context("perception", 0, |ctx| {
-        let outcome = Experiment::Perception.run(ctx).unwrap();
+        let m = perception::measure(ctx).unwrap();
+        let objects = m.objects();
+        assert_eq!(objects.len(), 15);
+        assert_eq!(
+            objects
+                .iter()
+                .filter(|o| o.name.starts_with("mosd"))
+                .count(),
+            14
+        );
+        for o in &objects {
+            assert!(o.superquadric_error() < o.ellipsoid_error(), "{o:?}");
+        }
+        let outcome = perception::report(ctx, &m).unwrap();
         let scans = &outcome
             .tables
             .iter()
             .find(|(stem, _)| stem.ends_with("scans"))
             .expect("the scans table")
             .1;
-        let csv = scans.to_csv();
-        assert_eq!(csv.lines().count(), 1 + 15, "{csv}");
+        assert_eq!(scans.rows.len(), objects.len());
         assert_eq!(outcome.figures.len(), perception::SCANS.len());
         for check in &outcome.checks {
             if !check.target.starts_with("milk") {
                 assert!(check.passed, "{check:?}");
             }
-        }
-        for line in csv.lines().skip(1) {
-            let cells: Vec<&str> = line.split(',').collect();
-            let (sq, el) = (
-                cells[5].parse::<f64>().unwrap(),
-                cells[8].parse::<f64>().unwrap(),
-            );
-            assert!(sq < el, "{line}");
         }
     });
 }

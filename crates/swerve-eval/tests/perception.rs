@@ -4,9 +4,9 @@
 //! points is the baseline: a surface fit of a box's faces overshoots its ends.
 
 use nalgebra::Vector3;
-use swerve::perception::{PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive};
+use swerve::perception::{PerceptionOptions, perceive};
 use swerve_eval::experiment::perception::{
-    CARTON, ScanObject, SyntheticView, scan_objects, synthetic_views, whole_box_fits,
+    CARTON, ScanObject, SyntheticView, measure_scan, synthetic_views, whole_box_fits,
 };
 
 const DATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/");
@@ -25,12 +25,9 @@ fn column(views: &[SyntheticView], i: usize) -> Vec<f64> {
 }
 
 fn objects_of(file: &str, table: bool) -> Vec<ScanObject> {
-    let cloud: PointCloud = io::read_path(format!("{DATA}{file}"), &PinholeIntrinsics::default())
-        .unwrap_or_else(|e| panic!("{file}: {e}"));
-    let mut options = PerceptionOptions::default();
-    options.segmentation.detect_table = table;
-    let perception = perceive(&cloud, &options).unwrap();
-    scan_objects(file, &cloud, &perception)
+    measure_scan(std::path::Path::new(DATA), file, table)
+        .unwrap_or_else(|e| panic!("{file}: {e}"))
+        .objects
 }
 
 /// Boxes of random sizes and headings: the superquadric's extents are the box's within

@@ -213,22 +213,155 @@ pub fn scene_file(s: &Scenario) -> Scene {
     }
 }
 
-/// Runs Table II, its extensions and Fig. 8.
+/// The runs of one baseline.
+#[derive(Debug, Clone)]
+pub struct BaselineRuns {
+    /// The baseline (m).
+    pub baseline: f64,
+    /// Each scenario with its runs under both methods (`[paper, refined]`), by index.
+    pub results: Vec<(Scenario, [Run; 2])>,
+}
+
+impl BaselineRuns {
+    /// The scenarios whose pre-planned straight path collides.
+    pub fn baseline_collisions(&self) -> usize {
+        self.results
+            .iter()
+            .filter(|(_, r)| r[0].baseline_collided)
+            .count()
+    }
+
+    /// The scenarios whose pre-planned straight path passes closer than [`CLEARANCE`].
+    pub fn baseline_within(&self) -> usize {
+        self.results
+            .iter()
+            .filter(|(_, r)| r[0].baseline_clearance < CLEARANCE)
+            .count()
+    }
+
+    /// The summary of method `k` (an index into [`Method::BOTH`]).
+    pub fn summary(&self, k: usize) -> Summary {
+        let rs: Vec<Run> = self.results.iter().map(|(_, r)| r[k]).collect();
+        let c: Vec<f64> = rs.iter().map(|r| r.clearance).collect();
+        let v: Vec<f64> = rs.iter().map(|r| r.convergence).collect();
+        Summary {
+            clearance_mean: mean(&c),
+            clearance_min: min(&c),
+            convergence_mean: mean(&v),
+            convergence_max: max(&v),
+            collisions: rs.iter().filter(|r| r.collided).count(),
+            baseline_collisions: rs.iter().filter(|r| r.baseline_collided).count(),
+            scenarios: rs.len(),
+        }
+    }
+}
+
+/// One row of Table II: one method on one baseline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Mean clearance (m).
+    pub clearance_mean: f64,
+    /// Smallest clearance (m).
+    pub clearance_min: f64,
+    /// Mean convergence `|y(end) - g|` (m).
+    pub convergence_mean: f64,
+    /// Largest convergence (m).
+    pub convergence_max: f64,
+    /// Runs whose modulated path collides.
+    pub collisions: usize,
+    /// Runs whose pre-planned path collides.
+    pub baseline_collisions: usize,
+    /// Runs.
+    pub scenarios: usize,
+}
+
+/// The runs of one variant on every baseline, and the plans Fig. 8 shows.
+#[derive(Debug, Clone)]
+pub struct VariantRuns {
+    /// The variant.
+    pub variant: Variant,
+    /// One per [`BASELINES`].
+    pub baselines: Vec<BaselineRuns>,
+    /// Fig. 8's scenes (the first three of the 1.0 m baseline whose straight path collides,
+    /// not for [`Variant::Rotated`]): the scenario's index and its refined plan.
+    pub shown: Vec<(usize, Plan)>,
+}
+
+impl VariantRuns {
+    /// Collisions and runs of method `k` over all baselines.
+    pub fn totals(&self, k: usize) -> (usize, usize) {
+        self.baselines.iter().fold((0, 0), |(c, n), b| {
+            let s = b.summary(k);
+            (c + s.collisions, n + s.scenarios)
+        })
+    }
+}
+
+/// Fig. 8's scenes of `results`: the first three whose straight path collides, planned by
+/// the refined method, with their index.
+fn shown(ctx: &Context, results: &[(Scenario, [Run; 2])]) -> Result<Vec<(usize, Plan)>> {
+    results
+        .iter()
+        .filter(|(_, r)| r[0].baseline_collided)
+        .take(3)
+        .map(|(s, _)| {
+            let index = results.iter().position(|(x, _)| x == s).unwrap_or(0);
+            Ok((index, plan(ctx, s, Method::Refined)?))
+        })
+        .collect()
+}
+
+/// Every variant on every baseline, [`Context::novel_scenarios`] scenarios each.
+pub fn measure(ctx: &Context) -> Result<Vec<VariantRuns>> {
+    let n = ctx.novel_scenarios;
+    [Variant::Paper, Variant::Rotated, Variant::Multi]
+        .into_iter()
+        .map(|variant| {
+            ctx.progress.stage(
+                &format!("novel ({})", variant.name()),
+                (n * BASELINES.len()) as u64,
+            );
+            let mut baselines = Vec::with_capacity(BASELINES.len());
+            let mut shown_plans = Vec::new();
+            for (bi, &baseline) in BASELINES.iter().enumerate() {
+                let results = runs(ctx, variant, bi, n)?;
+                if bi == 1 && variant != Variant::Rotated {
+                    shown_plans = shown(ctx, &results)?;
+                }
+                baselines.push(BaselineRuns { baseline, results });
+            }
+            ctx.progress.finish();
+            Ok(VariantRuns {
+                variant,
+                baselines,
+                shown: shown_plans,
+            })
+        })
+        .collect()
+}
+
+/// Runs Table II, its extensions and Fig. 8: [`measure`], then [`report`].
 pub fn run(ctx: &Context) -> Result<Outcome> {
+    report(ctx, &measure(ctx)?)
+}
+
+/// The header of Table II and its extensions.
+const TABLE2_HEADER: [&str; 9] = [
+    "baseline [m]",
+    "method",
+    "clearance mean [m]",
+    "clearance min [m]",
+    "convergence mean [m]",
+    "convergence max [m]",
+    "collisions",
+    "pre-planned in collision",
+    "scenarios",
+];
+
+/// The tables, checks, scene files of the colliding runs and Fig. 8 of `measured`.
+pub fn report(ctx: &Context, measured: &[VariantRuns]) -> Result<Outcome> {
     let mut out = Outcome::new(Experiment::Novel);
     remove_stale_scenes(&ctx.out.join("novel/collisions"))?;
-    let n = ctx.novel_scenarios;
-    let header = [
-        "baseline [m]",
-        "method",
-        "clearance mean [m]",
-        "clearance min [m]",
-        "convergence mean [m]",
-        "convergence max [m]",
-        "collisions",
-        "pre-planned in collision",
-        "scenarios",
-    ];
     let mut collisions_table = Table::new(
         "Colliding runs (each a scene file under the output folder, replayable with `swerve plan`)",
         &[
@@ -240,160 +373,17 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             "scene file",
         ],
     );
-    for variant in [Variant::Paper, Variant::Rotated, Variant::Multi] {
-        let title = match variant {
-            Variant::Paper => format!(
-                "Table II: RC(lambda', {CLEARANCE}) with time scaling, one axis-aligned ellipsoid, {n} scenarios per baseline"
-            ),
-            Variant::Rotated => format!(
-                "Beyond the paper: one randomly rotated ellipsoid, {n} scenarios per baseline"
-            ),
-            Variant::Multi => format!(
-                "Beyond the paper: 2-5 axis-aligned ellipsoids per scene, {n} scenarios per baseline"
-            ),
-        };
-        let mut t = Table::new(title, &header);
-        ctx.progress.stage(
-            &format!("novel ({})", variant.name()),
-            (n * BASELINES.len()) as u64,
-        );
-        let mut totals = [(0usize, 0usize); 2];
-        let mut baseline_collisions = 0;
-        let mut baseline_within = 0;
-        for (bi, &baseline) in BASELINES.iter().enumerate() {
-            let results = runs(ctx, variant, bi, n)?;
-            baseline_collisions += results
-                .iter()
-                .filter(|(_, r)| r[0].baseline_collided)
-                .count();
-            baseline_within += results
-                .iter()
-                .filter(|(_, r)| r[0].baseline_clearance < CLEARANCE)
-                .count();
-            for (k, method) in Method::BOTH.into_iter().enumerate() {
-                let rs: Vec<Run> = results.iter().map(|(_, r)| r[k]).collect();
-                let c: Vec<f64> = rs.iter().map(|r| r.clearance).collect();
-                let v: Vec<f64> = rs.iter().map(|r| r.convergence).collect();
-                let coll = rs.iter().filter(|r| r.collided).count();
-                totals[k].0 += coll;
-                totals[k].1 += rs.len();
-                t.push(vec![
-                    format!("{baseline:.1}"),
-                    method.name().into(),
-                    metres(mean(&c)),
-                    metres(min(&c)),
-                    metres(mean(&v)),
-                    metres(max(&v)),
-                    coll.to_string(),
-                    rs.iter()
-                        .filter(|r| r.baseline_collided)
-                        .count()
-                        .to_string(),
-                    rs.len().to_string(),
-                ]);
-                if variant == Variant::Paper {
-                    let m = mean(&c);
-                    out.check(
-                        format!(
-                            "{baseline:.1} m, {}: mean clearance within [0.14, 0.21] m",
-                            method.name()
-                        ),
-                        metres(m),
-                        (0.14..=0.21).contains(&m),
-                    );
-                    out.check(
-                        format!(
-                            "{baseline:.1} m, {}: max convergence <= 2.7 cm",
-                            method.name()
-                        ),
-                        metres(max(&v)),
-                        max(&v) <= 0.027,
-                    );
-                }
-            }
-            if variant == Variant::Paper {
-                let (a, b, c, d, e) = PAPER_TABLE2[bi];
-                t.push(vec![
-                    format!("{baseline:.1}"),
-                    "paper's Table II".into(),
-                    metres(a),
-                    metres(b),
-                    metres(c),
-                    metres(d),
-                    e.to_string(),
-                    "1,296 of 4,000 in all".into(),
-                    "1000".into(),
-                ]);
-            }
-            for (s, r) in &results {
-                for (k, method) in Method::BOTH.into_iter().enumerate() {
-                    if r[k].collided {
-                        let rel = format!(
-                            "novel/collisions/{}_{baseline:.1}m_{}_{}.json",
-                            variant.name(),
-                            r[k].index,
-                            method.tag()
-                        );
-                        let text = serde_json::to_string_pretty(&scene_file(s))
-                            .map_err(|e| Error::Experiment(format!("scene file: {e}")))?;
-                        write_file(&ctx.out.join(&rel), &text)?;
-                        collisions_table.push(vec![
-                            variant.name().into(),
-                            format!("{baseline:.1}"),
-                            r[k].index.to_string(),
-                            method.name().into(),
-                            metres(r[k].clearance),
-                            format!("`{rel}`"),
-                        ]);
-                        out.files.push(rel);
-                    }
-                }
-            }
-            if bi == 1 && variant != Variant::Rotated {
-                figures(ctx, &mut out, variant, &results)?;
-            }
+    for v in measured {
+        let mut t = Table::new(table2_title(v.variant, ctx.novel_scenarios), &TABLE2_HEADER);
+        for (bi, b) in v.baselines.iter().enumerate() {
+            report_baseline(&mut out, &mut t, v.variant, bi, b);
+            write_collisions(ctx, &mut out, &mut collisions_table, v.variant, b)?;
         }
-        ctx.progress.finish();
-        for (k, method) in Method::BOTH.into_iter().enumerate() {
-            let (coll, total) = totals[k];
-            let free = 1.0 - coll as f64 / total.max(1) as f64;
-            if variant == Variant::Paper {
-                out.check(
-                    format!(
-                        ">= 99.95 % collision-free, {} (paper: 99.95 %)",
-                        method.name()
-                    ),
-                    format!("{coll} collisions in {total} ({:.2} %)", 100.0 * free),
-                    free >= 0.9995,
-                );
-            } else {
-                out.notes.push(format!(
-                    "{}: {}: {coll} collisions in {total} ({:.2} % collision-free).",
-                    variant.name(),
-                    method.name(),
-                    100.0 * free
-                ));
-            }
-        }
-        out.notes.push(format!(
-            "{}: the pre-planned straight path was in collision in {baseline_collisions} of {} scenarios{}, and passed closer than Delta = {CLEARANCE} m in {baseline_within}.",
-            variant.name(),
-            n * BASELINES.len(),
-            if variant == Variant::Paper { " (paper: 1,296 of 4,000)" } else { "" }
-        ));
-        out.table(ctx, &format!("table2_{}", variant.name()), t)?;
+        figures(ctx, &mut out, v)?;
+        report_totals(&mut out, v);
+        out.table(ctx, &format!("table2_{}", v.variant.name()), t)?;
     }
-    // The straight path y = z = 0 meets an axis-aligned ellipsoid centred at (y, z) with
-    // semi-axes (b, c) iff (y/b)^2 + (z/c)^2 < 1; with y, z uniform on the square and the
-    // ellipse always inside it, the probability is pi E[b] E[c] / (square's area).
-    let (lo, hi) = SEMI_AXIS_RANGE;
-    let side = LATERAL_RANGE.1 - LATERAL_RANGE.0;
-    let expected = std::f64::consts::PI * ((lo + hi) / 2.0).powi(2) / (side * side);
-    out.notes.push(format!(
-        "Under the protocol as the paper states it, the straight path meets the obstacle with probability pi E[lambda_2] E[lambda_3] / 0.8^2 = {:.1} % ({:.0} of 4,000 expected), which is what the generator gives; the paper's 1,296 of 4,000 (32 %) does not follow from the stated ranges.",
-        100.0 * expected,
-        4000.0 * expected
-    ));
+    out.notes.push(expected_baseline_collisions());
     if collisions_table.rows.is_empty() {
         collisions_table.push(vec!["none".into()]);
     }
@@ -401,30 +391,177 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     Ok(out)
 }
 
-/// Fig. 8: three scenes of the 1.0 m baseline whose straight path collides, planned by the
-/// refined method.
-fn figures(
+/// The title of `variant`'s table, `n` scenarios per baseline.
+fn table2_title(variant: Variant, n: usize) -> String {
+    match variant {
+        Variant::Paper => format!(
+            "Table II: RC(lambda', {CLEARANCE}) with time scaling, one axis-aligned ellipsoid, {n} scenarios per baseline"
+        ),
+        Variant::Rotated => {
+            format!("Beyond the paper: one randomly rotated ellipsoid, {n} scenarios per baseline")
+        }
+        Variant::Multi => format!(
+            "Beyond the paper: 2-5 axis-aligned ellipsoids per scene, {n} scenarios per baseline"
+        ),
+    }
+}
+
+/// The rows of baseline `bi` in `t` (and the paper's row), its checks for the paper's variant.
+fn report_baseline(
+    out: &mut Outcome,
+    t: &mut Table,
+    variant: Variant,
+    bi: usize,
+    b: &BaselineRuns,
+) {
+    let baseline = b.baseline;
+    for (k, method) in Method::BOTH.into_iter().enumerate() {
+        let s = b.summary(k);
+        t.push(vec![
+            format!("{baseline:.1}"),
+            method.name().into(),
+            metres(s.clearance_mean),
+            metres(s.clearance_min),
+            metres(s.convergence_mean),
+            metres(s.convergence_max),
+            s.collisions.to_string(),
+            s.baseline_collisions.to_string(),
+            s.scenarios.to_string(),
+        ]);
+        if variant == Variant::Paper {
+            out.check(
+                format!(
+                    "{baseline:.1} m, {}: mean clearance within [0.14, 0.21] m",
+                    method.name()
+                ),
+                metres(s.clearance_mean),
+                (0.14..=0.21).contains(&s.clearance_mean),
+            );
+            out.check(
+                format!(
+                    "{baseline:.1} m, {}: max convergence <= 2.7 cm",
+                    method.name()
+                ),
+                metres(s.convergence_max),
+                s.convergence_max <= 0.027,
+            );
+        }
+    }
+    if variant == Variant::Paper {
+        let (a, b, c, d, e) = PAPER_TABLE2[bi];
+        t.push(vec![
+            format!("{baseline:.1}"),
+            "paper's Table II".into(),
+            metres(a),
+            metres(b),
+            metres(c),
+            metres(d),
+            e.to_string(),
+            "1,296 of 4,000 in all".into(),
+            "1000".into(),
+        ]);
+    }
+}
+
+/// Writes the scene file of every colliding run of `b` and lists it in `table`.
+fn write_collisions(
     ctx: &Context,
     out: &mut Outcome,
+    table: &mut Table,
     variant: Variant,
-    results: &[(Scenario, [Run; 2])],
+    b: &BaselineRuns,
 ) -> Result<()> {
-    let shown = results
-        .iter()
-        .filter(|(_, r)| r[0].baseline_collided)
-        .take(3);
-    for (k, (s, _)) in shown.enumerate() {
-        let p = plan(ctx, s, Method::Refined)?;
-        let name = match variant {
+    let baseline = b.baseline;
+    for (s, r) in &b.results {
+        for (k, method) in Method::BOTH.into_iter().enumerate() {
+            if !r[k].collided {
+                continue;
+            }
+            let rel = format!(
+                "novel/collisions/{}_{baseline:.1}m_{}_{}.json",
+                variant.name(),
+                r[k].index,
+                method.tag()
+            );
+            let text = serde_json::to_string_pretty(&scene_file(s))
+                .map_err(|e| Error::Experiment(format!("scene file: {e}")))?;
+            write_file(&ctx.out.join(&rel), &text)?;
+            table.push(vec![
+                variant.name().into(),
+                format!("{baseline:.1}"),
+                r[k].index.to_string(),
+                method.name().into(),
+                metres(r[k].clearance),
+                format!("`{rel}`"),
+            ]);
+            out.files.push(rel);
+        }
+    }
+    Ok(())
+}
+
+/// The collision-free checks (the paper's variant) or notes (the others) of `v`, and the note
+/// on its pre-planned paths.
+fn report_totals(out: &mut Outcome, v: &VariantRuns) {
+    for (k, method) in Method::BOTH.into_iter().enumerate() {
+        let (coll, total) = v.totals(k);
+        let free = 1.0 - coll as f64 / total.max(1) as f64;
+        if v.variant == Variant::Paper {
+            out.check(
+                format!(
+                    ">= 99.95 % collision-free, {} (paper: 99.95 %)",
+                    method.name()
+                ),
+                format!("{coll} collisions in {total} ({:.2} %)", 100.0 * free),
+                free >= 0.9995,
+            );
+        } else {
+            out.notes.push(format!(
+                "{}: {}: {coll} collisions in {total} ({:.2} % collision-free).",
+                v.variant.name(),
+                method.name(),
+                100.0 * free
+            ));
+        }
+    }
+    let collisions: usize = v.baselines.iter().map(|b| b.baseline_collisions()).sum();
+    let within: usize = v.baselines.iter().map(|b| b.baseline_within()).sum();
+    let scenarios: usize = v.baselines.iter().map(|b| b.results.len()).sum();
+    out.notes.push(format!(
+        "{}: the pre-planned straight path was in collision in {collisions} of {scenarios} scenarios{}, and passed closer than Delta = {CLEARANCE} m in {within}.",
+        v.variant.name(),
+        if v.variant == Variant::Paper { " (paper: 1,296 of 4,000)" } else { "" }
+    ));
+}
+
+/// The note on how often the protocol as stated puts the obstacle on the straight path.
+fn expected_baseline_collisions() -> String {
+    // The straight path y = z = 0 meets an axis-aligned ellipsoid centred at (y, z) with
+    // semi-axes (b, c) iff (y/b)^2 + (z/c)^2 < 1; with y, z uniform on the square and the
+    // ellipse always inside it, the probability is pi E[b] E[c] / (square's area).
+    let (lo, hi) = SEMI_AXIS_RANGE;
+    let side = LATERAL_RANGE.1 - LATERAL_RANGE.0;
+    let expected = std::f64::consts::PI * ((lo + hi) / 2.0).powi(2) / (side * side);
+    format!(
+        "Under the protocol as the paper states it, the straight path meets the obstacle with probability pi E[lambda_2] E[lambda_3] / 0.8^2 = {:.1} % ({:.0} of 4,000 expected), which is what the generator gives; the paper's 1,296 of 4,000 (32 %) does not follow from the stated ranges.",
+        100.0 * expected,
+        4000.0 * expected
+    )
+}
+
+/// Fig. 8: the scenes [`VariantRuns::shown`] of the 1.0 m baseline, planned by the refined
+/// method.
+fn figures(ctx: &Context, out: &mut Outcome, v: &VariantRuns) -> Result<()> {
+    for (k, (index, p)) in v.shown.iter().enumerate() {
+        let name = match v.variant {
             Variant::Multi => format!("fig8b_multi_{k}.png"),
             _ => format!("fig8a_single_{k}.png"),
         };
         let title = format!(
-            "Fig. 8 ({}), 1.0 m baseline, scenario {}",
-            variant.name(),
-            results.iter().position(|(x, _)| x == s).unwrap_or(0),
+            "Fig. 8 ({}), 1.0 m baseline, scenario {index}",
+            v.variant.name(),
         );
-        SceneFigure::from_plan(&p, &title, Default::default()).draw(&out.figure(ctx, &name))?;
+        SceneFigure::from_plan(p, &title, Default::default()).draw(&out.figure(ctx, &name))?;
     }
     Ok(())
 }

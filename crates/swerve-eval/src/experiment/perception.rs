@@ -285,10 +285,144 @@ fn mm(v: f64) -> String {
     }
 }
 
-/// Runs the experiment.
+/// The synthetic views of one shape.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeViews {
+    /// `"boxes"` or `"cylinders"`.
+    pub shape: &'static str,
+    /// Its [`SYNTHETIC`] views ([`synthetic_views`]).
+    pub views: Vec<SyntheticView>,
+}
+
+impl ShapeViews {
+    /// The errors of fit `i` (an index into [`SyntheticView::errors`]), NaNs included.
+    pub fn errors(&self, i: usize) -> Vec<f64> {
+        self.views.iter().map(|v| v.errors[i]).collect()
+    }
+}
+
+/// One real scan perceived.
+#[derive(Debug, Clone)]
+pub struct Scan {
+    /// The file under [`Context::scans`], e.g. `"mosd/learn0.pcd"`.
+    pub file: String,
+    /// Its points.
+    pub cloud: PointCloud,
+    /// What the default perception made of it.
+    pub perception: Perception,
+    /// Its objects measured ([`scan_objects`]).
+    pub objects: Vec<ScanObject>,
+}
+
+/// The perception experiment measured.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Boxes, then cylinders.
+    pub synthetic: Vec<ShapeViews>,
+    /// [`whole_box_fits`] of a box of the carton's size ([`CARTON`]).
+    pub whole_box: Vec<(&'static str, Vector3<f64>, f64)>,
+    /// The [`SCANS`], when [`Context::scans`] is given.
+    pub scans: Option<Vec<Scan>>,
+}
+
+impl Measured {
+    /// The objects of every scan, in the order of [`SCANS`].
+    pub fn objects(&self) -> Vec<&ScanObject> {
+        self.scans
+            .iter()
+            .flatten()
+            .flat_map(|s| &s.objects)
+            .collect()
+    }
+}
+
+/// Scan `file` of `folder` perceived with the default options (table detection on when
+/// `table_in_view`), and its objects measured.
+pub fn measure_scan(folder: &std::path::Path, file: &str, table_in_view: bool) -> Result<Scan> {
+    let cloud = io::read_path(folder.join(file), &PinholeIntrinsics::default())?;
+    let mut options = PerceptionOptions::default();
+    options.segmentation.detect_table = table_in_view;
+    let perception = perceive(&cloud, &options)?;
+    let objects = scan_objects(file.trim_end_matches(".pcd"), &cloud, &perception);
+    Ok(Scan {
+        file: file.into(),
+        cloud,
+        perception,
+        objects,
+    })
+}
+
+/// The synthetic views, the whole box and (with [`Context::scans`]) the real scans.
+pub fn measure(ctx: &Context) -> Result<Measured> {
+    let synthetic = [(false, "boxes"), (true, "cylinders")]
+        .into_iter()
+        .map(|(cylinders, shape)| {
+            Ok(ShapeViews {
+                shape,
+                views: synthetic_views(cylinders, ctx.seed, &PerceptionOptions::default())?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let whole_box = whole_box_fits(&Vector3::from(CARTON), &PerceptionOptions::default())?;
+    let scans = match &ctx.scans {
+        Some(folder) => Some(
+            SCANS
+                .into_iter()
+                .map(|(file, table)| measure_scan(folder, file, table))
+                .collect::<Result<Vec<_>>>()?,
+        ),
+        None => None,
+    };
+    Ok(Measured {
+        synthetic,
+        whole_box,
+        scans,
+    })
+}
+
+/// Runs the experiment: [`measure`], then [`report`].
 pub fn run(ctx: &Context) -> Result<Outcome> {
+    report(ctx, &measure(ctx)?)
+}
+
+/// The tables, figures and checks of `m`.
+pub fn report(ctx: &Context, m: &Measured) -> Result<Outcome> {
     let mut outcome = Outcome::new(Experiment::Perception);
-    // Synthetic views with a known truth.
+    report_synthetic(ctx, &mut outcome, &m.synthetic)?;
+    let carton = Vector3::from(CARTON);
+    let mut whole = Table::new(
+        format!(
+            "A whole box of the milk carton's size ({} m; every face, no noise): extents of each fit",
+            extents(&carton)
+        ),
+        &["fit", "2 lambda", "largest extent error (mm)"],
+    );
+    for (name, fitted, error) in &m.whole_box {
+        whole.push(vec![(*name).into(), extents(fitted), mm(*error)]);
+    }
+    outcome.table(ctx, "whole_box", whole)?;
+    let Some(scans) = &m.scans else {
+        outcome
+            .notes
+            .push("No scan folder given (`--scans DIR`): the real scans were skipped.".into());
+        return Ok(outcome);
+    };
+    for scan in scans {
+        draw_scan(ctx, &mut outcome, scan)?;
+    }
+    let objects = m.objects();
+    outcome.table(ctx, "scans", scans_table(&objects))?;
+    report_scan_checks(&mut outcome, &objects);
+    outcome.notes.push(
+        "Dashed in the figures: the superquadrics; solid: the unified (dilated, grown to \
+         contain) ellipsoids every later step uses."
+            .into(),
+    );
+    Ok(outcome)
+}
+
+/// The synthetic views' table and checks.
+fn report_synthetic(ctx: &Context, outcome: &mut Outcome, shapes: &[ShapeViews]) -> Result<()> {
     let mut summary = Table::new(
         "Synthetic partial views: largest extent error against the truth (mm), median / worst",
         &[
@@ -299,54 +433,63 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             "ellipsoid (eq. 11)",
         ],
     );
-    for (cylinders, shape) in [(false, "boxes"), (true, "cylinders")] {
-        let views = synthetic_views(cylinders, ctx.seed, &PerceptionOptions::default())?;
-        let errors: Vec<[f64; 3]> = views.iter().map(|v| v.errors).collect();
+    for s in shapes {
         let column = |i: usize| {
-            let v: Vec<f64> = errors
-                .iter()
-                .map(|e| e[i])
-                .filter(|e| e.is_finite())
-                .collect();
+            let v: Vec<f64> = s.errors(i).into_iter().filter(|e| e.is_finite()).collect();
             format!("{} / {}", mm(median(&v)), mm(max(&v)))
         };
-        let sq: Vec<f64> = errors.iter().map(|e| e[0]).collect();
+        let sq = s.errors(0);
         outcome.check(
             format!(
-                "{shape}: superquadric extents within 5 mm of the truth (median), 15 mm at worst"
+                "{}: superquadric extents within 5 mm of the truth (median), 15 mm at worst",
+                s.shape
             ),
             format!("{} / {} mm", mm(median(&sq)), mm(max(&sq))),
             median(&sq) <= 0.005 && max(&sq) <= 0.015,
         );
         summary.push(vec![
-            shape.into(),
-            errors.len().to_string(),
+            s.shape.into(),
+            s.views.len().to_string(),
             column(0),
             column(1),
             column(2),
         ]);
     }
-    outcome.table(ctx, "synthetic", summary)?;
-    // A whole, perfect box of the carton's size.
-    let carton = Vector3::from(CARTON);
-    let mut whole = Table::new(
-        format!(
-            "A whole box of the milk carton's size ({} m; every face, no noise): extents of each fit",
-            extents(&carton)
-        ),
-        &["fit", "2 lambda", "largest extent error (mm)"],
-    );
-    for (name, fitted, error) in whole_box_fits(&carton, &PerceptionOptions::default())? {
-        whole.push(vec![name.into(), extents(&fitted), mm(error)]);
-    }
-    outcome.table(ctx, "whole_box", whole)?;
-    // The real scans.
-    let Some(folder) = &ctx.scans else {
-        outcome
-            .notes
-            .push("No scan folder given (`--scans DIR`): the real scans were skipped.".into());
-        return Ok(outcome);
+    outcome.table(ctx, "synthetic", summary)
+}
+
+/// The figure of one scan: its segmented points, unified ellipsoids and superquadrics.
+fn draw_scan(ctx: &Context, outcome: &mut Outcome, scan: &Scan) -> Result<()> {
+    let perception = &scan.perception;
+    let stem = scan.file.trim_end_matches(".pcd").replace('/', "_");
+    let up = match &perception.table {
+        Some(t) => t.normal,
+        None => -Vector3::y(),
     };
+    let unified: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
+    let superquadrics: Vec<_> = perception
+        .obstacles
+        .iter()
+        .filter_map(|o| o.superquadric.map(|f| f.superquadric))
+        .collect();
+    let path = outcome.figure(ctx, &format!("{stem}.png"));
+    draw_segmented_cloud(
+        &path,
+        scan.cloud.points(),
+        &perception.labels,
+        &unified,
+        &superquadrics,
+        &up,
+        (1400, 700),
+    )
+    .map_err(|e| Error::Plot {
+        path: path.display().to_string(),
+        why: e.to_string(),
+    })
+}
+
+/// The table of the scanned objects.
+fn scans_table(objects: &[&ScanObject]) -> Table {
     let mut table = Table::new(
         "Real scans: extents (m) of each object's fits against its points' (trimmed 0.1 %)",
         &[
@@ -361,41 +504,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             "error (mm)",
         ],
     );
-    let mut objects = Vec::new();
-    for (file, table_in_view) in SCANS {
-        let cloud = io::read_path(folder.join(file), &PinholeIntrinsics::default())?;
-        let mut options = PerceptionOptions::default();
-        options.segmentation.detect_table = table_in_view;
-        let perception = perceive(&cloud, &options)?;
-        let name = file.trim_end_matches(".pcd");
-        let stem = name.replace('/', "_");
-        let up = match &perception.table {
-            Some(t) => t.normal,
-            None => -Vector3::y(),
-        };
-        let unified: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
-        let superquadrics: Vec<_> = perception
-            .obstacles
-            .iter()
-            .filter_map(|o| o.superquadric.map(|f| f.superquadric))
-            .collect();
-        let path = outcome.figure(ctx, &format!("{stem}.png"));
-        draw_segmented_cloud(
-            &path,
-            cloud.points(),
-            &perception.labels,
-            &unified,
-            &superquadrics,
-            &up,
-            (1400, 700),
-        )
-        .map_err(|e| Error::Plot {
-            path: path.display().to_string(),
-            why: e.to_string(),
-        })?;
-        objects.extend(scan_objects(name, &cloud, &perception));
-    }
-    for o in &objects {
+    for o in objects {
         table.push(vec![
             o.name.clone(),
             o.points.to_string(),
@@ -408,8 +517,12 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             mm(o.ellipsoid_error()),
         ]);
     }
-    outcome.table(ctx, "scans", table)?;
-    let mosd: Vec<&ScanObject> = objects
+    table
+}
+
+/// The checks of the mOSD objects and of the milk carton.
+fn report_scan_checks(outcome: &mut Outcome, objects: &[&ScanObject]) {
+    let mosd: Vec<&&ScanObject> = objects
         .iter()
         .filter(|o| o.name.starts_with("mosd"))
         .collect();
@@ -439,10 +552,4 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             milk.superquadric_error() <= 0.01,
         );
     }
-    outcome.notes.push(
-        "Dashed in the figures: the superquadrics; solid: the unified (dilated, grown to \
-         contain) ellipsoids every later step uses."
-            .into(),
-    );
-    Ok(outcome)
 }

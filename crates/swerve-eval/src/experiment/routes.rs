@@ -21,11 +21,11 @@ use swerve::action::coupling::{Composition, Window};
 use swerve::action::dmp::Arrival;
 use swerve::action::time_scaling::time_scaling;
 use swerve::action::trajectory::Trajectory;
-use swerve::decision::cost_rings::TableConstraint;
+use swerve::decision::cost_rings::{RingCost, RouteDecision, TableConstraint};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::geometry::section::PPlaneSection;
 use swerve::planner::{
-    CouplingDecision, Guidance, PathMetrics, PlanRequest, Planner, PlannerOptions, couple,
+    CouplingDecision, Guidance, PathMetrics, Plan, PlanRequest, Planner, PlannerOptions, couple,
     path_metrics,
 };
 
@@ -131,13 +131,105 @@ fn lowest(traj: &Trajectory) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// The paths of one figure, for its table.
-struct Row {
-    figure: &'static str,
-    path: &'static str,
-    metrics: PathMetrics,
-    highest: f64,
-    lowest: f64,
+/// One path of Figs 4 and 6 with what its table shows.
+#[derive(Debug, Clone)]
+pub struct RoutePath {
+    /// The figure: `"4a"`, `"4b"` or `"6"`.
+    pub figure: &'static str,
+    /// The behaviour, e.g. `"reactive"`.
+    pub path: &'static str,
+    /// The rolled-out path.
+    pub trajectory: Trajectory,
+    /// Its metrics against the figure's obstacles (requested clearance [`CLEARANCE`]).
+    pub metrics: PathMetrics,
+    /// The largest `z` of the path (m).
+    pub highest: f64,
+    /// The smallest `z` of the path (m).
+    pub lowest: f64,
+}
+
+impl RoutePath {
+    fn new(
+        figure: &'static str,
+        path: &'static str,
+        (trajectory, metrics): (Trajectory, PathMetrics),
+    ) -> Self {
+        Self {
+            figure,
+            path,
+            highest: highest(&trajectory),
+            lowest: lowest(&trajectory),
+            trajectory,
+            metrics,
+        }
+    }
+}
+
+/// Fig. 4a measured: one obstacle, reactive and guided over it.
+#[derive(Debug, Clone)]
+pub struct Fig4a {
+    /// The obstacle ([`fig4a_obstacle`]).
+    pub obstacle: Ellipsoid,
+    /// Eq. (8) alone.
+    pub reactive: RoutePath,
+    /// Eqs (8) + (9), guided towards the detour point over the obstacle.
+    pub guided: RoutePath,
+}
+
+/// Fig. 4b measured: two obstacles, three behaviours.
+#[derive(Debug, Clone)]
+pub struct Fig4b {
+    /// The first and the second obstacle along the motion.
+    pub obstacles: [Ellipsoid; 2],
+    /// The detour points: over the first, left of the second.
+    pub detours: [Vector3<f64>; 2],
+    /// Reactive, one decision (over the first), two decisions (then left of the second).
+    pub paths: [RoutePath; 3],
+}
+
+/// Fig. 6 measured: the obstacle above the table, reactive and planned by the cost rings.
+#[derive(Debug, Clone)]
+pub struct Fig6 {
+    /// The scene ([`fig6_scene`]).
+    pub request: PlanRequest,
+    /// Its table.
+    pub table: TableConstraint,
+    /// The plan of [`PlannerOptions::paper`].
+    pub plan: Plan,
+    /// The route the cost rings chose for the obstacle.
+    pub route: RouteDecision,
+    /// Eq. (8) alone.
+    pub reactive: RoutePath,
+    /// The plan's modulated path.
+    pub guided: RoutePath,
+}
+
+impl Fig6 {
+    /// Whether `traj` goes below the table top.
+    pub fn into_table(&self, traj: &Trajectory) -> bool {
+        traj.positions.iter().any(|p| self.table.height(p) < 0.0)
+    }
+}
+
+/// Figs 4 and 6 measured.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// Fig. 4a.
+    pub fig4a: Fig4a,
+    /// Fig. 4b.
+    pub fig4b: Fig4b,
+    /// Fig. 6.
+    pub fig6: Fig6,
+}
+
+impl Measured {
+    /// Every path, in the order of the table.
+    pub fn paths(&self) -> Vec<&RoutePath> {
+        let mut all = vec![&self.fig4a.reactive, &self.fig4a.guided];
+        all.extend(&self.fig4b.paths);
+        all.extend([&self.fig6.reactive, &self.fig6.guided]);
+        all
+    }
 }
 
 /// Fig. 4a's obstacle.
@@ -163,68 +255,40 @@ pub fn fig6_scene() -> Result<PlanRequest> {
     })
 }
 
-/// Runs Figs 4 and 6.
-pub fn run(ctx: &Context) -> Result<Outcome> {
-    let mut out = Outcome::new(Experiment::Routes);
-    let mut rows = Vec::new();
+/// The reactive avoidance of `obstacle` from `from`.
+fn reactive(obstacle: Ellipsoid, from: Vector3<f64>) -> Avoid {
+    Avoid {
+        obstacle,
+        route: None,
+        from,
+    }
+}
+
+/// The avoidance of `obstacle` guided towards `route` from `from`.
+fn guided(obstacle: Ellipsoid, route: Vector3<f64>, from: Vector3<f64>) -> Avoid {
+    Avoid {
+        obstacle,
+        route: Some(route),
+        from,
+    }
+}
+
+/// Fig. 4a: one obstacle, reactive and guided over it.
+pub fn measure_fig4a(ctx: &Context) -> Result<Fig4a> {
     let (start, goal) = (Vector3::zeros(), Vector3::x());
-
-    // Fig. 4a.
     let e = fig4a_obstacle()?;
-    let (reactive, rm) = rollout(
-        ctx,
-        &start,
-        &goal,
-        &[Avoid {
-            obstacle: e,
-            route: None,
-            from: start,
-        }],
-    )?;
-    let (guided, gm) = rollout(
-        ctx,
-        &start,
-        &goal,
-        &[Avoid {
-            obstacle: e,
-            route: Some(Vector3::z()),
-            from: start,
-        }],
-    )?;
-    SceneFigure {
-        title: "Fig. 4a: reactive avoidance (blue) and guided over the obstacle (red)".into(),
-        paths: vec![
-            layer("reactive (eq. 8)", &reactive, PREPLANNED),
-            layer("guided over (eqs 8 + 9)", &guided, MODULATED),
-        ],
-        ellipsoids: vec![e],
-        sections: vec![],
-        markers: vec![e.support(&Vector3::z()) + Vector3::z() * CLEARANCE],
-        ..SceneFigure::default()
-    }
-    .draw(&out.figure(ctx, "fig4a_single.png"))?;
-    for (path, traj, m) in [("reactive", &reactive, rm), ("guided over", &guided, gm)] {
-        rows.push(Row {
-            figure: "4a",
-            path,
-            metrics: m,
-            highest: highest(traj),
-            lowest: lowest(traj),
-        });
-    }
-    out.check(
-        "Fig. 4a: guided path passes over the obstacle, reactive one does not",
-        format!(
-            "highest point: guided {} m, reactive {} m (obstacle top {} m)",
-            metres(highest(&guided)),
-            metres(highest(&reactive)),
-            metres(e.center.z + e.semi_axes.z)
-        ),
-        highest(&guided) > e.center.z + e.semi_axes.z
-            && highest(&reactive) < e.center.z + e.semi_axes.z,
-    );
+    let reactive = rollout(ctx, &start, &goal, &[reactive(e, start)])?;
+    let guided = rollout(ctx, &start, &goal, &[guided(e, Vector3::z(), start)])?;
+    Ok(Fig4a {
+        obstacle: e,
+        reactive: RoutePath::new("4a", "reactive", reactive),
+        guided: RoutePath::new("4a", "guided over", guided),
+    })
+}
 
-    // Fig. 4b.
+/// Fig. 4b: two obstacles, reactive, one decision and two decisions.
+pub fn measure_fig4b(ctx: &Context) -> Result<Fig4b> {
+    let (start, goal) = (Vector3::zeros(), Vector3::x());
     let a = Ellipsoid::axis_aligned(
         Vector3::new(0.33, 0.02, 0.01),
         Vector3::new(0.06, 0.07, 0.06),
@@ -234,99 +298,40 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         Vector3::new(0.06, 0.08, 0.07),
     )?;
     let over_a = a.support(&Vector3::z()) + Vector3::z() * CLEARANCE;
-    let (r0, m0) = rollout(
+    let r0 = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[reactive(a, start), reactive(b, start)],
+    )?;
+    let r1 = rollout(
+        ctx,
+        &start,
+        &goal,
+        &[guided(a, Vector3::z(), start), reactive(b, start)],
+    )?;
+    let r2 = rollout(
         ctx,
         &start,
         &goal,
         &[
-            Avoid {
-                obstacle: a,
-                route: None,
-                from: start,
-            },
-            Avoid {
-                obstacle: b,
-                route: None,
-                from: start,
-            },
+            guided(a, Vector3::z(), start),
+            guided(b, Vector3::y(), over_a),
         ],
     )?;
-    let (r1, m1) = rollout(
-        ctx,
-        &start,
-        &goal,
-        &[
-            Avoid {
-                obstacle: a,
-                route: Some(Vector3::z()),
-                from: start,
-            },
-            Avoid {
-                obstacle: b,
-                route: None,
-                from: start,
-            },
+    Ok(Fig4b {
+        obstacles: [a, b],
+        detours: [over_a, b.support(&Vector3::y()) + Vector3::y() * CLEARANCE],
+        paths: [
+            RoutePath::new("4b", "reactive", r0),
+            RoutePath::new("4b", "one decision", r1),
+            RoutePath::new("4b", "two decisions", r2),
         ],
-    )?;
-    let (r2, m2) = rollout(
-        ctx,
-        &start,
-        &goal,
-        &[
-            Avoid {
-                obstacle: a,
-                route: Some(Vector3::z()),
-                from: start,
-            },
-            Avoid {
-                obstacle: b,
-                route: Some(Vector3::y()),
-                from: over_a,
-            },
-        ],
-    )?;
-    SceneFigure {
-        title: "Fig. 4b: reactive (blue), one decision (red: over the first), two decisions (green: over the first, left of the second)".into(),
-        paths: vec![
-            layer("reactive", &r0, PREPLANNED),
-            layer("one decision", &r1, MODULATED),
-            layer("two decisions", &r2, TWO_DECISIONS),
-        ],
-        ellipsoids: vec![a, b],
-        sections: vec![],
-        markers: vec![over_a, b.support(&Vector3::y()) + Vector3::y() * CLEARANCE],
-        ..SceneFigure::default()
-    }
-    .draw(&out.figure(ctx, "fig4b_multi.png"))?;
-    for (path, traj, m) in [
-        ("reactive", &r0, m0),
-        ("one decision", &r1, m1),
-        ("two decisions", &r2, m2),
-    ] {
-        rows.push(Row {
-            figure: "4b",
-            path,
-            metrics: m,
-            highest: highest(traj),
-            lowest: lowest(traj),
-        });
-    }
+    })
+}
 
-    out.check(
-        "Fig. 4b: all three behaviours collision-free",
-        format!(
-            "clearances {} / {} / {} m",
-            metres(m0.clearance),
-            metres(m1.clearance),
-            metres(m2.clearance)
-        ),
-        [m0, m1, m2].iter().all(|m| m.collisions == 0),
-    );
-    out.notes.push(
-        "Fig. 4b: both guidance terms act from the start (each until its obstacle's centre), so the second decision's pull already bends the path before the first obstacle is passed: with the route left of the second obstacle the path is pulled under the first one instead of over it. Guidance that switches on at its decision point would need an activation start in the heading-guidance term.".into(),
-    );
-
-    // Fig. 6.
+/// Fig. 6: the obstacle above the table, reactive and planned by [`PlannerOptions::paper`].
+pub fn measure_fig6(ctx: &Context) -> Result<Fig6> {
     let request = fig6_scene()?;
     let table = request
         .table
@@ -337,39 +342,180 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         options: PlannerOptions::paper(),
     };
     let plan = planner.plan(&request)?;
-    let decision = &plan.obstacles[0];
-    let route = decision
+    let route = plan.obstacles[0]
         .route
-        .as_ref()
+        .clone()
         .ok_or_else(|| Error::Experiment("the Fig. 6 obstacle was not engaged".into()))?;
     let o = request.obstacles[0];
-    let (reactive6, rm6) = rollout(
+    let reactive6 = rollout(
         ctx,
         &request.start,
         &request.goal,
-        &[Avoid {
-            obstacle: o,
-            route: None,
-            from: request.start,
-        }],
+        &[reactive(o, request.start)],
     )?;
+    let guided = RoutePath::new(
+        "6",
+        "guided (cost rings)",
+        (plan.modulated.clone(), plan.metrics),
+    );
+    Ok(Fig6 {
+        reactive: RoutePath::new("6", "reactive", reactive6),
+        guided,
+        request,
+        table,
+        plan,
+        route,
+    })
+}
+
+/// Figs 4 and 6 measured.
+pub fn measure(ctx: &Context) -> Result<Measured> {
+    Ok(Measured {
+        fig4a: measure_fig4a(ctx)?,
+        fig4b: measure_fig4b(ctx)?,
+        fig6: measure_fig6(ctx)?,
+    })
+}
+
+/// Runs Figs 4 and 6: [`measure`], then [`report`].
+pub fn run(ctx: &Context) -> Result<Outcome> {
+    report(ctx, &measure(ctx)?)
+}
+
+/// The figures, tables and checks of Figs 4 and 6.
+pub fn report(ctx: &Context, m: &Measured) -> Result<Outcome> {
+    let mut out = Outcome::new(Experiment::Routes);
+    report_fig4a(ctx, &mut out, &m.fig4a)?;
+    report_fig4b(ctx, &mut out, &m.fig4b)?;
+    report_fig6(ctx, &mut out, &m.fig6)?;
+    let mut t = Table::new(
+        format!("Figs 4 and 6: the paths (Delta = {CLEARANCE} m)"),
+        &[
+            "figure",
+            "path",
+            "clearance [m]",
+            "convergence [m]",
+            "collisions",
+            "highest z [m]",
+            "lowest z [m]",
+        ],
+    );
+    for r in m.paths() {
+        t.push(vec![
+            r.figure.into(),
+            r.path.into(),
+            metres(r.metrics.clearance),
+            metres(r.metrics.convergence),
+            r.metrics.collisions.to_string(),
+            metres(r.highest),
+            metres(r.lowest),
+        ]);
+    }
+    out.table(ctx, "routes", t)?;
+    out.table(ctx, "fig6_ring", ring_table(&m.fig6.route))?;
+    out.notes.push(format!(
+        "Fig. 6: omega measured from local +y towards local +z; chosen omega_d = {:.0} deg (magenta).",
+        m.fig6.route.omega.to_degrees()
+    ));
+    Ok(out)
+}
+
+fn report_fig4a(ctx: &Context, out: &mut Outcome, f: &Fig4a) -> Result<()> {
+    let e = f.obstacle;
+    SceneFigure {
+        title: "Fig. 4a: reactive avoidance (blue) and guided over the obstacle (red)".into(),
+        paths: vec![
+            layer("reactive (eq. 8)", &f.reactive.trajectory, PREPLANNED),
+            layer("guided over (eqs 8 + 9)", &f.guided.trajectory, MODULATED),
+        ],
+        ellipsoids: vec![e],
+        sections: vec![],
+        markers: vec![e.support(&Vector3::z()) + Vector3::z() * CLEARANCE],
+        ..SceneFigure::default()
+    }
+    .draw(&out.figure(ctx, "fig4a_single.png"))?;
+    let top = e.center.z + e.semi_axes.z;
+    out.check(
+        "Fig. 4a: guided path passes over the obstacle, reactive one does not",
+        format!(
+            "highest point: guided {} m, reactive {} m (obstacle top {} m)",
+            metres(f.guided.highest),
+            metres(f.reactive.highest),
+            metres(top)
+        ),
+        f.guided.highest > top && f.reactive.highest < top,
+    );
+    Ok(())
+}
+
+fn report_fig4b(ctx: &Context, out: &mut Outcome, f: &Fig4b) -> Result<()> {
+    let [r0, r1, r2] = &f.paths;
+    SceneFigure {
+        title: "Fig. 4b: reactive (blue), one decision (red: over the first), two decisions (green: over the first, left of the second)".into(),
+        paths: vec![
+            layer("reactive", &r0.trajectory, PREPLANNED),
+            layer("one decision", &r1.trajectory, MODULATED),
+            layer("two decisions", &r2.trajectory, TWO_DECISIONS),
+        ],
+        ellipsoids: f.obstacles.to_vec(),
+        sections: vec![],
+        markers: f.detours.to_vec(),
+        ..SceneFigure::default()
+    }
+    .draw(&out.figure(ctx, "fig4b_multi.png"))?;
+    out.check(
+        "Fig. 4b: all three behaviours collision-free",
+        format!(
+            "clearances {} / {} / {} m",
+            metres(r0.metrics.clearance),
+            metres(r1.metrics.clearance),
+            metres(r2.metrics.clearance)
+        ),
+        f.paths.iter().all(|p| p.metrics.collisions == 0),
+    );
+    out.notes.push(
+        "Fig. 4b: both guidance terms act from the start (each until its obstacle's centre), so the second decision's pull already bends the path before the first obstacle is passed: with the route left of the second obstacle the path is pulled under the first one instead of over it. Guidance that switches on at its decision point would need an activation start in the heading-guidance term.".into(),
+    );
+    Ok(())
+}
+
+fn report_fig6(ctx: &Context, out: &mut Outcome, f: &Fig6) -> Result<()> {
+    let route = &f.route;
     SceneFigure {
         title: format!(
             "Fig. 6b: reactive (blue) goes under into the table; guided by the cost rings (red), omega_d = {:.0} deg",
             route.omega.to_degrees()
         ),
         paths: vec![
-            layer("reactive (eq. 8)", &reactive6, PREPLANNED),
-            layer("guided (cost rings)", &plan.modulated, MODULATED),
+            layer("reactive (eq. 8)", &f.reactive.trajectory, PREPLANNED),
+            layer("guided (cost rings)", &f.plan.modulated, MODULATED),
         ],
-        ellipsoids: vec![o],
+        ellipsoids: vec![f.request.obstacles[0]],
         sections: vec![],
-        markers: vec![plan.frame.to_world_point(&route.detour)],
+        markers: vec![f.plan.frame.to_world_point(&route.detour)],
         table: Some(TablePlane::level(0.0)),
         ..SceneFigure::default()
     }
     .draw(&out.figure(ctx, "fig6b_table.png"))?;
-    let ring = |f: fn(&swerve::decision::cost_rings::RingCost) -> f64| -> Vec<(f64, f64)> {
+    ring_chart(route).draw(&out.figure(ctx, "fig6a_cost_rings.png"), 800, 700)?;
+    out.check(
+        format!("Fig. 6: the reactive path goes below the table top, the guided one stays above it (the cost rings keep the detour points {TABLE_MARGIN} m above it) and keeps Delta"),
+        format!(
+            "reactive lowest z {} m, guided lowest z {} m, guided clearance {} m",
+            metres(f.reactive.lowest),
+            metres(f.guided.lowest),
+            metres(f.plan.metrics.clearance)
+        ),
+        f.into_table(&f.reactive.trajectory)
+            && !f.into_table(&f.plan.modulated)
+            && f.plan.metrics.collisions == 0,
+    );
+    Ok(())
+}
+
+/// Fig. 6a: the cost ring of `route` as a polar plot, `omega_d` marked.
+fn ring_chart(route: &RouteDecision) -> LineChart {
+    let ring = |f: fn(&RingCost) -> f64| -> Vec<(f64, f64)> {
         route
             .ring
             .iter()
@@ -396,58 +542,11 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         markers: vec![((1.0 + best) * route.omega.cos(), (1.0 + best) * route.omega.sin(), RGBColor(255, 0, 255))],
         equal_axes: true,
     }
-    .draw(&out.figure(ctx, "fig6a_cost_rings.png"), 800, 700)?;
-    rows.push(Row {
-        figure: "6",
-        path: "reactive",
-        metrics: rm6,
-        highest: highest(&reactive6),
-        lowest: lowest(&reactive6),
-    });
-    rows.push(Row {
-        figure: "6",
-        path: "guided (cost rings)",
-        metrics: plan.metrics,
-        highest: highest(&plan.modulated),
-        lowest: lowest(&plan.modulated),
-    });
-    let into_table = |traj: &Trajectory| traj.positions.iter().any(|p| table.height(p) < 0.0);
-    out.check(
-        format!("Fig. 6: the reactive path goes below the table top, the guided one stays above it (the cost rings keep the detour points {TABLE_MARGIN} m above it) and keeps Delta"),
-        format!(
-            "reactive lowest z {} m, guided lowest z {} m, guided clearance {} m",
-            metres(lowest(&reactive6)),
-            metres(lowest(&plan.modulated)),
-            metres(plan.metrics.clearance)
-        ),
-        into_table(&reactive6) && !into_table(&plan.modulated) && plan.metrics.collisions == 0,
-    );
+}
 
+/// Fig. 6a's table: the cost ring of `route`.
+fn ring_table(route: &RouteDecision) -> Table {
     let mut t = Table::new(
-        format!("Figs 4 and 6: the paths (Delta = {CLEARANCE} m)"),
-        &[
-            "figure",
-            "path",
-            "clearance [m]",
-            "convergence [m]",
-            "collisions",
-            "highest z [m]",
-            "lowest z [m]",
-        ],
-    );
-    for r in rows {
-        t.push(vec![
-            r.figure.into(),
-            r.path.into(),
-            metres(r.metrics.clearance),
-            metres(r.metrics.convergence),
-            r.metrics.collisions.to_string(),
-            metres(r.highest),
-            metres(r.lowest),
-        ]);
-    }
-    out.table(ctx, "routes", t)?;
-    let mut ring_table = Table::new(
         "Fig. 6a: the cost ring (eq. 12) of the obstacle above the table",
         &[
             "omega [deg]",
@@ -458,7 +557,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         ],
     );
     for c in &route.ring {
-        ring_table.push(vec![
+        t.push(vec![
             format!("{:.0}", c.omega.to_degrees()),
             format!("{:.0}", c.table),
             format!("{:.3}", c.length),
@@ -466,10 +565,5 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             format!("{:.3}", c.total()),
         ]);
     }
-    out.table(ctx, "fig6_ring", ring_table)?;
-    out.notes.push(format!(
-        "Fig. 6: omega measured from local +y towards local +z; chosen omega_d = {:.0} deg (magenta).",
-        route.omega.to_degrees()
-    ));
-    Ok(out)
+    t
 }
