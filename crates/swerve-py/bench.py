@@ -61,7 +61,7 @@ def five_obstacle_scene():
     return {
         "start": [0.0, 0.0, 0.0],
         "goal": [1.5, 0.0, 0.0],
-        "clearance": 0.1,
+        "requested_clearance": 0.1,
         "obstacles": [dict(type="ellipsoid", **o) for o in five_obstacles()],
     }
 

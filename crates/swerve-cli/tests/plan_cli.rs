@@ -42,7 +42,7 @@ fn route_retries_are_on_by_default_and_set_by_the_flag() {
     let guarded = plan(&dir, &["--route-retries", "0"]);
     assert_eq!(guarded["modulated"]["collisions"], 0, "{guarded}");
     assert_eq!(retried["modulated"]["collisions"], 0, "{retried}");
-    assert!(retried["modulated"]["clearance"].as_f64().unwrap() > 0.02);
+    assert!(retried["modulated"]["min_clearance"].as_f64().unwrap() > 0.02);
     assert!(
         once["modulated"]["collisions"].as_u64().unwrap() > 0,
         "{once}"
@@ -103,9 +103,9 @@ fn the_json_report_is_the_serialized_plan() {
     }
     let least = obstacles
         .iter()
-        .map(|o| o["clearance"].as_f64().unwrap())
+        .map(|o| o["min_clearance"].as_f64().unwrap())
         .fold(f64::INFINITY, f64::min);
-    assert_eq!(report["modulated"]["clearance"].as_f64(), Some(least));
+    assert_eq!(report["modulated"]["min_clearance"].as_f64(), Some(least));
     for key in ["arrived", "overshoot", "length", "below_clearance"] {
         assert!(!report["preplanned"][key].is_null(), "{key}");
     }

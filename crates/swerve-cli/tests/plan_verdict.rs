@@ -200,7 +200,7 @@ fn requests_that_break_the_table_or_the_workspace_are_refused() {
         ),
         (
             json!({"start": [0, 0, 0], "goal": [1, 0, 0], "clearance": 1e300}),
-            "invalid clearance",
+            "invalid requested_clearance",
             "got 1e300",
         ),
     ] {

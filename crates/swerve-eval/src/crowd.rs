@@ -47,7 +47,7 @@ pub fn random_spheres(count: usize, seed: u64) -> Result<PlanRequest> {
     Ok(PlanRequest {
         start,
         goal,
-        clearance: CROWD_CLEARANCE,
+        requested_clearance: CROWD_CLEARANCE,
         obstacles,
         table: None,
         workspace: None,

@@ -76,7 +76,7 @@ impl TabletopTask {
         Ok(PlanRequest {
             start: self.start,
             goal: self.goal,
-            clearance: self.clearance,
+            requested_clearance: self.clearance,
             obstacles: seen.obstacles.iter().map(|o| o.ellipsoid).collect(),
             table,
             workspace: None,
@@ -372,7 +372,11 @@ mod tests {
 
     struct Fixed;
     impl ParameterPredictor for Fixed {
-        fn predict(&self, _: (f64, f64), _: f64) -> swerve::Result<CouplingParameters> {
+        fn predict(
+            &self,
+            _: swerve::decision::Section,
+            _: f64,
+        ) -> swerve::Result<CouplingParameters> {
             Ok(CouplingParameters {
                 alpha: 1000.0,
                 psi: 1.0,

@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use swerve::action::dmp::{Dmp, DmpParams};
+use swerve::decision::Section;
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::planner::SectionOnly;
 use swerve_eval::experiment::familiar::{Model, familiar_sections, run_one};
@@ -92,7 +93,10 @@ fn familiar_set_at_delta_015_has_no_collision_and_keeps_the_clearance() {
             // parameters gives the same clearance (the path does not depend on the time
             // scaling); the run, given the duration of the detour through `lambda'_2 +
             // Delta`, ends at least as close to the goal as the sweep's shorter one.
-            let p = ctx.section_clearance.predict(s, 0.15).unwrap();
+            let p = ctx
+                .section_clearance
+                .predict(Section::from(s), 0.15)
+                .unwrap();
             let sweep = SweepScene::new(&ctx.dmp, s).unwrap().rollout(&p).unwrap();
             assert!(
                 (sweep.clearance - r.clearance).abs() < 1e-9,

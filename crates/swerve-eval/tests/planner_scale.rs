@@ -33,7 +33,7 @@ fn a_thousand_spheres_plan_in_seconds_and_the_culled_ones_are_far() {
         "1000 spheres: {seconds:.3} s, {} rollouts, {} engaged, clearance {:.4} m, convergence {:.4} m, {:?}",
         plan.rollouts,
         plan.obstacles.iter().filter(|o| o.engaged).count(),
-        plan.metrics.clearance,
+        plan.metrics.min_clearance,
         plan.metrics.convergence,
         verdict.failures
     );
@@ -41,13 +41,17 @@ fn a_thousand_spheres_plan_in_seconds_and_the_culled_ones_are_far() {
     let path = &plan.modulated.positions;
     for (i, (o, e)) in plan.obstacles.iter().zip(&request.obstacles).enumerate() {
         // The plan's clearances are exact, whatever the rollouts culled.
-        assert_eq!(o.clearance, min_signed_distance(path, e), "obstacle {i}");
+        assert_eq!(
+            o.min_clearance,
+            min_signed_distance(path, e),
+            "obstacle {i}"
+        );
         // An obstacle the plan did not engage is no nearer than `Delta`.
         if !o.engaged {
             assert!(
-                o.clearance >= request.clearance,
+                o.min_clearance >= request.requested_clearance,
                 "obstacle {i}: {}",
-                o.clearance
+                o.min_clearance
             );
         }
     }
@@ -62,7 +66,7 @@ fn far_spheres_change_nothing() {
     assert_eq!(near.modulated.positions, with_far.modulated.positions);
     assert_eq!(near.rollouts, with_far.rollouts);
     for o in &with_far.obstacles[request.obstacles.len()..] {
-        assert!(!o.engaged && o.clearance > 0.9, "{}", o.clearance);
+        assert!(!o.engaged && o.min_clearance > 0.9, "{}", o.min_clearance);
     }
 }
 
@@ -76,7 +80,7 @@ fn copies_of_an_obstacle_are_avoided_as_one() {
     let one = PlanRequest {
         start: nalgebra::Vector3::zeros(),
         goal: nalgebra::Vector3::x(),
-        clearance: 0.1,
+        requested_clearance: 0.1,
         obstacles: vec![ball],
         table: None,
         workspace: None,

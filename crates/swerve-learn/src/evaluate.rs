@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 use swerve::Result;
+use swerve::decision::Section;
 use swerve::decision::regressor_chain::RegressorChain;
 
 use crate::kernel::SweepScene;
@@ -49,7 +50,7 @@ pub fn check_chain(
 ) -> Result<RolloutCheck> {
     let mut outcomes = Vec::with_capacity(scenes.len());
     for (scene, s) in scenes.iter().zip(sections) {
-        let params = chain.predict((s[0], s[1]), requested)?;
+        let params = chain.predict(Section::new(s[0], s[1]), requested)?;
         outcomes.push(scene.rollout(&params)?);
     }
     let n = outcomes.len().max(1) as f64;

@@ -5,6 +5,7 @@ use std::collections::BTreeMap;
 use indicatif::ProgressBar;
 use serde_json::json;
 use swerve::action::dmp::{Dmp, DmpParams};
+use swerve::decision::Section;
 use swerve::decision::model::{
     FORMAT as MODEL_FORMAT, FORMAT_VERSION as MODEL_VERSION, ModelFile, SECTION_CLEARANCE_INPUTS,
     SECTION_INPUTS, SweepProvenance,
@@ -169,7 +170,7 @@ fn trained_chains_make_a_model_file_the_runtime_loads() {
     let grid = &ds.metadata.config.grid;
     for &[l1, l2] in &ds.metadata.config.sections {
         for delta in [None, Some(0.05), Some(0.1)] {
-            let p = chain.predict((l1, l2), delta).unwrap();
+            let p = chain.predict(Section::new(l1, l2), delta).unwrap();
             assert!(p.alpha >= grid.alpha.min && p.alpha <= grid.alpha.max);
             assert!(p.psi >= grid.psi.min && p.psi <= grid.psi.max);
             assert!(p.kappa >= grid.kappa.min && p.kappa <= grid.kappa.max);

@@ -5,6 +5,7 @@
 use std::sync::{Arc, OnceLock};
 
 use pyo3::prelude::*;
+use swerve::decision::Section;
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 
 use crate::errors::{ToPyResult, invalid};
@@ -73,7 +74,10 @@ impl PyRegressorChain {
         section: (f64, f64),
         clearance: Option<f64>,
     ) -> PyResult<PyCouplingParameters> {
-        let p = self.inner.predict(section, clearance).py_err()?;
+        let p = self
+            .inner
+            .predict(Section::from(section), clearance)
+            .py_err()?;
         Ok(PyCouplingParameters::from(p))
     }
 

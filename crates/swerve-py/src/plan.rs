@@ -92,8 +92,8 @@ impl PyPlan {
             velocities: points_out(py, &modulated.velocities)?.unbind(),
             modulated: Py::new(py, PyTrajectory::new(py, modulated)?)?,
             preplanned: Py::new(py, PyTrajectory::new(py, &plan.preplanned)?)?,
-            time_scale: plan.tau,
-            requested_clearance: plan.clearance,
+            time_scale: plan.time_scale,
+            requested_clearance: plan.requested_clearance,
             metrics: Py::new(py, PyPathMetrics::from(&plan.metrics))?,
             preplanned_metrics: Py::new(py, PyPathMetrics::from(&plan.preplanned_metrics))?,
             obstacles: PyList::new(py, obstacles)?.unbind(),
@@ -160,7 +160,7 @@ pub struct PyPathMetrics {
 impl From<&PathMetrics> for PyPathMetrics {
     fn from(m: &PathMetrics) -> Self {
         Self {
-            min_clearance: m.clearance,
+            min_clearance: m.min_clearance,
             convergence: m.convergence,
             arrived: m.arrived,
             collisions: m.collisions,
@@ -254,14 +254,14 @@ impl PyObstacleDecision {
                     )
                 })
                 .transpose()?,
-            descriptor: o.descriptor,
+            descriptor: o.descriptor.map(Into::into),
             requested_clearance: o.requested_clearance,
             parameters: o
                 .parameters
                 .map(|p| Py::new(py, PyCouplingParameters::from(p)))
                 .transpose()?,
-            min_clearance: o.clearance,
-            preplanned_min_clearance: o.preplanned_clearance,
+            min_clearance: o.min_clearance,
+            preplanned_min_clearance: o.preplanned_min_clearance,
         })
     }
 }

@@ -157,7 +157,7 @@ pub fn request(
     Ok(PlanRequest {
         start: vector3(start, "start")?,
         goal: vector3(goal, "goal")?,
-        clearance,
+        requested_clearance: clearance,
         obstacles: ellipsoids(obstacles)?,
         table: table.map(self::table).transpose()?,
         workspace: workspace.map(self::workspace).transpose()?,

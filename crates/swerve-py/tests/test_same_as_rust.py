@@ -30,11 +30,11 @@ def assert_same(plan, report):
     assert close(plan.times, report["t"])
     assert close(plan.trajectory, report["positions"])
     assert close(plan.velocities, report["velocities"])
-    assert close(plan.time_scale, report["tau"])
+    assert close(plan.time_scale, report["time_scale"])
     assert plan.rollouts == report["rollouts"]
-    assert close(plan.requested_clearance, report["clearance"])
+    assert close(plan.requested_clearance, report["requested_clearance"])
     for metrics, rust in ((plan.metrics, report["modulated"]), (plan.preplanned_metrics, report["preplanned"])):
-        assert close(metrics.min_clearance, rust["clearance"])
+        assert close(metrics.min_clearance, rust["min_clearance"])
         assert close(metrics.convergence, rust["convergence"])
         assert close(metrics.length, rust["length"])
         assert (metrics.collisions, metrics.below_clearance) == (rust["collisions"], rust["below_clearance"])
@@ -45,8 +45,8 @@ def assert_same(plan, report):
         assert close(mine.ellipsoid.semi_axes, rust["semi_axes"])
         assert close(mine.ellipsoid.rotation, rust["rotation"])
         assert (mine.engaged, mine.guided) == (rust["engaged"], rust["guided"])
-        assert close(mine.min_clearance, rust["clearance"])
-        assert close(mine.preplanned_min_clearance, rust["preplanned_clearance"])
+        assert close(mine.min_clearance, rust["min_clearance"])
+        assert close(mine.preplanned_min_clearance, rust["preplanned_min_clearance"])
         assert close(mine.requested_clearance, rust["requested_clearance"])
         if not mine.engaged:
             assert mine.route is None and rust["omega"] is None

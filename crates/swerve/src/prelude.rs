@@ -11,6 +11,7 @@
 pub use crate::action::demonstration::Demonstration;
 pub use crate::action::dmp::{Dmp, DmpParams};
 pub use crate::action::trajectory::Trajectory;
+pub use crate::decision::Section;
 pub use crate::decision::cost_rings::{TableConstraint, Workspace};
 pub use crate::decision::regressor_chain::RegressorChain;
 pub use crate::error::{Error, ErrorKind, Result};

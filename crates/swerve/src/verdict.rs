@@ -318,7 +318,7 @@ pub fn arrived(plan: &Plan, options: &VerdictOptions) -> bool {
 
 /// Judges `plan` against the `request` it answers (see the module docs).
 pub fn judge(plan: &Plan, request: &PlanRequest, options: &VerdictOptions) -> Verdict {
-    let threshold = request.clearance * (1.0 - options.clearance_tolerance);
+    let threshold = request.requested_clearance * (1.0 - options.clearance_tolerance);
     let per = clearances(&plan.modulated, &request.obstacles, threshold);
     judge_clearances(plan, request, &per, options)
 }
@@ -333,7 +333,7 @@ pub fn judge_clearances(
     options: &VerdictOptions,
 ) -> Verdict {
     let path = &plan.modulated;
-    let delta = request.clearance;
+    let delta = request.requested_clearance;
     let threshold = delta * (1.0 - options.clearance_tolerance);
     let mut failures = Vec::new();
     let hit: Vec<usize> = (0..per.len()).filter(|&i| per[i] <= 0.0).collect();
@@ -493,7 +493,7 @@ fn workspace_text(workspace: &Workspace) -> String {
 /// table (its surface plus the end-effector's half-height). Errors name `start`, `goal` or
 /// `clearance`.
 pub fn check_request(request: &PlanRequest) -> Result<()> {
-    let c = request.clearance;
+    let c = request.requested_clearance;
     if !(c.is_finite() && (0.0..=MAX_CLEARANCE).contains(&c)) {
         return Err(Error::invalid(
             "clearance",
@@ -605,7 +605,7 @@ mod tests {
         PlanRequest {
             start: Vector3::new(0.0, 0.0, 0.3),
             goal: Vector3::new(1.0, 0.0, 0.3),
-            clearance: 0.15,
+            requested_clearance: 0.15,
             obstacles: Vec::new(),
             table: Some(TableConstraint::new(Vector3::z(), 0.0, 0.05).unwrap()),
             workspace: Some(Workspace::Box {
@@ -649,7 +649,7 @@ mod tests {
         assert!(e.starts_with("start:") && e.contains("radius 0.5"), "{e}");
         for c in [1e300, f64::INFINITY, -0.1, f64::NAN] {
             let mut r = request();
-            r.clearance = c;
+            r.requested_clearance = c;
             assert!(refused(&r).starts_with("clearance:"));
         }
     }

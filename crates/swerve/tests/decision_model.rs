@@ -4,6 +4,7 @@ use nalgebra::{Vector2, Vector3};
 use swerve::action::coupling::DeadZoneFree;
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::action::time_scaling::time_scaling;
+use swerve::decision::Section;
 use swerve::decision::model::{FORMAT_VERSION, ModelFile};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipse::Ellipse;
@@ -39,7 +40,7 @@ fn shipped_model_predicts_finite_in_range_parameters_over_its_domain() {
                     l2.min + (l2.max - l2.min) * j as f64 / 20.0,
                 );
                 for &delta in &clearances {
-                    let (p, clamp) = chain.predict_flagged(s, delta).unwrap();
+                    let (p, clamp) = chain.predict_flagged(Section::from(s), delta).unwrap();
                     assert!(!clamp.any(), "{name} {s:?} {delta:?} is inside the domain");
                     for (v, q) in [
                         (p.kappa, &c.kappa.target),
@@ -64,20 +65,29 @@ fn inputs_outside_the_domain_are_clamped_and_flagged() {
     let chain = shipped();
     let d = &chain.model().section_clearance.kappa.inputs[2];
     let (far, clamp) = chain
-        .predict_flagged((5.0, 0.001), Some(d.max + 3.0))
+        .predict_flagged(Section::new(5.0, 0.001), Some(d.max + 3.0))
         .unwrap();
     assert!(clamp.section && clamp.clearance);
     let l1 = &chain.model().section_clearance.kappa.inputs[0];
     let l2 = &chain.model().section_clearance.kappa.inputs[1];
     let (edge, none) = chain
-        .predict_flagged((l1.max, l2.min), Some(d.max))
+        .predict_flagged(Section::new(l1.max, l2.min), Some(d.max))
         .unwrap();
     assert!(!none.any());
     assert_eq!(far, edge);
-    assert_eq!(chain.predict((5.0, 0.001), Some(d.max + 3.0)).unwrap(), far);
-    assert!(chain.predict((f64::NAN, 0.1), None).is_err());
-    assert!(chain.predict((0.1, -0.1), None).is_err());
-    assert!(chain.predict((0.1, 0.1), Some(f64::INFINITY)).is_err());
+    assert_eq!(
+        chain
+            .predict(Section::new(5.0, 0.001), Some(d.max + 3.0))
+            .unwrap(),
+        far
+    );
+    assert!(chain.predict(Section::new(f64::NAN, 0.1), None).is_err());
+    assert!(chain.predict(Section::new(0.1, -0.1), None).is_err());
+    assert!(
+        chain
+            .predict(Section::new(0.1, 0.1), Some(f64::INFINITY))
+            .is_err()
+    );
 }
 
 #[test]
@@ -138,7 +148,7 @@ fn shipped_model_avoids_every_training_section_at_delta_015() {
     assert_eq!(sections.len(), 100);
     let mut clearances = Vec::new();
     for &[l1, l2] in sections {
-        let p = chain.predict((l1, l2), Some(0.15)).unwrap();
+        let p = chain.predict(Section::new(l1, l2), Some(0.15)).unwrap();
         let mut term =
             DeadZoneFree::new(Vector3::new(0.5, 0.0, 0.0), p.alpha, p.psi, p.kappa).unwrap();
         term.set_guidance_direction(Some(Vector3::y())).unwrap();

@@ -3,6 +3,7 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use swerve::decision::Section;
 use swerve::decision::regressor_chain::RegressorChain;
 
 struct Counting;
@@ -29,8 +30,8 @@ fn predict_does_not_allocate() {
     let mut sum = 0.0;
     for k in 0..100 {
         let s = (0.03 + 0.002 * k as f64, 0.2 - 0.001 * k as f64);
-        sum += chain.predict(s, Some(0.15)).unwrap().alpha;
-        sum += chain.predict(s, None).unwrap().kappa;
+        sum += chain.predict(Section::from(s), Some(0.15)).unwrap().alpha;
+        sum += chain.predict(Section::from(s), None).unwrap().kappa;
     }
     assert_eq!(ALLOCATIONS.load(Ordering::SeqCst), before);
     assert!(sum.is_finite());

@@ -65,10 +65,11 @@ fn text_after_a_json_scene_is_refused() {
 }
 
 #[test]
-fn a_huge_clearance_is_an_error_naming_clearance() {
+fn a_huge_clearance_is_an_error_naming_requested_clearance() {
+    // The older key `clearance` is read as `requested_clearance`, and named so.
     match scene_error(r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": 1e300}"#) {
         Error::InvalidInput { what, why } => {
-            assert_eq!(what, "clearance");
+            assert_eq!(what, "requested_clearance");
             assert!(why.contains("1e300") && why.contains("[0, 100] m"), "{why}");
         }
         other => panic!("{other:?}"),

@@ -60,7 +60,7 @@ fn plan(demo: &Demonstration, obstacles: Vec<Ellipsoid>, clearance: f64, dt: f64
     .plan(&PlanRequest {
         start: p[0],
         goal: p[p.len() - 1],
-        clearance,
+        requested_clearance: clearance,
         obstacles,
         table: None,
         workspace: None,
@@ -101,7 +101,11 @@ fn an_obstacle_on_a_curved_path_far_from_the_baseline_is_avoided_and_the_motion_
     assert!(plan.preplanned_metrics.collisions == 1);
     let m = plan.metrics;
     assert_eq!(m.collisions, 0);
-    assert!(m.clearance >= 0.8 * delta, "clearance {}", m.clearance);
+    assert!(
+        m.min_clearance >= 0.8 * delta,
+        "clearance {}",
+        m.min_clearance
+    );
     assert!(m.arrived, "{m:?}");
     assert!(m.overshoot < 5e-3, "overshoot {}", m.overshoot);
     // The decisions are taken across the arc's heading at the apex (along world x there),
@@ -121,7 +125,7 @@ fn with_decisions_round_the_baseline_the_same_scene_is_worse() {
     let request = PlanRequest {
         start: p[0],
         goal: p[p.len() - 1],
-        clearance: 0.05,
+        requested_clearance: 0.05,
         obstacles: vec![obstacle],
         table: None,
         workspace: None,
@@ -133,12 +137,12 @@ fn with_decisions_round_the_baseline_the_same_scene_is_worse() {
         .options(options)
         .plan(&request)
         .unwrap();
-    let score = |p: &Plan| (p.metrics.clearance - 0.05).abs();
+    let score = |p: &Plan| (p.metrics.min_clearance - 0.05).abs();
     assert!(
         score(&along) < score(&baseline),
         "path-relative {} vs baseline {}",
-        along.metrics.clearance,
-        baseline.metrics.clearance
+        along.metrics.min_clearance,
+        baseline.metrics.min_clearance
     );
 }
 
@@ -155,7 +159,7 @@ fn straight_demonstrations_arrive_without_overshoot() {
     .plan(&PlanRequest {
         start: Vector3::zeros(),
         goal: Vector3::new(1.0, 0.0, 0.0),
-        clearance: 0.15,
+        requested_clearance: 0.15,
         obstacles: vec![obstacle],
         table: None,
         workspace: None,
@@ -200,7 +204,7 @@ proptest! {
         let apart = gap(&a.modulated.positions, &b.modulated.positions)
             .max(gap(&b.modulated.positions, &a.modulated.positions));
         prop_assert!(apart < 5e-3, "paths {apart} m apart");
-        let (ca, cb) = (a.metrics.clearance, b.metrics.clearance);
+        let (ca, cb) = (a.metrics.min_clearance, b.metrics.min_clearance);
         prop_assert!(
             (ca - cb).abs() <= (0.05 * ca.abs().max(cb.abs())).max(1e-3),
             "{ca} vs {cb}"
@@ -221,9 +225,9 @@ fn short_and_long_versions_of_one_shape_avoid_the_obstacle() {
         let m = plan(&demo, vec![obstacle], delta, 0.005).metrics;
         assert_eq!(m.collisions, 0, "{length} m");
         assert!(
-            m.clearance >= kept * delta,
+            m.min_clearance >= kept * delta,
             "{length} m: clearance {}",
-            m.clearance
+            m.min_clearance
         );
         assert!(m.arrived, "{length} m");
     }

@@ -16,7 +16,7 @@ fn request() -> PlanRequest {
     PlanRequest {
         start: Vector3::zeros(),
         goal: Vector3::new(1.0, 0.0, 0.0),
-        clearance: 0.05,
+        requested_clearance: 0.05,
         obstacles: Vec::new(),
         table: None,
         workspace: None,
@@ -296,8 +296,8 @@ fn a_depth_stream_scene_is_perceived_tracked_and_avoided() {
         .unwrap();
     // The pre-planned path runs into the bottle where it is then; the loop keeps clear of it
     // and arrives.
-    assert!(run.plan.obstacles[bottle].preplanned_clearance < 0.0);
-    let kept = run.plan.obstacles[bottle].clearance;
+    assert!(run.plan.obstacles[bottle].preplanned_min_clearance < 0.0);
+    let kept = run.plan.obstacles[bottle].min_clearance;
     assert!(kept >= 0.75 * 0.04, "clearance {kept}");
     assert!(run.plan.metrics.arrived && run.plan.metrics.collisions == 0);
     assert!(

@@ -12,7 +12,7 @@ fn request(obstacles: Vec<Ellipsoid>, goal: Vector3<f64>, clearance: f64) -> Pla
     PlanRequest {
         start: Vector3::zeros(),
         goal,
-        clearance,
+        requested_clearance: clearance,
         obstacles,
         table: None,
         workspace: None,
@@ -52,11 +52,11 @@ fn three_obstacles_in_a_row_all_keep_the_clearance() {
             .unwrap();
         assert_eq!(plan.preplanned_metrics.collisions, 3);
         for (i, o) in plan.obstacles.iter().enumerate() {
-            eprintln!("goal {goal}: obstacle {i} clearance {:.3}", o.clearance);
+            eprintln!("goal {goal}: obstacle {i} clearance {:.3}", o.min_clearance);
             assert!(
-                o.clearance >= 0.9 * clearance,
+                o.min_clearance >= 0.9 * clearance,
                 "obstacle {i}: {:.3} < 0.9 x {clearance}",
-                o.clearance
+                o.min_clearance
             );
         }
         assert!(
@@ -185,18 +185,22 @@ fn a_route_that_collides_is_retried_round_another_side() {
     assert_eq!(once.obstacles.len(), 4);
     eprintln!(
         "one route: clearance {:.3}, {} rollouts; retried: clearance {:.3}, {} rollouts",
-        once.metrics.clearance, once.rollouts, retried.metrics.clearance, retried.rollouts
+        once.metrics.min_clearance, once.rollouts, retried.metrics.min_clearance, retried.rollouts
     );
     assert!(once.metrics.collisions > 0, "{:?}", once.metrics);
     assert_eq!(retried.metrics.collisions, 0, "{:?}", retried.metrics);
-    assert!(retried.metrics.clearance >= 0.025, "{:?}", retried.metrics);
+    assert!(
+        retried.metrics.min_clearance >= 0.025,
+        "{:?}",
+        retried.metrics
+    );
     assert!(retried.metrics.convergence <= 0.02, "{:?}", retried.metrics);
     assert!(retried.rollouts > once.rollouts);
     // The obstacle the first plan entered goes round a side at least 90 degrees away.
     let entered = once
         .obstacles
         .iter()
-        .position(|o| o.clearance <= 0.0)
+        .position(|o| o.min_clearance <= 0.0)
         .unwrap();
     let (a, b) = (
         once.obstacles[entered].route.as_ref().unwrap().omega,
@@ -227,7 +231,7 @@ fn crowded_obstacles_that_zigzag_the_path_share_one_joint_side() {
         once.metrics.convergence,
         sides(&joint),
         joint.metrics.convergence,
-        joint.metrics.clearance
+        joint.metrics.min_clearance
     );
     assert_eq!(once.metrics.collisions, 0);
     assert!(once.metrics.convergence > 0.1, "{:?}", once.metrics);
@@ -249,7 +253,7 @@ fn the_barrier_keeps_crowded_scenes_clear_without_retries() {
             o.route_retries = route_retries;
             o
         });
-        let delta = once.clearance;
+        let delta = once.requested_clearance;
         let start = once.modulated.positions[0];
         let goal = *once.preplanned.positions.last().unwrap();
         assert_eq!(once.metrics.collisions, 0, "{file}: {:?}", once.metrics);
@@ -260,12 +264,12 @@ fn the_barrier_keeps_crowded_scenes_clear_without_retries() {
             let level = (0.95 * delta).min(0.9 * room);
             eprintln!(
                 "{file}: obstacle {i}: clearance {:.3}, level {level:.3}",
-                o.clearance
+                o.min_clearance
             );
             assert!(
-                o.clearance >= 0.9 * level,
+                o.min_clearance >= 0.9 * level,
                 "{file}: obstacle {i}: {}",
-                o.clearance
+                o.min_clearance
             );
         }
     }

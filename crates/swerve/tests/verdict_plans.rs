@@ -14,7 +14,7 @@ fn request(start: [f64; 3], goal: [f64; 3], obstacles: Vec<Ellipsoid>) -> PlanRe
     PlanRequest {
         start: Vector3::from(start),
         goal: Vector3::from(goal),
-        clearance: 0.1,
+        requested_clearance: 0.1,
         obstacles,
         table: None,
         workspace: None,
@@ -125,7 +125,7 @@ fn a_motion_at_any_rate_avoids_alike() {
         "{v:?}"
     );
     let normal = plan_at(DmpParams::default().dt);
-    let gap = (fast.metrics.clearance - normal.metrics.clearance).abs();
+    let gap = (fast.metrics.min_clearance - normal.metrics.min_clearance).abs();
     assert!(gap < 1e-3, "{gap}");
 }
 

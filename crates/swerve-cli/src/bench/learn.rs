@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use rayon::prelude::*;
 use swerve::action::dmp::{Dmp, DmpParams};
+use swerve::decision::Section;
 use swerve::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use swerve_learn::grid::{ParameterGrid, sample_sections};
 use swerve_learn::kernel::{Outcome, SweepScene, Workspace};
@@ -63,11 +64,11 @@ pub fn run(report: &mut Report) -> crate::CliResult {
     report.time("rc_inference", "ns", 10_000, 21, || {
         k = (k + 1) % 97;
         let s = (0.03 + 0.002 * k as f64, 0.22 - 0.002 * k as f64);
-        chain.predict(s, Some(0.15))
+        chain.predict(Section::from(s), Some(0.15))
     });
     report.time("rc_inference_no_clearance", "ns", 10_000, 21, || {
         k = (k + 1) % 97;
-        chain.predict((0.03 + 0.002 * k as f64, 0.1), None)
+        chain.predict(Section::new(0.03 + 0.002 * k as f64, 0.1), None)
     });
     Ok(())
 }

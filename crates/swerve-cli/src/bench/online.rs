@@ -32,7 +32,7 @@ pub fn run(report: &mut Report) -> crate::CliResult {
     let request = PlanRequest {
         start: Vector3::zeros(),
         goal: Vector3::new(1.0, 0.0, 0.0),
-        clearance: 0.05,
+        requested_clearance: 0.05,
         obstacles: Vec::new(),
         table: None,
         workspace: None,

@@ -40,7 +40,7 @@ pub fn run(report: &mut Report) -> crate::CliResult {
     let five = PlanRequest {
         start: Vector3::zeros(),
         goal: Vector3::new(1.5, 0.0, 0.0),
-        clearance: 0.1,
+        requested_clearance: 0.1,
         obstacles,
         table: None,
         workspace: None,
@@ -86,7 +86,7 @@ fn curved_demo(report: &mut Report, chain: &RegressorChain) -> crate::CliResult 
     let request = PlanRequest {
         start: points[0],
         goal: points[points.len() - 1],
-        clearance: 0.05,
+        requested_clearance: 0.05,
         obstacles,
         table: None,
         workspace: None,

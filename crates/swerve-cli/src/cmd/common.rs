@@ -89,9 +89,9 @@ pub fn format_plan(name: &str, plan: &Plan) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{name}: {} obstacle(s), tau = {:.3}, {} rollout(s)",
+        "{name}: {} obstacle(s), time scale = {:.3}, {} rollout(s)",
         plan.obstacles.len(),
-        plan.tau,
+        plan.time_scale,
         plan.rollouts
     );
     let _ = writeln!(
@@ -103,8 +103,8 @@ pub fn format_plan(name: &str, plan: &Plan) -> String {
             .route
             .as_ref()
             .map_or("-".into(), |r| format!("{:.0}", r.omega.to_degrees()));
-        let (l1, l2) = o.descriptor.map_or(("-".into(), "-".into()), |(a, b)| {
-            (format!("{a:.3}"), format!("{b:.3}"))
+        let (l1, l2) = o.descriptor.map_or(("-".into(), "-".into()), |s| {
+            (format!("{:.3}", s.along), format!("{:.3}", s.across))
         });
         let (a, p, k) = o
             .parameters
@@ -119,8 +119,8 @@ pub fn format_plan(name: &str, plan: &Plan) -> String {
             s,
             "  {i:>8}  {:>7}  {route:>10}  {l1:>8}  {l2:>8}  {a:>6}  {p:>7}  {k:>7}  {:>9.3}  ({:.3})",
             if o.engaged { "yes" } else { "no" },
-            o.clearance,
-            o.preplanned_clearance
+            o.min_clearance,
+            o.preplanned_min_clearance
         );
     }
     let m = &plan.metrics;
@@ -141,12 +141,12 @@ pub fn format_plan(name: &str, plan: &Plan) -> String {
     let _ = writeln!(
         s,
         "  pre-planned   {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
-        p.clearance, p.convergence, p.collisions, p.below_clearance
+        p.min_clearance, p.convergence, p.collisions, p.below_clearance
     );
     let _ = writeln!(
         s,
         "  modulated     {:>13.3}  {:>15.2e}  {:>10}  {:>15}",
-        m.clearance, m.convergence, m.collisions, m.below_clearance
+        m.min_clearance, m.convergence, m.collisions, m.below_clearance
     );
     s
 }
@@ -155,10 +155,10 @@ pub fn format_plan(name: &str, plan: &Plan) -> String {
 /// [`ObstacleDecision`]s and [`PathMetrics`]), without its trajectories (those go to the CSV).
 #[derive(Debug, Serialize)]
 pub struct PlanReport<'a> {
-    /// The temporal scaling used.
-    pub tau: f64,
-    /// The requested clearance `Delta`.
-    pub clearance_requested: f64,
+    /// The time scale the planner chose ([`Plan::time_scale`]).
+    pub time_scale: f64,
+    /// The requested clearance `Delta` (m).
+    pub requested_clearance: f64,
     /// Rollouts made.
     pub rollouts: usize,
     /// Whether the search stopped at its rollout budget.
@@ -175,8 +175,8 @@ impl<'a> PlanReport<'a> {
     /// The report of `plan`.
     pub fn new(plan: &'a Plan) -> Self {
         Self {
-            tau: plan.tau,
-            clearance_requested: plan.clearance,
+            time_scale: plan.time_scale,
+            requested_clearance: plan.requested_clearance,
             rollouts: plan.rollouts,
             budget_exhausted: plan.budget_exhausted,
             obstacles: &plan.obstacles,

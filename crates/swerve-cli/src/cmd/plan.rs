@@ -212,7 +212,7 @@ impl Context<'_> {
                 )?,
                 None => planner.execute(&world.request, moving, world.sensing.rate(), &options)?,
             };
-            let per: Vec<f64> = run.plan.obstacles.iter().map(|o| o.clearance).collect();
+            let per: Vec<f64> = run.plan.obstacles.iter().map(|o| o.min_clearance).collect();
             let verdict = judge_clearances(&run.plan, &world.request, &per, &self.verdict);
             return Ok(Outcome {
                 plan: run.plan,

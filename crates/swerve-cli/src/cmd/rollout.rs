@@ -47,9 +47,9 @@ pub struct Args {
     /// Gain of the heading-guidance term (default: --alpha).
     #[arg(long)]
     pub guide_alpha: Option<f64>,
-    /// Temporal scaling tau: the rollout lasts tau T.
-    #[arg(long, default_value_t = 1.0)]
-    pub tau: f64,
+    /// Time scale (the DMP's temporal factor tau): the rollout lasts time-scale T.
+    #[arg(long, visible_alias = "tau", default_value_t = 1.0)]
+    pub time_scale: f64,
     /// Output CSV `t,x,y,z,vx,vy,vz` (directories are created).
     #[arg(long, default_value = "out/rollout.csv")]
     pub out: PathBuf,
@@ -91,7 +91,7 @@ pub fn run(args: Args) -> CliResult {
         Some(path) => Dmp::learn(&Demonstration::read_csv(path)?, params)?,
         None => Dmp::straight_line(params)?,
     };
-    let movement = dmp.movement(&start, &goal, args.tau)?;
+    let movement = dmp.movement(&start, &goal, args.time_scale)?;
     let frame = movement.frame();
     let mut coupling = Composition::with_capacity(obstacles.len());
     for world in &obstacles {
@@ -112,7 +112,7 @@ pub fn run(args: Args) -> CliResult {
             guidance,
         })?;
     }
-    let duration = args.tau * dmp.duration();
+    let duration = args.time_scale * dmp.duration();
     let trajectory = dmp.rollout_movement(&movement, duration, &coupling)?;
     trajectory.write_csv(&args.out)?;
     let clearances: Vec<String> = obstacles
@@ -161,7 +161,7 @@ mod tests {
             kappa: 5.0,
             guide: None,
             guide_alpha: None,
-            tau: 1.0,
+            time_scale: 1.0,
             out,
             example: false,
         }
@@ -221,7 +221,7 @@ mod tests {
         assert!((tr.positions().last().unwrap() - goal).norm() < 0.02);
         // Bad input is an error, not a panic.
         let bad = run(Args {
-            tau: -1.0,
+            time_scale: -1.0,
             ..args(dir.join("bad.csv"))
         });
         assert!(bad.unwrap_err().to_string().contains("tau"));

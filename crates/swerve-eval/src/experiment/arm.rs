@@ -499,7 +499,7 @@ fn run_random(ctx: &Context, arms: &[Arm; 2], index: u64) -> Result<RandomRun> {
     let request = PlanRequest {
         start,
         goal,
-        clearance: CLEARANCE,
+        requested_clearance: CLEARANCE,
         obstacles: unified,
         table: Some(TableConstraint::new(Vector3::z(), 0.0, half.z)?),
         workspace: None,
@@ -517,7 +517,7 @@ fn run_random(ctx: &Context, arms: &[Arm; 2], index: u64) -> Result<RandomRun> {
         tracked: [false; 2],
         slowed: [false; 2],
         closest: [0; 2],
-        box_clearance: plan.metrics.clearance,
+        box_clearance: plan.metrics.min_clearance,
     };
     for (k, avoidance) in [false, true].into_iter().enumerate() {
         let (m, scale) = arm.follow(&plan.modulated, &objects, &table, avoidance)?;

@@ -301,7 +301,7 @@ pub fn scenes(shapes: &[PlacedShape], seed: u64) -> Result<Vec<Scene>> {
                         request: PlanRequest {
                             start: points[0],
                             goal: points[points.len() - 1],
-                            clearance,
+                            requested_clearance: clearance,
                             obstacles,
                             table: None,
                             workspace: None,
@@ -328,7 +328,7 @@ fn distance_to_polyline(p: &Vector3<f64>, path: &[Vector3<f64>]) -> f64 {
 /// What `plan` made of `scene` (the path's samples are thinned 5:1 for the stray).
 pub fn measure_plan(plan: &Plan, scene: &Scene, duration: f64) -> Measured {
     let m = &plan.metrics;
-    let delta = scene.request.clearance;
+    let delta = scene.request.requested_clearance;
     let free = &plan.preplanned.positions;
     let stray = plan
         .modulated
@@ -345,7 +345,7 @@ pub fn measure_plan(plan: &Plan, scene: &Scene, duration: f64) -> Measured {
         .map(|p| distance_to_polyline(p, free))
         .fold(0.0, f64::max);
     Measured {
-        clearance: m.clearance,
+        clearance: m.min_clearance,
         collided: m.collisions > 0,
         arrived: m.arrived,
         convergence: m.convergence,
@@ -441,7 +441,7 @@ pub fn table(scenes: &[Scene], measured: &[[Measured; 3]]) -> Table {
                 let rows: Vec<Measured> = scenes
                     .iter()
                     .zip(measured)
-                    .filter(|(s, _)| s.layout == layout && s.request.clearance == delta)
+                    .filter(|(s, _)| s.layout == layout && s.request.requested_clearance == delta)
                     .map(|(_, r)| r[m])
                     .collect();
                 let label = vec![
@@ -482,7 +482,7 @@ pub fn totals(scenes: &[Scene], measured: &[[Measured; 3]], m: usize) -> Totals 
     let rows: Vec<(f64, Measured)> = scenes
         .iter()
         .zip(measured)
-        .map(|(s, r)| (s.request.clearance, r[m]))
+        .map(|(s, r)| (s.request.requested_clearance, r[m]))
         .collect();
     Totals {
         scenes: n,
@@ -578,7 +578,7 @@ fn grid_panels(ctx: &Context, shapes: &[PlacedShape]) -> Result<Vec<crate::plot:
             let request = PlanRequest {
                 start: points[0],
                 goal: points[points.len() - 1],
-                clearance: 0.05,
+                requested_clearance: 0.05,
                 obstacles: vec![obstacle],
                 table: None,
                 workspace: None,

@@ -493,7 +493,7 @@ fn request(demo: &Demonstrated) -> PlanRequest {
     PlanRequest {
         start: demo.start,
         goal: demo.goal,
-        clearance: DELTA,
+        requested_clearance: DELTA,
         obstacles: Vec::new(),
         table: None,
         workspace: None,
@@ -515,7 +515,7 @@ fn planner<'a>(
 fn measured(motion: &Motion, scene: &Scene, demo: &Demonstrated, redecisions: usize) -> Measured {
     let (m, _) = moving_path_metrics(motion, &scene.obstacles, &demo.goal, DELTA);
     Measured {
-        clearance: m.clearance,
+        clearance: m.min_clearance,
         collided: m.collisions > 0,
         arrived: m.arrived,
         arrival_time: m.arrival_time,
@@ -556,7 +556,7 @@ fn once(ctx: &Context, demo: &Demonstrated, scene: &Scene) -> Result<(Measured, 
     let dt = demo.dmp.params().dt;
     let len = plan.modulated.len();
     let motion = Motion {
-        nominal: ((plan.tau * demo.dmp.duration() / dt).round() as usize).min(len - 1),
+        nominal: ((plan.time_scale * demo.dmp.duration() / dt).round() as usize).min(len - 1),
         arrived: plan.metrics.arrived,
         trajectory: plan.modulated,
     };

@@ -15,6 +15,7 @@ use nalgebra::{Vector2, Vector3};
 use plotters::style::{BLACK, RGBColor};
 use rayon::prelude::*;
 use swerve::action::time_scaling::time_scaling;
+use swerve::decision::Section;
 use swerve::decision::model::ModelFile;
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::grid::sample_sections;
@@ -114,7 +115,7 @@ pub fn run_one(ctx: &Context, section: (f64, f64), model: Model, time_scaled: bo
         Model::Section => 0.0,
         Model::SectionClearance(d) => d,
     };
-    let p = predictor.predict(section, delta)?;
+    let p = predictor.predict(Section::from(section), delta)?;
     // The sweep's own term (centre (0.5, 0, 0), fallback turn +y); time scaling as the
     // planner applies it, through the detour point `(0.5, lambda'_2 + Delta)` (the path does
     // not depend on it: only the duration the movement is given does). RC(lambda') asks for

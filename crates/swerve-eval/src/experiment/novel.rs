@@ -101,7 +101,7 @@ pub fn request(s: &Scenario) -> PlanRequest {
     PlanRequest {
         start: s.start,
         goal: s.goal,
-        clearance: CLEARANCE,
+        requested_clearance: CLEARANCE,
         obstacles: s.obstacles.clone(),
         table: None,
         workspace: None,
@@ -141,11 +141,11 @@ pub fn runs(
                 let p = plan(ctx, &s, m)?;
                 pair[k] = Some(Run {
                     index: i,
-                    clearance: p.metrics.clearance,
+                    clearance: p.metrics.min_clearance,
                     convergence: p.metrics.convergence,
                     collided: p.metrics.collisions > 0,
                     baseline_collided: p.preplanned_metrics.collisions > 0,
-                    baseline_clearance: p.preplanned_metrics.clearance,
+                    baseline_clearance: p.preplanned_metrics.min_clearance,
                 });
             }
             ctx.progress.advance(1);
@@ -180,7 +180,7 @@ pub fn scene_file(s: &Scenario) -> Scene {
     Scene {
         start: Some(s.start.into()),
         goal: Some(s.goal.into()),
-        clearance: CLEARANCE,
+        requested_clearance: CLEARANCE,
         end_effector: None,
         demonstration: None,
         obstacles: s

@@ -21,6 +21,7 @@ use swerve::action::coupling::{Composition, Window};
 use swerve::action::dmp::Arrival;
 use swerve::action::time_scaling::time_scaling;
 use swerve::action::trajectory::Trajectory;
+use swerve::decision::Section;
 use swerve::decision::cost_rings::{RingCost, RouteDecision, TableConstraint};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::geometry::section::PPlaneSection;
@@ -73,7 +74,7 @@ fn coupling(
         let cut = PPlaneSection::new(e, &(e.center - x), &x, &x, &side)?;
         let parameters = ctx
             .section_clearance
-            .predict((cut.lambda.x, cut.lambda.y), CLEARANCE)?;
+            .predict(Section::new(cut.lambda.x, cut.lambda.y), CLEARANCE)?;
         let guidance = a.route.map(|dir| Guidance {
             heading: e.support(&dir) + dir * CLEARANCE - a.from,
             window: Window::default(),
@@ -245,7 +246,7 @@ pub fn fig6_scene() -> Result<PlanRequest> {
     Ok(PlanRequest {
         start: Vector3::new(0.0, 0.0, 0.12),
         goal: Vector3::new(1.0, 0.0, 0.12),
-        clearance: CLEARANCE,
+        requested_clearance: CLEARANCE,
         obstacles: vec![Ellipsoid::axis_aligned(
             Vector3::new(0.5, 0.0, 0.15),
             Vector3::new(0.1, 0.1, 0.11),
@@ -404,7 +405,7 @@ pub fn report(ctx: &Context, m: &Measured) -> Result<Outcome> {
         t.push(vec![
             r.figure.into(),
             r.path.into(),
-            metres(r.metrics.clearance),
+            metres(r.metrics.min_clearance),
             metres(r.metrics.convergence),
             r.metrics.collisions.to_string(),
             metres(r.highest),
@@ -467,9 +468,9 @@ fn report_fig4b(ctx: &Context, out: &mut Outcome, f: &Fig4b) -> Result<()> {
         "Fig. 4b: all three behaviours collision-free",
         format!(
             "clearances {} / {} / {} m",
-            metres(r0.metrics.clearance),
-            metres(r1.metrics.clearance),
-            metres(r2.metrics.clearance)
+            metres(r0.metrics.min_clearance),
+            metres(r1.metrics.min_clearance),
+            metres(r2.metrics.min_clearance)
         ),
         f.paths.iter().all(|p| p.metrics.collisions == 0),
     );
@@ -504,7 +505,7 @@ fn report_fig6(ctx: &Context, out: &mut Outcome, f: &Fig6) -> Result<()> {
             "reactive lowest z {} m, guided lowest z {} m, guided clearance {} m",
             metres(f.reactive.lowest),
             metres(f.guided.lowest),
-            metres(f.plan.metrics.clearance)
+            metres(f.plan.metrics.min_clearance)
         ),
         f.into_table(&f.reactive.trajectory)
             && !f.into_table(&f.plan.modulated)

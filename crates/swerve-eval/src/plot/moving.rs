@@ -135,7 +135,11 @@ mod tests {
 
     struct Fixed;
     impl ParameterPredictor for Fixed {
-        fn predict(&self, _: (f64, f64), _: f64) -> swerve::Result<CouplingParameters> {
+        fn predict(
+            &self,
+            _: swerve::decision::Section,
+            _: f64,
+        ) -> swerve::Result<CouplingParameters> {
             Ok(CouplingParameters {
                 alpha: 1000.0,
                 psi: 1.0,
@@ -163,7 +167,7 @@ mod tests {
         let request = PlanRequest {
             start,
             goal,
-            clearance: 0.04,
+            requested_clearance: 0.04,
             obstacles: Vec::new(),
             table: None,
             workspace: None,

@@ -207,10 +207,10 @@ impl SceneFigure {
         Self {
             title: format!(
                 "{title}: clearance {:.3} m (pre-planned {:.3}), convergence {:.1} mm, tau {:.2}",
-                plan.metrics.clearance,
-                plan.preplanned_metrics.clearance,
+                plan.metrics.min_clearance,
+                plan.preplanned_metrics.min_clearance,
                 plan.metrics.convergence * 1e3,
-                plan.tau
+                plan.time_scale
             ),
             frame: options.frame,
             paths: vec![

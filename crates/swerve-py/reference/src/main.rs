@@ -85,7 +85,7 @@ fn median_ms(
 fn report(plan: &Plan) -> Value {
     let v3 = |v: &Vector3<f64>| json!([v.x, v.y, v.z]);
     let metrics = |m: &PathMetrics| {
-        json!({"clearance": m.clearance, "convergence": m.convergence, "collisions": m.collisions,
+        json!({"min_clearance": m.min_clearance, "convergence": m.convergence, "collisions": m.collisions,
                "below_clearance": m.below_clearance, "length": m.length})
     };
     let obstacles: Vec<Value> = plan
@@ -100,17 +100,17 @@ fn report(plan: &Plan) -> Value {
                 "omega": o.route.as_ref().map(|r| r.omega),
                 "detour_local": o.route.as_ref().map(|r| v3(&r.detour)),
                 "section": o.section.map(|s| json!([s.lambda.x, s.lambda.y])),
-                "descriptor": o.descriptor.map(|(a, b)| json!([a, b])),
+                "descriptor": o.descriptor.map(|s| json!([s.along, s.across])),
                 "requested_clearance": o.requested_clearance,
                 "parameters": o.parameters.map(|p| json!([p.alpha, p.psi, p.kappa])),
-                "clearance": o.clearance, "preplanned_clearance": o.preplanned_clearance,
+                "min_clearance": o.min_clearance, "preplanned_min_clearance": o.preplanned_min_clearance,
             })
         })
         .collect();
     let m = &plan.modulated;
     json!({
-        "tau": plan.tau,
-        "clearance": plan.clearance,
+        "time_scale": plan.time_scale,
+        "requested_clearance": plan.requested_clearance,
         "rollouts": plan.rollouts,
         "modulated": metrics(&plan.metrics),
         "preplanned": metrics(&plan.preplanned_metrics),

@@ -17,6 +17,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::decision::Section;
 use crate::decision::model::{
     ChainModel, ModelFile, Normaliser, Regressor, SECTION_CLEARANCE_INPUTS, SECTION_INPUTS,
 };
@@ -115,25 +116,21 @@ impl RegressorChain {
         &self.model
     }
 
-    /// Coupling parameters for a section `(lambda'_1, lambda'_2)` (m) and, if given, a
+    /// Coupling parameters for a section `lambda'` and, if given, a
     /// requested clearance `Delta` (m): `RC(lambda', Delta)` with a clearance, `RC(lambda')`
     /// without. Inputs outside the trained domain are clamped (see the module docs); no
     /// allocation.
-    pub fn predict(
-        &self,
-        section: (f64, f64),
-        clearance: Option<f64>,
-    ) -> Result<CouplingParameters> {
+    pub fn predict(&self, section: Section, clearance: Option<f64>) -> Result<CouplingParameters> {
         self.predict_flagged(section, clearance).map(|(p, _)| p)
     }
 
     /// As [`RegressorChain::predict`], also saying which inputs were clamped.
     pub fn predict_flagged(
         &self,
-        section: (f64, f64),
+        section: Section,
         clearance: Option<f64>,
     ) -> Result<(CouplingParameters, DomainClamp)> {
-        let (l1, l2) = section;
+        let (l1, l2) = (section.along, section.across);
         if !(l1.is_finite() && l2.is_finite() && l1 > 0.0 && l2 > 0.0) {
             return Err(Error::invalid(
                 "section",

@@ -299,7 +299,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             &NoCoupling,
             &self.options.arrival,
         )?;
-        let (goal, delta) = (request.goal, request.clearance);
+        let (goal, delta) = (request.goal, request.requested_clearance);
         let (preplanned_metrics, pre_per) =
             moving_path_metrics(&preplanned, obstacles, &goal, delta);
         let (metrics, per) = moving_path_metrics(&run.executed, obstacles, &goal, delta);
@@ -326,16 +326,16 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     requested_clearance: delta,
                     parameters: d.map(|d| d.parameters),
                     guided: d.is_some_and(|d| d.guided),
-                    clearance: per[i],
-                    preplanned_clearance: pre_per[i],
+                    min_clearance: per[i],
+                    preplanned_min_clearance: pre_per[i],
                 }
             })
             .collect();
         let dt = self.dmp.params().dt;
         let plan = Plan {
             frame: LocalFrame::new(&request.start, &request.goal)?,
-            tau: run.executed.nominal as f64 * dt / self.dmp.duration(),
-            clearance: delta,
+            time_scale: run.executed.nominal as f64 * dt / self.dmp.duration(),
+            requested_clearance: delta,
             preplanned: preplanned.trajectory,
             modulated: run.executed.trajectory,
             obstacles: decisions,

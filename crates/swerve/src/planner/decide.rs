@@ -17,6 +17,7 @@ use crate::action::coupling::{
 };
 use crate::action::frame::LocalFrame;
 use crate::action::time_scaling::relative_time_scaling;
+use crate::decision::Section;
 use crate::decision::cost_rings::{CostRings, RouteDecision};
 use crate::decision::passing::Passing;
 use crate::decision::regressor_chain::CouplingParameters;
@@ -39,7 +40,7 @@ pub(super) struct Engaged {
     pub(super) route: RouteDecision,
     pub(super) section: PPlaneSection,
     /// `lambda'` as given to the predictor.
-    pub(super) descriptor: (f64, f64),
+    pub(super) descriptor: Section,
     pub(super) requested: f64,
     /// The coupling it gets.
     pub(super) coupling: CouplingDecision,
@@ -144,8 +145,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             local_to_world: local_to_world(frame),
         };
         let goal_local = frame.to_local_point(&request.goal);
-        let mut routes =
-            rings.decide_along(&chosen, &passings, from, &goal_local, request.clearance)?;
+        let mut routes = rings.decide_along(
+            &chosen,
+            &passings,
+            from,
+            &goal_local,
+            request.requested_clearance,
+        )?;
         for (route, &index) in routes.iter_mut().zip(&indices) {
             if let Some(omega) = asks.routes[index] {
                 route.take(omega);
@@ -185,9 +191,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     // route stands `height` above it. The equivalent centred section has the
                     // same length and the same top, and the avoidance acts on its centre.
                     let height = cut.lambda.y + (e.center - passing.point).dot(&u);
-                    (passing.point, (cut.lambda.x, height.max(MIN_DESCRIPTOR)))
+                    let across = height.max(MIN_DESCRIPTOR);
+                    (passing.point, Section::new(cut.lambda.x, across))
                 } else {
-                    (e.center, (cut.lambda.x, cut.lambda.y))
+                    (e.center, Section::new(cut.lambda.x, cut.lambda.y))
                 };
                 let parameters = self.predictor.predict(descriptor, asks.requested[index])?;
                 // The side the avoidance term takes by itself, coming from the previous

@@ -21,7 +21,7 @@ use crate::geometry::moving::MovingEllipsoid;
 #[non_exhaustive]
 pub struct PathMetrics {
     /// Minimum signed distance to any obstacle (m; +inf without obstacles).
-    pub clearance: f64,
+    pub min_clearance: f64,
     /// Distance from the position at the nominal duration `tau T` to the goal (m; the
     /// paper's convergence).
     pub convergence: f64,
@@ -208,7 +208,7 @@ pub(crate) fn metrics_of(
     let positions = &motion.trajectory.positions;
     let length = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
     PathMetrics {
-        clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
+        min_clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
         convergence: positions
             .get(motion.nominal)
             .map_or(f64::INFINITY, |p| (p - goal).norm()),

@@ -77,6 +77,7 @@ use crate::action::coupling::{ClearanceBarrier, NoCoupling};
 use crate::action::dmp::{Arrival, Dmp};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
+use crate::decision::Section;
 use crate::decision::cost_rings::{DEFAULT_DIRECTIONS, RouteDecision, TableConstraint, Workspace};
 use crate::decision::regressor_chain::{CouplingParameters, RegressorChain};
 use crate::error::{Error, Result, ensure_finite};
@@ -88,14 +89,13 @@ use scale::{Budget, Passings};
 /// What predicts the parameters of eq. (8) for a section `lambda'` and a clearance `Delta`
 /// (Sec. IV-C). The regressor chain is the paper's; tests and experiments plug in others.
 pub trait ParameterPredictor {
-    /// `(alpha, psi, kappa)` for the section half-extents `(lambda'_1, lambda'_2)` and the
-    /// requested clearance.
-    fn predict(&self, section: (f64, f64), clearance: f64) -> Result<CouplingParameters>;
+    /// `(alpha, psi, kappa)` for the section `lambda'` and the requested clearance.
+    fn predict(&self, section: Section, clearance: f64) -> Result<CouplingParameters>;
 }
 
 /// `RC(lambda', Delta)`.
 impl ParameterPredictor for RegressorChain {
-    fn predict(&self, section: (f64, f64), clearance: f64) -> Result<CouplingParameters> {
+    fn predict(&self, section: Section, clearance: f64) -> Result<CouplingParameters> {
         RegressorChain::predict(self, section, Some(clearance))
     }
 }
@@ -104,7 +104,7 @@ impl ParameterPredictor for RegressorChain {
 pub struct SectionOnly<'a>(pub &'a RegressorChain);
 
 impl ParameterPredictor for SectionOnly<'_> {
-    fn predict(&self, section: (f64, f64), _clearance: f64) -> Result<CouplingParameters> {
+    fn predict(&self, section: Section, _clearance: f64) -> Result<CouplingParameters> {
         self.0.predict(section, None)
     }
 }
@@ -118,7 +118,7 @@ pub struct PlanRequest {
     /// Goal position.
     pub goal: Vector3<f64>,
     /// Requested clearance `Delta` (m) between the end-effector and every obstacle.
-    pub clearance: f64,
+    pub requested_clearance: f64,
     /// The unified system-obstacle ellipsoids (already dilated by the end-effector).
     pub obstacles: Vec<Ellipsoid>,
     /// The table, if any.
@@ -134,7 +134,7 @@ impl PlanRequest {
         Self {
             start,
             goal,
-            clearance,
+            requested_clearance: clearance,
             obstacles: Vec::new(),
             table: None,
             workspace: None,
@@ -262,7 +262,7 @@ pub struct ObstacleDecision {
     pub section: Option<PPlaneSection>,
     /// `lambda'` as given to the predictor (the section's, or its equivalent centred
     /// section's: see [`PlannerOptions::equivalent_section`]).
-    pub descriptor: Option<(f64, f64)>,
+    pub descriptor: Option<Section>,
     /// The clearance asked of the predictor (`Delta`, or its refined value).
     pub requested_clearance: f64,
     /// The predicted parameters, for engaged obstacles.
@@ -270,9 +270,9 @@ pub struct ObstacleDecision {
     /// Whether heading guidance was added.
     pub guided: bool,
     /// Minimum signed distance of the modulated path to the obstacle (m).
-    pub clearance: f64,
+    pub min_clearance: f64,
     /// Minimum signed distance of the pre-planned path to the obstacle (m).
-    pub preplanned_clearance: f64,
+    pub preplanned_min_clearance: f64,
 }
 
 /// A plan: both paths, the decisions and the metrics.
@@ -281,10 +281,11 @@ pub struct ObstacleDecision {
 pub struct Plan {
     /// The local frame of start and goal.
     pub frame: LocalFrame,
-    /// The temporal scaling used.
-    pub tau: f64,
-    /// The requested clearance.
-    pub clearance: f64,
+    /// The time scale the planner chose: the DMP's temporal factor `tau` of the modulated
+    /// rollout (Sec. IV-E), which lasts `time_scale T`.
+    pub time_scale: f64,
+    /// The requested clearance `Delta` (m).
+    pub requested_clearance: f64,
     /// The unmodulated DMP (world frame).
     pub preplanned: Trajectory,
     /// The modulated DMP (world frame).
@@ -428,14 +429,14 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let PlanRequest {
             start,
             goal,
-            clearance,
+            requested_clearance: clearance,
             ..
         } = *request;
         ensure_finite("start", start.as_slice())?;
         ensure_finite("goal", goal.as_slice())?;
         if !(clearance.is_finite() && clearance >= 0.0) {
             return Err(Error::invalid(
-                "clearance",
+                "requested_clearance",
                 format!("must be finite and >= 0, got {clearance}"),
             ));
         }
@@ -558,7 +559,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         };
         let dt = self.dmp.params().dt;
         let speed = guard::peak_speed(velocities);
-        let delta = request.clearance;
+        let delta = request.requested_clearance;
         let mut barrier = options.barrier(request.obstacles.len(), speed, delta, dt)?;
         let still = Vector3::zeros();
         barrier.replace(
@@ -595,18 +596,18 @@ fn assemble(
                 route: d.map(|d| d.route.clone()),
                 section: d.map(|d| d.section),
                 descriptor: d.map(|d| d.descriptor),
-                requested_clearance: d.map_or(request.clearance, |d| d.requested),
+                requested_clearance: d.map_or(request.requested_clearance, |d| d.requested),
                 parameters: d.map(|d| d.coupling.parameters),
                 guided: d.is_some_and(|d| d.coupling.guidance.is_some()),
-                clearance: best.per[i],
-                preplanned_clearance: pre_per[i],
+                min_clearance: best.per[i],
+                preplanned_min_clearance: pre_per[i],
             }
         })
         .collect();
     Plan {
         frame: *frame,
-        tau: best.tau,
-        clearance: request.clearance,
+        time_scale: best.tau,
+        requested_clearance: request.requested_clearance,
         preplanned,
         modulated: best.modulated.trajectory,
         obstacles,

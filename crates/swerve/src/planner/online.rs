@@ -29,6 +29,7 @@ use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
 use crate::action::coupling::{Composition, NoCoupling};
 use crate::action::frame::LocalFrame;
+use crate::decision::Section;
 use crate::decision::passing::Passing;
 use crate::decision::regressor_chain::CouplingParameters;
 use crate::error::{Error, Result};
@@ -83,7 +84,7 @@ pub struct OnlineDecision {
     /// `omega_d` of the route (rad, in the ring across the path's heading).
     pub omega: f64,
     /// `lambda'` as given to the predictor.
-    pub descriptor: (f64, f64),
+    pub descriptor: Section,
     /// The predicted parameters.
     pub parameters: CouplingParameters,
     /// Whether heading guidance was added.
@@ -160,7 +161,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 .windows(2)
                 .map(|w| (w[1] - w[0]).norm() / dt)
                 .fold(0.0, f64::max);
-            let delta = online.request.clearance;
+            let delta = online.request.requested_clearance;
             let mut barrier = options.barrier(capacity, speed, delta, dt)?;
             let request = &online.request;
             let ends = (&request.start, &request.goal);
@@ -242,7 +243,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             return Ok(());
         };
         let frame = *self.controller.frame();
-        let delta = self.request.clearance;
+        let delta = self.request.requested_clearance;
         let ends = (&self.position(), &self.request.goal);
         self.coupling
             .barrier_mut()
@@ -268,7 +269,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         let ahead = if moving { self.ahead() } else { Vec::new() };
         let now = self.controller.time();
         let dt = self.planner.dmp.params().dt;
-        let clearance = self.request.clearance;
+        let clearance = self.request.requested_clearance;
         let current: Vec<Ellipsoid> = tracks
             .iter()
             .map(|t| Ellipsoid {
@@ -393,7 +394,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         let goal = frame.to_local_point(&self.request.goal);
         let engaged_set: Vec<bool> = local
             .iter()
-            .map(|e| passes_within(ahead, e, self.request.clearance))
+            .map(|e| passes_within(ahead, e, self.request.requested_clearance))
             .collect();
         let passings: Vec<Passing> = local
             .iter()
@@ -402,7 +403,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 false => Passing::baseline(&e.center),
             })
             .collect();
-        let delta = self.request.clearance;
+        let delta = self.request.requested_clearance;
         let mut requested = vec![delta; local.len()];
         let routes = vec![None; local.len()];
         // The refinement of the plan, online: the rest of the motion under the decided terms,

@@ -96,7 +96,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let PlanRequest {
             start,
             goal,
-            clearance,
+            requested_clearance: clearance,
             ..
         } = request;
         let clearance = *clearance;

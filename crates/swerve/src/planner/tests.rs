@@ -9,7 +9,7 @@ use nalgebra::{Matrix3, Rotation3};
 /// obstacles of ~0.1 m on a 1 m baseline.
 struct Fixed;
 impl ParameterPredictor for Fixed {
-    fn predict(&self, _section: (f64, f64), _clearance: f64) -> Result<CouplingParameters> {
+    fn predict(&self, _section: Section, _clearance: f64) -> Result<CouplingParameters> {
         Ok(CouplingParameters {
             alpha: 1000.0,
             psi: 1.0,
@@ -26,7 +26,7 @@ fn request(obstacles: Vec<Ellipsoid>) -> PlanRequest {
     PlanRequest {
         start: Vector3::zeros(),
         goal: Vector3::new(1.0, 0.0, 0.0),
-        clearance: 0.15,
+        requested_clearance: 0.15,
         obstacles,
         table: None,
         workspace: None,
@@ -49,13 +49,17 @@ fn plan_avoids_an_obstacle_on_the_baseline() {
         .unwrap();
     assert_eq!(plan.preplanned_metrics.collisions, 1);
     assert_eq!(plan.metrics.collisions, 0);
-    assert!(plan.metrics.clearance > 0.1, "{}", plan.metrics.clearance);
+    assert!(
+        plan.metrics.min_clearance > 0.1,
+        "{}",
+        plan.metrics.min_clearance
+    );
     assert!(
         plan.metrics.convergence < 0.03,
         "{}",
         plan.metrics.convergence
     );
-    assert!(plan.tau > 1.0);
+    assert!(plan.time_scale > 1.0);
     let o = &plan.obstacles[0];
     assert!(o.engaged && !o.guided);
     let l = o.section.unwrap().lambda;
@@ -64,12 +68,12 @@ fn plan_avoids_an_obstacle_on_the_baseline() {
     // tau through the detour over the sphere's top, (0.5, 0, 0.1 + 0.15):
     // 2 sqrt(0.25 + 0.25^2); the movement is given tau T.
     assert!(
-        (plan.tau - 2.0 * 0.3125f64.sqrt()).abs() < 1e-12,
+        (plan.time_scale - 2.0 * 0.3125f64.sqrt()).abs() < 1e-12,
         "{}",
-        plan.tau
+        plan.time_scale
     );
     // The movement is given tau T, then runs on until it is at the goal and at rest.
-    let steps = (plan.tau * dmp.duration() / dmp.params().dt).round() as usize;
+    let steps = (plan.time_scale * dmp.duration() / dmp.params().dt).round() as usize;
     assert!(plan.modulated.len() > steps + 1);
     assert!(plan.metrics.arrived);
     let end = plan.modulated.final_position().unwrap();
@@ -122,7 +126,7 @@ fn the_refinement_gives_up_clearance_rather_than_the_goal() {
         refined.metrics
     );
     assert!(
-        refined.metrics.clearance > 0.08 && refined.metrics.clearance < 0.15,
+        refined.metrics.min_clearance > 0.08 && refined.metrics.min_clearance < 0.15,
         "{:?}",
         refined.metrics
     );
@@ -141,7 +145,7 @@ fn an_obstacle_the_path_already_clears_is_not_engaged() {
         .plan(&request(vec![sphere([0.5, 0.4, 0.0], 0.1)]))
         .unwrap();
     assert!(!plan.obstacles[0].engaged);
-    assert_eq!(plan.tau, 1.0);
+    assert_eq!(plan.time_scale, 1.0);
     let pre = &plan.preplanned.positions;
     assert!(
         plan.modulated
@@ -209,7 +213,7 @@ fn turned_and_translated_scenes_give_turned_and_translated_plans() {
         .map(|(p, q)| (map(p) - q).norm())
         .fold(0.0, f64::max);
     assert!(worst < 1e-9, "worst deviation {worst}");
-    assert!((a.metrics.clearance - b.metrics.clearance).abs() < 1e-9);
+    assert!((a.metrics.min_clearance - b.metrics.min_clearance).abs() < 1e-9);
     // A start-goal line that is not horizontal.
     let tilted = PlanRequest {
         goal: Vector3::new(0.8, 0.2, 0.55),
@@ -409,7 +413,7 @@ fn a_spent_budget_is_said_and_fails_the_verdict() {
     let request = PlanRequest {
         start: Vector3::zeros(),
         goal: Vector3::x(),
-        clearance: 0.1,
+        requested_clearance: 0.1,
         obstacles: vec![Ellipsoid::sphere(Vector3::new(0.5, 0.02, 0.0), 0.1).unwrap()],
         table: None,
         workspace: None,
@@ -473,9 +477,9 @@ fn bad_requests_are_errors() {
     r.goal = r.start;
     assert_eq!(kind(&r), ErrorKind::DegenerateBaseline);
     let mut r = request(vec![]);
-    r.clearance = f64::NAN;
+    r.requested_clearance = f64::NAN;
     assert_eq!(kind(&r), ErrorKind::InvalidInput);
-    r.clearance = 0.1;
+    r.requested_clearance = 0.1;
     r.start.x = f64::INFINITY;
     assert_eq!(kind(&r), ErrorKind::InvalidInput);
 }

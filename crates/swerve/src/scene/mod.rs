@@ -1,7 +1,7 @@
 //! The scene file: what a user writes to ask for a plan (TOML or JSON, one schema).
 //!
 //! ```json
-//! {"start": [0,0,0], "goal": [1,0,0], "clearance": 0.15,
+//! {"start": [0,0,0], "goal": [1,0,0], "requested_clearance": 0.15,
 //!  "obstacles": [{"type": "ellipsoid", "center": [0.5,0.05,0], "semi_axes": [0.1,0.08,0.06],
 //!                 "rotation": [[1,0,0],[0,1,0],[0,0,1]]}]}
 //! ```
@@ -9,7 +9,8 @@
 //! Keys (all lengths in metres, all coordinates in the world frame):
 //! - `start`, `goal`: `[x, y, z]`; required without a demonstration, else the
 //!   demonstration's own first and last positions by default.
-//! - `clearance`: the requested clearance `Delta` (default 0.15).
+//! - `requested_clearance`: the requested clearance `Delta` (default 0.15; the older key
+//!   `clearance` is read too).
 //! - `end_effector`: `{ "size": [x, y, z] }`, the edge lengths of the box approximating the
 //!   end-effector (Sec. IV-B). With it, obstacles are dilated by the box (clouds before the
 //!   fit; ellipsoids through dense samples of their surface, dilated and re-fitted the same way);
@@ -128,9 +129,10 @@ pub struct Scene {
     /// Goal position (default: the demonstration's last).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal: Option<[f64; 3]>,
-    /// Requested clearance `Delta`.
-    #[serde(default = "default_clearance")]
-    pub clearance: f64,
+    /// Requested clearance `Delta` (key `requested_clearance`; the older key `clearance` is
+    /// read too).
+    #[serde(default = "default_clearance", alias = "clearance")]
+    pub requested_clearance: f64,
     /// The end-effector's approximating box.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub end_effector: Option<EndEffector>,
@@ -645,13 +647,11 @@ impl Scene {
                 }
             }
         }
-        if !(self.clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&self.clearance)) {
+        let clearance = self.requested_clearance;
+        if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
             return Err(Error::invalid(
-                "clearance",
-                format!(
-                    "must be a length in [0, {MAX_CLEARANCE}] m, got {:?}",
-                    self.clearance
-                ),
+                "requested_clearance",
+                format!("must be a length in [0, {MAX_CLEARANCE}] m, got {clearance:?}"),
             ));
         }
         if let Some(ee) = &self.end_effector {
@@ -810,7 +810,26 @@ rotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]
         };
         let m = r.matrix("r").unwrap();
         assert!((m * Vector3::x() - Vector3::y()).norm() < 1e-12);
-        assert_eq!(s.clearance, 0.15);
+        assert_eq!(s.requested_clearance, 0.15);
+    }
+
+    #[test]
+    fn the_older_clearance_key_reads_as_requested_clearance() {
+        let old = Scene::parse_json(
+            r#"{"start": [0,0,0], "goal": [1,0,0], "clearance": 0.07}"#,
+            "old",
+        )
+        .unwrap();
+        let new = Scene::parse_json(
+            r#"{"start": [0,0,0], "goal": [1,0,0], "requested_clearance": 0.07}"#,
+            "new",
+        )
+        .unwrap();
+        assert_eq!(old.requested_clearance, 0.07);
+        assert_eq!(new.requested_clearance, 0.07);
+        let written = serde_json::to_value(&old).unwrap();
+        assert_eq!(written["requested_clearance"], 0.07);
+        assert!(written.get("clearance").is_none());
     }
 
     fn error_of(text: &str) -> String {

@@ -184,7 +184,7 @@ impl SceneWorld {
         let request = PlanRequest {
             start,
             goal,
-            clearance: scene.clearance,
+            requested_clearance: scene.requested_clearance,
             obstacles,
             table,
             workspace: scene.workspace,

@@ -8,7 +8,7 @@ use swerve::planner::{ParameterPredictor, PlanRequest, Planner, PlannerOptions};
 
 struct Fixed;
 impl ParameterPredictor for Fixed {
-    fn predict(&self, _: (f64, f64), _: f64) -> swerve::Result<CouplingParameters> {
+    fn predict(&self, _: swerve::decision::Section, _: f64) -> swerve::Result<CouplingParameters> {
         Ok(CouplingParameters {
             alpha: 1000.0,
             psi: 1.0,
@@ -25,7 +25,7 @@ fn plan() -> Plan {
     let request = PlanRequest {
         start,
         goal,
-        clearance: 0.05,
+        requested_clearance: 0.05,
         obstacles: vec![
             Ellipsoid::axis_aligned((start + goal) / 2.0, Vector3::new(0.04, 0.05, 0.06)).unwrap(),
         ],
