@@ -557,18 +557,27 @@ fn degrees(rad: f64) -> String {
     format!("{:.3}", rad.to_degrees())
 }
 
-/// Runs the experiment.
-pub fn run(ctx: &Context) -> Result<Outcome> {
-    let mut out = Outcome::new(Experiment::Arm);
+/// The experiment measured: the two bases, Table III's scenes and the demo, the random scenes.
+pub(crate) struct Measured {
+    /// The Panda at `-y` and at `+y`.
+    arms: [Arm; 2],
+    /// Table III's scenes, then the demo.
+    scenes: Vec<SceneRun>,
+    /// [`RANDOM_SCENES`] random scenes.
+    random: Vec<RandomRun>,
+}
+
+/// Table III's scenes, the demo and the random scenes, each executed by the arm with and
+/// without the null-space avoidance.
+pub(crate) fn measure(ctx: &Context) -> Result<Measured> {
     let arms = [Arm::new(-1.0)?, Arm::new(1.0)?];
-    let arm = &arms[0];
-    let mut scenes: Vec<(String, TabletopTask)> = super::tabletop::tasks(ctx.seed)
+    let mut tasks: Vec<(String, TabletopTask)> = super::tabletop::tasks(ctx.seed)
         .into_iter()
         .map(|(name, _, task)| (name.to_string(), task))
         .collect();
-    scenes.push(("demo".into(), demo_task()));
-    ctx.progress.stage("arm scenes", scenes.len() as u64);
-    let runs = scenes
+    tasks.push(("demo".into(), demo_task()));
+    ctx.progress.stage("arm scenes", tasks.len() as u64);
+    let scenes = tasks
         .par_iter()
         .map(|(name, task)| {
             let r = run_scene(&ctx.dmp, ctx.section_clearance, &arms, name, task);
@@ -577,7 +586,71 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         })
         .collect::<Result<Vec<_>>>()?;
     ctx.progress.finish();
-    let mut t = Report::new(
+    ctx.progress
+        .stage("arm random scenes", RANDOM_SCENES as u64);
+    let random = (0..RANDOM_SCENES as u64)
+        .into_par_iter()
+        .map(|i| {
+            let r = run_random(ctx, &arms, i);
+            ctx.progress.advance(1);
+            r
+        })
+        .collect::<Result<Vec<_>>>()?;
+    ctx.progress.finish();
+    Ok(Measured {
+        arms,
+        scenes,
+        random,
+    })
+}
+
+/// Runs the experiment: [`measure`], then [`report`].
+pub fn run(ctx: &Context) -> Result<Outcome> {
+    report(ctx, &measure(ctx)?)
+}
+
+/// The tables, figures, checks and notes of `m`.
+pub(crate) fn report(ctx: &Context, m: &Measured) -> Result<Outcome> {
+    let mut out = Outcome::new(Experiment::Arm);
+    let arm = &m.arms[0];
+    let mut t = scenes_table(arm);
+    for r in &m.scenes {
+        push_scene_rows(&mut t, &m.arms, r);
+        check_scene(&mut out, r);
+        figure(
+            &m.arms[r.side],
+            r,
+            &r.runs[1].0,
+            &format!(
+                "{}: the Panda at five instants, null-space avoidance on",
+                r.name
+            ),
+        )
+        .draw(&out.figure(ctx, &format!("arm_{}.png", r.name)))?;
+    }
+    out.table(ctx, "arm_scenes", t)?;
+    let (t, shares) = random_table(arm, &m.random);
+    out.table(ctx, "arm_random", t)?;
+    out.check(
+        "random scenes: with the null-space avoidance at least as many scenes' links keep >= Delta/2 from the objects as without",
+        format!("{:.1} % with, {:.1} % without", shares[1], shares[0]),
+        shares[1] >= shares[0],
+    );
+    let boxes: Vec<f64> = m.random.iter().map(|r| r.box_clearance).collect();
+    out.notes.push(format!(
+        "The Panda's base on the table {BASE_DISTANCE} m from the reach's line y = 0, on the side away from the objects' centroid, facing them; the hand held pointing down as in `ready`. The arm's own base column (an upright ellipsoid round its first links, dilated by the hand's box) is one more obstacle of the hand's path. The path is planned for the centre of the hand's box ({} m, from the hand's and fingers' capsules), 5.4 cm behind the TCP. The random scenes' modulated paths keep a median {} m between the box and the dilated objects.",
+        fmt_box(arm),
+        metres(super::median(&boxes))
+    ));
+    out.notes.push(
+        "With the hand's pose held, the Panda's null space is one-dimensional (the elbow's swivel about the shoulder-wrist line): it moves the elbow and the upper arm most, and the wrist (link 6, turned about the hand's axis by joint 7) a few millimetres: in the demo that takes the wrist from 0.9 mm inside the bottle to 5.5 mm clear. The links that come within Delta/2 of an object are mostly the hand, the wrist (links 6-7, wider than the hand: 8 and 7 cm radii) and the forearm's lower end, which the dilation's box (the hand and fingers only) does not cover; so the avoidance changes the shares little.".into(),
+    );
+    Ok(out)
+}
+
+/// The empty table of Table III's scenes and the demo.
+fn scenes_table(arm: &Arm) -> Report {
+    Report::new(
         format!(
             "The Panda executes Table III's modulated paths (and the demo's): clearances to the true solids, tracking, limits; hand box {} m",
             fmt_box(arm)
@@ -598,83 +671,70 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             "path slowed by",
             "unreachable ticks",
         ],
-    );
-    for r in &runs {
-        for ((m, s), label) in r.runs.iter().zip(["off", "on"]) {
-            let _ = m;
-            t.push(vec![
-                r.name.clone(),
-                format!("{:+.2}", arms[r.side].robot.base.translation.y),
-                label.into(),
-                metres(r.box_clearance),
-                metres(s.link_clearance),
-                arm.robot.links[s.closest_link].name.clone(),
-                metres(r.box_table_clearance),
-                metres(s.table_clearance),
-                format!("{:.3}", s.position_error * 1e3),
-                degrees(s.orientation_error),
-                format!("{:.3}", s.limit_margin),
-                format!("{:.2}", s.velocity_ratio),
-                format!("{:.1}", s.time_scale),
-                s.unreachable.to_string(),
-            ]);
-        }
-        let s = &r.runs[1].1;
-        out.check(
-            format!("{}: tracked within 1 mm and 1 degree", r.name),
-            format!(
-                "{:.3} mm, {} degrees, {} unreachable ticks",
-                s.position_error * 1e3,
-                degrees(s.orientation_error),
-                s.unreachable
-            ),
-            s.position_error <= 1e-3 && s.orientation_error <= 1f64.to_radians(),
-        );
-        out.check(
-            format!(
-                "{}: joint position and velocity limits never exceeded",
-                r.name
-            ),
-            format!(
-                "margin {:.3} rad, speed {:.2} of the limit",
-                s.limit_margin, s.velocity_ratio
-            ),
-            s.limit_margin >= 0.0 && s.velocity_ratio <= 1.0 + 1e-9,
-        );
-        out.check(
-            format!("{}: no link enters an obstacle or the table", r.name),
-            format!(
-                "links {} m from the true solids, {} m above the table",
-                metres(s.link_clearance),
-                metres(s.table_clearance)
-            ),
-            s.link_clearance > 0.0 && s.table_clearance > 0.0,
-        );
-        let motion = &r.runs[1].0;
-        figure(
-            &arms[r.side],
-            r,
-            motion,
-            &format!(
-                "{}: the Panda at five instants, null-space avoidance on",
-                r.name
-            ),
-        )
-        .draw(&out.figure(ctx, &format!("arm_{}.png", r.name)))?;
-    }
-    out.table(ctx, "arm_scenes", t)?;
+    )
+}
 
-    ctx.progress
-        .stage("arm random scenes", RANDOM_SCENES as u64);
-    let random = (0..RANDOM_SCENES as u64)
-        .into_par_iter()
-        .map(|i| {
-            let r = run_random(ctx, &arms, i);
-            ctx.progress.advance(1);
-            r
-        })
-        .collect::<Result<Vec<_>>>()?;
-    ctx.progress.finish();
+/// The rows of one scene, without and with the avoidance.
+fn push_scene_rows(t: &mut Report, arms: &[Arm; 2], r: &SceneRun) {
+    let arm = &arms[0];
+    for ((_, s), label) in r.runs.iter().zip(["off", "on"]) {
+        t.push(vec![
+            r.name.clone(),
+            format!("{:+.2}", arms[r.side].robot.base.translation.y),
+            label.into(),
+            metres(r.box_clearance),
+            metres(s.link_clearance),
+            arm.robot.links[s.closest_link].name.clone(),
+            metres(r.box_table_clearance),
+            metres(s.table_clearance),
+            format!("{:.3}", s.position_error * 1e3),
+            degrees(s.orientation_error),
+            format!("{:.3}", s.limit_margin),
+            format!("{:.2}", s.velocity_ratio),
+            format!("{:.1}", s.time_scale),
+            s.unreachable.to_string(),
+        ]);
+    }
+}
+
+/// The checks of one scene, with the avoidance on.
+fn check_scene(out: &mut Outcome, r: &SceneRun) {
+    let s = &r.runs[1].1;
+    out.check(
+        format!("{}: tracked within 1 mm and 1 degree", r.name),
+        format!(
+            "{:.3} mm, {} degrees, {} unreachable ticks",
+            s.position_error * 1e3,
+            degrees(s.orientation_error),
+            s.unreachable
+        ),
+        s.position_error <= 1e-3 && s.orientation_error <= 1f64.to_radians(),
+    );
+    out.check(
+        format!(
+            "{}: joint position and velocity limits never exceeded",
+            r.name
+        ),
+        format!(
+            "margin {:.3} rad, speed {:.2} of the limit",
+            s.limit_margin, s.velocity_ratio
+        ),
+        s.limit_margin >= 0.0 && s.velocity_ratio <= 1.0 + 1e-9,
+    );
+    out.check(
+        format!("{}: no link enters an object or the table", r.name),
+        format!(
+            "links {} m from the true solids, {} m above the table",
+            metres(s.link_clearance),
+            metres(s.table_clearance)
+        ),
+        s.link_clearance > 0.0 && s.table_clearance > 0.0,
+    );
+}
+
+/// The table of the random scenes, and the share (%) of scenes whose links keep `Delta / 2`,
+/// without and with the avoidance.
+fn random_table(arm: &Arm, random: &[RandomRun]) -> (Report, [f64; 2]) {
     let mut t = Report::new(
         format!(
             "{RANDOM_SCENES} random table-top scenes (1-4 objects, Delta = {CLEARANCE} m): the links against the objects"
@@ -693,10 +753,18 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     let share = |f: &dyn Fn(&RandomRun) -> bool| {
         100.0 * random.iter().filter(|r| f(r)).count() as f64 / random.len() as f64
     };
+    let hand = |l: usize| arm.robot.hand.contains(&l);
+    let wrist = |l: usize| {
+        let f = arm.robot.links[l].frame;
+        !hand(l) && f >= arm.robot.dof() - 1
+    };
     let mut shares = [0.0; 2];
     for (k, label) in ["off", "on"].into_iter().enumerate() {
         shares[k] = share(&|r| r.links[k] >= 0.5 * CLEARANCE);
         let clearances: Vec<f64> = random.iter().map(|r| r.links[k]).collect();
+        let below = |group: &dyn Fn(usize) -> bool| {
+            share(&|r| r.links[k] < 0.5 * CLEARANCE && group(r.closest[k]))
+        };
         t.push(vec![
             label.into(),
             format!("{:.1}", shares[k]),
@@ -705,40 +773,15 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             metres(super::median(&clearances)),
             format!("{:.1}", share(&|r| r.tracked[k])),
             format!("{:.1}", share(&|r| r.slowed[k])),
-            {
-                let below = |group: &dyn Fn(usize) -> bool| {
-                    share(&|r| r.links[k] < 0.5 * CLEARANCE && group(r.closest[k]))
-                };
-                let hand = |l: usize| arm.robot.hand.contains(&l);
-                let wrist = |l: usize| {
-                    let f = arm.robot.links[l].frame;
-                    !hand(l) && f >= arm.robot.dof() - 1
-                };
-                format!(
-                    "{:.1} / {:.1} / {:.1}",
-                    below(&hand),
-                    below(&wrist),
-                    below(&|l| !hand(l) && !wrist(l))
-                )
-            },
+            format!(
+                "{:.1} / {:.1} / {:.1}",
+                below(&hand),
+                below(&wrist),
+                below(&|l| !hand(l) && !wrist(l))
+            ),
         ]);
     }
-    out.table(ctx, "arm_random", t)?;
-    out.check(
-        "random scenes: with the null-space avoidance at least as many scenes' links keep >= Delta/2 from the objects as without",
-        format!("{:.1} % with, {:.1} % without", shares[1], shares[0]),
-        shares[1] >= shares[0],
-    );
-    let boxes: Vec<f64> = random.iter().map(|r| r.box_clearance).collect();
-    out.notes.push(format!(
-        "The Panda's base on the table {BASE_DISTANCE} m from the reach's line y = 0, on the side away from the objects' centroid, facing them; the hand held pointing down as in `ready`. The arm's own base column (an upright ellipsoid round its first links, dilated by the hand's box) is one more obstacle of the hand's path. The path is planned for the centre of the hand's box ({} m, from the hand's and fingers' capsules), 5.4 cm behind the TCP. The random scenes' modulated paths keep a median {} m between the box and the dilated objects.",
-        fmt_box(arm),
-        metres(super::median(&boxes))
-    ));
-    out.notes.push(
-        "With the hand's pose held, the Panda's null space is one-dimensional (the elbow's swivel about the shoulder-wrist line): it moves the elbow and the upper arm most, and the wrist (link 6, turned about the hand's axis by joint 7) a few millimetres: in the demo that takes the wrist from 0.9 mm inside the bottle to 5.5 mm clear. The links that come within Delta/2 of an object are mostly the hand, the wrist (links 6-7, wider than the hand: 8 and 7 cm radii) and the forearm's lower end, which the dilation's box (the hand and fingers only) does not cover; so the avoidance changes the shares little.".into(),
-    );
-    Ok(out)
+    (t, shares)
 }
 
 fn fmt_box(arm: &Arm) -> String {

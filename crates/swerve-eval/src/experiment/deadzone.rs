@@ -87,11 +87,37 @@ pub fn heading_response<C: CouplingTerm>(
         .collect()
 }
 
-/// Runs Fig. 3: the two figures and the table of minimum distances.
+/// Fig. 3 measured: the heading responses and the rollouts past both obstacles.
+#[derive(Debug, Clone)]
+pub struct Measured {
+    /// `(theta, |theta_dot|)` of eqs (6)-(7) at [`RESPONSE_DISTANCE`].
+    pub hoffmann_response: Vec<(f64, f64)>,
+    /// `(theta, |theta_dot|)` of eq (8) at [`RESPONSE_DISTANCE`].
+    pub dead_zone_free_response: Vec<(f64, f64)>,
+    /// The rollouts past [`OBSTACLE`] (on the baseline).
+    pub on_baseline: DeadzoneRollouts,
+    /// The rollouts past [`OFFSET_OBSTACLE`] (1 mm off it).
+    pub off_baseline: DeadzoneRollouts,
+}
+
+/// The heading responses and the rollouts of Fig. 3.
+pub fn measure(ctx: &Context) -> Result<Measured> {
+    Ok(Measured {
+        hoffmann_response: heading_response(Hoffmann::with_defaults, RESPONSE_DISTANCE, 720)?,
+        dead_zone_free_response: heading_response(dead_zone_free, RESPONSE_DISTANCE, 720)?,
+        on_baseline: rollouts(ctx, OBSTACLE)?,
+        off_baseline: rollouts(ctx, OFFSET_OBSTACLE)?,
+    })
+}
+
+/// Runs Fig. 3: [`measure`], then [`report`].
 pub fn run(ctx: &Context) -> Result<Outcome> {
+    report(ctx, &measure(ctx)?)
+}
+
+/// The two figures, the table of minimum distances and the checks of `m`.
+pub fn report(ctx: &Context, m: &Measured) -> Result<Outcome> {
     let mut out = Outcome::new(Experiment::Deadzone);
-    let hoff = heading_response(Hoffmann::with_defaults, RESPONSE_DISTANCE, 720)?;
-    let dzf = heading_response(dead_zone_free, RESPONSE_DISTANCE, 720)?;
     let (alpha, psi, kappa) = DEAD_ZONE_FREE;
     LineChart {
         title: format!(
@@ -101,23 +127,42 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             Series {
                 label: "eqs (6)-(7), gamma 1000, beta 20/pi".into(),
                 color: BLACK,
-                points: hoff,
+                points: m.hoffmann_response.clone(),
             },
             Series {
                 label: format!("eq (8), alpha {alpha}, psi {psi}, kappa {kappa}"),
                 color: RED,
-                points: dzf,
+                points: m.dead_zone_free_response.clone(),
             },
         ],
         markers: vec![],
         equal_axes: false,
     }
     .draw(&out.figure(ctx, "fig3a_heading_response.png"), 1000, 600)?;
+    let (r, off) = (&m.on_baseline, &m.off_baseline);
+    fig3b(r)?.draw(&out.figure(ctx, "fig3b_trajectories.png"))?;
+    out.table(ctx, "distances", distances(r, off))?;
+    out.check(
+        "eqs (6)-(7) come within 1 cm of the obstacle",
+        metres(r.hoffmann_distance),
+        r.hoffmann_distance < 0.01,
+    );
+    out.check(
+        "eq (8) keeps at least 0.1 m",
+        metres(r.dead_zone_free_distance),
+        r.dead_zone_free_distance >= 0.1,
+    );
+    out.notes.push(format!(
+        "Point obstacle at {OBSTACLE:?}, start (0, 0, 0), goal (1, 0, 0), tau = 1, the default straight-line DMP; eq (8)'s turn for the aligned heading set to +y. With the obstacle {OFFSET_OBSTACLE:?} the original term reacts (min distance {} m): with gamma = 1000 its dead zone here is the aligned heading itself, a weak response for small theta (Fig. 3a) that grows as the obstacle comes closer.",
+        metres(off.hoffmann_distance)
+    ));
+    Ok(out)
+}
 
-    let r = rollouts(ctx, OBSTACLE)?;
-    let off = rollouts(ctx, OFFSET_OBSTACLE)?;
+/// Fig. 3b: both rollouts past the point obstacle on the baseline.
+fn fig3b(r: &DeadzoneRollouts) -> Result<SceneFigure> {
     let point = Ellipsoid::sphere(Vector3::from(OBSTACLE), 0.01)?;
-    SceneFigure {
+    Ok(SceneFigure {
         title: "Fig. 3b: eqs (6)-(7) (black) pass through the point obstacle, eq (8) (red) circumvents it".into(),
         paths: vec![
             PathLayer {
@@ -135,9 +180,12 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         sections: vec![],
         markers: vec![Vector3::from(OBSTACLE)],
         ..SceneFigure::default()
-    }
-    .draw(&out.figure(ctx, "fig3b_trajectories.png"))?;
+    })
+}
 
+/// The table of minimum distances and convergences, on and off the baseline.
+fn distances(r: &DeadzoneRollouts, off: &DeadzoneRollouts) -> Table {
+    let (alpha, psi, kappa) = DEAD_ZONE_FREE;
     let mut t = Table::new(
         "Fig. 3b: minimum distance to the point obstacle",
         &[
@@ -153,8 +201,8 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             .map_or(f64::NAN, |p| (p - Vector3::x()).norm())
     };
     for (where_, run) in [
-        ("on the baseline (Fig. 3b)", &r),
-        ("1 mm off the baseline", &off),
+        ("on the baseline (Fig. 3b)", r),
+        ("1 mm off the baseline", off),
     ] {
         t.push(vec![
             where_.into(),
@@ -171,20 +219,5 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             metres(conv(&run.dead_zone_free)),
         ]);
     }
-    out.table(ctx, "distances", t)?;
-    out.check(
-        "eqs (6)-(7) come within 1 cm of the obstacle",
-        metres(r.hoffmann_distance),
-        r.hoffmann_distance < 0.01,
-    );
-    out.check(
-        "eq (8) keeps at least 0.1 m",
-        metres(r.dead_zone_free_distance),
-        r.dead_zone_free_distance >= 0.1,
-    );
-    out.notes.push(format!(
-        "Point obstacle at {OBSTACLE:?}, start (0, 0, 0), goal (1, 0, 0), tau = 1, the default straight-line DMP; eq (8)'s turn for the aligned heading set to +y. With the obstacle {OFFSET_OBSTACLE:?} the original term reacts (min distance {} m): with gamma = 1000 its dead zone here is the aligned heading itself, a weak response for small theta (Fig. 3a) that grows as the obstacle comes closer.",
-        metres(off.hoffmann_distance)
-    ));
-    Ok(out)
+    t
 }

@@ -175,10 +175,13 @@ pub fn runs(ctx: &Context) -> Result<Vec<Run>> {
     runs
 }
 
-/// Runs Fig. 7: the table of every setting, the two box-plot figures and the targets.
+/// Runs Fig. 7: [`runs`], then [`report`].
 pub fn run(ctx: &Context) -> Result<Outcome> {
-    let mut out = Outcome::new(Experiment::Familiar);
-    let all = runs(ctx)?;
+    report(ctx, &runs(ctx)?)
+}
+
+/// The table of every setting of `all`, its clearance and convergence box groups.
+fn settings(ctx: &Context, all: &[Run]) -> (Table, Vec<BoxGroup>, Vec<BoxGroup>) {
     let mut t = Table::new(
         format!(
             "Fig. 7: {} familiar ellipses per setting (paper: 0 collisions in 1,200; convergence <= 3 cm with time scaling at Delta = 0.25)",
@@ -231,6 +234,14 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         clearance_groups.push(cg);
         convergence_groups.push(vg);
     }
+    (t, clearance_groups, convergence_groups)
+}
+
+/// Fig. 7 of `all` (the runs of [`runs`]): the table of every setting, the two box-plot
+/// figures and the targets.
+pub fn report(ctx: &Context, all: &[Run]) -> Result<Outcome> {
+    let mut out = Outcome::new(Experiment::Familiar);
+    let (t, clearance_groups, convergence_groups) = settings(ctx, all);
     out.table(ctx, "fig7", t)?;
     let legend = vec![
         (BLACK, "with time scaling".to_string()),

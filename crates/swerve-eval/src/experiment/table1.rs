@@ -107,42 +107,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         .as_deref()
         .map(|dir| recomputed_nmse(model, dir))
         .transpose()?;
-    let mut t = Table::new(
-        "Table I: NMSE of every target (Y1: kappa, Y2: psi, Y3: alpha), training and test sets",
-        &[
-            "model",
-            "source",
-            "NMSE(Y1) train",
-            "NMSE(Y1) test",
-            "NMSE(Y2) train",
-            "NMSE(Y2) test",
-            "NMSE(Y3) train",
-            "NMSE(Y3) test",
-        ],
-    );
-    let fmt = |v: f64| {
-        if v != 0.0 && v.abs() < 0.01 {
-            format!("{v:.2e}")
-        } else {
-            format!("{v:.3}")
-        }
-    };
-    for (k, name) in ["RC(lambda')", "RC(lambda', Delta)"]
-        .into_iter()
-        .enumerate()
-    {
-        let sources = std::iter::once(("swerve", ours[k]))
-            .chain(recomputed.map(|r| ("swerve, recomputed from the sweep", r[k])))
-            .chain(std::iter::once(("paper", PAPER_TABLE1[k])));
-        for (source, values) in sources {
-            let mut row = vec![name.to_string(), source.to_string()];
-            for (train, test) in values {
-                row.push(fmt(train));
-                row.push(fmt(test));
-            }
-            t.push(row);
-        }
-    }
+    let t = nmse_table(&ours, recomputed.as_ref());
     out.table(ctx, "table1", t)?;
     // The paper's two findings: the clearance input lowers the error of every target, and
     // the test error is no worse than the training error.
@@ -154,8 +119,8 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
                 format!(
                     "{}: {} vs {}",
                     TARGETS[i],
-                    fmt(ours[1][i].1),
-                    fmt(ours[0][i].1)
+                    fmt_nmse(ours[1][i].1),
+                    fmt_nmse(ours[0][i].1)
                 )
             })
             .collect::<Vec<_>>()
@@ -187,3 +152,50 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     }
     Ok(out)
 }
+
+/// An NMSE as Table I prints it.
+fn fmt_nmse(v: f64) -> String {
+    if v != 0.0 && v.abs() < 0.01 {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// Table I: `ours` (as recorded), `recomputed` from the sweep (if given) and the paper's.
+fn nmse_table(ours: &Nmse, recomputed: Option<&Nmse>) -> Table {
+    let mut t = Table::new(
+        "Table I: NMSE of every target (Y1: kappa, Y2: psi, Y3: alpha), training and test sets",
+        &[
+            "model",
+            "source",
+            "NMSE(Y1) train",
+            "NMSE(Y1) test",
+            "NMSE(Y2) train",
+            "NMSE(Y2) test",
+            "NMSE(Y3) train",
+            "NMSE(Y3) test",
+        ],
+    );
+    for (k, name) in ["RC(lambda')", "RC(lambda', Delta)"]
+        .into_iter()
+        .enumerate()
+    {
+        let sources = std::iter::once(("swerve", ours[k]))
+            .chain(recomputed.map(|r: &Nmse| ("swerve, recomputed from the sweep", r[k])))
+            .chain(std::iter::once(("paper", PAPER_TABLE1[k])));
+        for (source, values) in sources {
+            let mut row = vec![name.to_string(), source.to_string()];
+            for (train, test) in values {
+                row.push(fmt_nmse(train));
+                row.push(fmt_nmse(test));
+            }
+            t.push(row);
+        }
+    }
+    t
+}
+
+/// `(train, test)` NMSE of each target (kappa, psi, alpha) of `RC(lambda')` and
+/// `RC(lambda', Delta)`.
+type Nmse = [[(f64, f64); 3]; 2];

@@ -141,8 +141,46 @@ fn summary(per: &[f64]) -> (f64, usize, usize) {
     )
 }
 
-/// Runs Table III.
+/// One Table III scene measured.
+pub struct SceneRuns {
+    /// The scene's name.
+    pub name: &'static str,
+    /// The paper's figure of it.
+    pub figure: &'static str,
+    /// Planned by [`PlannerOptions::paper`], then by [`PlannerOptions::default`].
+    pub runs: [TabletopOutcome; 2],
+}
+
+/// Every scene of [`tasks`], planned by both methods.
+pub fn measure(ctx: &Context) -> Result<Vec<SceneRuns>> {
+    let all = tasks(ctx.seed);
+    ctx.progress.stage("tabletop", all.len() as u64);
+    let measured = all
+        .iter()
+        .map(|(name, figure, task)| {
+            let run = |options| {
+                run_tabletop(task, &ctx.dmp, ctx.section_clearance, options)
+                    .map_err(|e| Error::Experiment(format!("table-top scene {name}: {e}")))
+            };
+            let runs = [
+                run(PlannerOptions::paper())?,
+                run(PlannerOptions::default())?,
+            ];
+            ctx.progress.advance(1);
+            Ok(SceneRuns { name, figure, runs })
+        })
+        .collect();
+    ctx.progress.finish();
+    measured
+}
+
+/// Runs Table III: [`measure`], then [`report`].
 pub fn run(ctx: &Context) -> Result<Outcome> {
+    report(ctx, &measure(ctx)?)
+}
+
+/// Table III, its checks and a figure per scene.
+pub fn report(ctx: &Context, scenes: &[SceneRuns]) -> Result<Outcome> {
     let mut out = Outcome::new(Experiment::Tabletop);
     let mut t = Table::new(
         format!(
@@ -159,78 +197,72 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
             "paper: clearance, convergence, collisions & Delta < 0.15",
         ],
     );
-    let all = tasks(ctx.seed);
-    ctx.progress.stage("tabletop", all.len() as u64);
-    for (k, (name, fig, task)) in all.iter().enumerate() {
-        let run = |options| {
-            run_tabletop(task, &ctx.dmp, ctx.section_clearance, options)
-                .map_err(|e| Error::Experiment(format!("table-top scene {name}: {e}")))
-        };
-        let runs: [TabletopOutcome; 2] = [
-            run(PlannerOptions::paper())?,
-            run(PlannerOptions::default())?,
-        ];
-        let seen = runs[0].plan.obstacles.len().to_string();
-        let (pc, pb) = PAPER_PREPLANNED[k];
-        let (worst, coll, below) = summary(&runs[0].preplanned_clearance);
-        t.push(vec![
-            format!("{name} ({fig})"),
-            "pp.".into(),
-            seen.clone(),
-            if coll > 0 {
-                format!("fail ({})", metres(worst))
-            } else {
-                metres(worst)
-            },
-            metres(runs[0].plan.preplanned_metrics.convergence),
-            format!("{coll} & {below}"),
-            "".into(),
-            format!("fail, fail, {pc} & {pb}"),
-        ]);
-        out.check(
-            format!("{name}: the pre-planned path collides"),
-            format!("{coll} collisions"),
-            coll > 0,
-        );
-        let (pcl, pcv) = PAPER_TABLE3[k];
-        for (r, label) in runs
-            .iter()
-            .zip(["mod. (paper method)", "mod. (swerve refined)"])
-        {
-            let (worst, coll, below) = summary(&r.modulated_clearance);
-            t.push(vec![
-                format!("{name} ({fig})"),
-                label.into(),
-                seen.clone(),
-                metres(worst),
-                metres(r.plan.metrics.convergence),
-                format!("{coll} & {below}"),
-                metres(r.table_clearance),
-                format!("{}, {}, 0 & 0", metres(pcl), metres(pcv)),
-            ]);
-            out.check(
-                format!("{name}, {label}: collision-free, clearance >= 0.15 m to the true solids, above the table"),
-                format!(
-                    "clearance {} m, {coll} collisions, box bottom {} m above the table",
-                    metres(worst),
-                    metres(r.table_clearance)
-                ),
-                coll == 0 && worst >= CLEARANCE && r.table_clearance >= 0.0,
-            );
-        }
+    for (k, s) in scenes.iter().enumerate() {
+        report_scene(&mut out, &mut t, k, s);
         SceneFigure::from_plan(
-            &runs[1].plan,
-            &format!("Table III {name} ({fig}), swerve refined"),
+            &s.runs[1].plan,
+            &format!("Table III {} ({}), swerve refined", s.name, s.figure),
             Default::default(),
         )
-        .draw(&out.figure(ctx, &format!("{name}.png")))?;
-        ctx.progress.advance(1);
+        .draw(&out.figure(ctx, &format!("{}.png", s.name)))?;
     }
-    ctx.progress.finish();
     out.table(ctx, "table3", t)?;
     out.notes.push(format!(
         "One synthetic Kinect frame per scene (the camera of `tabletop_view`, depth noise 1.5e-3 z^2, occlusion), the perception pipeline with its defaults, end-effector box {:?} m (edges); the clearance is the exact distance (GJK, EPA where they overlap) between the end-effector box along the path and the true solids, not the fitted ellipsoids.",
         END_EFFECTOR.map(|h| 2.0 * h)
     ));
     Ok(out)
+}
+
+/// The rows and checks of scene `k`: its pre-planned path, then both modulated ones.
+fn report_scene(out: &mut Outcome, t: &mut Table, k: usize, s: &SceneRuns) {
+    let (name, fig, runs) = (s.name, s.figure, &s.runs);
+    let seen = runs[0].plan.obstacles.len().to_string();
+    let (pc, pb) = PAPER_PREPLANNED[k];
+    let (worst, coll, below) = summary(&runs[0].preplanned_clearance);
+    t.push(vec![
+        format!("{name} ({fig})"),
+        "pp.".into(),
+        seen.clone(),
+        if coll > 0 {
+            format!("fail ({})", metres(worst))
+        } else {
+            metres(worst)
+        },
+        metres(runs[0].plan.preplanned_metrics.convergence),
+        format!("{coll} & {below}"),
+        "".into(),
+        format!("fail, fail, {pc} & {pb}"),
+    ]);
+    out.check(
+        format!("{name}: the pre-planned path collides"),
+        format!("{coll} collisions"),
+        coll > 0,
+    );
+    let (pcl, pcv) = PAPER_TABLE3[k];
+    for (r, label) in runs
+        .iter()
+        .zip(["mod. (paper method)", "mod. (swerve refined)"])
+    {
+        let (worst, coll, below) = summary(&r.modulated_clearance);
+        t.push(vec![
+            format!("{name} ({fig})"),
+            label.into(),
+            seen.clone(),
+            metres(worst),
+            metres(r.plan.metrics.convergence),
+            format!("{coll} & {below}"),
+            metres(r.table_clearance),
+            format!("{}, {}, 0 & 0", metres(pcl), metres(pcv)),
+        ]);
+        out.check(
+            format!("{name}, {label}: collision-free, clearance >= 0.15 m to the true solids, above the table"),
+            format!(
+                "clearance {} m, {coll} collisions, box bottom {} m above the table",
+                metres(worst),
+                metres(r.table_clearance)
+            ),
+            coll == 0 && worst >= CLEARANCE && r.table_clearance >= 0.0,
+        );
+    }
 }
