@@ -15,6 +15,7 @@ use nalgebra::{Vector2, Vector3};
 use plotters::style::{BLACK, RGBColor};
 use rayon::prelude::*;
 use swerve::action::time_scaling::time_scaling;
+use swerve::decision::Section;
 use swerve::decision::model::ModelFile;
 use swerve::geometry::ellipse::Ellipse;
 use swerve_learn::grid::sample_sections;
@@ -114,7 +115,7 @@ pub fn run_one(ctx: &Context, section: (f64, f64), model: Model, time_scaled: bo
         Model::Section => 0.0,
         Model::SectionClearance(d) => d,
     };
-    let p = predictor.predict(section, delta)?;
+    let p = predictor.predict(Section::from(section), delta)?;
     // The sweep's own term (centre (0.5, 0, 0), fallback turn +y); time scaling as the
     // planner applies it, through the detour point `(0.5, lambda'_2 + Delta)` (the path does
     // not depend on it: only the duration the movement is given does). RC(lambda') asks for
@@ -174,10 +175,13 @@ pub fn runs(ctx: &Context) -> Result<Vec<Run>> {
     runs
 }
 
-/// Runs Fig. 7: the table of every setting, the two box-plot figures and the targets.
+/// Runs Fig. 7: [`runs`], then [`report`].
 pub fn run(ctx: &Context) -> Result<Outcome> {
-    let mut out = Outcome::new(Experiment::Familiar);
-    let all = runs(ctx)?;
+    report(ctx, &runs(ctx)?)
+}
+
+/// The table of every setting of `all`, its clearance and convergence box groups.
+fn settings(ctx: &Context, all: &[Run]) -> (Table, Vec<BoxGroup>, Vec<BoxGroup>) {
     let mut t = Table::new(
         format!(
             "Fig. 7: {} familiar ellipses per setting (paper: 0 collisions in 1,200; convergence <= 3 cm with time scaling at Delta = 0.25)",
@@ -230,6 +234,14 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         clearance_groups.push(cg);
         convergence_groups.push(vg);
     }
+    (t, clearance_groups, convergence_groups)
+}
+
+/// Fig. 7 of `all` (the runs of [`runs`]): the table of every setting, the two box-plot
+/// figures and the targets.
+pub fn report(ctx: &Context, all: &[Run]) -> Result<Outcome> {
+    let mut out = Outcome::new(Experiment::Familiar);
+    let (t, clearance_groups, convergence_groups) = settings(ctx, all);
     out.table(ctx, "fig7", t)?;
     let legend = vec![
         (BLACK, "with time scaling".to_string()),
