@@ -38,7 +38,11 @@ fn outcomes(options: &PlannerOptions) -> Vec<(bool, f64, bool)> {
             .plan(&s.request)
             .unwrap();
             let m = measure_plan(&plan, s, shape.dmp.duration());
-            (m.arrived, m.clearance / s.request.clearance, m.collided)
+            (
+                m.arrived,
+                m.clearance / s.request.requested_clearance,
+                m.collided,
+            )
         })
         .collect()
 }

@@ -604,7 +604,7 @@ pub(crate) fn measure(ctx: &Context) -> Result<Measured> {
     })
 }
 
-/// Runs the experiment: [`measure`], then [`report`].
+/// Runs the experiment: `measure`, then `report`.
 pub fn run(ctx: &Context) -> Result<Outcome> {
     report(ctx, &measure(ctx)?)
 }

@@ -232,7 +232,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     section: cut,
                     descriptor,
                     requested: asks.requested[index],
-                    goal_room: e.signed_distance(&goal_local) - request.clearance,
+                    goal_room: e.signed_distance(&goal_local) - request.requested_clearance,
                     coupling: CouplingDecision {
                         centre,
                         parameters,

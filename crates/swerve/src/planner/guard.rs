@@ -71,7 +71,7 @@ impl BarrierOptions {
 
     /// The guard of `obstacle` (world frame, moving at `velocity`) in `frame`, for a motion
     /// from `here` to `goal` (world frame): its level is [`BarrierOptions::level`] `delta`,
-    /// or [`ROOM`] times the clearance of `here` or of `goal` if that is less (an obstacle closer to
+    /// or `ROOM` (0.9) times the clearance of `here` or of `goal` if that is less (an obstacle closer to
     /// either than the level leaves no room for it there: the barrier would push the system
     /// off its start, or hold it off its goal).
     pub fn guard(
@@ -95,7 +95,7 @@ impl BarrierOptions {
 /// The share of the room an obstacle leaves at the start or the goal that its guard keeps.
 pub const ROOM: f64 = 0.9;
 
-/// The floor of `table` in `frame`, at the table's margin (or [`ROOM`] times the height of
+/// The floor of `table` in `frame`, at the table's margin (or `ROOM` (0.9) times the height of
 /// `here` or `goal` above the surface if that is less).
 pub fn floor(
     frame: &LocalFrame,
