@@ -4,6 +4,7 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
+use swerve::decision::Section;
 use swerve::decision::regressor_chain::RegressorChain;
 
 fuzz_target!(|data: &[u8]| {
@@ -11,7 +12,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     };
     if let Ok(chain) = RegressorChain::from_json(text, "fuzz.json") {
-        let _ = chain.predict((0.1, 0.08), Some(0.15));
-        let _ = chain.predict((0.1, 0.08), None);
+        let _ = chain.predict(Section::new(0.1, 0.08), Some(0.15));
+        let _ = chain.predict(Section::new(0.1, 0.08), None);
     }
 });
