@@ -153,8 +153,8 @@ impl CouplingTerm for Composition {
         if w <= 0.0 {
             return Vector3::zeros();
         }
-        let sum = self.terms.as_slice().acceleration(y, ydot);
-        if w < 1.0 { sum * w } else { sum }
+        // (Exact where the weight is 1: a product by 1.0 changes no bit.)
+        self.terms.as_slice().acceleration(y, ydot) * w
     }
 
     #[inline]
