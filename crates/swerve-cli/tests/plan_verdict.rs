@@ -117,7 +117,7 @@ fn a_plan_that_collides_exits_3_and_writes_nothing_unless_allowed() {
 }
 
 /// 100 balls 0.1 mm apart (exact copies are coupled once; these are not copies): a term
-/// each, collision-free, but the motion ends centimetres short.
+/// each, collision-free, but with the terms' whole range the motion ends centimetres short.
 #[test]
 fn a_plan_that_does_not_arrive_exits_3() {
     let dir = scratch("copies");
@@ -125,7 +125,7 @@ fn a_plan_that_does_not_arrive_exits_3() {
         .map(|k| ball(0.5 + 1e-4 * k as f64, 0.02))
         .collect();
     let scene = json!({"start": [0, 0, 0], "goal": [1, 0, 0], "obstacles": balls});
-    let (code, report, stderr, _) = plan(&dir, "copies.json", &scene, &[]);
+    let (code, report, stderr, _) = plan(&dir, "copies.json", &scene, &["--unconfined"]);
     assert_eq!(code, 3, "{stderr}");
     assert_eq!(report["verdict"]["arrived"], false, "{report}");
     let failures = report["verdict"]["failures"].as_array().unwrap();

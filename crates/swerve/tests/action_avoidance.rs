@@ -42,6 +42,7 @@ fn guided(obstacle: Vector3<f64>, heading: Vector3<f64>) -> ObstacleCoupling {
     ObstacleCoupling {
         avoidance: DeadZoneFree::new(obstacle, ALPHA, PSI, KAPPA).unwrap(),
         guidance: Some(HeadingGuidance::new(obstacle, heading, GUIDE_ALPHA, KAPPA).unwrap()),
+        reach: None,
     }
 }
 

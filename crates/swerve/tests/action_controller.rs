@@ -43,6 +43,7 @@ fn pair(obstacle: Vector3<f64>) -> ObstacleCoupling {
     ObstacleCoupling {
         avoidance: DeadZoneFree::new(obstacle, 20.0, 1.0, 5.0).unwrap(),
         guidance: Some(HeadingGuidance::new(obstacle, Vector3::z(), 5.0, 5.0).unwrap()),
+        reach: None,
     }
 }
 

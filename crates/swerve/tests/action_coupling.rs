@@ -42,6 +42,7 @@ fn pair() -> impl Strategy<Value = ObstacleCoupling> {
         ObstacleCoupling {
             avoidance,
             guidance,
+            reach: None,
         }
     })
 }

@@ -130,15 +130,19 @@ fn a_motion_at_any_rate_avoids_alike() {
 }
 
 /// 100 balls 0.1 mm apart (exact copies are coupled once; these are not copies): a term each,
-/// the motion goes round them but is centimetres short at tau T.
+/// the motion goes round them but is centimetres short at tau T (with the terms' whole
+/// range; confined and held to the pre-planned path, it arrives).
 #[test]
 fn a_motion_that_stops_short_does_not_arrive() {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();
     let chain = RegressorChain::embedded_default().unwrap();
+    let mut options = PlannerOptions::default();
+    options.reach = None;
+    options.hold = None;
     let planner = Planner {
         dmp: &dmp,
         predictor: &chain,
-        options: PlannerOptions::default(),
+        options,
     };
     let balls = (0..100)
         .map(|k| ball(0.5 + 1e-4 * k as f64, 0.02))

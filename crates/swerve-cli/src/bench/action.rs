@@ -17,6 +17,7 @@ fn obstacle(x: f64, lateral: f64) -> swerve::Result<ObstacleCoupling> {
     Ok(ObstacleCoupling {
         avoidance: DeadZoneFree::new(o, 40.0, 0.8, 20.0)?,
         guidance: Some(HeadingGuidance::new(o, Vector3::z(), 40.0, 20.0)?),
+        reach: None,
     })
 }
 

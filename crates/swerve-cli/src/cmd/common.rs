@@ -52,6 +52,10 @@ pub struct PlannerArgs {
     /// No clearance barrier under the learned terms (on by default, off with --paper).
     #[arg(long)]
     pub no_barrier: bool,
+    /// Give the learned terms their whole range and do not hold the motion to its pre-planned
+    /// path (both on by default, off with --paper).
+    #[arg(long)]
+    pub unconfined: bool,
 }
 
 impl PlannerArgs {
@@ -74,6 +78,10 @@ impl PlannerArgs {
         }
         if self.no_barrier {
             o.barrier = None;
+        }
+        if self.unconfined {
+            o.reach = None;
+            o.hold = None;
         }
         o
     }

@@ -110,6 +110,7 @@ pub fn run(args: Args) -> CliResult {
         coupling.push(ObstacleCoupling {
             avoidance: DeadZoneFree::new(obstacle, args.alpha, args.psi, args.kappa)?,
             guidance,
+            reach: None,
         })?;
     }
     let duration = args.time_scale * dmp.duration();

@@ -84,6 +84,7 @@ fn coupling(
             parameters,
             direction: side,
             guidance,
+            reach: None,
         });
         cuts.push(cut);
     }

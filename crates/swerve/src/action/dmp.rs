@@ -539,7 +539,7 @@ impl Dmp {
         } = self.params;
         let f = self.forcing_at(movement, n);
         // The coupling sees the phase-time velocity z (see the module docs).
-        let c = coupling.acceleration(&state.y, &state.z);
+        let c = coupling.acceleration_at(n, &state.y, &state.z);
         let mut zdot =
             (alpha_z * (beta_z * (movement.goal - state.y) - state.z) + f + c) * movement.inv_tau; // eq 1
         // A constraining term's correction of the physical acceleration (zero for the

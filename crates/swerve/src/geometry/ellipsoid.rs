@@ -170,9 +170,42 @@ impl Ellipsoid {
     }
 }
 
+/// Whether `q` (in an ellipsoid's own frame, semi-axes `a`) may lie within `m` of it: inside
+/// the ellipsoid of semi-axes `sqrt((1 + 1/t) a_i^2 + (1 + t) m^2)`, which contains the
+/// Minkowski sum of the ellipsoid and the ball of radius `m` for every `t > 0` (the outer
+/// ellipsoid of a sum of two; `a_i + m` does not: it misses corners of elongated shapes).
+/// `t = m / max(a)` keeps it tight for round shapes.
+#[inline]
+pub(crate) fn may_lie_within(q: &Vector3<f64>, a: &Vector3<f64>, m: f64) -> bool {
+    let t = m / a.max();
+    let (u, w) = (1.0 + 1.0 / t, (1.0 + t) * m * m);
+    q.iter()
+        .zip(a.iter())
+        .map(|(q, a)| q * q / (u * a * a + w))
+        .sum::<f64>()
+        < 1.0
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The gate never leaves out a point within `m` of the surface, however elongated.
+    #[test]
+    fn the_gate_contains_every_point_within_reach() {
+        let a = Vector3::new(1.0, 0.01, 0.3);
+        let m = 0.5;
+        for k in 0..2000 {
+            let (s, t) = (k as f64 * 0.7391, k as f64 * 1.913);
+            let u = Vector3::new(s.cos() * t.sin(), s.sin() * t.sin(), t.cos());
+            // A surface point pushed out along any direction by m (a point of the sum).
+            let surface = a.component_mul(&u);
+            let out = Vector3::new((k as f64 * 0.37).cos(), (k as f64 * 0.11).sin(), 0.3);
+            let p = surface + out.normalize() * m * 0.999;
+            assert!(may_lie_within(&p, &a, m), "{p:?}");
+        }
+        assert!(!may_lie_within(&Vector3::new(3.0, 0.0, 0.0), &a, m));
+    }
 
     #[test]
     fn support_of_axis_aligned_is_the_pole() {

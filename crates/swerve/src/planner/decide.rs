@@ -13,7 +13,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::{ParameterPredictor, PlanRequest, Planner};
 use crate::action::coupling::{
-    Composition, DeadZoneFree, GoalRelease, HeadingGuidance, ObstacleCoupling, Plane, Window,
+    Composition, DeadZoneFree, GoalRelease, HeadingGuidance, ObstacleCoupling, Plane, Reach, Window,
 };
 use crate::action::frame::LocalFrame;
 use crate::action::time_scaling::relative_time_scaling;
@@ -60,6 +60,9 @@ pub(super) struct Asks<'a> {
     pub(super) requested: &'a [f64],
     /// A ring direction `omega` to take instead of the ring's choice (a route retry).
     pub(super) routes: &'a [Option<f64>],
+    /// Whether the terms are confined to the obstacles' neighbourhoods
+    /// ([`super::PlannerOptions::reach`]; at plan time, not online).
+    pub(super) confined: bool,
 }
 
 /// The coupling terms decided for one obstacle (step 4 of [`super`], local frame): what
@@ -76,6 +79,8 @@ pub struct CouplingDecision {
     /// Heading guidance (eq. 9), if any: from where towards which detour point, and where
     /// it acts.
     pub guidance: Option<Guidance>,
+    /// Where the pair acts ([`Reach`]; everywhere if none, as in the paper).
+    pub reach: Option<Reach>,
 }
 
 /// Heading guidance towards a detour point.
@@ -114,6 +119,7 @@ pub fn couple(decisions: &[CouplingDecision], dt: f64, pace: f64) -> Result<Comp
         coupling.push(ObstacleCoupling {
             avoidance,
             guidance,
+            reach: d.reach,
         })?;
     }
     Ok(coupling)
@@ -238,10 +244,37 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                         parameters,
                         direction: u,
                         guidance,
+                        reach: match asks.confined {
+                            true => {
+                                self.reach(&e, request.requested_clearance, (from, &goal_local))?
+                            }
+                            false => None,
+                        },
                     },
                 })
             })
             .collect()
+    }
+
+    /// The reach of the terms of the obstacle `e` (local frame) for the clearance `delta`, if
+    /// the options confine them ([`super::PlannerOptions::reach`], with the barrier on) and the motion from
+    /// `ends.0` to `ends.1` neither starts nor ends within it (a motion that must end close
+    /// to an obstacle is near it there anyway, and its terms keep their whole range).
+    fn reach(
+        &self,
+        e: &Ellipsoid,
+        delta: f64,
+        ends: (&Vector3<f64>, &Vector3<f64>),
+    ) -> Result<Option<Reach>> {
+        // Confined terms act later and harder: only the barrier makes that safe.
+        let (Some(band), Some(_)) = (self.options.reach, &self.options.barrier) else {
+            return Ok(None);
+        };
+        let far = band.far * delta;
+        if delta <= 0.0 || e.signed_distance(ends.0) < far || e.signed_distance(ends.1) < far {
+            return Ok(None);
+        }
+        Ok(Some(Reach::new(*e, band.near * delta, far)?))
     }
 
     /// Steps 4-5: the composition of coupling terms (local frame) and the time scaling.

@@ -46,6 +46,11 @@
 //! [`crate::action::coupling::ClearanceBarrier`]) keeps every obstacle and the table at
 //! least 0.95 `Delta` away where the predicted parameters fall short. A plan under it that
 //! does not arrive is searched again without it, and the better is kept.
+//! Away from the obstacles the motion is the demonstrated one: at plan time each engaged
+//! obstacle's terms reach no farther than `2 Delta` from it ([`PlannerOptions::reach`],
+//! [`crate::action::coupling::Reach`]), and once an obstacle is passed the motion is held to
+//! its pre-planned path across the path's tangent ([`PlannerOptions::hold`],
+//! [`crate::action::coupling::PathHold`]).
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
 mod closed_loop;
@@ -73,7 +78,7 @@ pub use refine::Tuning;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use crate::action::coupling::{ClearanceBarrier, NoCoupling};
+use crate::action::coupling::{ClearanceBarrier, NoCoupling, PathHold};
 use crate::action::dmp::{Arrival, Dmp};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
@@ -213,6 +218,46 @@ pub struct PlannerOptions {
     /// (beyond the paper; default on, off in [`PlannerOptions::paper`];
     /// [`crate::action::coupling::GoalRelease`]): the motion ends as the primitive does.
     pub goal_release: bool,
+    /// Confine each engaged obstacle's terms to its neighbourhood at plan time (beyond the
+    /// paper; default [`ReachBand::default`], `near = 1.5` and `far = 2` times `Delta`;
+    /// `None` in [`PlannerOptions::paper`]; [`crate::action::coupling::Reach`]): away from
+    /// the obstacles the motion is the primitive's. Only under the barrier
+    /// ([`PlannerOptions::barrier`]): confined terms act later and harder. Not for an
+    /// obstacle within `far` of the start or the goal (the motion is near it there anyway),
+    /// and not online, where an obstacle that appears or moves gets the terms' whole range at
+    /// once.
+    pub reach: Option<ReachBand>,
+    /// Hold the motion to its pre-planned path where no confined obstacle's terms need room,
+    /// its return across the path this many times as fast as the primitive's own (beyond the
+    /// paper; plan time; default [`HOLD_FACTOR`], `None` in [`PlannerOptions::paper`];
+    /// [`crate::action::coupling::PathHold`]). Without [`PlannerOptions::reach`] it never
+    /// acts: terms that act everywhere leave it no room.
+    pub hold: Option<f64>,
+}
+
+/// The default [`PlannerOptions::hold`]: across the path, the motion returns 5 times as fast
+/// as the primitive's own (on the LASA scenes of `swerve reproduce demonstrations`, the
+/// median stray from the obstacle-free rollout is 1.4 cm with 3 and 0.9 cm with 5; a stiffer
+/// return follows the demonstration more closely, wiggles at its end included).
+pub const HOLD_FACTOR: f64 = 5.0;
+
+/// Where an obstacle's terms act, in multiples of the requested clearance `Delta`
+/// ([`PlannerOptions::reach`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct ReachBand {
+    /// Fully within `near Delta` of the obstacle ...
+    pub near: f64,
+    /// ... and not beyond `far Delta`.
+    pub far: f64,
+}
+
+impl Default for ReachBand {
+    fn default() -> Self {
+        Self {
+            near: 1.5,
+            far: 2.0,
+        }
+    }
 }
 
 impl Default for PlannerOptions {
@@ -230,6 +275,8 @@ impl Default for PlannerOptions {
             arrival: Arrival::default(),
             barrier: Some(BarrierOptions::default()),
             goal_release: true,
+            reach: Some(ReachBand::default()),
+            hold: Some(HOLD_FACTOR),
         }
     }
 }
@@ -248,6 +295,8 @@ impl PlannerOptions {
             path_relative: false,
             barrier: None,
             goal_release: false,
+            reach: None,
+            hold: None,
             ..Self::default()
         }
     }
@@ -335,6 +384,8 @@ pub(crate) struct Setting<'a> {
     /// Per obstacle, whether it is near the pre-planned path ([`guard::near`]): a rollout's
     /// barrier guards these and the engaged ones, not the far ones.
     near: Vec<bool>,
+    /// The pre-planned path every rollout with an engaged obstacle is held to, if on.
+    hold: Option<PathHold>,
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -483,6 +534,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let (preplanned_metrics, pre_per) =
             path_metrics(&preplanned, &request.obstacles, &goal, clearance);
         let near = guard::near(&local_path, &local, clearance);
+        let hold = self.hold_for(&local_path)?;
         let passings = Passings::new(local_path, &local, self.options.path_relative);
         let barrier = self.barrier_for(request, &frame, &preplanned.trajectory.velocities)?;
         let setting = Setting {
@@ -492,6 +544,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             passings,
             barrier,
             near,
+            hold,
         };
         let mut engaged_set: Vec<bool> = pre_per
             .iter()
@@ -543,6 +596,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             passings: setting.passings.clone(),
             barrier: None,
             near: setting.near.clone(),
+            hold: setting.hold.clone(),
         };
         let routes = vec![None; setting.local.len()];
         let (candidate, made) = self.search(&unguarded, engaged_set, &routes, budget)?;
@@ -550,6 +604,17 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             Some(c) if c.score > best.score => (c, made),
             _ => (best, made),
         })
+    }
+
+    /// The hold to the pre-planned path `local_path` (local frame), if the options want one.
+    pub(super) fn hold_for(&self, local_path: &[Vector3<f64>]) -> Result<Option<PathHold>> {
+        let Some(factor) = self.options.hold else {
+            return Ok(None);
+        };
+        let p = self.dmp.params();
+        Ok(Some(PathHold::new(
+            local_path, p.alpha_z, p.beta_z, factor,
+        )?))
     }
 
     /// The barrier guarding every still obstacle of `request` for a motion with the

@@ -417,6 +417,8 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 passings: &passings,
                 requested: &requested,
                 routes: &routes,
+                // An obstacle that appears or moves gets the terms' whole range at once.
+                confined: false,
             };
             let engaged = self
                 .planner

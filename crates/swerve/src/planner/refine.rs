@@ -92,6 +92,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             passings,
             barrier,
             near,
+            hold,
         } = setting;
         let PlanRequest {
             start,
@@ -122,6 +123,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     passings: passings.all(),
                     requested: &requested,
                     routes,
+                    confined: true,
                 };
                 let from = Vector3::zeros();
                 let engaged = self.decide(frame, request, local, asks, &from)?;
@@ -130,6 +132,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 if let Some(barrier) = barrier {
                     let guarded = |i: usize| engaged_set[i] || near[i];
                     coupling.set_barrier(super::guard::select(barrier, guarded)?);
+                }
+                if !engaged.is_empty() {
+                    coupling.set_hold(hold.clone());
                 }
                 let tau = tau.max(tau_floor);
                 let modulated = self.dmp.rollout_arriving(

@@ -212,8 +212,9 @@ fn turned_and_translated_scenes_give_turned_and_translated_plans() {
         .zip(&b.modulated.positions)
         .map(|(p, q)| (map(p) - q).norm())
         .fold(0.0, f64::max);
-    assert!(worst < 1e-9, "worst deviation {worst}");
-    assert!((a.metrics.min_clearance - b.metrics.min_clearance).abs() < 1e-9);
+    // (Round-off of the frames, through the stiff hold to the pre-planned path: nanometres.)
+    assert!(worst < 1e-8, "worst deviation {worst}");
+    assert!((a.metrics.min_clearance - b.metrics.min_clearance).abs() < 1e-8);
     // A start-goal line that is not horizontal.
     let tilted = PlanRequest {
         goal: Vector3::new(0.8, 0.2, 0.55),

@@ -36,7 +36,7 @@ use nalgebra::Vector3;
 
 use super::CouplingTerm;
 use crate::error::{Error, Result, ensure_finite};
-use crate::geometry::ellipsoid::Ellipsoid;
+use crate::geometry::ellipsoid::{Ellipsoid, may_lie_within};
 
 /// One guarded obstacle: a unified ellipsoid (in the frame the DMP runs in), its velocity and
 /// the clearance level the barrier keeps.
@@ -211,7 +211,7 @@ impl CouplingTerm for ClearanceBarrier {
                 g.level + (2.0 * omega * relative.norm() + acceleration.norm()) / (omega * omega);
             let e = &g.ellipsoid;
             let q = e.to_local(y);
-            if !within(&q, &e.semi_axes, reach) {
+            if !may_lie_within(&q, &e.semi_axes, reach) {
                 continue;
             }
             let mut root = f64::NAN;
@@ -231,22 +231,6 @@ impl CouplingTerm for ClearanceBarrier {
         }
         total
     }
-}
-
-/// Whether `q` (in an ellipsoid's own frame, semi-axes `a`) may lie within `m` of it: inside
-/// the ellipsoid of semi-axes `sqrt((1 + 1/t) a_i^2 + (1 + t) m^2)`, which contains the
-/// Minkowski sum of the ellipsoid and the ball of radius `m` for every `t > 0` (the outer
-/// ellipsoid of a sum of two; `a_i + m` does not: it misses corners of elongated shapes).
-/// `t = m / max(a)` keeps it tight for round shapes.
-#[inline]
-fn within(q: &Vector3<f64>, a: &Vector3<f64>, m: f64) -> bool {
-    let t = m / a.max();
-    let (u, w) = (1.0 + 1.0 / t, (1.0 + t) * m * m);
-    q.iter()
-        .zip(a.iter())
-        .map(|(q, a)| q * q / (u * a * a + w))
-        .sum::<f64>()
-        < 1.0
 }
 
 /// By how much the acceleration's part along the normal `n` falls short of the barrier's
@@ -437,23 +421,6 @@ mod tests {
             }))
             .is_err()
         );
-    }
-
-    /// The gate never leaves out a point within `m` of the surface, however elongated.
-    #[test]
-    fn the_gate_contains_every_point_within_reach() {
-        let a = Vector3::new(1.0, 0.01, 0.3);
-        let m = 0.5;
-        for k in 0..2000 {
-            let (s, t) = (k as f64 * 0.7391, k as f64 * 1.913);
-            let u = Vector3::new(s.cos() * t.sin(), s.sin() * t.sin(), t.cos());
-            // A surface point pushed out along any direction by m (a point of the sum).
-            let surface = a.component_mul(&u);
-            let out = Vector3::new((k as f64 * 0.37).cos(), (k as f64 * 0.11).sin(), 0.3);
-            let p = surface + out.normalize() * m * 0.999;
-            assert!(within(&p, &a, m), "{p:?}");
-        }
-        assert!(!within(&Vector3::new(3.0, 0.0, 0.0), &a, m));
     }
 
     #[test]

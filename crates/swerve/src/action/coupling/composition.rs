@@ -1,15 +1,19 @@
 //! Composition of coupling terms (Sec. III-C): `C = sum_i C_OA^i + C_HG^i`, one pair per
 //! obstacle, and (beyond the paper) the clearance barrier that guards every obstacle
-//! ([`ClearanceBarrier`], empty unless set) and the release of the obstacle terms near the
-//! goal ([`GoalRelease`], none unless set).
+//! ([`ClearanceBarrier`], empty unless set), the release of the obstacle terms near the
+//! goal ([`GoalRelease`], none unless set), and the hold to the pre-planned path away from
+//! the obstacles ([`PathHold`], none unless set).
 
 use nalgebra::Vector3;
 
-use super::{ClearanceBarrier, CouplingTerm, DeadZoneFree, GoalRelease, HeadingGuidance};
+use super::{
+    ClearanceBarrier, CouplingTerm, DeadZoneFree, GoalRelease, HeadingGuidance, PathHold, Reach,
+    smoothstep,
+};
 use crate::error::{Error, Result};
 
 /// The pair of terms for one obstacle: dead-zone-free avoidance (eq 8) and, optionally,
-/// heading guidance (eq 9).
+/// heading guidance (eq 9), both weighed by their reach if one is set (beyond the paper).
 ///
 /// When the guidance is set, its desired heading is the avoidance's tie-breaking direction for
 /// a degenerate heading (see [`DeadZoneFree`]), in place of the avoidance's own.
@@ -19,30 +23,66 @@ pub struct ObstacleCoupling {
     pub avoidance: DeadZoneFree,
     /// The guidance term `C_HG`, if any.
     pub guidance: Option<HeadingGuidance>,
+    /// Where both act ([`Reach`]); everywhere if none (the paper's terms).
+    pub reach: Option<Reach>,
 }
 
-impl CouplingTerm for ObstacleCoupling {
+impl ObstacleCoupling {
+    /// The pair's acceleration weighed by its reach at `y`, and that weight (1 without a
+    /// reach).
     #[inline]
-    fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
-        match &self.guidance {
+    pub fn weighted(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> (Vector3<f64>, f64) {
+        let weight = self.reach.as_ref().map_or(1.0, |r| r.weight(y));
+        if weight == 0.0 {
+            return (Vector3::zeros(), 0.0);
+        }
+        let pair = match &self.guidance {
             Some(g) => {
                 self.avoidance
                     .acceleration_towards(y, ydot, Some(g.desired_heading()))
                     + g.acceleration(y, ydot)
             }
             None => self.avoidance.acceleration(y, ydot),
+        };
+        // (Exact without a reach: a product by 1.0 changes no bit.)
+        (pair * weight, weight)
+    }
+}
+
+impl ObstacleCoupling {
+    /// How far the obstacle is still ahead of a system at `y` moving along `ydot`: 1 while
+    /// it is ahead or abreast (`cos theta >= 0`), 0 once it lies more than 60 degrees behind
+    /// (`cos theta <= -1/2`), the smoothstep between. The hold yields to the pair only while
+    /// the obstacle is ahead: once passed, the motion is pulled back to its path at once.
+    #[inline]
+    pub fn ahead(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> f64 {
+        let a = self.avoidance.obstacle() - y;
+        let scale = a.norm() * ydot.norm();
+        if scale <= 0.0 {
+            return 1.0;
         }
+        smoothstep(2.0 * a.dot(ydot) / scale + 1.0)
+    }
+}
+
+impl CouplingTerm for ObstacleCoupling {
+    #[inline]
+    fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        self.weighted(y, ydot).0
     }
 }
 
 /// `C = sum_i C_OA^i + C_HG^i` over a set of obstacles, in storage preallocated for a fixed
 /// number of them: replacing or updating the obstacles between control ticks never allocates.
-/// Its [`CouplingTerm::correction`] is the barrier's; the sum is weighed by the release.
+/// Its [`CouplingTerm::correction`] is the barrier's; the sum is weighed by the release, and
+/// the hold, if set, acts where the obstacles' reaches leave room
+/// ([`CouplingTerm::acceleration_at`]: `sum * release + hold * prod_i (1 - reach_i)`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Composition {
     terms: Vec<ObstacleCoupling>,
     barrier: ClearanceBarrier,
     release: GoalRelease,
+    hold: Option<PathHold>,
 }
 
 impl Composition {
@@ -52,7 +92,18 @@ impl Composition {
             terms: Vec::with_capacity(capacity),
             barrier: ClearanceBarrier::default(),
             release: GoalRelease::default(),
+            hold: None,
         }
+    }
+
+    /// The pre-planned path the motion is held to away from the obstacles, if set.
+    pub fn hold(&self) -> Option<&PathHold> {
+        self.hold.as_ref()
+    }
+
+    /// Sets (or clears) the path the motion is held to.
+    pub fn set_hold(&mut self, hold: Option<PathHold>) {
+        self.hold = hold;
     }
 
     /// Where the obstacle terms are released (never unless set).
@@ -145,6 +196,7 @@ impl Composition {
 
 impl CouplingTerm for Composition {
     #[inline]
+    /// The obstacle terms only (the hold needs the step: [`CouplingTerm::acceleration_at`]).
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         if self.terms.is_empty() {
             return Vector3::zeros();
@@ -155,6 +207,35 @@ impl CouplingTerm for Composition {
         }
         // (Exact where the weight is 1: a product by 1.0 changes no bit.)
         self.terms.as_slice().acceleration(y, ydot) * w
+    }
+
+    #[inline]
+    fn acceleration_at(&self, n: usize, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        let Some(hold) = &self.hold else {
+            return self.acceleration(y, ydot);
+        };
+        let mut sum = Vector3::zeros();
+        let mut clear = 1.0;
+        for term in &self.terms {
+            let (a, w) = term.weighted(y, ydot);
+            sum += a;
+            // A confined pair yields once its obstacle is passed; one that acts everywhere
+            // (the paper's, or an obstacle at the start or the goal) never does.
+            if w > 0.0 {
+                clear *= 1.0
+                    - if term.reach.is_some() {
+                        w * term.ahead(y, ydot)
+                    } else {
+                        w
+                    };
+            }
+        }
+        let held = if clear > 0.0 {
+            hold.acceleration_at(n, y, ydot) * clear
+        } else {
+            Vector3::zeros()
+        };
+        sum * self.release.weight(y) + held
     }
 
     #[inline]
@@ -180,6 +261,7 @@ mod tests {
         ObstacleCoupling {
             avoidance,
             guidance,
+            reach: None,
         }
     }
 
@@ -241,5 +323,46 @@ mod tests {
         assert!(w > 0.0 && w < 1.0);
         let full = c.terms()[0].acceleration(&between, &v);
         assert!((c.acceleration(&between, &v) - full * w).norm() <= 1e-15 * full.norm());
+    }
+
+    /// The hold pulls back across the path away from the obstacle and once it is passed, and
+    /// yields to the confined pair while the obstacle is ahead within its reach.
+    #[test]
+    fn the_hold_acts_away_from_and_past_the_obstacle_only() {
+        use crate::geometry::ellipsoid::Ellipsoid;
+        let ball = Ellipsoid::sphere(Vector3::new(0.5, 0.0, 0.0), 0.1).unwrap();
+        let mut p = pair(0.5, false);
+        p.reach = Some(Reach::new(ball, 0.15, 0.2).unwrap());
+        let line: Vec<Vector3<f64>> = (0..=1000)
+            .map(|k| Vector3::new(k as f64 * 1e-3, 0.0, 0.0))
+            .collect();
+        let hold = PathHold::new(&line, 10.0, 2.5, 5.0).unwrap();
+        let mut c = Composition::with_capacity(1);
+        c.push(p).unwrap();
+        c.set_hold(Some(hold.clone()));
+        let v = Vector3::new(1.0, 0.0, 0.0);
+        let (k, _) = hold.gains();
+        // Far before the obstacle: the pair is out of reach, the hold pulls back alone.
+        let far = Vector3::new(0.1, 0.03, 0.0);
+        let a = c.acceleration_at(100, &far, &v);
+        assert!(
+            (a - Vector3::new(0.0, -0.03 * k, 0.0)).norm() < 1e-9,
+            "{a:?}"
+        );
+        // Ahead and within the pair's full reach: the pair alone.
+        let near = Vector3::new(0.3, 0.03, 0.0);
+        let a = c.acceleration_at(300, &near, &v);
+        assert!(
+            (a - c.terms()[0].acceleration(&near, &v)).norm() < 1e-12,
+            "{a:?}"
+        );
+        // Passed (more than 60 degrees behind), still within reach: the hold acts fully.
+        let past = Vector3::new(0.62, 0.12, 0.0);
+        let a = c.acceleration_at(620, &past, &v);
+        let expected = c.terms()[0].acceleration(&past, &v) + Vector3::new(0.0, -0.12 * k, 0.0);
+        assert!((a - expected).norm() < 1e-9, "{a:?} vs {expected:?}");
+        // Without a hold, `acceleration_at` is `acceleration`.
+        c.set_hold(None);
+        assert_eq!(c.acceleration_at(620, &past, &v), c.acceleration(&past, &v));
     }
 }

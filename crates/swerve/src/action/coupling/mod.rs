@@ -19,6 +19,10 @@
 //!   the whole acceleration that keeps a clearance ([`CouplingTerm::correction`]).
 //! - [`GoalRelease`] (beyond the paper): the obstacle terms of a [`Composition`] released
 //!   near the goal, where no obstacle needs them.
+//! - [`PathHold`] (beyond the paper): the motion held to its pre-planned path away from the
+//!   obstacles (it follows the motion's time: [`CouplingTerm::acceleration_at`]).
+//! - [`Reach`] (beyond the paper): an obstacle's terms confined to its neighbourhood, so that
+//!   away from it the motion is the primitive's.
 //! - [`NoCoupling`]: the unperturbed DMP.
 //!
 //! References (`&T`), slices (`[T]`) and `Vec<T>` of terms are terms too (their sum).
@@ -28,6 +32,8 @@ mod composition;
 mod dead_zone_free;
 mod heading_guidance;
 mod hoffmann;
+mod hold;
+mod reach;
 mod release;
 
 pub use barrier::{ClearanceBarrier, Floor, Guard};
@@ -35,6 +41,8 @@ pub use composition::{Composition, ObstacleCoupling};
 pub use dead_zone_free::DeadZoneFree;
 pub use heading_guidance::{HeadingGuidance, Plane, Window};
 pub use hoffmann::Hoffmann;
+pub use hold::PathHold;
+pub use reach::Reach;
 pub use release::GoalRelease;
 
 use nalgebra::Vector3;
@@ -46,6 +54,14 @@ use crate::error::{Error, Result, ensure_finite};
 pub trait CouplingTerm {
     /// The coupling acceleration `C(y, ydot)`.
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64>;
+
+    /// The coupling acceleration at integration step `n` of the motion: the integrator calls
+    /// this. Terms that follow the motion's time ([`PathHold`]) use `n`; for the others it is
+    /// [`CouplingTerm::acceleration`].
+    #[inline]
+    fn acceleration_at(&self, _n: usize, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        self.acceleration(y, ydot)
+    }
 
     /// A correction of the whole acceleration `yddot` (eq 1 with every term, physical units:
     /// `ydot` and `yddot` are the velocity and acceleration in m/s and m/s^2), for terms that
@@ -71,10 +87,23 @@ impl CouplingTerm for NoCoupling {
     }
 }
 
+/// The smoothstep `t^2 (3 - 2 t)` of `t` clamped to `[0, 1]`: 0, then rising with zero slope
+/// at both ends, to 1 (the weights of [`GoalRelease`] and [`Reach`]).
+#[inline]
+pub(crate) fn smoothstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
 impl<T: CouplingTerm + ?Sized> CouplingTerm for &T {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         (**self).acceleration(y, ydot)
+    }
+
+    #[inline]
+    fn acceleration_at(&self, n: usize, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        (**self).acceleration_at(n, y, ydot)
     }
 
     #[inline]
@@ -96,6 +125,13 @@ impl<T: CouplingTerm> CouplingTerm for [T] {
         })
     }
 
+    #[inline]
+    fn acceleration_at(&self, n: usize, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        self.iter().fold(Vector3::zeros(), |sum, term| {
+            sum + term.acceleration_at(n, y, ydot)
+        })
+    }
+
     /// The terms' corrections one after another, each on the acceleration the previous left.
     #[inline]
     fn correction(
@@ -114,6 +150,11 @@ impl<T: CouplingTerm> CouplingTerm for Vec<T> {
     #[inline]
     fn acceleration(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
         self.as_slice().acceleration(y, ydot)
+    }
+
+    #[inline]
+    fn acceleration_at(&self, n: usize, y: &Vector3<f64>, ydot: &Vector3<f64>) -> Vector3<f64> {
+        self.as_slice().acceleration_at(n, y, ydot)
     }
 
     #[inline]

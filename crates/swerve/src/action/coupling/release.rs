@@ -18,7 +18,7 @@
 
 use nalgebra::Vector3;
 
-use super::check_vector;
+use super::{check_vector, smoothstep};
 use crate::error::{Error, Result};
 
 /// Where the obstacle terms are released: within half of `radius` of `goal`, fading in up to
@@ -61,8 +61,7 @@ impl GoalRelease {
             return 1.0;
         }
         let rho = (y - self.goal).norm() * self.inv_radius;
-        let t = (2.0 * rho - 1.0).clamp(0.0, 1.0);
-        t * t * (3.0 - 2.0 * t)
+        smoothstep(2.0 * rho - 1.0)
     }
 }
 
