@@ -181,6 +181,202 @@ impl Tree<'_> {
         path.reverse();
         Ok(path)
     }
+
+    /// An error about this URDF.
+    fn error(&self, why: impl Into<String>) -> Error {
+        Error::format("URDF", self.origin, why)
+    }
+
+    /// The base link: `base_link` when given, else the tree's one root.
+    fn base(&self, base_link: Option<&str>) -> Result<String> {
+        if let Some(b) = base_link {
+            return Ok(b.to_string());
+        }
+        let roots: Vec<&str> = self
+            .robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .filter(|l| self.parent_joint(l).is_none())
+            .collect();
+        match roots.as_slice() {
+            [root] => Ok(root.to_string()),
+            [] => Err(self.error("no root link (no links, or a cycle)")),
+            many => Err(self.error(format!(
+                "several root links ({}): name the base link",
+                many.join(", ")
+            ))),
+        }
+    }
+
+    /// The chain along `path` (from `base` to `tcp_link`): its movable joints, the fixed
+    /// joints folded into them, and where each link of the path sits.
+    fn chain(&self, base: &str, tcp_link: &str, path: &[&urdf_rs::Joint]) -> Result<Chain> {
+        let mut joints = Vec::new();
+        let mut placed: Placements = vec![(base.to_string(), 0, Isometry3::identity())];
+        let mut pending = Isometry3::identity();
+        for j in path {
+            let at = pending * pose(&j.origin);
+            match j.joint_type {
+                urdf_rs::JointType::Fixed => pending = at,
+                urdf_rs::JointType::Revolute
+                | urdf_rs::JointType::Continuous
+                | urdf_rs::JointType::Prismatic => {
+                    joints.push(self.chain_joint(j, at)?);
+                    pending = Isometry3::identity();
+                }
+                _ => {
+                    return Err(self.error(format!(
+                        "joint `{}`: only revolute, continuous, prismatic and fixed joints form a chain",
+                        j.name
+                    )));
+                }
+            }
+            if joints.len() > MAX_JOINTS {
+                return Err(self.error(format!(
+                    "the chain to `{tcp_link}` has more than {MAX_JOINTS} joints"
+                )));
+            }
+            placed.push((j.child.link.clone(), joints.len(), pending));
+        }
+        if joints.is_empty() {
+            return Err(self.error(format!(
+                "no movable joint between `{base}` and `{tcp_link}`"
+            )));
+        }
+        Ok(Chain {
+            joints,
+            tcp: pending,
+            placed,
+        })
+    }
+
+    /// A movable joint of the chain at `origin` (its frame in the previous joint's moved
+    /// frame), its axis and limits checked.
+    fn chain_joint(&self, j: &urdf_rs::Joint, origin: Isometry3<f64>) -> Result<Joint> {
+        let axis = Unit::try_new(Vector3::from(j.axis.xyz.0), 1e-9)
+            .ok_or_else(|| self.error(format!("joint `{}`: zero axis", j.name)))?;
+        let continuous = j.joint_type == urdf_rs::JointType::Continuous;
+        let (lower, upper) = if continuous {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (j.limit.lower, j.limit.upper)
+        };
+        let interval = lower.is_finite() && upper.is_finite() && lower < upper;
+        if !continuous && !interval {
+            return Err(self.error(format!(
+                "joint `{}`: position limits [{lower}, {upper}] are not an interval",
+                j.name
+            )));
+        }
+        if !(j.limit.velocity.is_finite() && j.limit.velocity > 0.0) {
+            return Err(self.error(format!(
+                "joint `{}`: velocity limit {} must be positive",
+                j.name, j.limit.velocity
+            )));
+        }
+        Ok(Joint {
+            name: j.name.clone(),
+            kind: if j.joint_type == urdf_rs::JointType::Prismatic {
+                JointKind::Prismatic
+            } else {
+                JointKind::Revolute
+            },
+            axis,
+            origin,
+            lower,
+            upper,
+            velocity: j.limit.velocity,
+        })
+    }
+
+    /// Places every link off the chain from its parent, once its parent is placed (a tree,
+    /// so this ends); movable joints off the chain are frozen at their rest value.
+    fn place_off_chain(&self, placed: &mut Placements) {
+        let mut remaining: Vec<&urdf_rs::Joint> = self
+            .robot
+            .joints
+            .iter()
+            .filter(|j| !placed.iter().any(|(l, _, _)| *l == j.child.link))
+            .collect();
+        while !remaining.is_empty() {
+            let before = remaining.len();
+            remaining.retain(|j| {
+                let Some(&(_, frame, parent)) = placed.iter().find(|(l, _, _)| *l == j.parent.link)
+                else {
+                    return true;
+                };
+                let value = rest_value(j.limit.lower, j.limit.upper);
+                let at = parent * pose(&j.origin) * frozen_motion(j, value);
+                placed.push((j.child.link.clone(), frame, at));
+                false
+            });
+            if remaining.len() == before {
+                break;
+            }
+        }
+    }
+
+    /// The placed links that have collision geometry, in the file's order.
+    fn collision_links(&self, placed: &Placements) -> Result<Vec<Link>> {
+        let mut links = Vec::new();
+        for link in &self.robot.links {
+            let capsules = link_capsules(link, self.origin)?;
+            if capsules.is_empty() {
+                continue;
+            }
+            if let Some((_, frame, offset)) = placed.iter().find(|(l, _, _)| *l == link.name) {
+                links.push(Link {
+                    name: link.name.clone(),
+                    frame: *frame,
+                    offset: *offset,
+                    capsules,
+                });
+            }
+        }
+        Ok(links)
+    }
+
+    /// The hand: the indices into `links` of the TCP link's parent (the last joint of
+    /// `path`'s parent link) and of its descendants.
+    fn hand(&self, path: &[&urdf_rs::Joint], links: &[Link]) -> Vec<usize> {
+        let mut hand_names: Vec<&str> = path
+            .last()
+            .map(|j| j.parent.link.as_str())
+            .into_iter()
+            .collect();
+        let mut grown = true;
+        while grown {
+            grown = false;
+            for j in &self.robot.joints {
+                if hand_names.contains(&j.parent.link.as_str())
+                    && !hand_names.contains(&j.child.link.as_str())
+                {
+                    hand_names.push(&j.child.link);
+                    grown = true;
+                }
+            }
+        }
+        links
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| hand_names.contains(&l.name.as_str()))
+            .map(|(i, _)| i)
+            .collect()
+    }
+}
+
+/// Where each link sits: (link, chain frame, offset in that frame).
+type Placements = Vec<(String, usize, Isometry3<f64>)>;
+
+/// The chain from the base link to the TCP link as [`Tree::chain`] extracts it.
+struct Chain {
+    /// The movable joints, in order.
+    joints: Vec<Joint>,
+    /// The TCP link's frame in the last joint's moved frame.
+    tcp: Isometry3<f64>,
+    /// The base link and every link of the path, placed.
+    placed: Placements,
 }
 
 fn pose(p: &urdf_rs::Pose) -> Isometry3<f64> {
@@ -309,194 +505,21 @@ impl Robot {
             robot: &urdf,
             origin,
         };
-        let base = match base_link {
-            Some(b) => b.to_string(),
-            None => {
-                let roots: Vec<&str> = urdf
-                    .links
-                    .iter()
-                    .map(|l| l.name.as_str())
-                    .filter(|l| tree.parent_joint(l).is_none())
-                    .collect();
-                match roots.as_slice() {
-                    [root] => root.to_string(),
-                    [] => {
-                        return Err(Error::format(
-                            "URDF",
-                            origin,
-                            "no root link (no links, or a cycle)",
-                        ));
-                    }
-                    many => {
-                        return Err(Error::format(
-                            "URDF",
-                            origin,
-                            format!(
-                                "several root links ({}): name the base link",
-                                many.join(", ")
-                            ),
-                        ));
-                    }
-                }
-            }
-        };
+        let base = tree.base(base_link)?;
         for (role, link) in [("base", base.as_str()), ("TCP", tcp_link)] {
             if !tree.has_link(link) {
-                return Err(Error::format(
-                    "URDF",
-                    origin,
-                    format!("the {role} link `{link}` is not in the file"),
-                ));
+                return Err(tree.error(format!("the {role} link `{link}` is not in the file")));
             }
         }
         let path = tree.path(&base, tcp_link)?;
-        let mut joints = Vec::new();
-        // Where each chain link sits: (frame, offset in that frame).
-        let mut placed: Vec<(String, usize, Isometry3<f64>)> =
-            vec![(base.clone(), 0, Isometry3::identity())];
-        let mut pending = Isometry3::identity();
-        for j in &path {
-            let at = pending * pose(&j.origin);
-            match j.joint_type {
-                urdf_rs::JointType::Fixed => pending = at,
-                urdf_rs::JointType::Revolute
-                | urdf_rs::JointType::Continuous
-                | urdf_rs::JointType::Prismatic => {
-                    let axis =
-                        Unit::try_new(Vector3::from(j.axis.xyz.0), 1e-9).ok_or_else(|| {
-                            Error::format("URDF", origin, format!("joint `{}`: zero axis", j.name))
-                        })?;
-                    let continuous = j.joint_type == urdf_rs::JointType::Continuous;
-                    let (lower, upper) = if continuous {
-                        (f64::NEG_INFINITY, f64::INFINITY)
-                    } else {
-                        (j.limit.lower, j.limit.upper)
-                    };
-                    let interval = lower.is_finite() && upper.is_finite() && lower < upper;
-                    if !continuous && !interval {
-                        return Err(Error::format(
-                            "URDF",
-                            origin,
-                            format!(
-                                "joint `{}`: position limits [{lower}, {upper}] are not an interval",
-                                j.name
-                            ),
-                        ));
-                    }
-                    if !(j.limit.velocity.is_finite() && j.limit.velocity > 0.0) {
-                        return Err(Error::format(
-                            "URDF",
-                            origin,
-                            format!(
-                                "joint `{}`: velocity limit {} must be positive",
-                                j.name, j.limit.velocity
-                            ),
-                        ));
-                    }
-                    joints.push(Joint {
-                        name: j.name.clone(),
-                        kind: if j.joint_type == urdf_rs::JointType::Prismatic {
-                            JointKind::Prismatic
-                        } else {
-                            JointKind::Revolute
-                        },
-                        axis,
-                        origin: at,
-                        lower,
-                        upper,
-                        velocity: j.limit.velocity,
-                    });
-                    pending = Isometry3::identity();
-                }
-                _ => {
-                    return Err(Error::format(
-                        "URDF",
-                        origin,
-                        format!(
-                            "joint `{}`: only revolute, continuous, prismatic and fixed joints form a chain",
-                            j.name
-                        ),
-                    ));
-                }
-            }
-            if joints.len() > MAX_JOINTS {
-                return Err(Error::format(
-                    "URDF",
-                    origin,
-                    format!("the chain to `{tcp_link}` has more than {MAX_JOINTS} joints"),
-                ));
-            }
-            placed.push((j.child.link.clone(), joints.len(), pending));
-        }
-        if joints.is_empty() {
-            return Err(Error::format(
-                "URDF",
-                origin,
-                format!("no movable joint between `{base}` and `{tcp_link}`"),
-            ));
-        }
-        let tcp = pending;
-        // Every other link: placed from its parent, once its parent is (a tree, so this ends).
-        let mut remaining: Vec<&urdf_rs::Joint> = urdf
-            .joints
-            .iter()
-            .filter(|j| !placed.iter().any(|(l, _, _)| *l == j.child.link))
-            .collect();
-        while !remaining.is_empty() {
-            let before = remaining.len();
-            remaining.retain(|j| {
-                let Some(&(_, frame, parent)) = placed.iter().find(|(l, _, _)| *l == j.parent.link)
-                else {
-                    return true;
-                };
-                let value = rest_value(j.limit.lower, j.limit.upper);
-                let at = parent * pose(&j.origin) * frozen_motion(j, value);
-                placed.push((j.child.link.clone(), frame, at));
-                false
-            });
-            if remaining.len() == before {
-                break;
-            }
-        }
-        let mut links = Vec::new();
-        for link in &urdf.links {
-            let capsules = link_capsules(link, origin)?;
-            if capsules.is_empty() {
-                continue;
-            }
-            if let Some((_, frame, offset)) = placed.iter().find(|(l, _, _)| *l == link.name) {
-                links.push(Link {
-                    name: link.name.clone(),
-                    frame: *frame,
-                    offset: *offset,
-                    capsules,
-                });
-            }
-        }
-        // The hand: the TCP link's parent and its descendants.
-        let mut hand_names: Vec<&str> = path
-            .last()
-            .map(|j| j.parent.link.as_str())
-            .into_iter()
-            .collect();
-        let mut grown = true;
-        while grown {
-            grown = false;
-            for j in &urdf.joints {
-                if hand_names.contains(&j.parent.link.as_str())
-                    && !hand_names.contains(&j.child.link.as_str())
-                {
-                    hand_names.push(&j.child.link);
-                    grown = true;
-                }
-            }
-        }
-        let hand = links
-            .iter()
-            .enumerate()
-            .filter(|(_, l)| hand_names.contains(&l.name.as_str()))
-            .map(|(i, _)| i)
-            .collect();
+        let Chain {
+            joints,
+            tcp,
+            mut placed,
+        } = tree.chain(&base, tcp_link, &path)?;
+        tree.place_off_chain(&mut placed);
+        let links = tree.collision_links(&placed)?;
+        let hand = tree.hand(&path, &links);
         Ok(Self {
             name: urdf.name.clone(),
             base_link: base,
