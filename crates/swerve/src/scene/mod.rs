@@ -602,6 +602,35 @@ impl Scene {
 
     /// Checks every value; the error names the key.
     pub fn validate(&self) -> Result<()> {
+        self.validate_endpoints()?;
+        if let Some(d) = &self.demonstration {
+            d.validate()?;
+        }
+        validate_requested_clearance(self.requested_clearance)?;
+        if let Some(ee) = &self.end_effector {
+            ee.validate()?;
+        }
+        if let Some(p) = &self.perception {
+            p.validate()?;
+        }
+        self.validate_obstacles()?;
+        if let Some(d) = &self.depth {
+            d.validate()?;
+        }
+        if let Some(t) = &self.table {
+            t.validate()?;
+        }
+        if let Some(w) = &self.workspace {
+            w.validate()?;
+        }
+        if let Some(r) = &self.robot {
+            r.validate()?;
+        }
+        validate_dt(self.dt)
+    }
+
+    /// `start` and `goal`: both given and apart, or taken from the demonstration.
+    fn validate_endpoints(&self) -> Result<()> {
         match (&self.start, &self.goal) {
             (Some(start), Some(goal)) => {
                 ensure_finite("start", start)?;
@@ -629,129 +658,163 @@ impl Scene {
                 }
             }
         }
-        if let Some(d) = &self.demonstration {
-            let (paths, plane) = d.files();
-            if paths.is_empty() {
-                return Err(Error::invalid(
-                    "demonstration.paths",
-                    "needs at least one CSV file",
-                ));
-            }
-            if let Some(plane) = plane {
-                for (what, v) in [
-                    ("demonstration.plane.origin", &plane.origin),
-                    ("demonstration.plane.x_axis", &plane.x_axis),
-                    ("demonstration.plane.y_axis", &plane.y_axis),
-                ] {
-                    ensure_finite(what, v)?;
-                }
-            }
-        }
-        let clearance = self.requested_clearance;
-        if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
-            return Err(Error::invalid(
-                "requested_clearance",
-                format!("must be a length in [0, {MAX_CLEARANCE}] m, got {clearance:?}"),
-            ));
-        }
-        if let Some(ee) = &self.end_effector {
-            ensure_finite("end_effector.size", &ee.size)?;
-            if ee.size.iter().any(|&s| s < 0.0) {
-                return Err(Error::invalid(
-                    "end_effector.size",
-                    "edge lengths must be >= 0",
-                ));
-            }
-        }
-        if let Some(p) = &self.perception {
-            p.validate()?;
-        }
+        Ok(())
+    }
+
+    /// Every obstacle: its motion keys, and an ellipsoid's shape or a cloud's path.
+    fn validate_obstacles(&self) -> Result<()> {
         let unit = crate::geometry::ellipsoid::Ellipsoid::sphere(Vector3::zeros(), 1.0)?;
         for (i, o) in self.obstacles.iter().enumerate() {
             o.moving(&format!("obstacles[{i}]"), &unit)?;
-            match o {
-                ObstacleSpec::Ellipsoid {
-                    center,
-                    semi_axes,
-                    rotation,
-                    ..
-                } => {
-                    ensure_finite(&format!("obstacles[{i}].center"), center)?;
-                    ensure_finite(&format!("obstacles[{i}].semi_axes"), semi_axes)?;
-                    if semi_axes.iter().any(|&a| a <= 0.0) {
-                        return Err(Error::invalid(
-                            format!("obstacles[{i}].semi_axes"),
-                            "must all be positive",
-                        ));
-                    }
-                    if let Some(r) = rotation {
-                        r.matrix(&format!("obstacles[{i}].rotation"))?;
-                    }
+            o.validate_shape(i)?;
+        }
+        Ok(())
+    }
+}
+
+/// `requested_clearance`: a length in `[0, MAX_CLEARANCE]`.
+fn validate_requested_clearance(clearance: f64) -> Result<()> {
+    if !(clearance.is_finite() && (0.0..=MAX_CLEARANCE).contains(&clearance)) {
+        return Err(Error::invalid(
+            "requested_clearance",
+            format!("must be a length in [0, {MAX_CLEARANCE}] m, got {clearance:?}"),
+        ));
+    }
+    Ok(())
+}
+
+/// `dt`, if given: in `(0, 0.1]` s.
+fn validate_dt(dt: Option<f64>) -> Result<()> {
+    if let Some(dt) = dt
+        && !(dt.is_finite() && dt > 0.0 && dt <= 0.1)
+    {
+        return Err(Error::invalid(
+            "dt",
+            format!("must be in (0, 0.1] s, got {dt}"),
+        ));
+    }
+    Ok(())
+}
+
+impl DemonstrationSpec {
+    /// At least one file, and a finite plane if one is given.
+    fn validate(&self) -> Result<()> {
+        let (paths, plane) = self.files();
+        if paths.is_empty() {
+            return Err(Error::invalid(
+                "demonstration.paths",
+                "needs at least one CSV file",
+            ));
+        }
+        if let Some(plane) = plane {
+            for (what, v) in [
+                ("demonstration.plane.origin", &plane.origin),
+                ("demonstration.plane.x_axis", &plane.x_axis),
+                ("demonstration.plane.y_axis", &plane.y_axis),
+            ] {
+                ensure_finite(what, v)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl EndEffector {
+    /// Finite edge lengths, none negative.
+    fn validate(&self) -> Result<()> {
+        ensure_finite("end_effector.size", &self.size)?;
+        if self.size.iter().any(|&s| s < 0.0) {
+            return Err(Error::invalid(
+                "end_effector.size",
+                "edge lengths must be >= 0",
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl ObstacleSpec {
+    /// The shape of obstacle `i`: an ellipsoid's centre, positive semi-axes and rotation, a
+    /// cloud's non-empty path.
+    fn validate_shape(&self, i: usize) -> Result<()> {
+        match self {
+            ObstacleSpec::Ellipsoid {
+                center,
+                semi_axes,
+                rotation,
+                ..
+            } => {
+                ensure_finite(&format!("obstacles[{i}].center"), center)?;
+                ensure_finite(&format!("obstacles[{i}].semi_axes"), semi_axes)?;
+                if semi_axes.iter().any(|&a| a <= 0.0) {
+                    return Err(Error::invalid(
+                        format!("obstacles[{i}].semi_axes"),
+                        "must all be positive",
+                    ));
                 }
-                ObstacleSpec::Cloud { path, .. } => {
-                    if path.as_os_str().is_empty() {
-                        return Err(Error::invalid(format!("obstacles[{i}].path"), "is empty"));
-                    }
+                if let Some(r) = rotation {
+                    r.matrix(&format!("obstacles[{i}].rotation"))?;
+                }
+            }
+            ObstacleSpec::Cloud { path, .. } => {
+                if path.as_os_str().is_empty() {
+                    return Err(Error::invalid(format!("obstacles[{i}].path"), "is empty"));
                 }
             }
         }
-        if let Some(d) = &self.depth {
-            match (&d.path, &d.frames) {
-                (Some(_), None) if d.rate.is_some() => {
-                    return Err(Error::invalid(
-                        "depth.rate",
-                        "is the rate of a stream: give it with `frames`, not `path`",
-                    ));
-                }
-                (Some(_), None) | (None, Some(_)) => {}
-                _ => {
-                    return Err(Error::invalid(
-                        "depth",
-                        "give either `path` (one frame) or `frames` (a stream), not both or neither",
-                    ));
-                }
-            }
-            if let Some(rate) = d.rate
-                && !(rate.is_finite() && rate > 0.0)
-            {
+        Ok(())
+    }
+}
+
+impl DepthSpec {
+    /// One frame or a stream (with a positive rate), positive focal lengths, a finite pose.
+    fn validate(&self) -> Result<()> {
+        match (&self.path, &self.frames) {
+            (Some(_), None) if self.rate.is_some() => {
                 return Err(Error::invalid(
                     "depth.rate",
-                    format!("must be a positive rate (Hz), got {rate}"),
+                    "is the rate of a stream: give it with `frames`, not `path`",
                 ));
             }
-            let k = &d.intrinsics;
-            ensure_finite("depth.intrinsics", &[k.fx, k.fy, k.cx, k.cy])?;
-            if k.fx <= 0.0 || k.fy <= 0.0 {
+            (Some(_), None) | (None, Some(_)) => {}
+            _ => {
                 return Err(Error::invalid(
-                    "depth.intrinsics",
-                    "fx and fy must be positive",
+                    "depth",
+                    "give either `path` (one frame) or `frames` (a stream), not both or neither",
                 ));
             }
-            ensure_finite("depth.camera_pose.position", &d.camera_pose.position)?;
-            if let Some(r) = &d.camera_pose.rotation {
-                r.matrix("depth.camera_pose.rotation")?;
-            }
         }
-        if let Some(t) = &self.table {
-            ensure_finite("table.normal", &t.normal)?;
-            ensure_finite("table.offset", &[t.offset])?;
-            if Vector3::from(t.normal).norm() < 1e-12 {
-                return Err(Error::invalid("table.normal", "must be non-zero"));
-            }
-        }
-        if let Some(w) = &self.workspace {
-            w.validate()?;
-        }
-        if let Some(r) = &self.robot {
-            r.validate()?;
-        }
-        if let Some(dt) = self.dt
-            && !(dt.is_finite() && dt > 0.0 && dt <= 0.1)
+        if let Some(rate) = self.rate
+            && !(rate.is_finite() && rate > 0.0)
         {
             return Err(Error::invalid(
-                "dt",
-                format!("must be in (0, 0.1] s, got {dt}"),
+                "depth.rate",
+                format!("must be a positive rate (Hz), got {rate}"),
             ));
+        }
+        let k = &self.intrinsics;
+        ensure_finite("depth.intrinsics", &[k.fx, k.fy, k.cx, k.cy])?;
+        if k.fx <= 0.0 || k.fy <= 0.0 {
+            return Err(Error::invalid(
+                "depth.intrinsics",
+                "fx and fy must be positive",
+            ));
+        }
+        ensure_finite("depth.camera_pose.position", &self.camera_pose.position)?;
+        if let Some(r) = &self.camera_pose.rotation {
+            r.matrix("depth.camera_pose.rotation")?;
+        }
+        Ok(())
+    }
+}
+
+impl TableSpec {
+    /// A finite plane with a non-zero normal.
+    fn validate(&self) -> Result<()> {
+        ensure_finite("table.normal", &self.normal)?;
+        ensure_finite("table.offset", &[self.offset])?;
+        if Vector3::from(self.normal).norm() < 1e-12 {
+            return Err(Error::invalid("table.normal", "must be non-zero"));
         }
         Ok(())
     }
