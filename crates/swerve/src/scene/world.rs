@@ -1,6 +1,8 @@
 //! A scene file made concrete (Fig. 1's perception step for a whole scene): its DMP, every
 //! obstacle as a unified system-obstacle ellipsoid (Sec. IV-B), the table, the request.
 
+use std::path::Path;
+
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::stream::perceive_stream;
@@ -13,9 +15,9 @@ use crate::geometry::ellipsoid::Ellipsoid;
 use crate::geometry::fit::{FitOptions, fit_ellipsoid};
 use crate::geometry::moving::MovingEllipsoid;
 use crate::io::limits::ReadLimits;
-use crate::perception::DepthStream;
 use crate::perception::dilation::{EndEffectorBox, dilate};
 use crate::perception::pipeline::{Perception, PerceptionOptions, perceive};
+use crate::perception::{DepthStream, TablePlane};
 use crate::planner::{Frame, PlanRequest};
 
 /// A scene file made concrete: its DMP, the request with every obstacle as a unified
@@ -60,36 +62,115 @@ impl SceneWorld {
     pub fn from_scene_limited(scene: &Scene, limits: &ReadLimits) -> Result<Self> {
         scene.validate()?;
         let sensing = scene.perception.unwrap_or_default();
-        let mut params = DmpParams::default();
-        if let Some(dt) = scene.dt {
-            params.dt = dt;
-        }
         let demos = scene.read_demonstrations(limits)?;
-        let dmp = match demos.is_empty() {
-            false => Dmp::learn_all(&demos, params)?,
-            true => Dmp::straight_line(params)?,
-        };
+        let dmp = learn_dmp(scene.dt, &demos)?;
         let (start, goal) = endpoints(scene, &demos)?;
         let end_effector = scene
             .end_effector
             .map(|e| EndEffectorBox::axis_aligned(e.half_extents()));
         let margin = end_effector.map_or(0.0, |b| b.half_extents.z);
-        let mut obstacles = Vec::new();
-        let mut moving = Vec::new();
-        let mut perceptions = Vec::new();
-        let options = |camera_pose, detect_table| {
-            let mut o = PerceptionOptions {
-                camera_pose,
-                ..PerceptionOptions::default()
-            };
-            o.end_effector =
-                end_effector.unwrap_or_else(|| EndEffectorBox::axis_aligned(Vector3::zeros()));
-            o.segmentation.detect_table = detect_table;
-            o
+        let resolver = Resolver {
+            scene,
+            limits,
+            end_effector,
         };
-        for (i, spec) in scene.obstacles.iter().enumerate() {
+        let mut seen = Seen::default();
+        resolver.obstacles(&mut seen)?;
+        let mut table = match &scene.table {
+            Some(t) => Some(TableConstraint::new(
+                Vector3::from(t.normal),
+                t.offset,
+                margin,
+            )?),
+            None => None,
+        };
+        let (depth_table, stream) = match &scene.depth {
+            Some(d) => resolver.depth(d, sensing, &mut seen)?,
+            None => (None, None),
+        };
+        if table.is_none()
+            && let Some(t) = &depth_table
+        {
+            table = Some(TableConstraint::new(t.normal, t.offset, margin)?);
+        }
+        let timed = stream.is_some() || scene.obstacles.iter().any(ObstacleSpec::is_timed);
+        if timed {
+            seen.obstacles = seen.moving.iter().filter_map(|m| m.at(0.0)).collect();
+        }
+        let request = PlanRequest {
+            start,
+            goal,
+            requested_clearance: scene.requested_clearance,
+            obstacles: seen.obstacles,
+            table,
+            workspace: scene.workspace,
+        };
+        Ok(Self {
+            dmp,
+            request,
+            perceptions: seen.perceptions,
+            moving: timed.then_some(seen.moving),
+            sensing,
+            stream,
+        })
+    }
+}
+
+/// The DMP learned from the demonstrations (a straight line without any), at the scene's
+/// control period if it gives one.
+fn learn_dmp(dt: Option<f64>, demos: &[Demonstration]) -> Result<Dmp> {
+    let mut params = DmpParams::default();
+    if let Some(dt) = dt {
+        params.dt = dt;
+    }
+    match demos.is_empty() {
+        false => Dmp::learn_all(demos, params),
+        true => Dmp::straight_line(params),
+    }
+}
+
+/// What the scene's obstacles and depth frame resolve to, in the scene's order.
+#[derive(Default)]
+struct Seen {
+    /// Every obstacle as a unified system-obstacle ellipsoid.
+    obstacles: Vec<Ellipsoid>,
+    /// Every obstacle with its life span and motion.
+    moving: Vec<MovingEllipsoid>,
+    /// One perception per cloud obstacle and per depth frame.
+    perceptions: Vec<Perception>,
+}
+
+/// A scene being resolved, with what each of its obstacles needs.
+struct Resolver<'a> {
+    scene: &'a Scene,
+    limits: &'a ReadLimits,
+    end_effector: Option<EndEffectorBox>,
+}
+
+impl Resolver<'_> {
+    /// Perception's options for a cloud seen from `camera_pose` (`None`: already in the
+    /// world), dilating by the end-effector's box (none: a point).
+    fn options(
+        &self,
+        camera_pose: Option<Isometry3<f64>>,
+        detect_table: bool,
+    ) -> PerceptionOptions {
+        let mut o = PerceptionOptions {
+            camera_pose,
+            ..PerceptionOptions::default()
+        };
+        o.end_effector = self
+            .end_effector
+            .unwrap_or_else(|| EndEffectorBox::axis_aligned(Vector3::zeros()));
+        o.segmentation.detect_table = detect_table;
+        o
+    }
+
+    /// The scene's `obstacles`: each one's ellipsoids and their motion.
+    fn obstacles(&self, seen: &mut Seen) -> Result<()> {
+        for (i, spec) in self.scene.obstacles.iter().enumerate() {
             let what = format!("obstacles[{i}]");
-            let first = obstacles.len();
+            let first = seen.obstacles.len();
             match spec {
                 ObstacleSpec::Ellipsoid {
                     center,
@@ -102,101 +183,84 @@ impl SceneWorld {
                         None => nalgebra::Matrix3::identity(),
                     };
                     let e = Ellipsoid::new(Vector3::from(*center), Vector3::from(*semi_axes), r)?;
-                    obstacles.push(match &end_effector {
+                    seen.obstacles.push(match &self.end_effector {
                         Some(b) => dilate_ellipsoid(&e, b)?,
                         None => e,
                     });
                 }
-                ObstacleSpec::Cloud { path, .. } => {
-                    let path = scene.resolve(path);
-                    let cloud = scene.read_cloud(i, limits)?;
-                    let seen =
-                        perceive(&cloud, &options(None, false)).map_err(|e| e.in_file(&path))?;
-                    if seen.obstacles.is_empty() {
-                        return Err(Error::no_object(
-                            format!("obstacles[{i}]"),
-                            format!("no object found in the cloud {}", path.display()),
-                        ));
-                    }
-                    obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
-                    perceptions.push(seen);
-                }
+                ObstacleSpec::Cloud { path, .. } => self.cloud(i, path, seen)?,
             }
-            for e in &obstacles[first..] {
-                moving.push(spec.moving(&what, e)?);
+            for e in &seen.obstacles[first..] {
+                seen.moving.push(spec.moving(&what, e)?);
             }
         }
-        let mut table = match &scene.table {
-            Some(t) => Some(TableConstraint::new(
-                Vector3::from(t.normal),
-                t.offset,
-                margin,
-            )?),
-            None => None,
-        };
-        let mut stream = None;
-        if let Some(d) = &scene.depth {
-            let pose = camera_pose(d)?;
-            let seen = match (&d.path, &d.frames) {
-                (Some(path), _) => {
-                    let path = scene.resolve(path);
-                    let cloud = scene
-                        .read_depth(limits)?
-                        .ok_or_else(|| Error::invalid("depth", "names no frame"))?;
-                    let seen = perceive(&cloud, &options(Some(pose), true))
-                        .map_err(|e| e.in_file(&path))?;
-                    obstacles.extend(seen.obstacles.iter().map(|o| o.ellipsoid));
-                    moving.extend(
-                        seen.obstacles
-                            .iter()
-                            .map(|o| MovingEllipsoid::fixed(o.ellipsoid)),
-                    );
-                    let table = seen.table;
-                    perceptions.push(seen);
-                    table
-                }
-                (None, Some(pattern)) => {
-                    let rate = d.rate.unwrap_or(sensing.rate());
-                    let frames = DepthStream::open(
-                        scene.resolve(pattern),
-                        rate,
-                        d.intrinsics,
-                        options(Some(pose), true),
-                        *limits,
-                    )?;
-                    let world = perceive_stream(frames, &moving)?;
-                    moving = world.truth;
-                    stream = Some(world.frames);
-                    world.table
-                }
-                (None, None) => None,
-            };
-            if table.is_none()
-                && let Some(t) = &seen
-            {
-                table = Some(TableConstraint::new(t.normal, t.offset, margin)?);
+        Ok(())
+    }
+
+    /// Cloud obstacle `i` (file `path`), perceived: at least one object.
+    fn cloud(&self, i: usize, path: &Path, seen: &mut Seen) -> Result<()> {
+        let path = self.scene.resolve(path);
+        let cloud = self.scene.read_cloud(i, self.limits)?;
+        let perceived =
+            perceive(&cloud, &self.options(None, false)).map_err(|e| e.in_file(&path))?;
+        if perceived.obstacles.is_empty() {
+            return Err(Error::no_object(
+                format!("obstacles[{i}]"),
+                format!("no object found in the cloud {}", path.display()),
+            ));
+        }
+        seen.obstacles
+            .extend(perceived.obstacles.iter().map(|o| o.ellipsoid));
+        seen.perceptions.push(perceived);
+        Ok(())
+    }
+
+    /// The scene's `depth`: one frame perceived once, or a stream perceived and tracked (its
+    /// frames returned, `seen.moving` then where perception saw every obstacle); with the
+    /// table the (first) frame saw.
+    fn depth(
+        &self,
+        d: &DepthSpec,
+        sensing: SensingSpec,
+        seen: &mut Seen,
+    ) -> Result<(Option<TablePlane>, Option<Vec<Frame>>)> {
+        let pose = camera_pose(d)?;
+        match (&d.path, &d.frames) {
+            (Some(path), _) => {
+                let path = self.scene.resolve(path);
+                let cloud = self
+                    .scene
+                    .read_depth(self.limits)?
+                    .ok_or_else(|| Error::invalid("depth", "names no frame"))?;
+                let perceived = perceive(&cloud, &self.options(Some(pose), true))
+                    .map_err(|e| e.in_file(&path))?;
+                seen.obstacles
+                    .extend(perceived.obstacles.iter().map(|o| o.ellipsoid));
+                seen.moving.extend(
+                    perceived
+                        .obstacles
+                        .iter()
+                        .map(|o| MovingEllipsoid::fixed(o.ellipsoid)),
+                );
+                let table = perceived.table;
+                seen.perceptions.push(perceived);
+                Ok((table, None))
             }
+            (None, Some(pattern)) => {
+                let rate = d.rate.unwrap_or(sensing.rate());
+                let frames = DepthStream::open(
+                    self.scene.resolve(pattern),
+                    rate,
+                    d.intrinsics,
+                    self.options(Some(pose), true),
+                    *self.limits,
+                )?;
+                let world = perceive_stream(frames, &seen.moving)?;
+                seen.moving = world.truth;
+                Ok((world.table, Some(world.frames)))
+            }
+            (None, None) => Ok((None, None)),
         }
-        let timed = stream.is_some() || scene.obstacles.iter().any(ObstacleSpec::is_timed);
-        if timed {
-            obstacles = moving.iter().filter_map(|m| m.at(0.0)).collect();
-        }
-        let request = PlanRequest {
-            start,
-            goal,
-            requested_clearance: scene.requested_clearance,
-            obstacles,
-            table,
-            workspace: scene.workspace,
-        };
-        Ok(Self {
-            dmp,
-            request,
-            perceptions,
-            moving: timed.then_some(moving),
-            sensing,
-            stream,
-        })
     }
 }
 
