@@ -156,89 +156,30 @@ impl<const D: usize> Demonstration<D> {
 
     /// Parses a demonstration CSV (see the module docs); `origin` names the source in errors.
     pub fn from_csv_str(text: &str, origin: &str) -> Result<Self> {
-        let mut columns = None;
-        let mut t = Vec::new();
-        let mut positions = Vec::new();
-        let mut velocities = Vec::new();
-        let mut accelerations = Vec::new();
+        let mut samples = CsvSamples::default();
         let mut seen_content = false;
         for (index, raw) in text.lines().enumerate() {
-            let line = raw.trim();
-            if line.is_empty() || line.starts_with('#') {
+            let text = raw.trim();
+            if text.is_empty() || text.starts_with('#') {
                 continue;
             }
-            let at = || format!("{origin}:{}", index + 1);
-            let fields: Vec<&str> = line.split(',').map(str::trim).collect();
-            let values: std::result::Result<Vec<f64>, _> =
-                fields.iter().map(|f| f.parse::<f64>()).collect();
+            let line = CsvLine {
+                origin,
+                number: index + 1,
+                text,
+            };
             let first_content = !seen_content;
             seen_content = true;
-            let values = match values {
+            let values = match line.numbers() {
                 Ok(v) => v,
                 Err(_) if first_content => continue, // the header
                 Err(e) => {
-                    return Err(Error::format(
-                        "demonstration CSV",
-                        at(),
-                        format!("not a number in `{line}`: {e}"),
-                    ));
+                    return Err(line.error(format!("not a number in `{}`: {e}", line.text)));
                 }
             };
-            if let Some(bad) = values.iter().position(|v| !v.is_finite()) {
-                return Err(Error::format(
-                    "demonstration CSV",
-                    at(),
-                    format!("column {} is {} (must be finite)", bad + 1, values[bad]),
-                ));
-            }
-            let expected = *columns.get_or_insert(values.len());
-            if values.len() != expected || ![1 + D, 1 + 2 * D, 1 + 3 * D].contains(&values.len()) {
-                return Err(Error::format(
-                    "demonstration CSV",
-                    at(),
-                    format!(
-                        "has {} columns; every row needs the same {} (t and {D} positions), {} \
-                         (+ velocities) or {} (+ accelerations) columns (first data row had \
-                         {expected})",
-                        values.len(),
-                        1 + D,
-                        1 + 2 * D,
-                        1 + 3 * D
-                    ),
-                ));
-            }
-            if let Some(&previous) = t.last()
-                && values[0] <= previous
-            {
-                return Err(Error::format(
-                    "demonstration CSV",
-                    at(),
-                    format!(
-                        "time {} does not increase (previous row has {previous})",
-                        values[0]
-                    ),
-                ));
-            }
-            let block = |i: usize| SVector::<f64, D>::from_column_slice(&values[1 + i * D..][..D]);
-            t.push(values[0]);
-            positions.push(block(0));
-            if values.len() > 2 * D {
-                velocities.push(block(1));
-            }
-            if values.len() == 1 + 3 * D {
-                accelerations.push(block(2));
-            }
+            samples.push(&line, &values)?;
         }
-        if t.len() < MIN_SAMPLES {
-            return Err(Error::format(
-                "demonstration CSV",
-                origin.to_string(),
-                format!("has {} samples, needs at least {MIN_SAMPLES}", t.len()),
-            ));
-        }
-        let velocities = (!velocities.is_empty()).then_some(velocities);
-        let accelerations = (!accelerations.is_empty()).then_some(accelerations);
-        Self::new(t, positions, velocities, accelerations)
+        samples.into_demonstration(origin)
     }
 
     #[cfg(feature = "io")]
@@ -363,6 +304,116 @@ impl Demonstration<3> {
                     .collect(),
             ),
         )
+    }
+}
+
+/// A non-blank, non-comment line of a demonstration CSV.
+struct CsvLine<'a> {
+    /// The source, for errors.
+    origin: &'a str,
+    /// The line's number (from 1).
+    number: usize,
+    /// The line, trimmed.
+    text: &'a str,
+}
+
+impl CsvLine<'_> {
+    /// An error at this line.
+    fn error(&self, why: String) -> Error {
+        Error::format(
+            "demonstration CSV",
+            format!("{}:{}", self.origin, self.number),
+            why,
+        )
+    }
+
+    /// The comma-separated values as numbers, or the first one that is none.
+    fn numbers(&self) -> std::result::Result<Vec<f64>, std::num::ParseFloatError> {
+        self.text
+            .split(',')
+            .map(|f| f.trim().parse::<f64>())
+            .collect()
+    }
+}
+
+/// The samples of a demonstration CSV, row by row.
+struct CsvSamples<const D: usize> {
+    /// The first data row's column count, which every row must have.
+    columns: Option<usize>,
+    t: Vec<f64>,
+    positions: Vec<SVector<f64, D>>,
+    velocities: Vec<SVector<f64, D>>,
+    accelerations: Vec<SVector<f64, D>>,
+}
+
+impl<const D: usize> Default for CsvSamples<D> {
+    fn default() -> Self {
+        Self {
+            columns: None,
+            t: Vec::new(),
+            positions: Vec::new(),
+            velocities: Vec::new(),
+            accelerations: Vec::new(),
+        }
+    }
+}
+
+impl<const D: usize> CsvSamples<D> {
+    /// Appends one row of finite values: `t` after the previous row's, then `D` positions,
+    /// optionally `D` velocities and `D` accelerations, as many columns as the first row.
+    fn push(&mut self, line: &CsvLine, values: &[f64]) -> Result<()> {
+        if let Some(bad) = values.iter().position(|v| !v.is_finite()) {
+            return Err(line.error(format!(
+                "column {} is {} (must be finite)",
+                bad + 1,
+                values[bad]
+            )));
+        }
+        let expected = *self.columns.get_or_insert(values.len());
+        if values.len() != expected || ![1 + D, 1 + 2 * D, 1 + 3 * D].contains(&values.len()) {
+            return Err(line.error(format!(
+                "has {} columns; every row needs the same {} (t and {D} positions), {} \
+                 (+ velocities) or {} (+ accelerations) columns (first data row had \
+                 {expected})",
+                values.len(),
+                1 + D,
+                1 + 2 * D,
+                1 + 3 * D
+            )));
+        }
+        if let Some(&previous) = self.t.last()
+            && values[0] <= previous
+        {
+            return Err(line.error(format!(
+                "time {} does not increase (previous row has {previous})",
+                values[0]
+            )));
+        }
+        let block = |i: usize| SVector::<f64, D>::from_column_slice(&values[1 + i * D..][..D]);
+        self.t.push(values[0]);
+        self.positions.push(block(0));
+        if values.len() > 2 * D {
+            self.velocities.push(block(1));
+        }
+        if values.len() == 1 + 3 * D {
+            self.accelerations.push(block(2));
+        }
+        Ok(())
+    }
+
+    /// The demonstration of the rows read (at least [`MIN_SAMPLES`]); `origin` names the
+    /// source in errors.
+    fn into_demonstration(self, origin: &str) -> Result<Demonstration<D>> {
+        if self.t.len() < MIN_SAMPLES {
+            return Err(Error::format(
+                "demonstration CSV",
+                origin.to_string(),
+                format!("has {} samples, needs at least {MIN_SAMPLES}", self.t.len()),
+            ));
+        }
+        let velocities = (!self.velocities.is_empty()).then_some(self.velocities);
+        let accelerations = (!self.accelerations.is_empty()).then_some(self.accelerations);
+        Demonstration::new(self.t, self.positions, velocities, accelerations)
     }
 }
 

@@ -93,136 +93,152 @@ pub fn read(bytes: &[u8]) -> Result<PointCloud> {
     let header = parse_header(bytes)?;
     let layout = layout(&header.fields)?;
     let data = &bytes[header.data_start..];
-    let n = header.points;
     let mut sink = Sink {
         layout: &layout,
         points: Vec::new(),
         labels: Vec::new(),
         colors: Vec::new(),
     };
-    let fields = &header.fields;
+    let (fields, n) = (&header.fields, header.points);
     match header.encoding {
-        PcdEncoding::Ascii => {
-            let text = std::str::from_utf8(data)
-                .map_err(|e| Error::format(FMT, "ascii data", e.to_string()))?;
-            // Each point needs at least two bytes per value (a digit and a separator).
-            let values_per_point: usize = fields.iter().map(|f| f.count).sum();
-            checked_size(
+        PcdEncoding::Ascii => read_ascii(data, fields, n, &mut sink)?,
+        PcdEncoding::Binary => read_binary(data, fields, n, &mut sink)?,
+        PcdEncoding::BinaryCompressed => read_compressed(data, fields, n, &mut sink)?,
+    }
+    sink.into_cloud(header.width, header.height)
+}
+
+/// `ascii` data: `n` points, one non-blank line each.
+fn read_ascii(data: &[u8], fields: &[Field], n: usize, sink: &mut Sink) -> Result<()> {
+    let text =
+        std::str::from_utf8(data).map_err(|e| Error::format(FMT, "ascii data", e.to_string()))?;
+    // Each point needs at least two bytes per value (a digit and a separator).
+    let values_per_point: usize = fields.iter().map(|f| f.count).sum();
+    checked_size(
+        FMT,
+        "POINTS",
+        n,
+        text.len() / (2 * values_per_point).max(1) + 1,
+    )?;
+    sink.points.reserve(n);
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let mut row = AsciiRow {
+        values_per_point,
+        tokens: Vec::with_capacity(values_per_point),
+        parsed: Vec::with_capacity(fields.len()),
+    };
+    for p in 0..n {
+        let (line_no, line) = lines.next().ok_or_else(|| {
+            Error::format(FMT, "ascii data", format!("{n} points claimed, {p} found"))
+        })?;
+        row.parse(fields, line, line_no + 1)?;
+        let parsed = &row.parsed;
+        sink.push(&|k| parsed[k].0, &|k| parsed[k].1);
+    }
+    Ok(())
+}
+
+/// One `ascii` data line, its buffers reused from line to line.
+struct AsciiRow<'t> {
+    /// The values a line holds: the fields' counts summed.
+    values_per_point: usize,
+    /// The line's tokens.
+    tokens: Vec<&'t str>,
+    /// Each field's first value and raw bits, by field index.
+    parsed: Vec<(f64, u64)>,
+}
+
+impl<'t> AsciiRow<'t> {
+    /// Parses data line `line_no`: one token per value the header declares.
+    fn parse(&mut self, fields: &[Field], line: &'t str, line_no: usize) -> Result<()> {
+        let values_per_point = self.values_per_point;
+        self.tokens.clear();
+        self.tokens.extend(line.split_ascii_whitespace());
+        if self.tokens.len() != values_per_point {
+            return Err(Error::format(
                 FMT,
-                "POINTS",
-                n,
-                text.len() / (2 * values_per_point).max(1) + 1,
-            )?;
-            sink.points.reserve(n);
-            let mut lines = text
-                .lines()
-                .enumerate()
-                .filter(|(_, l)| !l.trim().is_empty());
-            let mut tokens: Vec<&str> = Vec::with_capacity(values_per_point);
-            let mut parsed: Vec<(f64, u64)> = Vec::with_capacity(fields.len());
-            for p in 0..n {
-                let (line_no, line) = lines.next().ok_or_else(|| {
-                    Error::format(FMT, "ascii data", format!("{n} points claimed, {p} found"))
-                })?;
-                tokens.clear();
-                tokens.extend(line.split_ascii_whitespace());
-                if tokens.len() != values_per_point {
-                    return Err(Error::format(
-                        FMT,
-                        format!("data line {}", line_no + 1),
-                        format!(
-                            "{} values, the header needs {values_per_point}",
-                            tokens.len()
-                        ),
-                    ));
-                }
-                parsed.clear();
-                let mut t = 0;
-                for f in fields {
-                    parsed.push(parse_ascii(f, tokens[t]).ok_or_else(|| {
-                        Error::format(
-                            FMT,
-                            format!("data line {}", line_no + 1),
-                            format!(
-                                "`{}` is not a {:?} value of field {}",
-                                tokens[t], f.kind, f.name
-                            ),
-                        )
-                    })?);
-                    t += f.count;
-                }
-                sink.push(&|k| parsed[k].0, &|k| parsed[k].1);
-            }
+                format!("data line {line_no}"),
+                format!(
+                    "{} values, the header needs {values_per_point}",
+                    self.tokens.len()
+                ),
+            ));
         }
-        PcdEncoding::Binary => {
-            let stride = row_bytes(fields);
-            checked_size(FMT, "POINTS", n, data.len() / stride.max(1))?;
-            sink.points.reserve(n);
-            for row in data.chunks_exact(stride).take(n) {
-                sink.push(&|k| fields[k].value(&row[fields[k].offset..]), &|k| {
-                    fields[k].bits(&row[fields[k].offset..])
-                });
-            }
-        }
-        PcdEncoding::BinaryCompressed => {
-            let sizes = data.get(..8).ok_or_else(|| {
-                Error::format(FMT, "binary_compressed data", "missing the two size words")
-            })?;
-            let compressed = u32::from_le_bytes(sizes[..4].try_into().unwrap_or([0; 4])) as usize;
-            let raw = u32::from_le_bytes(sizes[4..].try_into().unwrap_or([0; 4])) as usize;
-            checked_size(FMT, "compressed size", compressed, data.len() - 8)?;
-            let stride = row_bytes(fields);
-            let needed = n.checked_mul(stride).ok_or_else(|| {
+        self.parsed.clear();
+        let mut t = 0;
+        for f in fields {
+            let token = self.tokens[t];
+            self.parsed.push(parse_ascii(f, token).ok_or_else(|| {
                 Error::format(
                     FMT,
-                    "POINTS",
-                    format!("{n} points of {stride} bytes overflow"),
+                    format!("data line {line_no}"),
+                    format!("`{token}` is not a {:?} value of field {}", f.kind, f.name),
                 )
-            })?;
-            if raw != needed {
-                return Err(Error::format(
-                    FMT,
-                    "binary_compressed data",
-                    format!(
-                        "uncompressed size {raw}, but {n} points of {stride} bytes need {needed}"
-                    ),
-                ));
-            }
-            let columns = lzf::decompress(&data[8..8 + compressed], raw)?;
-            sink.points.reserve(n);
-            // Column-major: field k's values for all points start at n * offset_k.
-            for i in 0..n {
-                let at = |k: usize| {
-                    let f = &fields[k];
-                    n * f.offset + i * f.bytes()
-                };
-                sink.push(&|k| fields[k].value(&columns[at(k)..]), &|k| {
-                    fields[k].bits(&columns[at(k)..])
-                });
-            }
+            })?);
+            t += f.count;
         }
+        Ok(())
     }
-    let Sink {
-        points,
-        labels,
-        colors,
-        ..
-    } = sink;
-    let cloud = if header.height > 1 {
-        PointCloud::organised(points, header.width, header.height)?
-    } else {
-        PointCloud::new(points)
-    };
-    let cloud = if layout.label.is_some() {
-        cloud.with_labels(labels)?
-    } else {
-        cloud
-    };
-    if layout.rgb.is_some() {
-        cloud.with_colors(colors)
-    } else {
-        Ok(cloud)
+}
+
+/// `binary` data: `n` packed rows.
+fn read_binary(data: &[u8], fields: &[Field], n: usize, sink: &mut Sink) -> Result<()> {
+    let stride = row_bytes(fields);
+    checked_size(FMT, "POINTS", n, data.len() / stride.max(1))?;
+    sink.points.reserve(n);
+    for row in data.chunks_exact(stride).take(n) {
+        sink.push(&|k| fields[k].value(&row[fields[k].offset..]), &|k| {
+            fields[k].bits(&row[fields[k].offset..])
+        });
     }
+    Ok(())
+}
+
+/// `binary_compressed` data: `n` points as columns.
+fn read_compressed(data: &[u8], fields: &[Field], n: usize, sink: &mut Sink) -> Result<()> {
+    let columns = decompress_columns(data, fields, n)?;
+    sink.points.reserve(n);
+    // Column-major: field k's values for all points start at n * offset_k.
+    for i in 0..n {
+        let at = |k: usize| {
+            let f = &fields[k];
+            n * f.offset + i * f.bytes()
+        };
+        sink.push(&|k| fields[k].value(&columns[at(k)..]), &|k| {
+            fields[k].bits(&columns[at(k)..])
+        });
+    }
+    Ok(())
+}
+
+/// The column-major bytes of `binary_compressed` data: two little-endian size words
+/// (compressed, uncompressed) then the LZF stream, the uncompressed size that of `n` rows.
+fn decompress_columns(data: &[u8], fields: &[Field], n: usize) -> Result<Vec<u8>> {
+    let sizes = data.get(..8).ok_or_else(|| {
+        Error::format(FMT, "binary_compressed data", "missing the two size words")
+    })?;
+    let compressed = u32::from_le_bytes(sizes[..4].try_into().unwrap_or([0; 4])) as usize;
+    let raw = u32::from_le_bytes(sizes[4..].try_into().unwrap_or([0; 4])) as usize;
+    checked_size(FMT, "compressed size", compressed, data.len() - 8)?;
+    let stride = row_bytes(fields);
+    let needed = n.checked_mul(stride).ok_or_else(|| {
+        Error::format(
+            FMT,
+            "POINTS",
+            format!("{n} points of {stride} bytes overflow"),
+        )
+    })?;
+    if raw != needed {
+        return Err(Error::format(
+            FMT,
+            "binary_compressed data",
+            format!("uncompressed size {raw}, but {n} points of {stride} bytes need {needed}"),
+        ));
+    }
+    lzf::decompress(&data[8..8 + compressed], raw)
 }
 
 /// Collects the kept fields of each point.
@@ -244,6 +260,26 @@ impl Sink<'_> {
         }
         if let Some(k) = self.layout.label {
             self.labels.push(bits(k) as u32);
+        }
+    }
+
+    /// The cloud of the collected points (organised when `height > 1`), with the labels and
+    /// colours the layout keeps.
+    fn into_cloud(self, width: usize, height: usize) -> Result<PointCloud> {
+        let cloud = if height > 1 {
+            PointCloud::organised(self.points, width, height)?
+        } else {
+            PointCloud::new(self.points)
+        };
+        let cloud = if self.layout.label.is_some() {
+            cloud.with_labels(self.labels)?
+        } else {
+            cloud
+        };
+        if self.layout.rgb.is_some() {
+            cloud.with_colors(self.colors)
+        } else {
+            Ok(cloud)
         }
     }
 }
@@ -306,105 +342,131 @@ fn layout(fields: &[Field]) -> Result<Layout> {
 }
 
 fn parse_header(bytes: &[u8]) -> Result<Header> {
-    let mut names: Vec<String> = Vec::new();
-    let mut sizes: Vec<usize> = Vec::new();
-    let mut kinds: Vec<Kind> = Vec::new();
-    let mut counts: Option<Vec<usize>> = None;
-    let (mut width, mut height, mut points) = (None, None, None);
+    let mut keys = HeaderKeys::default();
     let mut lines = HeaderLines::new(bytes, FMT);
     loop {
         let line = lines.next_line("its DATA line")?;
-        let (pos, line_no) = (lines.pos, lines.line_no);
-        let origin = || format!("header line {line_no}");
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
+        let origin = lines.origin();
         let mut words = line.split_ascii_whitespace();
         let key = words.next().unwrap_or_default().to_ascii_uppercase();
         let rest: Vec<&str> = words.collect();
-        let numbers = |what: &str| -> Result<Vec<usize>> {
-            rest.iter()
-                .map(|w| {
-                    w.parse::<usize>().map_err(|_| {
-                        Error::format(FMT, origin(), format!("{what} `{w}` is not a count"))
-                    })
-                })
-                .collect()
-        };
-        let single = |what: &str| -> Result<usize> {
-            match numbers(what)?.as_slice() {
-                [v] => Ok(*v),
-                _ => Err(Error::format(
-                    FMT,
-                    origin(),
-                    format!("{what} needs one value"),
-                )),
-            }
-        };
-        match key.as_str() {
+        if key == "DATA" {
+            let encoding = data_encoding(&rest, &origin)?;
+            return keys.finish(encoding, lines.pos);
+        }
+        keys.read(&key, &rest, &origin)?;
+    }
+}
+
+/// The header's keys read so far, up to its `DATA` line.
+#[derive(Default)]
+struct HeaderKeys {
+    names: Vec<String>,
+    sizes: Vec<usize>,
+    kinds: Vec<Kind>,
+    counts: Option<Vec<usize>>,
+    width: Option<usize>,
+    height: Option<usize>,
+    points: Option<usize>,
+}
+
+impl HeaderKeys {
+    /// Reads one key other than `DATA`, `rest` the words after it, `origin` its line.
+    fn read(&mut self, key: &str, rest: &[&str], origin: &str) -> Result<()> {
+        match key {
             "VERSION" | "VIEWPOINT" => {}
-            "FIELDS" | "COLUMNS" => names = rest.iter().map(|s| s.to_string()).collect(),
-            "SIZE" => sizes = numbers("SIZE")?,
+            "FIELDS" | "COLUMNS" => self.names = rest.iter().map(|s| s.to_string()).collect(),
+            "SIZE" => self.sizes = header_counts(rest, "SIZE", origin)?,
             "TYPE" => {
-                kinds = rest
+                self.kinds = rest
                     .iter()
                     .map(|t| match *t {
                         "F" => Ok(Kind::Float),
                         "I" => Ok(Kind::Signed),
                         "U" => Ok(Kind::Unsigned),
-                        other => Err(Error::format(FMT, origin(), format!("TYPE `{other}`"))),
+                        other => Err(Error::format(FMT, origin, format!("TYPE `{other}`"))),
                     })
                     .collect::<Result<_>>()?
             }
-            "COUNT" => counts = Some(numbers("COUNT")?),
-            "WIDTH" => width = Some(single("WIDTH")?),
-            "HEIGHT" => height = Some(single("HEIGHT")?),
-            "POINTS" => points = Some(single("POINTS")?),
-            "DATA" => {
-                let encoding = match rest.first().copied() {
-                    Some("ascii") => PcdEncoding::Ascii,
-                    Some("binary") => PcdEncoding::Binary,
-                    Some("binary_compressed") => PcdEncoding::BinaryCompressed,
-                    other => {
-                        return Err(Error::format(
-                            FMT,
-                            origin(),
-                            format!("DATA `{}`", other.unwrap_or("")),
-                        ));
-                    }
-                };
-                let counts = counts.unwrap_or_else(|| vec![1; names.len()]);
-                let fields = build_fields(names, sizes, kinds, counts)?;
-                let width = width.ok_or_else(|| Error::format(FMT, "header", "no WIDTH line"))?;
-                let height = height.unwrap_or(1);
-                let from_size = width.checked_mul(height).ok_or_else(|| {
-                    Error::format(FMT, "header", format!("{width} x {height} overflows"))
-                })?;
-                let points = points.unwrap_or(from_size);
-                if points != from_size {
-                    return Err(Error::format(
-                        FMT,
-                        "header",
-                        format!("POINTS {points} differs from WIDTH x HEIGHT = {from_size}"),
-                    ));
-                }
-                return Ok(Header {
-                    fields,
-                    width,
-                    height,
-                    points,
-                    encoding,
-                    data_start: pos,
-                });
-            }
+            "COUNT" => self.counts = Some(header_counts(rest, "COUNT", origin)?),
+            "WIDTH" => self.width = Some(header_count(rest, "WIDTH", origin)?),
+            "HEIGHT" => self.height = Some(header_count(rest, "HEIGHT", origin)?),
+            "POINTS" => self.points = Some(header_count(rest, "POINTS", origin)?),
             other => {
-                return Err(Error::format(
-                    FMT,
-                    origin(),
-                    format!("unknown key `{other}`"),
-                ));
+                return Err(Error::format(FMT, origin, format!("unknown key `{other}`")));
             }
         }
+        Ok(())
+    }
+
+    /// The header at its `DATA` line (the data from byte `data_start`): the fields, a WIDTH,
+    /// HEIGHT 1 by default, and POINTS (if given) equal to WIDTH x HEIGHT.
+    fn finish(self, encoding: PcdEncoding, data_start: usize) -> Result<Header> {
+        let counts = self.counts.unwrap_or_else(|| vec![1; self.names.len()]);
+        let fields = build_fields(self.names, self.sizes, self.kinds, counts)?;
+        let width = self
+            .width
+            .ok_or_else(|| Error::format(FMT, "header", "no WIDTH line"))?;
+        let height = self.height.unwrap_or(1);
+        let from_size = width
+            .checked_mul(height)
+            .ok_or_else(|| Error::format(FMT, "header", format!("{width} x {height} overflows")))?;
+        let points = self.points.unwrap_or(from_size);
+        if points != from_size {
+            return Err(Error::format(
+                FMT,
+                "header",
+                format!("POINTS {points} differs from WIDTH x HEIGHT = {from_size}"),
+            ));
+        }
+        Ok(Header {
+            fields,
+            width,
+            height,
+            points,
+            encoding,
+            data_start,
+        })
+    }
+}
+
+/// The words of key `what` as counts.
+fn header_counts(words: &[&str], what: &str, origin: &str) -> Result<Vec<usize>> {
+    words
+        .iter()
+        .map(|w| {
+            w.parse::<usize>()
+                .map_err(|_| Error::format(FMT, origin, format!("{what} `{w}` is not a count")))
+        })
+        .collect()
+}
+
+/// The one word of key `what` as a count.
+fn header_count(words: &[&str], what: &str, origin: &str) -> Result<usize> {
+    match header_counts(words, what, origin)?.as_slice() {
+        [v] => Ok(*v),
+        _ => Err(Error::format(
+            FMT,
+            origin,
+            format!("{what} needs one value"),
+        )),
+    }
+}
+
+/// The encoding the `DATA` line names.
+fn data_encoding(words: &[&str], origin: &str) -> Result<PcdEncoding> {
+    match words.first().copied() {
+        Some("ascii") => Ok(PcdEncoding::Ascii),
+        Some("binary") => Ok(PcdEncoding::Binary),
+        Some("binary_compressed") => Ok(PcdEncoding::BinaryCompressed),
+        other => Err(Error::format(
+            FMT,
+            origin,
+            format!("DATA `{}`", other.unwrap_or("")),
+        )),
     }
 }
 
