@@ -9,7 +9,7 @@ use plotters::data::Quartiles;
 use plotters::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::plot::{draw_atomically, init_fonts};
+use crate::plot::{Chart2d, draw_atomically, drawing_error, init_fonts};
 
 /// A curve of a [`LineChart`].
 #[derive(Debug, Clone)]
@@ -75,6 +75,33 @@ fn plot_error(path: &Path) -> impl Fn(String) -> Error + '_ {
     }
 }
 
+/// Draws `draw_on` into a PNG of `size` pixels at `path`, written atomically.
+fn draw_png(
+    path: &Path,
+    size: (u32, u32),
+    draw_on: impl FnOnce(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<()> {
+    prepare(path)?;
+    draw_atomically(path, |temp| {
+        let root = BitMapBackend::new(temp, size).into_drawing_area();
+        draw_on(root).map_err(plot_error(path))
+    })
+}
+
+/// The legend of the series drawn with labels, in a framed box at `position`.
+fn draw_series_labels<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart2d<'a, DB>,
+    position: SeriesLabelPosition,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .border_style(BLACK)
+        .background_style(WHITE.mix(0.85))
+        .position(position)
+        .draw()
+        .map_err(drawing_error)
+}
+
 fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
@@ -91,11 +118,7 @@ fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
 impl LineChart {
     /// Draws the chart as a PNG of `width x height` pixels.
     pub fn draw(&self, path: &Path, width: u32, height: u32) -> Result<()> {
-        prepare(path)?;
-        draw_atomically(path, |temp| {
-            let root = BitMapBackend::new(temp, (width, height)).into_drawing_area();
-            self.draw_on(root).map_err(plot_error(path))
-        })
+        draw_png(path, (width, height), |root| self.draw_on(root))
     }
 
     fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -150,13 +173,7 @@ impl LineChart {
             )
             .map_err(e)?;
         if self.series.iter().any(|s| !s.label.is_empty()) {
-            chart
-                .configure_series_labels()
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(e)?;
+            draw_series_labels(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         root.present().map_err(e)
     }
@@ -165,16 +182,57 @@ impl LineChart {
 impl BoxChart {
     /// Draws the chart as a PNG of `width x height` pixels.
     pub fn draw(&self, path: &Path, width: u32, height: u32) -> Result<()> {
-        prepare(path)?;
-        draw_atomically(path, |temp| {
-            let root = BitMapBackend::new(temp, (width, height)).into_drawing_area();
-            self.draw_on(root).map_err(plot_error(path))
-        })
+        draw_png(path, (width, height), |root| self.draw_on(root))
     }
 
+    /// The chart on `root`: the groups' boxes over the reference line, the legend.
     fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
-        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-        root.fill(&WHITE).map_err(e)?;
+        root.fill(&WHITE).map_err(drawing_error)?;
+        let names: Vec<String> = self.groups.iter().map(|g| g.name.clone()).collect();
+        let mut chart = self.chart(&root, &names)?;
+        let n = self.groups.len().max(1) as f64;
+        if let Some(r) = self.reference {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(-0.5, r), (n - 0.5, r)],
+                    RGBColor(120, 120, 120).stroke_width(1),
+                )))
+                .map_err(drawing_error)?;
+        }
+        for (gi, g) in self.groups.iter().enumerate() {
+            let k = g.boxes.len().max(1) as f64;
+            let width = 0.7 / k;
+            for (bi, (color, values)) in g.boxes.iter().enumerate() {
+                if values.is_empty() {
+                    continue;
+                }
+                let cx = gi as f64 - 0.35 + width * (bi as f64 + 0.5);
+                draw_box(&mut chart, cx, width, *color, values)?;
+            }
+        }
+        for (color, meaning) in &self.legend {
+            let color = *color;
+            chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(drawing_error)?
+                .label(meaning.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
+                });
+        }
+        if !self.legend.is_empty() {
+            draw_series_labels(&mut chart, SeriesLabelPosition::UpperLeft)?;
+        }
+        root.present().map_err(drawing_error)
+    }
+
+    /// The chart on `root` over every value and the reference, the groups named by `names`
+    /// under the axis.
+    fn chart<'a, DB: DrawingBackend>(
+        &self,
+        root: &'a DrawingArea<DB, Shift>,
+        names: &[String],
+    ) -> Result<Chart2d<'a, DB>, String> {
         let values = self
             .groups
             .iter()
@@ -182,14 +240,13 @@ impl BoxChart {
             .chain(self.reference);
         let (y0, y1) = span(values);
         let n = self.groups.len().max(1) as f64;
-        let mut chart = ChartBuilder::on(&root)
+        let mut chart = ChartBuilder::on(root)
             .caption(&self.title, ("sans-serif", 20))
             .margin(14)
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(-0.5..n - 0.5, y0..y1)
-            .map_err(e)?;
-        let names: Vec<String> = self.groups.iter().map(|g| g.name.clone()).collect();
+            .map_err(drawing_error)?;
         chart
             .configure_mesh()
             .light_line_style(WHITE.mix(0.0))
@@ -203,86 +260,61 @@ impl BoxChart {
                 }
             })
             .draw()
-            .map_err(e)?;
-        if let Some(r) = self.reference {
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(-0.5, r), (n - 0.5, r)],
-                    RGBColor(120, 120, 120).stroke_width(1),
-                )))
-                .map_err(e)?;
-        }
-        for (gi, g) in self.groups.iter().enumerate() {
-            let k = g.boxes.len().max(1) as f64;
-            let width = 0.7 / k;
-            for (bi, (color, values)) in g.boxes.iter().enumerate() {
-                if values.is_empty() {
-                    continue;
-                }
-                let cx = gi as f64 - 0.35 + width * (bi as f64 + 0.5);
-                let q = Quartiles::new(values);
-                let [lo_fence, q1, med, q3, hi_fence] = q.values().map(f64::from);
-                let inside: Vec<f64> = values
-                    .iter()
-                    .copied()
-                    .filter(|&v| v >= lo_fence && v <= hi_fence)
-                    .collect();
-                let (w_lo, w_hi) = inside
-                    .iter()
-                    .fold((q1, q3), |(a, b), &v| (a.min(v), b.max(v)));
-                let half = width * 0.4;
-                let style = color.stroke_width(2);
-                chart
-                    .draw_series([
-                        PathElement::new(vec![(cx - half, q1), (cx + half, q1)], style),
-                        PathElement::new(vec![(cx - half, q3), (cx + half, q3)], style),
-                        PathElement::new(vec![(cx - half, q1), (cx - half, q3)], style),
-                        PathElement::new(vec![(cx + half, q1), (cx + half, q3)], style),
-                        PathElement::new(
-                            vec![(cx - half, med), (cx + half, med)],
-                            color.stroke_width(3),
-                        ),
-                        PathElement::new(vec![(cx, q3), (cx, w_hi)], color.stroke_width(1)),
-                        PathElement::new(vec![(cx, q1), (cx, w_lo)], color.stroke_width(1)),
-                        PathElement::new(
-                            vec![(cx - half / 2.0, w_hi), (cx + half / 2.0, w_hi)],
-                            color.stroke_width(1),
-                        ),
-                        PathElement::new(
-                            vec![(cx - half / 2.0, w_lo), (cx + half / 2.0, w_lo)],
-                            color.stroke_width(1),
-                        ),
-                    ])
-                    .map_err(e)?;
-                chart
-                    .draw_series(
-                        values
-                            .iter()
-                            .filter(|&&v| v < lo_fence || v > hi_fence)
-                            .map(|&v| Circle::new((cx, v), 2, color.filled())),
-                    )
-                    .map_err(e)?;
-            }
-        }
-        for (color, meaning) in &self.legend {
-            let color = *color;
-            chart
-                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-                .map_err(e)?
-                .label(meaning.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
-                });
-        }
-        if !self.legend.is_empty() {
-            chart
-                .configure_series_labels()
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.85))
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(e)?;
-        }
-        root.present().map_err(e)
+            .map_err(drawing_error)?;
+        Ok(chart)
     }
+}
+
+/// One box of `values` (not empty) centred at `cx`, `width` wide: the quartiles' box, the
+/// median, the whiskers to the farthest values within 1.5 IQR, the values beyond as dots.
+fn draw_box<DB: DrawingBackend>(
+    chart: &mut Chart2d<'_, DB>,
+    cx: f64,
+    width: f64,
+    color: RGBColor,
+    values: &[f64],
+) -> Result<(), String> {
+    let q = Quartiles::new(values);
+    let [lo_fence, q1, med, q3, hi_fence] = q.values().map(f64::from);
+    let inside: Vec<f64> = values
+        .iter()
+        .copied()
+        .filter(|&v| v >= lo_fence && v <= hi_fence)
+        .collect();
+    let (w_lo, w_hi) = inside
+        .iter()
+        .fold((q1, q3), |(a, b), &v| (a.min(v), b.max(v)));
+    let half = width * 0.4;
+    let style = color.stroke_width(2);
+    chart
+        .draw_series([
+            PathElement::new(vec![(cx - half, q1), (cx + half, q1)], style),
+            PathElement::new(vec![(cx - half, q3), (cx + half, q3)], style),
+            PathElement::new(vec![(cx - half, q1), (cx - half, q3)], style),
+            PathElement::new(vec![(cx + half, q1), (cx + half, q3)], style),
+            PathElement::new(
+                vec![(cx - half, med), (cx + half, med)],
+                color.stroke_width(3),
+            ),
+            PathElement::new(vec![(cx, q3), (cx, w_hi)], color.stroke_width(1)),
+            PathElement::new(vec![(cx, q1), (cx, w_lo)], color.stroke_width(1)),
+            PathElement::new(
+                vec![(cx - half / 2.0, w_hi), (cx + half / 2.0, w_hi)],
+                color.stroke_width(1),
+            ),
+            PathElement::new(
+                vec![(cx - half / 2.0, w_lo), (cx + half / 2.0, w_lo)],
+                color.stroke_width(1),
+            ),
+        ])
+        .map_err(drawing_error)?;
+    chart
+        .draw_series(
+            values
+                .iter()
+                .filter(|&&v| v < lo_fence || v > hi_fence)
+                .map(|&v| Circle::new((cx, v), 2, color.filled())),
+        )
+        .map_err(drawing_error)?;
+    Ok(())
 }

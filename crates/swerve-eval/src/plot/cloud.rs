@@ -4,6 +4,7 @@
 //! rings) and, dashed, of the fitted superquadrics (traced by their support points; 2-D views
 //! only). PNG, or SVG for a path ending in `.svg`.
 
+use std::ops::Range;
 use std::path::Path;
 
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
@@ -16,8 +17,8 @@ use swerve::perception::Perception;
 use plotters::coord::Shift;
 
 use super::projection::View3d;
-use super::view3d::{cube_chart, triad};
-use super::{Figure, render};
+use super::view3d::{cube_chart, draw_axes, triad};
+use super::{Chart2d, Figure, drawing_error, render};
 
 /// Errors of the figure (I/O or drawing), as the message chain of the backend.
 pub type PlotResult = Result<(), Box<dyn std::error::Error + Send + Sync>>;
@@ -167,17 +168,7 @@ impl CloudFigure<'_> {
         );
         let (mut chart, _, _) = cube_chart(area, &caption, &c, side, &view)?;
         let (xs, ys) = chart.plotting_area().get_pixel_range();
-        chart
-            .configure_axes()
-            .light_grid_style(BLACK.mix(0.06))
-            .bold_grid_style(BLACK.mix(0.12))
-            .label_style(("sans-serif", 14))
-            .x_labels(5)
-            .y_labels(5)
-            .z_labels(5)
-            .max_light_lines(1)
-            .draw()
-            .map_err(e)?;
+        draw_axes(&mut chart)?;
         let count = self.in_view().count();
         let stride = count.div_ceil(POINTS_3D).max(1);
         chart
@@ -243,113 +234,113 @@ fn wireframe(e: &Ellipsoid) -> Vec<Vec<Vector3<f64>>> {
 impl Figure for CloudFigure<'_> {
     fn draw_on<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
         let panels = root.split_evenly((1, 3));
-        draw_views(
-            &root,
-            &panels[..2],
-            &self.frame,
-            self.points,
-            self.labels,
-            self.ellipsoids,
-            self.superquadrics,
-            self.names,
-        )?;
+        root.fill(&WHITE).map_err(drawing_error)?;
+        self.panel_2d(&panels[0], "top view", [0, 1])?;
+        self.panel_2d(&panels[1], "side view", [0, 2])?;
         self.panel_3d(&panels[2])?;
         root.present().map_err(|e| e.to_string())
     }
 }
 
-/// The two 2-D views of [`draw_segmented_cloud`] on `panels` of `root`.
-#[allow(clippy::too_many_arguments)]
-fn draw_views<DB: DrawingBackend>(
-    root: &DrawingArea<DB, Shift>,
-    panels: &[DrawingArea<DB, Shift>],
-    frame: &Matrix3<f64>,
-    points: &[Vector3<f64>],
-    labels: &[u32],
-    ellipsoids: &[Ellipsoid],
-    superquadrics: &[Superquadric],
-    names: [&str; 3],
-) -> Result<(), String> {
-    let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let views = [("top view", [0usize, 1]), ("side view", [0, 2])];
-    for (panel, (name, axes)) in panels.iter().zip(views) {
-        let project = |p: &Vector3<f64>| {
-            let q = frame.transpose() * p;
-            (q[axes[0]], q[axes[1]])
-        };
-        let projected: Vec<(f64, f64, u32)> = points
-            .iter()
-            .zip(labels)
-            .filter(|(p, _)| p.iter().all(|c| c.is_finite()))
-            .map(|(p, &l)| {
-                let (a, b) = project(p);
-                (a, b, l)
-            })
+impl CloudFigure<'_> {
+    /// The 2-D view `name` of the view frame's axes `axes` on `panel`: the points coloured by
+    /// label, the ellipsoids' outlines and, dashed, the superquadrics'.
+    fn panel_2d<DB: DrawingBackend>(
+        &self,
+        panel: &DrawingArea<DB, Shift>,
+        name: &str,
+        axes: [usize; 2],
+    ) -> Result<(), String> {
+        let projected: Vec<(f64, f64, u32)> = self
+            .in_view()
+            .map(|(q, l)| (q[axes[0]], q[axes[1]], l))
             .collect();
-        let outlines: Vec<Vec<(f64, f64)>> =
-            ellipsoids.iter().map(|e| outline(e, frame, axes)).collect();
-        let dashed: Vec<Vec<(f64, f64)>> = superquadrics
+        let outlines: Vec<Vec<(f64, f64)>> = self
+            .ellipsoids
             .iter()
-            .map(|s| support_outline(s, frame, axes))
+            .map(|e| outline(e, &self.frame, axes))
             .collect();
-        let (lo, hi) = projected
+        let dashed: Vec<Vec<(f64, f64)>> = self
+            .superquadrics
             .iter()
-            .map(|&(a, b, _)| (a, b))
-            .chain(outlines.iter().chain(&dashed).flatten().copied())
-            .fold(
-                (
-                    (f64::INFINITY, f64::INFINITY),
-                    (f64::NEG_INFINITY, f64::NEG_INFINITY),
-                ),
-                |(lo, hi), (a, b)| ((lo.0.min(a), lo.1.min(b)), (hi.0.max(a), hi.1.max(b))),
-            );
-        let (lo, hi) = if lo.0.is_finite() {
-            (lo, hi)
-        } else {
-            ((-1.0, -1.0), (1.0, 1.0))
-        };
-        // Equal scales on both axes: pad the shorter range.
-        let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-3) * 0.55;
-        let mid = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(
-                format!("{name}, vertical: {}", names[axes[1]]),
-                ("sans-serif", 18),
-            )
-            .margin(10)
-            .x_label_area_size(45)
-            .y_label_area_size(45)
-            .build_cartesian_2d(mid.0 - span..mid.0 + span, mid.1 - span..mid.1 + span)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .light_line_style(WHITE)
-            .x_desc(names[axes[0]])
-            .axis_desc_style(("sans-serif", 16))
-            .draw()
-            .map_err(e)?;
+            .map(|s| support_outline(s, &self.frame, axes))
+            .collect();
+        let ranges = square_ranges(
+            projected
+                .iter()
+                .map(|&(a, b, _)| (a, b))
+                .chain(outlines.iter().chain(&dashed).flatten().copied()),
+        );
+        let mut chart = self.view_chart(panel, name, axes, ranges)?;
         chart
             .draw_series(
                 projected
                     .iter()
                     .map(|&(a, b, l)| Pixel::new((a, b), label_color(l))),
             )
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         for (k, line) in outlines.into_iter().enumerate() {
             let color = label_color(Perception::obstacle_label(k));
             chart
                 .draw_series(LineSeries::new(line, color.stroke_width(2)))
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
         for (k, line) in dashed.into_iter().enumerate() {
             let color = label_color(Perception::obstacle_label(k));
             chart
                 .draw_series(DashedLineSeries::new(line, 6, 4, color.stroke_width(2)))
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
+        Ok(())
     }
-    Ok(())
+
+    /// The chart of the 2-D view `name` of axes `axes` over `(x, y)`, with caption and mesh.
+    fn view_chart<'a, DB: DrawingBackend>(
+        &self,
+        panel: &'a DrawingArea<DB, Shift>,
+        name: &str,
+        axes: [usize; 2],
+        (x, y): (Range<f64>, Range<f64>),
+    ) -> Result<Chart2d<'a, DB>, String> {
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("{name}, vertical: {}", self.names[axes[1]]),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(45)
+            .y_label_area_size(45)
+            .build_cartesian_2d(x, y)
+            .map_err(drawing_error)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc(self.names[axes[0]])
+            .axis_desc_style(("sans-serif", 16))
+            .draw()
+            .map_err(drawing_error)?;
+        Ok(chart)
+    }
+}
+
+/// Ranges of equal length on both axes round `points` (the shorter range padded), 10 %
+/// margin; `-1..1` twice for no point.
+fn square_ranges(points: impl Iterator<Item = (f64, f64)>) -> (Range<f64>, Range<f64>) {
+    let (lo, hi) = points.fold(
+        (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        ),
+        |(lo, hi), (a, b)| ((lo.0.min(a), lo.1.min(b)), (hi.0.max(a), hi.1.max(b))),
+    );
+    let (lo, hi) = if lo.0.is_finite() {
+        (lo, hi)
+    } else {
+        ((-1.0, -1.0), (1.0, 1.0))
+    };
+    let span = (hi.0 - lo.0).max(hi.1 - lo.1).max(1e-3) * 0.55;
+    let mid = ((lo.0 + hi.0) / 2.0, (lo.1 + hi.1) / 2.0);
+    (mid.0 - span..mid.0 + span, mid.1 - span..mid.1 + span)
 }
 
 /// The outline of the orthographic projection of `e` on the view axes `axes` of `frame`: the

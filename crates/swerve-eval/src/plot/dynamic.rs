@@ -11,7 +11,7 @@ use plotters::prelude::*;
 
 use crate::error::Result;
 use crate::plot::palette::{MODULATED, PREPLANNED};
-use crate::plot::{Figure, render};
+use crate::plot::{Chart2d, Figure, draw_closed_outline, drawing_error, render, xy};
 
 /// The obstacles and the system at one instant.
 #[derive(Debug, Clone)]
@@ -129,87 +129,95 @@ fn shade(k: usize, n: usize) -> RGBColor {
     RGBColor(v, v, v)
 }
 
+/// One scene's panel on `area`: the obstacles at each instant, the tracks and paths, the
+/// system at each instant.
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
 ) -> std::result::Result<(), String> {
+    let mut chart = panel_chart(area, panel)?;
+    let n = panel.instants.len();
+    for (k, instant) in panel.instants.iter().enumerate() {
+        let colour = shade(k, n);
+        for outline in &instant.obstacles {
+            draw_closed_outline(
+                &mut chart,
+                outline,
+                colour.mix(0.35).into(),
+                colour.stroke_width(1),
+            )?;
+        }
+    }
+    draw_paths(&mut chart, panel)?;
+    for (k, instant) in panel.instants.iter().enumerate() {
+        let colour = shade(k, n);
+        let at = (instant.system.x, instant.system.y);
+        chart
+            .draw_series(std::iter::once(Circle::new(at, 5, colour.filled())))
+            .map_err(drawing_error)?;
+        chart
+            .draw_series(std::iter::once(Circle::new(
+                at,
+                5,
+                EXECUTED.stroke_width(1),
+            )))
+            .map_err(drawing_error)?;
+    }
+    Ok(())
+}
+
+/// The chart of `panel` on `area`, on equal-scale axes round everything in it.
+fn panel_chart<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    panel: &Panel,
+) -> std::result::Result<Chart2d<'a, DB>, String> {
     let (w, h) = area.dim_in_pixel();
     // The plotting area is the panel less the labels and the caption.
     let aspect = (w as f64 - 50.0).max(1.0) / (h as f64 - 60.0).max(1.0);
     let ((x0, x1), (y0, y1)) = bounds(panel, aspect);
-    let err = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 15))
         .margin(8)
         .x_label_area_size(22)
         .y_label_area_size(36)
         .build_cartesian_2d(x0..x1, y0..y1)
-        .map_err(err)?;
+        .map_err(drawing_error)?;
     chart
         .configure_mesh()
         .x_labels(5)
         .y_labels(5)
         .label_style(("sans-serif", 11))
         .draw()
-        .map_err(err)?;
-    let line = |points: &[Vector2<f64>]| -> Vec<(f64, f64)> {
-        points.iter().map(|p| (p.x, p.y)).collect()
-    };
-    let n = panel.instants.len();
-    for (k, instant) in panel.instants.iter().enumerate() {
-        let colour = shade(k, n);
-        for outline in &instant.obstacles {
-            let mut closed = line(outline);
-            closed.extend(closed.first().copied());
-            chart
-                .draw_series(std::iter::once(Polygon::new(
-                    closed.clone(),
-                    colour.mix(0.35),
-                )))
-                .map_err(err)?;
-            chart
-                .draw_series(LineSeries::new(closed, colour.stroke_width(1)))
-                .map_err(err)?;
-        }
-    }
+        .map_err(drawing_error)?;
+    Ok(chart)
+}
+
+/// The obstacles' tracks (dashed), then the pre-planned and the executed path.
+fn draw_paths<DB: DrawingBackend>(
+    chart: &mut Chart2d<'_, DB>,
+    panel: &Panel,
+) -> std::result::Result<(), String> {
     for track in &panel.tracks {
         chart
             .draw_series(DashedLineSeries::new(
-                line(track),
+                xy(track),
                 6,
                 4,
                 BLACK.mix(0.7).stroke_width(1),
             ))
-            .map_err(err)?;
+            .map_err(drawing_error)?;
     }
     chart
         .draw_series(LineSeries::new(
-            line(&panel.preplanned),
+            xy(&panel.preplanned),
             PREPLANNED.stroke_width(2),
         ))
-        .map_err(err)?;
+        .map_err(drawing_error)?;
     chart
         .draw_series(LineSeries::new(
-            line(&panel.executed),
+            xy(&panel.executed),
             EXECUTED.stroke_width(2),
         ))
-        .map_err(err)?;
-    for (k, instant) in panel.instants.iter().enumerate() {
-        let colour = shade(k, n);
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (instant.system.x, instant.system.y),
-                5,
-                colour.filled(),
-            )))
-            .map_err(err)?;
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (instant.system.x, instant.system.y),
-                5,
-                EXECUTED.stroke_width(1),
-            )))
-            .map_err(err)?;
-    }
+        .map_err(drawing_error)?;
     Ok(())
 }

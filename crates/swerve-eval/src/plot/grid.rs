@@ -10,7 +10,7 @@ use plotters::prelude::*;
 
 use crate::error::Result;
 use crate::plot::palette::{MODULATED, PREPLANNED};
-use crate::plot::{Figure, render};
+use crate::plot::{Figure, draw_closed_outline, render, xy};
 
 /// One panel.
 #[derive(Debug, Clone)]
@@ -112,31 +112,23 @@ fn draw_panel<DB: DrawingBackend>(
         .label_style(("sans-serif", 10))
         .draw()
         .map_err(|x| x.to_string())?;
-    let line = |points: &[Vector2<f64>]| -> Vec<(f64, f64)> {
-        points.iter().map(|p| (p.x, p.y)).collect()
-    };
     for outline in &panel.obstacles {
-        let mut closed = line(outline);
-        closed.extend(closed.first().copied());
-        chart
-            .draw_series(std::iter::once(Polygon::new(
-                closed.clone(),
-                BLACK.mix(0.2),
-            )))
-            .map_err(|x| x.to_string())?;
-        chart
-            .draw_series(LineSeries::new(closed, BLACK.mix(0.6).stroke_width(1)))
-            .map_err(|x| x.to_string())?;
+        draw_closed_outline(
+            &mut chart,
+            outline,
+            BLACK.mix(0.2).into(),
+            BLACK.mix(0.6).stroke_width(1),
+        )?;
     }
     chart
         .draw_series(LineSeries::new(
-            line(&panel.preplanned),
+            xy(&panel.preplanned),
             PREPLANNED.stroke_width(2),
         ))
         .map_err(|x| x.to_string())?;
     chart
         .draw_series(LineSeries::new(
-            line(&panel.modulated),
+            xy(&panel.modulated),
             MODULATED.stroke_width(2),
         ))
         .map_err(|x| x.to_string())?;

@@ -18,8 +18,13 @@ pub mod views;
 use std::path::Path;
 use std::sync::Once;
 
+use nalgebra::Vector2;
 use plotters::coord::Shift;
-use plotters::prelude::{BitMapBackend, DrawingArea, DrawingBackend, IntoDrawingArea, SVGBackend};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::{
+    BitMapBackend, Cartesian2d, ChartContext, DrawingArea, DrawingAreaErrorKind, DrawingBackend,
+    IntoDrawingArea, IntoDynElement, PathElement, Polygon, SVGBackend, ShapeStyle,
+};
 use plotters::style::{FontStyle, register_font};
 
 use crate::error::{Error, Result};
@@ -56,6 +61,49 @@ pub trait Figure {
         &self,
         root: DrawingArea<DB, Shift>,
     ) -> std::result::Result<(), String>;
+}
+
+/// A 2-D chart over real axes, as the figures' panels draw on.
+pub type Chart2d<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A drawing error of a backend as the text [`Figure::draw_on`] returns.
+pub fn drawing_error<E: std::error::Error + Send + Sync>(x: DrawingAreaErrorKind<E>) -> String {
+    x.to_string()
+}
+
+/// Draws the polygon `outline` filled with `fill` (drawn whatever its `filled` flag), then
+/// its outline as a path in `edge` (closed if `outline` is).
+pub fn draw_filled_outline<DB: DrawingBackend>(
+    chart: &mut Chart2d<'_, DB>,
+    outline: Vec<(f64, f64)>,
+    fill: ShapeStyle,
+    edge: ShapeStyle,
+) -> std::result::Result<(), String> {
+    chart
+        .draw_series([
+            Polygon::new(outline.clone(), fill).into_dyn(),
+            PathElement::new(outline, edge).into_dyn(),
+        ])
+        .map_err(drawing_error)?;
+    Ok(())
+}
+
+/// Points of the plane as plotters coordinates.
+pub fn xy(points: &[Vector2<f64>]) -> Vec<(f64, f64)> {
+    points.iter().map(|p| (p.x, p.y)).collect()
+}
+
+/// Draws the polygon `outline` (first point repeated at the end) filled with `fill`, then
+/// its closed outline in `edge`.
+pub fn draw_closed_outline<DB: DrawingBackend>(
+    chart: &mut Chart2d<'_, DB>,
+    outline: &[Vector2<f64>],
+    fill: ShapeStyle,
+    edge: ShapeStyle,
+) -> std::result::Result<(), String> {
+    let mut closed = xy(outline);
+    closed.extend(closed.first().copied());
+    draw_filled_outline(chart, closed, fill, edge)
 }
 
 /// Draws `figure` at `path`, `size` pixels, as SVG if the path ends in `.svg` and PNG

@@ -229,17 +229,7 @@ pub fn draw<DB: DrawingBackend>(
     let range = |i: usize| c[i] - side / 2.0..c[i] + side / 2.0;
     let (mut chart, m, cube) = self::chart(fig, area)?;
     let (xs, ys) = chart.plotting_area().get_pixel_range();
-    chart
-        .configure_axes()
-        .light_grid_style(BLACK.mix(0.06))
-        .bold_grid_style(BLACK.mix(0.12))
-        .label_style(("sans-serif", 14))
-        .x_labels(5)
-        .y_labels(5)
-        .z_labels(5)
-        .max_light_lines(1)
-        .draw()
-        .map_err(e)?;
+    draw_axes(&mut chart)?;
     let (right, _) = view.screen_axes();
     let px_per_m = (m[0][0] * right.x + m[0][1] * right.y + m[0][2] * right.z).abs() * cube / side;
     if let Some(t) = fig.table {
@@ -292,6 +282,21 @@ pub fn draw<DB: DrawingBackend>(
     }
     let names = [0, 1, 2].map(|i| fig.frame.axis_name(i));
     triad(names, &view, area, (xs.start + 45, ys.end - 45))
+}
+
+/// The cube's axes, faint grids and five labels on each axis, as every 3-D view draws them.
+pub fn draw_axes<'a, DB: DrawingBackend + 'a>(chart: &mut Chart3d<'a, DB>) -> Result<(), String> {
+    chart
+        .configure_axes()
+        .light_grid_style(BLACK.mix(0.06))
+        .bold_grid_style(BLACK.mix(0.12))
+        .label_style(("sans-serif", 14))
+        .x_labels(5)
+        .y_labels(5)
+        .z_labels(5)
+        .max_light_lines(1)
+        .draw()
+        .map_err(|e| e.to_string())
 }
 
 /// A small axis triad at pixel `at` of `area`: the drawn frame's x, y and z as the view turns

@@ -10,13 +10,13 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use swerve::geometry::ellipsoid::Ellipsoid;
 
-use crate::plot::Figure;
 use crate::plot::palette::{
     DETOUR, GOAL, LegendEntry, OBSTACLE, OBSTACLE_EDGE, SECTION, START, Swatch, TABLE, TRACK,
     arm_color, draw_legend, instant_color,
 };
 use crate::plot::scene::SceneFigure;
 use crate::plot::view3d;
+use crate::plot::{Chart2d, Figure, draw_filled_outline, drawing_error};
 
 /// Height of the legend strip (px).
 const LEGEND_HEIGHT: u32 = 34;
@@ -108,7 +108,8 @@ impl SceneFigure {
         out
     }
 
-    /// The 2-D panel of axes `(a, b)`.
+    /// The 2-D panel of axes `(a, b)`: its chart, then the table, the obstacles, the arm, the
+    /// sections and paths, and the points on top.
     fn panel<DB: DrawingBackend>(
         &self,
         area: &DrawingArea<DB, Shift>,
@@ -116,11 +117,29 @@ impl SceneFigure {
         a: usize,
         b: usize,
     ) -> Result<(), String> {
-        let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
         let (w, h) = area.dim_in_pixel();
         let aspect = f64::from(w.saturating_sub(PANEL_FRAME.0).max(1))
             / f64::from(h.saturating_sub(PANEL_FRAME.1).max(1));
-        let ((x0, x1), (y0, y1)) = self.panel_ranges(a, b, aspect);
+        let ranges = self.panel_ranges(a, b, aspect);
+        let mut chart = self.panel_chart(area, name, a, b, ranges)?;
+        if b == 2 {
+            self.draw_table_region(&mut chart, a, ranges)?;
+        }
+        self.draw_obstacles(&mut chart, a, b)?;
+        self.draw_arm(&mut chart, a, b)?;
+        self.draw_lines(&mut chart, a, b)?;
+        self.draw_points(&mut chart, a, b)
+    }
+
+    /// The chart of the panel of axes `(a, b)` over `ranges`, with its caption and mesh.
+    fn panel_chart<'a, DB: DrawingBackend>(
+        &self,
+        area: &'a DrawingArea<DB, Shift>,
+        name: &str,
+        a: usize,
+        b: usize,
+        ((x0, x1), (y0, y1)): ((f64, f64), (f64, f64)),
+    ) -> Result<Chart2d<'a, DB>, String> {
         let mut chart = ChartBuilder::on(area)
             .caption(
                 format!("{name}, vertical: {}", self.frame.axis_label(b)),
@@ -130,7 +149,7 @@ impl SceneFigure {
             .x_label_area_size(50)
             .y_label_area_size(62)
             .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         chart
             .configure_mesh()
             .light_line_style(WHITE.mix(0.0))
@@ -139,31 +158,53 @@ impl SceneFigure {
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .draw()
-            .map_err(e)?;
-        if let (Some(t), 2) = (self.table, b) {
-            let (c, _) = self.cube();
-            let at = |u: f64| {
-                let mut p = c;
-                p[a] = u;
-                t.height_at(p.x, p.y)
-            };
-            if let (Some(z0), Some(z1)) = (at(x0), at(x1)) {
-                chart
-                    .draw_series(std::iter::once(Polygon::new(
-                        vec![(x0, y0.min(z0)), (x1, y0.min(z1)), (x1, z1), (x0, z0)],
-                        TABLE.mix(0.35).filled(),
-                    )))
-                    .map_err(e)?;
-            }
-        }
-        for el in &self.ellipsoids {
-            let outline = silhouette(el, a, b);
+            .map_err(drawing_error)?;
+        Ok(chart)
+    }
+
+    /// In a side view (vertical axis z, horizontal `a`), the region under the table's surface
+    /// across the panel's `ranges`, through the cube's centre.
+    fn draw_table_region<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart2d<'_, DB>,
+        a: usize,
+        ((x0, x1), (y0, _)): ((f64, f64), (f64, f64)),
+    ) -> Result<(), String> {
+        let Some(t) = self.table else {
+            return Ok(());
+        };
+        let (c, _) = self.cube();
+        let at = |u: f64| {
+            let mut p = c;
+            p[a] = u;
+            t.height_at(p.x, p.y)
+        };
+        if let (Some(z0), Some(z1)) = (at(x0), at(x1)) {
             chart
-                .draw_series([
-                    Polygon::new(outline.clone(), OBSTACLE.mix(0.6).filled()).into_dyn(),
-                    PathElement::new(outline, OBSTACLE_EDGE.stroke_width(1)).into_dyn(),
-                ])
-                .map_err(e)?;
+                .draw_series(std::iter::once(Polygon::new(
+                    vec![(x0, y0.min(z0)), (x1, y0.min(z1)), (x1, z1), (x0, z0)],
+                    TABLE.mix(0.35).filled(),
+                )))
+                .map_err(drawing_error)?;
+        }
+        Ok(())
+    }
+
+    /// The static obstacles' silhouettes, the obstacle tracks, and the moving obstacles'
+    /// silhouettes at each instant (shaded by instant).
+    fn draw_obstacles<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart2d<'_, DB>,
+        a: usize,
+        b: usize,
+    ) -> Result<(), String> {
+        for el in &self.ellipsoids {
+            draw_filled_outline(
+                chart,
+                silhouette(el, a, b),
+                OBSTACLE.mix(0.6).filled(),
+                OBSTACLE_EDGE.stroke_width(1),
+            )?;
         }
         for t in &self.tracks {
             chart
@@ -171,32 +212,40 @@ impl SceneFigure {
                     t.iter().map(|p| (p[a], p[b])),
                     TRACK.stroke_width(1),
                 ))
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
         let moments = self.instants.len();
         for (k, instant) in self.instants.iter().enumerate() {
             let color = instant_color(k, moments);
             for el in &instant.obstacles {
-                let outline = silhouette(el, a, b);
-                chart
-                    .draw_series([
-                        Polygon::new(outline.clone(), color.mix(0.45).filled()).into_dyn(),
-                        PathElement::new(outline, color.stroke_width(2)).into_dyn(),
-                    ])
-                    .map_err(e)?;
+                draw_filled_outline(
+                    chart,
+                    silhouette(el, a, b),
+                    color.mix(0.45).filled(),
+                    color.stroke_width(2),
+                )?;
             }
         }
+        Ok(())
+    }
+
+    /// The arm at each of its instants: its capsules' outlines and its skeleton.
+    fn draw_arm<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart2d<'_, DB>,
+        a: usize,
+        b: usize,
+    ) -> Result<(), String> {
         let n = self.arm.len();
         for (k, pose) in self.arm.iter().enumerate() {
             let color = arm_color(k, n);
             for (p, q, r) in &pose.capsules {
-                let outline = stadium(p, q, *r, a, b);
-                chart
-                    .draw_series([
-                        Polygon::new(outline.clone(), color.mix(0.25).filled()).into_dyn(),
-                        PathElement::new(outline, color.stroke_width(1)).into_dyn(),
-                    ])
-                    .map_err(e)?;
+                draw_filled_outline(
+                    chart,
+                    stadium(p, q, *r, a, b),
+                    color.mix(0.25).filled(),
+                    color.stroke_width(1),
+                )?;
             }
             let bones: Vec<(f64, f64)> = pose.skeleton.iter().map(|p| (p[a], p[b])).collect();
             chart
@@ -204,8 +253,18 @@ impl SceneFigure {
                     bones,
                     color.stroke_width(2),
                 )))
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
+        Ok(())
+    }
+
+    /// The P-plane sections, then the paths.
+    fn draw_lines<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart2d<'_, DB>,
+        a: usize,
+        b: usize,
+    ) -> Result<(), String> {
         for s in &self.sections {
             let pts: Vec<(f64, f64)> = s.iter().map(|p| (p[a], p[b])).collect();
             chart
@@ -213,7 +272,7 @@ impl SceneFigure {
                     pts,
                     SECTION.stroke_width(1),
                 )))
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
         for layer in &self.paths {
             chart
@@ -221,9 +280,20 @@ impl SceneFigure {
                     layer.points.iter().map(|p| (p[a], p[b])),
                     layer.color.stroke_width(2),
                 ))
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
+        Ok(())
+    }
+
+    /// The robot at each instant, the detour points, the start and the goal.
+    fn draw_points<DB: DrawingBackend>(
+        &self,
+        chart: &mut Chart2d<'_, DB>,
+        a: usize,
+        b: usize,
+    ) -> Result<(), String> {
         let at = |p: &Vector3<f64>| (p[a], p[b]);
+        let moments = self.instants.len();
         for (k, instant) in self.instants.iter().enumerate() {
             let color = instant_color(k, moments);
             chart
@@ -231,7 +301,7 @@ impl SceneFigure {
                     Circle::new(at(&instant.robot), 6, color.filled()),
                     Circle::new(at(&instant.robot), 6, BLACK.stroke_width(1)),
                 ])
-                .map_err(e)?;
+                .map_err(drawing_error)?;
         }
         chart
             .draw_series(
@@ -239,21 +309,21 @@ impl SceneFigure {
                     .iter()
                     .map(|p| Cross::new(at(p), 6, DETOUR.stroke_width(2))),
             )
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         chart
             .draw_series(
                 self.start
                     .iter()
                     .map(|p| Circle::new(at(p), 6, START.filled())),
             )
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         chart
             .draw_series(
                 self.goal
                     .iter()
                     .map(|p| TriangleMarker::new(at(p), 8, GOAL.filled())),
             )
-            .map_err(e)?;
+            .map_err(drawing_error)?;
         Ok(())
     }
 }
