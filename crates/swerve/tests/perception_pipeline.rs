@@ -7,7 +7,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use swerve::geometry::bounding_box::trimmed_extents;
 use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::synthetic::{
-    Solid, SyntheticCamera, SyntheticScene, TableTop, render, tabletop_view,
+    Solid, SyntheticCamera, SyntheticFrame, SyntheticScene, TableTop, render, tabletop_view,
 };
 use swerve::perception::{
     Perception, PerceptionOptions, PinholeIntrinsics, PointCloud, io, perceive,
@@ -20,14 +20,26 @@ fn load(name: &str) -> PointCloud {
         .unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
-#[test]
-fn synthetic_table_top_in_the_world_frame() {
+/// `scene` rendered by the Kinect-like camera from the table-top view (noise seed `seed`)
+/// and perceived with `options` in the world frame: the frame, the camera pose, the
+/// perception.
+fn seen_in_world(
+    scene: &SyntheticScene,
+    seed: u64,
+    options: &PerceptionOptions,
+) -> (SyntheticFrame, Isometry3<f64>, Perception) {
     let pose = tabletop_view().unwrap();
-    let scene = SyntheticScene::tabletop();
-    let frame = render(&scene, &SyntheticCamera::kinect(pose, 7)).unwrap();
-    let mut options = PerceptionOptions::default();
+    let frame = render(scene, &SyntheticCamera::kinect(pose, seed)).unwrap();
+    let mut options = options.clone();
     options.camera_pose = Some(pose);
     let perception = perceive(&frame.cloud, &options).unwrap();
+    (frame, pose, perception)
+}
+
+#[test]
+fn synthetic_table_top_in_the_world_frame() {
+    let scene = SyntheticScene::tabletop();
+    let (frame, pose, perception) = seen_in_world(&scene, 7, &PerceptionOptions::default());
 
     // The table top is z = 0 in the world: normal +z (up, towards the camera), offset 0.
     let table = perception.table.unwrap();
@@ -41,43 +53,8 @@ fn synthetic_table_top_in_the_world_frame() {
     assert_eq!(perception.obstacles.len(), scene.objects.len());
     let truth = frame.cloud.labels().unwrap();
     let world = frame.cloud.transformed(&pose);
-    for (k, obstacle) in perception.obstacles.iter().enumerate() {
-        let label = Perception::obstacle_label(k);
-        let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
-        for (i, &l) in perception.labels.iter().enumerate() {
-            if l == label {
-                *votes.entry(truth[i]).or_default() += 1;
-            }
-        }
-        let (&object, &shared) = votes.iter().max_by_key(|(_, n)| **n).unwrap();
-        let of_object = truth.iter().filter(|&&t| t == object).count();
-        assert!(object >= 2, "obstacle {k} is mostly table");
-        assert!(
-            shared as f64 >= 0.95 * of_object as f64,
-            "obstacle {k}: {shared} of {of_object}"
-        );
-        assert!(
-            shared as f64 >= 0.99 * obstacle.points as f64,
-            "obstacle {k}: {votes:?}"
-        );
-
-        // The unified ellipsoid holds every point of its object, and is the raw one grown by
-        // the 5 cm box: its semi-axes add up to at least 80 % of 3 x 5 cm more.
-        let points: Vec<Vector3<f64>> = (0..world.len())
-            .filter(|&i| perception.labels[i] == label)
-            .map(|i| world.points()[i])
-            .collect();
-        let inside = points
-            .iter()
-            .filter(|p| obstacle.ellipsoid.inside_outside(p) <= 1.0)
-            .count();
-        assert!(
-            inside as f64 >= 0.99 * points.len() as f64,
-            "obstacle {k}: {inside} of {}",
-            points.len()
-        );
-        let growth = obstacle.ellipsoid.semi_axes.sum() - obstacle.raw.ellipsoid.semi_axes.sum();
-        assert!(growth > 0.8 * 0.15, "obstacle {k}: grew by {growth}");
+    for k in 0..perception.obstacles.len() {
+        assert_obstacle_is_its_object(&perception, k, truth, &world);
     }
     // The ellipsoid object (label 3) is fitted well from its visible side: centre within
     // 1.5 cm (a partial view biases it; measured 1.2 cm), sorted semi-axes within 1.5 cm of
@@ -101,6 +78,52 @@ fn synthetic_table_top_in_the_world_frame() {
     for (got, want) in semi.iter().zip([0.06, 0.05, 0.04]) {
         assert!((got - want).abs() < 0.015, "{semi:?}");
     }
+}
+
+/// Obstacle `k` of `perception` holds (95 %) of the points of one object of the true labels
+/// `truth` and (99 %) little else; its unified ellipsoid holds 99 % of its points (`world`,
+/// the cloud in the world frame) and is the raw one grown by the 5 cm box: its semi-axes add
+/// up to at least 80 % of 3 x 5 cm more.
+fn assert_obstacle_is_its_object(
+    perception: &Perception,
+    k: usize,
+    truth: &[u32],
+    world: &PointCloud,
+) {
+    let obstacle = &perception.obstacles[k];
+    let label = Perception::obstacle_label(k);
+    let mut votes: BTreeMap<u32, usize> = BTreeMap::new();
+    for (i, &l) in perception.labels.iter().enumerate() {
+        if l == label {
+            *votes.entry(truth[i]).or_default() += 1;
+        }
+    }
+    let (&object, &shared) = votes.iter().max_by_key(|(_, n)| **n).unwrap();
+    let of_object = truth.iter().filter(|&&t| t == object).count();
+    assert!(object >= 2, "obstacle {k} is mostly table");
+    assert!(
+        shared as f64 >= 0.95 * of_object as f64,
+        "obstacle {k}: {shared} of {of_object}"
+    );
+    assert!(
+        shared as f64 >= 0.99 * obstacle.points as f64,
+        "obstacle {k}: {votes:?}"
+    );
+    let points: Vec<Vector3<f64>> = (0..world.len())
+        .filter(|&i| perception.labels[i] == label)
+        .map(|i| world.points()[i])
+        .collect();
+    let inside = points
+        .iter()
+        .filter(|p| obstacle.ellipsoid.inside_outside(p) <= 1.0)
+        .count();
+    assert!(
+        inside as f64 >= 0.99 * points.len() as f64,
+        "obstacle {k}: {inside} of {}",
+        points.len()
+    );
+    let growth = obstacle.ellipsoid.semi_axes.sum() - obstacle.raw.ellipsoid.semi_axes.sum();
+    assert!(growth > 0.8 * 0.15, "obstacle {k}: grew by {growth}");
 }
 
 #[test]
@@ -235,11 +258,7 @@ fn a_face_on_box_keeps_a_plausible_ellipsoid() {
             rotation: nalgebra::Matrix3::identity(),
         }],
     };
-    let pose = tabletop_view().unwrap();
-    let frame = render(&scene, &SyntheticCamera::kinect(pose, 3)).unwrap();
-    let mut options = PerceptionOptions::default();
-    options.camera_pose = Some(pose);
-    let seen = perceive(&frame.cloud, &options).unwrap();
+    let (frame, pose, seen) = seen_in_world(&scene, 3, &PerceptionOptions::default());
     assert_eq!(seen.obstacles.len(), 1);
     let raw = seen.obstacles[0].raw.ellipsoid;
     assert!(
@@ -349,9 +368,6 @@ fn superquadric_options_are_checked_and_optional() {
 /// end-effector's box (the Minkowski sum's corners above the table) lies outside the unified
 /// ellipsoid (m; negative: all inside), and the ellipsoid's volume (m^3).
 fn uncovered_corners(count: u64, options: &PerceptionOptions) -> Vec<(f64, f64)> {
-    let pose = tabletop_view().unwrap();
-    let mut options = options.clone();
-    options.camera_pose = Some(pose);
     let ee = options.end_effector.half_extents;
     let sign = |bits: usize, axis: usize| if bits >> axis & 1 == 1 { 1.0 } else { -1.0 };
     let corner = |bits: usize, half: &Vector3<f64>| {
@@ -383,8 +399,7 @@ fn uncovered_corners(count: u64, options: &PerceptionOptions) -> Vec<(f64, f64)>
                     rotation,
                 }],
             };
-            let frame = render(&scene, &SyntheticCamera::kinect(pose, 100 + k)).unwrap();
-            let seen = perceive(&frame.cloud, &options).unwrap();
+            let (_, _, seen) = seen_in_world(&scene, 100 + k, options);
             assert_eq!(seen.obstacles.len(), 1, "box {k}");
             let unified = seen.obstacles[0].ellipsoid;
             let outside = (0..64)

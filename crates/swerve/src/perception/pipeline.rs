@@ -249,7 +249,6 @@ pub fn perceive_points(points: &[Vector3<f64>], options: &PerceptionOptions) -> 
     let rotation = pose.rotation.to_rotation_matrix().into_inner();
     // The box's axes are given in the world frame; the dilation runs in the camera frame.
     let ee = options.end_effector.rotated(&rotation.transpose());
-    let voxel = options.segmentation.voxel_size;
     let mut obstacles = Vec::with_capacity(segmentation.clusters.len());
     for (k, (members, voxels)) in segmentation
         .clusters
@@ -257,20 +256,56 @@ pub fn perceive_points(points: &[Vector3<f64>], options: &PerceptionOptions) -> 
         .zip(&segmentation.cluster_voxels)
         .enumerate()
     {
-        let sampled = strided(voxels, options.max_fit_points);
+        let object = Object {
+            index: k,
+            points: members.len(),
+            voxels,
+            table: segmentation.table.as_ref(),
+        };
+        obstacles.push(object.perceive(&ee, &pose, options)?);
+    }
+    let table = segmentation.table.map(|t| {
+        let normal = pose.rotation * t.normal;
+        TablePlane {
+            normal,
+            offset: t.offset - normal.dot(&pose.translation.vector),
+            inliers: t.inliers,
+        }
+    });
+    Ok(Perception {
+        table,
+        obstacles,
+        labels: segmentation.labels,
+    })
+}
+
+/// One segmented object, in the camera frame.
+struct Object<'a> {
+    /// Its index among the segmentation's clusters.
+    index: usize,
+    /// How many input points it holds.
+    points: usize,
+    /// Its voxel centroids.
+    voxels: &'a [Vector3<f64>],
+    /// The table it stands on, if one was looked for.
+    table: Option<&'a TablePlane>,
+}
+
+impl Object<'_> {
+    /// The obstacle this object is (results posed by `pose`): its raw ellipsoid, its
+    /// superquadric if asked for and found, and the unified ellipsoid fitted to its
+    /// dilation by the end-effector's box `ee` (camera frame).
+    fn perceive(
+        &self,
+        ee: &EndEffectorBox,
+        pose: &Isometry3<f64>,
+        options: &PerceptionOptions,
+    ) -> Result<PerceivedObstacle> {
+        let k = self.index;
+        let sampled = strided(self.voxels, options.max_fit_points);
         let (raw, bound) = plausible_fit(&sampled, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} fit"), e.to_string()))?;
-        // An object on the table rests on it: its box starts upright. Points that bound no
-        // superquadric (a flat patch, too few) leave the object without one; its ellipsoids
-        // stand.
-        let found = options.superquadric.as_ref().and_then(|fit| {
-            match &segmentation.table {
-                Some(table) => OrientedBox::upright(&sampled, &table.normal)
-                    .and_then(|start| fit_superquadric_from(&sampled, &start, fit)),
-                None => fit_superquadric(&sampled, fit),
-            }
-            .ok()
-        });
+        let found = self.superquadric(&sampled, options);
         // The object as the dilation takes it: its points and, where the camera did not look,
         // the surface of a superquadric its points bear out.
         let completion = found.as_ref().filter(|found| {
@@ -289,47 +324,53 @@ pub fn perceive_points(points: &[Vector3<f64>], options: &PerceptionOptions) -> 
             None => &sampled,
         };
         let completed = completion.is_some();
-        let dilated = strided(&dilate(object, &ee, voxel)?, options.max_fit_points);
+        let voxel = options.segmentation.voxel_size;
+        let dilated = strided(&dilate(object, ee, voxel)?, options.max_fit_points);
         let (mut unified, _) = plausible_fit(&dilated, &options.fit)
             .map_err(|e| Error::degenerate(format!("obstacle {k} dilated fit"), e.to_string()))?;
         if options.contain_points {
             unified.ellipsoid = contain(&unified.ellipsoid, &dilated)?;
         }
-        let superquadric = match found {
-            Some(found) => {
-                let s = found.superquadric;
-                let (center, rotation) = posed(&s.center, &s.rotation, &pose);
-                Some(SuperquadricFit {
-                    superquadric: Superquadric::new(center, s.semi_axes, s.eps1, s.eps2, rotation)?,
-                    ..found
-                })
-            }
-            None => None,
-        };
-        obstacles.push(PerceivedObstacle {
-            ellipsoid: to_world(&unified.ellipsoid, &pose)?,
+        let superquadric = found.map(|found| posed_fit(found, pose)).transpose()?;
+        Ok(PerceivedObstacle {
+            ellipsoid: to_world(&unified.ellipsoid, pose)?,
             raw: EllipsoidFit {
-                ellipsoid: to_world(&raw.ellipsoid, &pose)?,
+                ellipsoid: to_world(&raw.ellipsoid, pose)?,
                 ..raw
             },
             superquadric,
-            points: members.len(),
+            points: self.points,
             residual: unified.residual,
             completed,
-        });
+        })
     }
-    let table = segmentation.table.map(|t| {
-        let normal = pose.rotation * t.normal;
-        TablePlane {
-            normal,
-            offset: t.offset - normal.dot(&pose.translation.vector),
-            inliers: t.inliers,
-        }
-    });
-    Ok(Perception {
-        table,
-        obstacles,
-        labels: segmentation.labels,
+
+    /// The superquadric of the `sampled` voxels, if asked for. An object on the table rests
+    /// on it: its box starts upright. Points that bound no superquadric (a flat patch, too
+    /// few) leave the object without one; its ellipsoids stand.
+    fn superquadric(
+        &self,
+        sampled: &[Vector3<f64>],
+        options: &PerceptionOptions,
+    ) -> Option<SuperquadricFit> {
+        options.superquadric.as_ref().and_then(|fit| {
+            match self.table {
+                Some(table) => OrientedBox::upright(sampled, &table.normal)
+                    .and_then(|start| fit_superquadric_from(sampled, &start, fit)),
+                None => fit_superquadric(sampled, fit),
+            }
+            .ok()
+        })
+    }
+}
+
+/// The superquadric fit `found` posed by `pose`.
+fn posed_fit(found: SuperquadricFit, pose: &Isometry3<f64>) -> Result<SuperquadricFit> {
+    let s = found.superquadric;
+    let (center, rotation) = posed(&s.center, &s.rotation, pose);
+    Ok(SuperquadricFit {
+        superquadric: Superquadric::new(center, s.semi_axes, s.eps1, s.eps2, rotation)?,
+        ..found
     })
 }
 

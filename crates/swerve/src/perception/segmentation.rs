@@ -138,71 +138,8 @@ pub fn segment(
         .iter()
         .map(|c| table.signed_distance(c))
         .collect();
-    let above: Vec<u32> = (0..grid.len() as u32)
-        .filter(|&v| heights[v as usize] > options.table_margin)
-        .collect();
-    let above_points: Vec<Vector3<f64>> =
-        above.iter().map(|&v| grid.centroids[v as usize]).collect();
-    let voxel_clusters = euclidean_clusters(&above_points, &options.clusters)?;
-    // The height of each cluster's top: the 99th percentile of its voxels' heights.
-    let tops: Vec<f64> = voxel_clusters
-        .iter()
-        .map(|members| {
-            let mut h: Vec<f64> = members
-                .iter()
-                .map(|&m| heights[above[m as usize] as usize])
-                .collect();
-            h.sort_by(f64::total_cmp);
-            h[(h.len() - 1) * 99 / 100]
-        })
-        .collect();
-    // Flat clusters are noise on the table (or sheets on it), not obstacles.
-    let (voxel_clusters, tops): (Vec<Vec<u32>>, Vec<f64>) = voxel_clusters
-        .into_iter()
-        .zip(tops)
-        .filter(|(_, top)| *top >= options.min_object_height)
-        .unzip();
-
-    let mut voxel_label = vec![UNLABELLED; grid.len()];
-    for (v, h) in heights.iter().enumerate() {
-        if h.abs() <= options.table_margin {
-            voxel_label[v] = TABLE;
-        }
-    }
-    let frame = PlaneFrame::new(&table);
-    let hulls: Vec<Vec<Vector2<f64>>> = voxel_clusters
-        .iter()
-        .map(|members| {
-            let footprint: Vec<Vector2<f64>> = members
-                .iter()
-                .map(|&m| frame.project(&above_points[m as usize]))
-                .collect();
-            convex_hull(&footprint)
-        })
-        .collect();
-    let merged = merge_container_parts(&hulls, &tops, options);
-    for (k, members) in voxel_clusters.iter().enumerate() {
-        for &m in members {
-            voxel_label[above[m as usize] as usize] = FIRST_OBJECT + merged.of[k] as u32;
-        }
-    }
-    // The table voxels projected once, for the footprint closing of every object.
-    let table_voxels: Vec<(usize, Vector2<f64>)> = (0..grid.len())
-        .filter(|&v| voxel_label[v] == TABLE)
-        .map(|v| (v, frame.project(&grid.centroids[v])))
-        .collect();
-    for (k, hull) in merged.hulls.iter().enumerate() {
-        close_footprint(
-            &grid.centroids,
-            &heights,
-            &table_voxels,
-            hull,
-            options,
-            FIRST_OBJECT + k as u32,
-            &mut voxel_label,
-        )?;
-    }
-    let object_count = merged.hulls.len();
+    let above = Above::cluster(&grid, &heights, options)?;
+    let (voxel_label, object_count) = label_voxels(&grid, &heights, &table, &above, options)?;
 
     let labels = point_labels(&grid, &voxel_label);
     let (labels, clusters) = by_size(labels, object_count);
@@ -214,6 +151,112 @@ pub fn segment(
         labels,
         cluster_voxels,
     })
+}
+
+/// The voxels above the table (step 3 of the module documentation) and their clusters high
+/// enough to be objects.
+struct Above {
+    /// The voxels higher than the table margin.
+    voxels: Vec<u32>,
+    /// Their centroids.
+    points: Vec<Vector3<f64>>,
+    /// The clusters kept, as indices into `voxels`.
+    clusters: Vec<Vec<u32>>,
+    /// The height of each cluster's top.
+    tops: Vec<f64>,
+}
+
+impl Above {
+    /// The voxels of `grid` whose `heights` exceed the table margin, clustered; clusters
+    /// whose top is lower than `min_object_height` dropped.
+    fn cluster(grid: &VoxelGrid, heights: &[f64], options: &SegmentationOptions) -> Result<Self> {
+        let voxels: Vec<u32> = (0..grid.len() as u32)
+            .filter(|&v| heights[v as usize] > options.table_margin)
+            .collect();
+        let points: Vec<Vector3<f64>> =
+            voxels.iter().map(|&v| grid.centroids[v as usize]).collect();
+        let clusters = euclidean_clusters(&points, &options.clusters)?;
+        // The height of each cluster's top: the 99th percentile of its voxels' heights.
+        let tops: Vec<f64> = clusters
+            .iter()
+            .map(|members| {
+                let mut h: Vec<f64> = members
+                    .iter()
+                    .map(|&m| heights[voxels[m as usize] as usize])
+                    .collect();
+                h.sort_by(f64::total_cmp);
+                h[(h.len() - 1) * 99 / 100]
+            })
+            .collect();
+        // Flat clusters are noise on the table (or sheets on it), not obstacles.
+        let (clusters, tops) = clusters
+            .into_iter()
+            .zip(tops)
+            .filter(|(_, top)| *top >= options.min_object_height)
+            .unzip();
+        Ok(Self {
+            voxels,
+            points,
+            clusters,
+            tops,
+        })
+    }
+
+    /// The convex hull of each cluster's projection on the table plane (`frame`).
+    fn footprints(&self, frame: &PlaneFrame) -> Vec<Vec<Vector2<f64>>> {
+        self.clusters
+            .iter()
+            .map(|members| {
+                let footprint: Vec<Vector2<f64>> = members
+                    .iter()
+                    .map(|&m| frame.project(&self.points[m as usize]))
+                    .collect();
+                convex_hull(&footprint)
+            })
+            .collect()
+    }
+}
+
+/// The label of every voxel (steps 4 and 5 of the module documentation): the table's within
+/// the margin, each object's (`above`'s clusters merged into objects), the footprints
+/// closed; and the number of objects.
+fn label_voxels(
+    grid: &VoxelGrid,
+    heights: &[f64],
+    table: &TablePlane,
+    above: &Above,
+    options: &SegmentationOptions,
+) -> Result<(Vec<u32>, usize)> {
+    let mut voxel_label = vec![UNLABELLED; grid.len()];
+    for (v, h) in heights.iter().enumerate() {
+        if h.abs() <= options.table_margin {
+            voxel_label[v] = TABLE;
+        }
+    }
+    let frame = PlaneFrame::new(table);
+    let merged = merge_container_parts(&above.footprints(&frame), &above.tops, options);
+    for (k, members) in above.clusters.iter().enumerate() {
+        for &m in members {
+            voxel_label[above.voxels[m as usize] as usize] = FIRST_OBJECT + merged.of[k] as u32;
+        }
+    }
+    // The table voxels projected once, for the footprint closing of every object.
+    let table_voxels: Vec<(usize, Vector2<f64>)> = (0..grid.len())
+        .filter(|&v| voxel_label[v] == TABLE)
+        .map(|v| (v, frame.project(&grid.centroids[v])))
+        .collect();
+    for (k, hull) in merged.hulls.iter().enumerate() {
+        close_footprint(
+            &grid.centroids,
+            heights,
+            &table_voxels,
+            hull,
+            options,
+            FIRST_OBJECT + k as u32,
+            &mut voxel_label,
+        )?;
+    }
+    Ok((voxel_label, merged.hulls.len()))
 }
 
 /// The table: RANSAC on input points drawn uniformly (the table is the surface that fills
