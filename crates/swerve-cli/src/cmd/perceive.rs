@@ -4,14 +4,15 @@
 //! (`raw`) and its superquadric (`superquadric`, with `exponents` `[eps1, eps2]`).
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Matrix3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::perception::dilation::EndEffectorBox;
 use swerve::perception::{
-    PerceivedObstacle, PerceptionOptions, PinholeIntrinsics, TablePlane, io, perceive,
+    PerceivedObstacle, Perception, PerceptionOptions, PinholeIntrinsics, PointCloud, TablePlane,
+    io, perceive,
 };
 
 use crate::CliResult;
@@ -155,6 +156,33 @@ struct PerceiveReport<'a> {
 
 /// Runs `swerve perceive`.
 pub fn run(args: Args) -> CliResult {
+    let options = options(&args)?;
+    let cloud = io::read_path(&args.cloud, &PinholeIntrinsics::default())?;
+    let perception = perceive(&cloud, &options).map_err(|e| e.in_file(&args.cloud))?;
+    let report = PerceiveReport {
+        table: perception.table.as_ref(),
+        obstacles: perception
+            .obstacles
+            .iter()
+            .map(ObstacleReport::new)
+            .collect(),
+    };
+    // Written, not printed: a closed pipe is an error to report, not a panic.
+    writeln!(
+        std::io::stdout().lock(),
+        "{}",
+        serde_json::to_string_pretty(&report)?
+    )?;
+    if let Some(path) = &args.plot {
+        plot(path, &cloud, &perception, options.camera_pose)?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+/// The perception options of `args`: the defaults with the camera pose, the end-effector's
+/// box, the voxel size, the table and the seed given.
+fn options(args: &Args) -> CliResult<PerceptionOptions> {
     let mut options = PerceptionOptions::default();
     if let Some(text) = &args.camera_pose {
         let v = numbers("camera-pose", text, 7)?;
@@ -176,69 +204,63 @@ pub fn run(args: Args) -> CliResult {
     }
     options.segmentation.detect_table = !args.no_table;
     options.segmentation.plane.seed = args.seed;
+    Ok(options)
+}
 
-    let cloud = io::read_path(&args.cloud, &PinholeIntrinsics::default())?;
-    let perception = perceive(&cloud, &options).map_err(|e| e.in_file(&args.cloud))?;
-    let report = PerceiveReport {
-        table: perception.table.as_ref(),
-        obstacles: perception
-            .obstacles
-            .iter()
-            .map(ObstacleReport::new)
-            .collect(),
+/// Draws the segmented `cloud` with `perception`'s ellipsoids and superquadrics at `path`, in
+/// the world frame when `camera_pose` is given.
+fn plot(
+    path: &Path,
+    cloud: &PointCloud,
+    perception: &Perception,
+    camera_pose: Option<Isometry3<f64>>,
+) -> CliResult {
+    let world = match camera_pose {
+        Some(pose) => cloud.transformed(&pose),
+        None => cloud.clone(),
     };
-    // Written, not printed: a closed pipe is an error to report, not a panic.
-    writeln!(
-        std::io::stdout().lock(),
-        "{}",
-        serde_json::to_string_pretty(&report)?
+    let (up, names) = view_axes(perception.table.as_ref(), camera_pose.is_some());
+    let ellipsoids: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
+    // Drawn only when every obstacle has one (the colours follow the obstacles' order).
+    let superquadrics: Option<Vec<_>> = perception
+        .obstacles
+        .iter()
+        .map(|o| o.superquadric.map(|fit| fit.superquadric))
+        .collect();
+    swerve_eval::plot::cloud::draw_segmented_cloud_named(
+        path,
+        world.points(),
+        &perception.labels,
+        &ellipsoids,
+        superquadrics.as_deref().unwrap_or(&[]),
+        &up,
+        names,
+        (2100, 700),
     )?;
-
-    if let Some(path) = &args.plot {
-        let world = match options.camera_pose {
-            Some(pose) => cloud.transformed(&pose),
-            None => cloud.clone(),
-        };
-        // With a camera pose the views are the world's (top view x-y, side view x-z, axes
-        // named so); without one they look along the table normal when there is one, else
-        // along the camera's -y (image up), in the camera's frame.
-        let (up, names) = match (&perception.table, options.camera_pose) {
-            (_, Some(_)) => (Vector3::z(), ["world x [m]", "world y [m]", "world z [m]"]),
-            (Some(t), None) => (
-                t.normal,
-                [
-                    "camera frame, across the table normal [m]",
-                    "camera frame, across the table normal [m]",
-                    "camera frame, along the table normal [m]",
-                ],
-            ),
-            (None, None) => (
-                -Vector3::y(),
-                [
-                    "camera frame [m]",
-                    "camera frame [m]",
-                    "camera frame, image up [m]",
-                ],
-            ),
-        };
-        let ellipsoids: Vec<_> = perception.obstacles.iter().map(|o| o.ellipsoid).collect();
-        // Drawn only when every obstacle has one (the colours follow the obstacles' order).
-        let superquadrics: Option<Vec<_>> = perception
-            .obstacles
-            .iter()
-            .map(|o| o.superquadric.map(|fit| fit.superquadric))
-            .collect();
-        swerve_eval::plot::cloud::draw_segmented_cloud_named(
-            path,
-            world.points(),
-            &perception.labels,
-            &ellipsoids,
-            superquadrics.as_deref().unwrap_or(&[]),
-            &up,
-            names,
-            (2100, 700),
-        )?;
-        eprintln!("wrote {}", path.display());
-    }
     Ok(())
+}
+
+/// The figure's up direction and axis names. With a camera pose the views are the world's
+/// (top view x-y, side view x-z, axes named so); without one they look along the table
+/// normal when there is one, else along the camera's -y (image up), in the camera's frame.
+fn view_axes(table: Option<&TablePlane>, in_world: bool) -> (Vector3<f64>, [&'static str; 3]) {
+    match (table, in_world) {
+        (_, true) => (Vector3::z(), ["world x [m]", "world y [m]", "world z [m]"]),
+        (Some(t), false) => (
+            t.normal,
+            [
+                "camera frame, across the table normal [m]",
+                "camera frame, across the table normal [m]",
+                "camera frame, along the table normal [m]",
+            ],
+        ),
+        (None, false) => (
+            -Vector3::y(),
+            [
+                "camera frame [m]",
+                "camera frame [m]",
+                "camera frame, image up [m]",
+            ],
+        ),
+    }
 }
