@@ -243,19 +243,7 @@ pub fn follow(
     table: Option<&Table>,
     options: &FollowOptions,
 ) -> Result<ArmMotion> {
-    if path.is_empty() {
-        return Err(Error::invalid("path", "has no sample"));
-    }
-    if let Some(k) = path
-        .t
-        .windows(2)
-        .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-    {
-        return Err(Error::invalid(
-            "path",
-            format!("time stamps must increase (samples {k} and {})", k + 1),
-        ));
-    }
+    check_time_stamps(path)?;
     robot.check_joints(initial)?;
     let mut ik = Ik::new(robot, options.ik)?;
     let mut q = *initial;
@@ -283,23 +271,8 @@ pub fn follow(
     })?;
     let exempt = table_exempt(robot);
     let links = robot.links.len();
-    let samples = path.len();
-    let mut m = ArmMotion {
-        links: robot.links.iter().map(|l| l.name.clone()).collect(),
-        t: Vec::with_capacity(samples),
-        q: Vec::with_capacity(samples),
-        qdot: Vec::with_capacity(samples),
-        tool: Vec::with_capacity(samples),
-        tcp: Vec::with_capacity(samples),
-        position_error: Vec::with_capacity(samples),
-        orientation_error: Vec::with_capacity(samples),
-        limit_margin: Vec::with_capacity(samples),
-        velocity_ratio: Vec::with_capacity(samples),
-        link_clearance: Vec::with_capacity(samples),
-        link_table_clearance: Vec::with_capacity(samples),
-        unreachable: Vec::new(),
-    };
-    for k in 0..samples {
+    let mut m = ArmMotion::with_capacity(robot, path.len());
+    for k in 0..path.len() {
         let goal = target(&path.positions[k]);
         let (qdot, unreachable) = if k == 0 {
             (JointVector::zeros(), None)
@@ -308,10 +281,8 @@ pub fn follow(
             (tick.velocity, tick.unreachable)
         };
         ik.update(&q);
-        let (e_p, e_o) = ik.errors(&goal);
-        let kinematics = ik.kinematics();
         let (to_obstacles, to_table) = clearances(
-            kinematics,
+            ik.kinematics(),
             links,
             obstacles,
             table,
@@ -319,26 +290,87 @@ pub fn follow(
             options.exact_within,
             options.ik.distance_tolerance,
         );
-        let mut margin = f64::INFINITY;
-        let mut ratio: f64 = 0.0;
-        for (i, j) in robot.joints.iter().enumerate() {
-            margin = margin.min((q[i] - j.lower).min(j.upper - q[i]));
-            ratio = ratio.max(qdot[i].abs() / j.velocity);
-        }
         if let Some(u) = unreachable {
             m.unreachable.push((k, u));
         }
-        m.t.push(path.t[k]);
-        m.q.push(q);
-        m.qdot.push(qdot);
-        m.tool.push(ik.tool_position());
-        m.tcp.push(kinematics.tcp().translation.vector);
-        m.position_error.push(e_p.norm());
-        m.orientation_error.push(e_o.norm());
-        m.limit_margin.push(margin);
-        m.velocity_ratio.push(ratio);
+        m.record(robot, &ik, &goal, path.t[k], (q, qdot));
         m.link_clearance.push(to_obstacles);
         m.link_table_clearance.push(to_table);
     }
     Ok(m)
+}
+
+/// Errors unless `path` has a sample and increasing time stamps.
+fn check_time_stamps(path: &Trajectory) -> Result<()> {
+    if path.is_empty() {
+        return Err(Error::invalid("path", "has no sample"));
+    }
+    if let Some(k) = path
+        .t
+        .windows(2)
+        .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
+    {
+        return Err(Error::invalid(
+            "path",
+            format!("time stamps must increase (samples {k} and {})", k + 1),
+        ));
+    }
+    Ok(())
+}
+
+/// The smallest distance of any joint at `q` to its nearer limit, and the largest ratio of a
+/// joint velocity in `qdot` to its limit.
+fn limit_margins(robot: &Robot, q: &JointVector, qdot: &JointVector) -> (f64, f64) {
+    let mut margin = f64::INFINITY;
+    let mut ratio: f64 = 0.0;
+    for (i, j) in robot.joints.iter().enumerate() {
+        margin = margin.min((q[i] - j.lower).min(j.upper - q[i]));
+        ratio = ratio.max(qdot[i].abs() / j.velocity);
+    }
+    (margin, ratio)
+}
+
+impl ArmMotion {
+    /// No sample yet of the motion of `robot`, room for `samples`.
+    fn with_capacity(robot: &Robot, samples: usize) -> Self {
+        Self {
+            links: robot.links.iter().map(|l| l.name.clone()).collect(),
+            t: Vec::with_capacity(samples),
+            q: Vec::with_capacity(samples),
+            qdot: Vec::with_capacity(samples),
+            tool: Vec::with_capacity(samples),
+            tcp: Vec::with_capacity(samples),
+            position_error: Vec::with_capacity(samples),
+            orientation_error: Vec::with_capacity(samples),
+            limit_margin: Vec::with_capacity(samples),
+            velocity_ratio: Vec::with_capacity(samples),
+            link_clearance: Vec::with_capacity(samples),
+            link_table_clearance: Vec::with_capacity(samples),
+            unreachable: Vec::new(),
+        }
+    }
+
+    /// Records the sample at time `t` of joint values and velocities `(q, qdot)`, `ik`
+    /// updated at `q`: what the hand reached, its errors to `goal`, the joints' margins (the
+    /// clearances are the caller's).
+    fn record(
+        &mut self,
+        robot: &Robot,
+        ik: &Ik,
+        goal: &Target,
+        t: f64,
+        (q, qdot): (JointVector, JointVector),
+    ) {
+        let (e_p, e_o) = ik.errors(goal);
+        let (margin, ratio) = limit_margins(robot, &q, &qdot);
+        self.t.push(t);
+        self.q.push(q);
+        self.qdot.push(qdot);
+        self.tool.push(ik.tool_position());
+        self.tcp.push(ik.kinematics().tcp().translation.vector);
+        self.position_error.push(e_p.norm());
+        self.orientation_error.push(e_o.norm());
+        self.limit_margin.push(margin);
+        self.velocity_ratio.push(ratio);
+    }
 }

@@ -49,11 +49,11 @@ use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::{Error, Result};
 
 use crate::clearance::{
-    PreparedEllipsoid, Table, WarmStart, bounding_sphere_distance, capsule_ellipsoid_warm,
-    capsule_table, table_exempt,
+    PreparedEllipsoid, Proximity, Table, WarmStart, bounding_sphere_distance,
+    capsule_ellipsoid_warm, capsule_table, table_exempt,
 };
 use crate::kinematics::{Jacobian, Kinematics};
-use crate::model::{JointVector, MAX_JOINTS, Robot};
+use crate::model::{Capsule, JointVector, MAX_JOINTS, Robot};
 
 /// Options of the inverse kinematics.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -386,42 +386,9 @@ impl Ik {
                 }
             };
             for (k, e) in obstacles.iter().enumerate() {
-                // The bounding sphere alone culls most far pairs: it never exceeds the full
-                // bound, so a pair it puts beyond both the influence and the smallest
-                // clearance so far changes neither the push nor that minimum.
-                let sphere = bounding_sphere_distance(&capsule.a, &capsule.b, capsule.radius, e);
-                if sphere >= o.influence && sphere >= min_obstacle {
-                    continue;
+                if let Some(p) = self.proximity(c, &capsule, k, e, &mut min_obstacle) {
+                    push(p.distance, &p.point, &p.normal);
                 }
-                let beyond;
-                let prepared = match self.prepared.get(k) {
-                    Some(p) => p,
-                    None => {
-                        beyond = PreparedEllipsoid::new(e);
-                        &beyond
-                    }
-                };
-                let bound = prepared.bounding_distance(&capsule.a, &capsule.b, capsule.radius);
-                if bound >= o.influence {
-                    min_obstacle = min_obstacle.min(bound);
-                    continue;
-                }
-                let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
-                let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
-                let p = capsule_ellipsoid_warm(
-                    &capsule.a,
-                    &capsule.b,
-                    capsule.radius,
-                    prepared,
-                    o.distance_tolerance,
-                    &mut warm,
-                    o.influence,
-                );
-                if let Some(s) = slot {
-                    self.hints[s] = warm;
-                }
-                min_obstacle = min_obstacle.min(p.lower_bound);
-                push(p.distance, &p.point, &p.normal);
             }
             if let Some(t) = table
                 && !self.exempt[link]
@@ -435,6 +402,57 @@ impl Ik {
         self.kinematics
             .add_wrenches_jacobian_transpose(&force[..frames], &moment[..frames], out);
         (min_obstacle, min_table)
+    }
+
+    /// The proximity of capsule `c` (`capsule`) to obstacle `k` (`e`) when it may push (its
+    /// bound within the influence distance), its search warm-started from the last tick's;
+    /// `min_obstacle` lowered to the clearance seen (a bound for a pair beyond the influence).
+    /// `None` for a pair beyond both the influence and `min_obstacle`.
+    fn proximity(
+        &mut self,
+        c: usize,
+        capsule: &Capsule,
+        k: usize,
+        e: &Ellipsoid,
+        min_obstacle: &mut f64,
+    ) -> Option<Proximity> {
+        let o = self.options;
+        // The bounding sphere alone culls most far pairs: it never exceeds the full
+        // bound, so a pair it puts beyond both the influence and the smallest
+        // clearance so far changes neither the push nor that minimum.
+        let sphere = bounding_sphere_distance(&capsule.a, &capsule.b, capsule.radius, e);
+        if sphere >= o.influence && sphere >= *min_obstacle {
+            return None;
+        }
+        let beyond;
+        let prepared = match self.prepared.get(k) {
+            Some(p) => p,
+            None => {
+                beyond = PreparedEllipsoid::new(e);
+                &beyond
+            }
+        };
+        let bound = prepared.bounding_distance(&capsule.a, &capsule.b, capsule.radius);
+        if bound >= o.influence {
+            *min_obstacle = min_obstacle.min(bound);
+            return None;
+        }
+        let slot = (k < o.max_obstacles).then(|| c * o.max_obstacles + k);
+        let mut warm = slot.map_or(WarmStart::NONE, |s| self.hints[s]);
+        let p = capsule_ellipsoid_warm(
+            &capsule.a,
+            &capsule.b,
+            capsule.radius,
+            prepared,
+            o.distance_tolerance,
+            &mut warm,
+            o.influence,
+        );
+        if let Some(s) = slot {
+            self.hints[s] = warm;
+        }
+        *min_obstacle = min_obstacle.min(p.lower_bound);
+        Some(p)
     }
 
     /// One control tick: moves `q` towards `target` over `dt` seconds inside the joint limits,
