@@ -363,30 +363,97 @@ pub fn train_chain(
         ("psi", &samples.psi, scale(spacing[1])),
         ("alpha", &samples.alpha, scale(spacing[0])),
     ];
-    let (train, test) = split(n, options.seed);
-    let (train, test) = (&train[..], &test[..]);
-    let n_val = (n * 15) / 100;
-    let (validation, fit) = train.split_at(n_val.min(train.len() / 2));
-    let fit = &fit[..fit.len().min(options.max_fit_rows)];
-    let validation = &validation[..validation.len().min(options.max_fit_rows / 4)];
-
+    let rows = Rows::new(n, options);
     let mut regressors = Vec::with_capacity(3);
     let mut nmse = Vec::with_capacity(3);
     let mut reports = Vec::with_capacity(3);
     for (k, (name, values, sc)) in targets.into_iter().enumerate() {
         let target = quantity(name, sc, values)?;
-        let d = inputs.len();
-        let normalisers: Vec<_> = inputs.iter().map(|q| q.normaliser()).collect();
+        let link = Link {
+            index: k,
+            inputs: &inputs,
+            columns: &columns,
+            target: &target,
+            values,
+        };
+        let (regressor, error, report) = link.train(&rows, options)?;
+        regressors.push(regressor);
+        nmse.push(error);
+        reports.push(report);
+        inputs.push(target);
+        columns.push(values.clone());
+    }
+    let [kappa, psi, alpha] = to3(regressors)?;
+    Ok(TrainedChain {
+        model: ChainModel { kappa, psi, alpha },
+        nmse: to3(nmse)?,
+        reports: to3(reports)?,
+        samples: n,
+    })
+}
+
+/// The rows of a chain's samples (see the module documentation's splits): the training and
+/// test sets, and the training set's rows that feed Levenberg-Marquardt and that validate.
+struct Rows {
+    /// The training set.
+    train: Vec<usize>,
+    /// The test set.
+    test: Vec<usize>,
+    /// The validation rows of early stopping.
+    validation: Vec<usize>,
+    /// The rows Levenberg-Marquardt fits.
+    fit: Vec<usize>,
+}
+
+impl Rows {
+    /// The seeded split of `n` samples, capped by `options.max_fit_rows`.
+    fn new(n: usize, options: &TrainOptions) -> Self {
+        let (train, test) = split(n, options.seed);
+        let n_val = (n * 15) / 100;
+        let (validation, fit) = train.split_at(n_val.min(train.len() / 2));
+        let fit = fit[..fit.len().min(options.max_fit_rows)].to_vec();
+        let validation = validation[..validation.len().min(options.max_fit_rows / 4)].to_vec();
+        Self {
+            train,
+            test,
+            validation,
+            fit,
+        }
+    }
+}
+
+/// One network of a chain: target `index` (0 `kappa`, 1 `psi`, 2 `alpha`) from `inputs`
+/// (the descriptor then the earlier targets), their values by sample in `columns`.
+struct Link<'a> {
+    /// Which target.
+    index: usize,
+    /// The inputs' quantities.
+    inputs: &'a [Quantity],
+    /// The inputs' values, one column per input.
+    columns: &'a [Vec<f64>],
+    /// The target's quantity.
+    target: &'a Quantity,
+    /// The target's values.
+    values: &'a [f64],
+}
+
+impl Link<'_> {
+    /// Trains the network on `rows` (seeded by `options.seed` and the target's index): the
+    /// regressor, its NMSE on the training and test sets, the Levenberg-Marquardt run.
+    fn train(&self, rows: &Rows, options: &TrainOptions) -> Result<(Regressor, Nmse, LmReport)> {
+        let n = self.values.len();
+        let d = self.inputs.len();
+        let normalisers: Vec<_> = self.inputs.iter().map(|q| q.normaliser()).collect();
         let mut x = Vec::with_capacity(n * d);
         for i in 0..n {
-            for (q, column) in normalisers.iter().zip(&columns) {
+            for (q, column) in normalisers.iter().zip(self.columns) {
                 x.push(q.input(column[i]).0);
             }
         }
-        let out = target.normaliser();
-        let t: Vec<f64> = values.iter().map(|&v| out.target(v)).collect();
+        let out = self.target.normaliser();
+        let t: Vec<f64> = self.values.iter().map(|&v| out.target(v)).collect();
         let mlp = Mlp::new(d, &options.hidden)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(options.seed.wrapping_add(1 + k as u64));
+        let mut rng = ChaCha8Rng::seed_from_u64(options.seed.wrapping_add(1 + self.index as u64));
         let problem = Regression {
             mlp: &mlp,
             inputs: &x,
@@ -395,41 +462,22 @@ pub fn train_chain(
         let (p, report) = levenberg_marquardt(
             &problem,
             mlp.initial_parameters(&mut rng),
-            fit,
-            validation,
+            &rows.fit,
+            &rows.validation,
             &options.lm,
         );
         let nmse_of = |set: &[usize]| {
             mean_squared_error(&problem, &p, set) / variance(set.iter().map(|&i| t[i]))
         };
-        nmse.push(Nmse {
-            train: nmse_of(train),
-            test: nmse_of(test),
-        });
-        reports.push(report);
-        regressors.push(Regressor {
-            inputs: inputs.clone(),
-            target: target.clone(),
+        let nmse = Nmse {
+            train: nmse_of(&rows.train),
+            test: nmse_of(&rows.test),
+        };
+        let regressor = Regressor {
+            inputs: self.inputs.to_vec(),
+            target: self.target.clone(),
             network: mlp.to_network(&p),
-        });
-        inputs.push(target);
-        columns.push(values.clone());
+        };
+        Ok((regressor, nmse, report))
     }
-    let mut regressors = regressors.into_iter();
-    let mut next = || {
-        regressors
-            .next()
-            .ok_or_else(|| Error::invalid("regressor chain", "three regressors expected"))
-    };
-    let model = ChainModel {
-        kappa: next()?,
-        psi: next()?,
-        alpha: next()?,
-    };
-    Ok(TrainedChain {
-        model,
-        nmse: to3(nmse)?,
-        reports: to3(reports)?,
-        samples: n,
-    })
 }
