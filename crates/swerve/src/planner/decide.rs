@@ -136,23 +136,16 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         asks: Asks,
         from: &Vector3<f64>,
     ) -> Result<Vec<Engaged>> {
-        // Copies of one obstacle are decided and coupled once, by the first of them: a term
-        // each would multiply the avoidance by the number of copies.
-        let mut indices: Vec<usize> = Vec::new();
-        for i in (0..local.len()).filter(|&i| asks.engaged[i]) {
-            if !indices.iter().any(|&j| local[j] == local[i]) {
-                indices.push(i);
-            }
-        }
+        let indices = distinct_engaged(local, asks.engaged);
         let chosen: Vec<Ellipsoid> = indices.iter().map(|&i| local[i]).collect();
         let passings: Vec<Passing> = indices.iter().map(|&i| asks.passings[i]).collect();
+        let goal_local = frame.to_local_point(&request.goal);
         let rings = CostRings {
             directions: self.options.directions,
             table: request.table,
             workspace: request.workspace,
             local_to_world: local_to_world(frame),
         };
-        let goal_local = frame.to_local_point(&request.goal);
         let mut routes = rings.decide_along(
             &chosen,
             &passings,
@@ -165,95 +158,111 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 route.take(omega);
             }
         }
-        // The polyline of guidance runs through the detours in order along the path; the
-        // first one's starts where the path heads straight for its obstacle.
-        let mut order: Vec<usize> = (0..chosen.len()).collect();
-        order.sort_by(|&a, &b| passings[a].order(&passings[b]).then(a.cmp(&b)));
-        let mut guide_from = vec![(*from, None); chosen.len()];
-        let mut previous = None;
-        for &k in &order {
-            guide_from[k] = match previous {
-                Some(detour) => (detour, None),
-                None => first_guidance(&passings[k], from),
-            };
-            previous = Some(routes[k].detour);
-        }
+        let guide_from = guidance_starts(&passings, &routes, from);
         // The equivalent centred section stands on the path, which the system follows only
         // up to its first detour: with several engaged obstacles each is acted on at its own
         // centre.
         let single = indices.len() == 1;
+        let ends = (from, &goal_local);
         indices
             .iter()
             .zip(routes)
             .zip(passings)
-            .enumerate()
-            .map(|(k, ((&index, route), passing))| {
+            .zip(guide_from)
+            .map(|(((&index, route), passing), start)| {
                 let e = local[index];
-                let u = route.direction;
-                let h = passing.heading;
-                // Seen from a point on the line through the centre along the path's heading:
-                // the plane is spanned by the heading and the route.
-                let cut = PPlaneSection::new(&e, &(e.center - h), &h, &h, &u)?;
-                let (centre, descriptor) = if self.options.equivalent_section && single {
-                    // The sweep's obstacle is centred on the path; this one's top along the
-                    // route stands `height` above it. The equivalent centred section has the
-                    // same length and the same top, and the avoidance acts on its centre.
-                    let height = cut.lambda.y + (e.center - passing.point).dot(&u);
-                    let across = height.max(MIN_DESCRIPTOR);
-                    (passing.point, Section::new(cut.lambda.x, across))
-                } else {
-                    (e.center, Section::new(cut.lambda.x, cut.lambda.y))
-                };
+                let (cut, centre, descriptor) = self.describe(&e, &passing, &route, single)?;
                 let parameters = self.predictor.predict(descriptor, asks.requested[index])?;
-                // The side the avoidance term takes by itself, coming from the previous
-                // decision point: away from the centre it acts on.
-                let (start, start_plane) = guide_from[k];
-                let across = centre - start;
-                let across = across - h * across.dot(&h);
-                let reactive = if across.norm() > 1e-9 {
-                    -across.normalize()
-                } else {
-                    u
+                let guidance = self.guidance(centre, start, &passing, &route);
+                let delta = request.requested_clearance;
+                let reach = match asks.confined {
+                    true => self.reach(&e, delta, ends)?,
+                    false => None,
                 };
-                // No heading to guide along when the guidance would start on the detour point
-                // itself (online, the system can stand there).
-                let heading = route.detour - start;
-                let guided = (!self.options.guide_only_needed
-                    || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2)
-                    && heading.norm() > 1e-9;
-                let guidance = guided.then_some(Guidance {
-                    heading,
-                    window: Window {
-                        from: start_plane,
-                        until: Some(Plane {
-                            point: centre,
-                            normal: h,
-                        }),
-                    },
-                });
                 Ok(Engaged {
                     index,
                     passing,
-                    route,
                     section: cut,
                     descriptor,
                     requested: asks.requested[index],
-                    goal_room: e.signed_distance(&goal_local) - request.requested_clearance,
+                    goal_room: e.signed_distance(&goal_local) - delta,
                     coupling: CouplingDecision {
                         centre,
                         parameters,
-                        direction: u,
+                        direction: route.direction,
                         guidance,
-                        reach: match asks.confined {
-                            true => {
-                                self.reach(&e, request.requested_clearance, (from, &goal_local))?
-                            }
-                            false => None,
-                        },
+                        reach,
                     },
+                    route,
                 })
             })
             .collect()
+    }
+
+    /// Step 2 for the obstacle `e` passed at `passing` round `route`: its P-plane section,
+    /// the centre the avoidance acts on and `lambda'` as given to the predictor.
+    fn describe(
+        &self,
+        e: &Ellipsoid,
+        passing: &Passing,
+        route: &RouteDecision,
+        single: bool,
+    ) -> Result<(PPlaneSection, Vector3<f64>, Section)> {
+        let u = route.direction;
+        let h = passing.heading;
+        // Seen from a point on the line through the centre along the path's heading: the
+        // plane is spanned by the heading and the route.
+        let cut = PPlaneSection::new(e, &(e.center - h), &h, &h, &u)?;
+        let (centre, descriptor) = if self.options.equivalent_section && single {
+            // The sweep's obstacle is centred on the path; this one's top along the route
+            // stands `height` above it. The equivalent centred section has the same length
+            // and the same top, and the avoidance acts on its centre.
+            let height = cut.lambda.y + (e.center - passing.point).dot(&u);
+            let across = height.max(MIN_DESCRIPTOR);
+            (passing.point, Section::new(cut.lambda.x, across))
+        } else {
+            (e.center, Section::new(cut.lambda.x, cut.lambda.y))
+        };
+        Ok((cut, centre, descriptor))
+    }
+
+    /// Heading guidance towards `route`'s detour point from `start` (where the guidance
+    /// starts, and its plane), acting until the plane through `centre` across the path's
+    /// heading; none where the reactive term takes the route's side by itself (when the
+    /// options guide only where needed) or where there is no heading to guide along.
+    fn guidance(
+        &self,
+        centre: Vector3<f64>,
+        (start, start_plane): (Vector3<f64>, Option<Plane>),
+        passing: &Passing,
+        route: &RouteDecision,
+    ) -> Option<Guidance> {
+        let (u, h) = (route.direction, passing.heading);
+        // The side the avoidance term takes by itself, coming from the previous decision
+        // point: away from the centre it acts on.
+        let across = centre - start;
+        let across = across - h * across.dot(&h);
+        let reactive = if across.norm() > 1e-9 {
+            -across.normalize()
+        } else {
+            u
+        };
+        // No heading to guide along when the guidance would start on the detour point itself
+        // (online, the system can stand there).
+        let heading = route.detour - start;
+        let guided = (!self.options.guide_only_needed
+            || reactive.dot(&u) < std::f64::consts::FRAC_1_SQRT_2)
+            && heading.norm() > 1e-9;
+        guided.then_some(Guidance {
+            heading,
+            window: Window {
+                from: start_plane,
+                until: Some(Plane {
+                    point: centre,
+                    normal: h,
+                }),
+            },
+        })
     }
 
     /// The reach of the terms of the obstacle `e` (local frame) for the clearance `delta`, if
@@ -310,6 +319,40 @@ fn release_radius(engaged: &[Engaged]) -> f64 {
         .map(|e| e.goal_room)
         .fold(f64::INFINITY, f64::min);
     if room.is_finite() { room.max(0.0) } else { 0.0 }
+}
+
+/// The engaged obstacles, each once: copies of one obstacle are decided and coupled once, by
+/// the first of them (a term each would multiply the avoidance by the number of copies).
+fn distinct_engaged(local: &[Ellipsoid], engaged: &[bool]) -> Vec<usize> {
+    let mut indices: Vec<usize> = Vec::new();
+    for i in (0..local.len()).filter(|&i| engaged[i]) {
+        if !indices.iter().any(|&j| local[j] == local[i]) {
+            indices.push(i);
+        }
+    }
+    indices
+}
+
+/// Where each obstacle's guidance starts (and its plane): the polyline of guidance runs
+/// through the detours in order along the path; the first one's starts where the path heads
+/// straight for its obstacle.
+fn guidance_starts(
+    passings: &[Passing],
+    routes: &[RouteDecision],
+    from: &Vector3<f64>,
+) -> Vec<(Vector3<f64>, Option<Plane>)> {
+    let mut order: Vec<usize> = (0..passings.len()).collect();
+    order.sort_by(|&a, &b| passings[a].order(&passings[b]).then(a.cmp(&b)));
+    let mut guide_from = vec![(*from, None); passings.len()];
+    let mut previous = None;
+    for &k in &order {
+        guide_from[k] = match previous {
+            Some(detour) => (detour, None),
+            None => first_guidance(&passings[k], from),
+        };
+        previous = Some(routes[k].detour);
+    }
+    guide_from
 }
 
 /// Where the guidance towards the first obstacle's detour starts: `from`, the path's start

@@ -483,40 +483,14 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     ///
     /// Errors: invalid values, start = goal, the start or the goal inside an obstacle.
     pub fn plan(&self, request: &PlanRequest) -> Result<Plan> {
+        self.check(request)?;
         let PlanRequest {
             start,
             goal,
             requested_clearance: clearance,
             ..
         } = *request;
-        ensure_finite("start", start.as_slice())?;
-        ensure_finite("goal", goal.as_slice())?;
-        if !(clearance.is_finite() && clearance >= 0.0) {
-            return Err(Error::invalid(
-                "requested_clearance",
-                format!("must be finite and >= 0, got {clearance}"),
-            ));
-        }
         let frame = LocalFrame::new(&start, &goal)?;
-        if self.options.tuning.max_rollouts == 0 {
-            return Err(Error::invalid(
-                "planner max_rollouts",
-                "the planning budget must allow at least 1 rollout",
-            ));
-        }
-        for (i, e) in request.obstacles.iter().enumerate() {
-            // An obstacle whose bounding sphere leaves out start and goal needs no exact test.
-            let reach = e.semi_axes.max();
-            if (start - e.center).norm() > reach && (goal - e.center).norm() > reach {
-                continue;
-            }
-            if e.signed_distance(&start) <= 0.0 {
-                return Err(Error::StartInObstacle { obstacle: i });
-            }
-            if e.signed_distance(&goal) <= 0.0 {
-                return Err(Error::GoalInObstacle { obstacle: i });
-            }
-        }
         let local: Vec<Ellipsoid> = request
             .obstacles
             .iter()
@@ -574,6 +548,46 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
 }
 
 impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
+    /// The request's values, the planning budget, and the start and goal outside every
+    /// obstacle.
+    fn check(&self, request: &PlanRequest) -> Result<()> {
+        let PlanRequest {
+            start,
+            goal,
+            requested_clearance: clearance,
+            ..
+        } = *request;
+        ensure_finite("start", start.as_slice())?;
+        ensure_finite("goal", goal.as_slice())?;
+        if !(clearance.is_finite() && clearance >= 0.0) {
+            return Err(Error::invalid(
+                "requested_clearance",
+                format!("must be finite and >= 0, got {clearance}"),
+            ));
+        }
+        LocalFrame::new(&start, &goal)?;
+        if self.options.tuning.max_rollouts == 0 {
+            return Err(Error::invalid(
+                "planner max_rollouts",
+                "the planning budget must allow at least 1 rollout",
+            ));
+        }
+        for (i, e) in request.obstacles.iter().enumerate() {
+            // An obstacle whose bounding sphere leaves out start and goal needs no exact test.
+            let reach = e.semi_axes.max();
+            if (start - e.center).norm() > reach && (goal - e.center).norm() > reach {
+                continue;
+            }
+            if e.signed_distance(&start) <= 0.0 {
+                return Err(Error::StartInObstacle { obstacle: i });
+            }
+            if e.signed_distance(&goal) <= 0.0 {
+                return Err(Error::GoalInObstacle { obstacle: i });
+            }
+        }
+        Ok(())
+    }
+
     /// A plan under the barrier that does not reach the goal (the barrier held the system
     /// against an obstacle the learned terms would have passed closer) is searched again
     /// without it; the better by [`refine`]'s score is kept (a collision scores worst, so

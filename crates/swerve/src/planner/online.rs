@@ -428,24 +428,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
                 best = Some((0.0, engaged, time_scale, coupling));
                 break;
             }
-            let horizon = engaged
-                .iter()
-                .map(|e| e.passing.sample)
-                .max()
-                .map_or(ahead.len(), |s| s + s / 4 + PAST_PASSING)
-                .min(ahead.len().saturating_sub(1))
-                .max(1);
-            let check = self.planner.dmp.continue_local(
-                self.controller.movement(),
-                *self.controller.local_state(),
-                self.ticks,
-                horizon,
-                &coupling,
-            );
-            let per: Vec<f64> = engaged
-                .iter()
-                .map(|e| min_signed_distance(&check, &local[e.index]))
-                .collect();
+            let per = self.check(ahead.len(), &engaged, &coupling, &local);
             let score = online_score(&per, delta);
             let kept = per
                 .iter()
@@ -466,6 +449,47 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         let Some((_, engaged, time_scale, coupling)) = best else {
             return Ok(());
         };
+        self.install(&frame, &engaged, time_scale, &coupling)
+    }
+
+    /// The clearances of the engaged obstacles (`local`, local frame) along the rest of the
+    /// motion under `coupling`, up to where it has passed them (of the `ahead` samples).
+    fn check(
+        &self,
+        ahead: usize,
+        engaged: &[Engaged],
+        coupling: &Composition,
+        local: &[Ellipsoid],
+    ) -> Vec<f64> {
+        let horizon = engaged
+            .iter()
+            .map(|e| e.passing.sample)
+            .max()
+            .map_or(ahead, |s| s + s / 4 + PAST_PASSING)
+            .min(ahead.saturating_sub(1))
+            .max(1);
+        let check = self.planner.dmp.continue_local(
+            self.controller.movement(),
+            *self.controller.local_state(),
+            self.ticks,
+            horizon,
+            coupling,
+        );
+        engaged
+            .iter()
+            .map(|e| min_signed_distance(&check, &local[e.index]))
+            .collect()
+    }
+
+    /// Installs a re-decision: its terms and release, the remaining motion's duration
+    /// scaled by `time_scale`, and its summary.
+    fn install(
+        &mut self,
+        frame: &LocalFrame,
+        engaged: &[Engaged],
+        time_scale: f64,
+        coupling: &Composition,
+    ) -> Result<()> {
         self.coupling.replace(coupling.terms().iter().copied())?;
         self.coupling.set_release(*coupling.release());
         let remaining = self
@@ -477,7 +501,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         self.decided.clear();
         self.decided.extend(engaged.iter().map(|e| OnlineDecision {
             obstacle: self.ids[e.index],
-            ..summary(&frame, &self.request.obstacles, e)
+            ..summary(frame, &self.request.obstacles, e)
         }));
         self.decisions += 1;
         Ok(())

@@ -86,16 +86,12 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         budget: &mut Budget,
     ) -> Result<(Option<Candidate>, usize)> {
         let Setting {
-            frame,
             request,
             local,
             passings,
-            barrier,
-            near,
-            hold,
+            ..
         } = setting;
         let PlanRequest {
-            start,
             goal,
             requested_clearance: clearance,
             ..
@@ -125,70 +121,26 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     routes,
                     confined: true,
                 };
-                let from = Vector3::zeros();
-                let engaged = self.decide(frame, request, local, asks, &from)?;
-                let (tau, mut coupling) =
-                    self.couple(&from, &frame.to_local_point(goal), &engaged)?;
-                if let Some(barrier) = barrier {
-                    let guarded = |i: usize| engaged_set[i] || near[i];
-                    coupling.set_barrier(super::guard::select(barrier, guarded)?);
-                }
-                if !engaged.is_empty() {
-                    coupling.set_hold(hold.clone());
-                }
-                let tau = tau.max(tau_floor);
-                let modulated = self.dmp.rollout_arriving(
-                    start,
-                    goal,
-                    tau,
-                    &coupling,
-                    &self.options.arrival,
-                )?;
+                let (tau, engaged, modulated) = self.rollout(setting, asks, tau_floor)?;
                 rollouts += 1;
                 let bounds = PathBounds::new(&modulated.trajectory.positions);
                 let per = rollout_clearances(&bounds, &request.obstacles, engaged_set, cap);
                 let metrics = metrics_of(&modulated, &per, goal, clearance);
                 let score = score(&per, clearance, metrics.convergence, tuning);
                 let better = best.as_ref().is_none_or(|b| score > b.score);
-                // Kept: every clearance at least (about) Delta, the engaged ones not much more
-                // (a wide detour costs length and convergence), and the goal reached.
-                let satisfied = per.iter().all(|&c| c >= clearance * 0.98)
-                    && engaged
-                        .iter()
-                        .all(|e| per[e.index] <= clearance * 1.2 + 0.005)
-                    && metrics.convergence <= tuning.convergence_tolerance;
-                for (i, &c) in per.iter().enumerate() {
-                    if !engaged_set[i] && c < clearance {
-                        engaged_set[i] = true;
-                        newly_engaged = true;
-                    }
-                }
+                let satisfied = kept(&per, &engaged, metrics.convergence, clearance, tuning);
+                newly_engaged |= engage_too_close(&per, engaged_set, clearance);
                 let stop = satisfied || newly_engaged;
                 if !stop {
                     if self.options.time_scaling
                         && metrics.convergence > tuning.convergence_tolerance
                     {
-                        // Not arrived: the next rollouts get more time (a detour close to the goal
-                        // is made at the primitive's slow end, which the polyline of Sec. IV-E
-                        // does not see).
+                        // Not arrived: the next rollouts get more time (a detour close to the
+                        // goal is made at the primitive's slow end, which the polyline of
+                        // Sec. IV-E does not see).
                         tau_floor = tau_floor.max(tau * tuning.more_time);
                     }
-                    let free = per.iter().all(|&c| c > 0.0);
-                    for e in &engaged {
-                        requested[e.index] =
-                            if free && metrics.convergence > tuning.convergence_tolerance {
-                                // Collision-free but the goal is not reached: an obstacle near the
-                                // start or the goal leaves no room for `Delta` there, so ask for
-                                // less (the score weighs the shortfall against arriving).
-                                (requested[e.index] * tuning.back_off)
-                                    .max(tuning.min_request * clearance)
-                            } else {
-                                // Correct each engaged obstacle's request by its miss.
-                                let miss = clearance - per[e.index];
-                                (requested[e.index] + miss)
-                                    .clamp(0.5 * clearance, clearance + tuning.max_correction)
-                            };
-                    }
+                    self.correct(&mut requested, &engaged, &per, &metrics, clearance);
                 }
                 if better {
                     best = Some(Candidate {
@@ -210,6 +162,102 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         }
         Ok((best, rollouts))
     }
+
+    /// One rollout of the search: the decisions for `asks` (from the start), their coupling
+    /// (under the barrier and the hold, if on) and the time scaling (at least `tau_floor`).
+    fn rollout(
+        &self,
+        setting: &Setting,
+        asks: Asks,
+        tau_floor: f64,
+    ) -> Result<(f64, Vec<Engaged>, Motion)> {
+        let Setting {
+            frame,
+            request,
+            local,
+            barrier,
+            near,
+            hold,
+            ..
+        } = setting;
+        let from = Vector3::zeros();
+        let engaged = self.decide(frame, request, local, asks, &from)?;
+        let (tau, mut coupling) =
+            self.couple(&from, &frame.to_local_point(&request.goal), &engaged)?;
+        if let Some(barrier) = barrier {
+            let guarded = |i: usize| asks.engaged[i] || near[i];
+            coupling.set_barrier(super::guard::select(barrier, guarded)?);
+        }
+        if !engaged.is_empty() {
+            coupling.set_hold(hold.clone());
+        }
+        let tau = tau.max(tau_floor);
+        let modulated = self.dmp.rollout_arriving(
+            &request.start,
+            &request.goal,
+            tau,
+            &coupling,
+            &self.options.arrival,
+        )?;
+        Ok((tau, engaged, modulated))
+    }
+
+    /// The requests of the engaged obstacles after a rollout that missed: lowered when it was
+    /// collision-free but did not reach the goal, else corrected by each one's miss.
+    fn correct(
+        &self,
+        requested: &mut [f64],
+        engaged: &[Engaged],
+        per: &[f64],
+        metrics: &PathMetrics,
+        clearance: f64,
+    ) {
+        let tuning = &self.options.tuning;
+        let free = per.iter().all(|&c| c > 0.0);
+        for e in engaged {
+            requested[e.index] = if free && metrics.convergence > tuning.convergence_tolerance {
+                // Collision-free but the goal is not reached: an obstacle near the start or
+                // the goal leaves no room for `Delta` there, so ask for less (the score weighs
+                // the shortfall against arriving).
+                (requested[e.index] * tuning.back_off).max(tuning.min_request * clearance)
+            } else {
+                // Correct each engaged obstacle's request by its miss.
+                let miss = clearance - per[e.index];
+                (requested[e.index] + miss)
+                    .clamp(0.5 * clearance, clearance + tuning.max_correction)
+            };
+        }
+    }
+}
+
+/// Whether a rollout is kept as the search's answer: every clearance `per` at least (about)
+/// `Delta`, the engaged ones not much more (a wide detour costs length and convergence), and
+/// the goal reached.
+fn kept(
+    per: &[f64],
+    engaged: &[Engaged],
+    convergence: f64,
+    clearance: f64,
+    tuning: &Tuning,
+) -> bool {
+    per.iter().all(|&c| c >= clearance * 0.98)
+        && engaged
+            .iter()
+            .all(|e| per[e.index] <= clearance * 1.2 + 0.005)
+        && convergence <= tuning.convergence_tolerance
+}
+
+/// Engages the obstacles a rollout passed closer than `Delta` (clearances `per`); whether
+/// there was one.
+fn engage_too_close(per: &[f64], engaged_set: &mut [bool], clearance: f64) -> bool {
+    let mut newly = false;
+    for (i, &c) in per.iter().enumerate() {
+        if !engaged_set[i] && c < clearance {
+            engaged_set[i] = true;
+            newly = true;
+        }
+    }
+    newly
 }
 
 /// How well a rollout keeps `Delta` and reaches the goal: a collision is worst; otherwise
