@@ -47,9 +47,7 @@ impl ObstacleCoupling {
         // (Exact without a reach: a product by 1.0 changes no bit.)
         (pair * weight, weight)
     }
-}
 
-impl ObstacleCoupling {
     /// How far the obstacle is still ahead of a system at `y` moving along `ydot`: 1 while
     /// it is ahead or abreast (`cos theta >= 0`), 0 once it lies more than 60 degrees behind
     /// (`cos theta <= -1/2`), the smoothstep between. The hold yields to the pair only while
@@ -76,7 +74,8 @@ impl CouplingTerm for ObstacleCoupling {
 /// number of them: replacing or updating the obstacles between control ticks never allocates.
 /// Its [`CouplingTerm::correction`] is the barrier's; the sum is weighed by the release, and
 /// the hold, if set, acts where the obstacles' reaches leave room
-/// ([`CouplingTerm::acceleration_at`]: `sum * release + hold * prod_i (1 - reach_i)`).
+/// ([`CouplingTerm::acceleration_at`]: `sum * release + hold * prod_i (1 - reach_i ahead_i)`,
+/// [`ObstacleCoupling::ahead`] taken as 1 for a pair without a reach).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Composition {
     terms: Vec<ObstacleCoupling>,
