@@ -66,3 +66,30 @@ fn the_held_motion_strays_less_and_keeps_its_clearance() {
     // Measured: 2.0 cm held, 6.3 cm not.
     assert!(h < 0.4 * f && h < 0.025, "median stray {h} held, {f} not");
 }
+
+/// Why the 5 mm stray at `2 Delta` is out of reach for a smooth avoidance of an
+/// obstacle centred on the path (the README's number): a path that leaves the straight free
+/// path where it is `2 Delta` from a ball of radius `a` and turns on a circle of radius `rho`
+/// keeps `Delta` only if `rho <= Delta (2a + 3 Delta) / (2 (a + Delta))`, about `Delta`.
+#[test]
+fn the_stray_target_needs_turns_of_radius_about_delta() {
+    let (a, delta) = (0.08f64, 0.03f64);
+    let bound = delta * (2.0 * a + 3.0 * delta) / (2.0 * (a + delta));
+    // The closest the arc of radius rho (from x0 = -(a + 2 Delta), heading +x, turning away
+    // from the ball at the origin) comes to the ball's surface, sampled over a half turn.
+    let closest = |rho: f64| {
+        let x0 = -(a + 2.0 * delta);
+        (0..=20_000)
+            .map(|k| {
+                let phi = std::f64::consts::PI * k as f64 / 20_000.0;
+                let (x, y) = (x0 + rho * phi.sin(), rho * (1.0 - phi.cos()));
+                x.hypot(y) - a
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert!((closest(bound) - delta).abs() < 1e-6, "{}", closest(bound));
+    assert!(closest(1.1 * bound) < delta - 1e-3);
+    // 3.4 cm for a = 8 cm at Delta = 3 cm: about 10 m/s^2 across the path at 0.6 m/s.
+    assert!((bound - 0.0341).abs() < 1e-4, "{bound}");
+    assert!((0.6f64.powi(2) / bound - 10.56).abs() < 0.05);
+}
