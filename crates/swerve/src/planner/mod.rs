@@ -483,14 +483,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     ///
     /// Errors: invalid values, start = goal, the start or the goal inside an obstacle.
     pub fn plan(&self, request: &PlanRequest) -> Result<Plan> {
-        self.check(request)?;
+        let frame = self.check(request)?;
         let PlanRequest {
             start,
             goal,
             requested_clearance: clearance,
             ..
         } = *request;
-        let frame = LocalFrame::new(&start, &goal)?;
         let local: Vec<Ellipsoid> = request
             .obstacles
             .iter()
@@ -549,8 +548,8 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
 
 impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     /// The request's values, the planning budget, and the start and goal outside every
-    /// obstacle.
-    fn check(&self, request: &PlanRequest) -> Result<()> {
+    /// obstacle; the local frame of start and goal.
+    fn check(&self, request: &PlanRequest) -> Result<LocalFrame> {
         let PlanRequest {
             start,
             goal,
@@ -565,7 +564,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 format!("must be finite and >= 0, got {clearance}"),
             ));
         }
-        LocalFrame::new(&start, &goal)?;
+        let frame = LocalFrame::new(&start, &goal)?;
         if self.options.tuning.max_rollouts == 0 {
             return Err(Error::invalid(
                 "planner max_rollouts",
@@ -585,7 +584,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 return Err(Error::GoalInObstacle { obstacle: i });
             }
         }
-        Ok(())
+        Ok(frame)
     }
 
     /// A plan under the barrier that does not reach the goal (the barrier held the system
@@ -621,7 +620,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     }
 
     /// The hold to the pre-planned path `local_path` (local frame), if the options want one.
-    pub(super) fn hold_for(&self, local_path: &[Vector3<f64>]) -> Result<Option<PathHold>> {
+    fn hold_for(&self, local_path: &[Vector3<f64>]) -> Result<Option<PathHold>> {
         let Some(factor) = self.options.hold else {
             return Ok(None);
         };

@@ -38,13 +38,12 @@ use nalgebra::Vector3;
 use super::{check_vector, smoothstep};
 use crate::error::{Error, Result};
 
-/// A sample of the pre-planned path: where it is, its unit tangent and its length per step
-/// (both zero where the motion is at rest), and the hold's weight there ([`END`]).
+/// A sample of the pre-planned path: where it is, its unit tangent (zero where the motion is
+/// at rest), the hold's weight there ([`END`]) and the path's length up to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Sample {
     point: Vector3<f64>,
     tangent: Vector3<f64>,
-    step: f64,
     weight: f64,
     /// The path's length from its start.
     arc: f64,
@@ -122,7 +121,6 @@ impl PathHold {
                     } else {
                         Vector3::zeros()
                     },
-                    step: if moving { step } else { 0.0 },
                     weight: smoothstep(((length - arc[n]) / length - END) / END),
                     arc: arc[n],
                 }
@@ -157,7 +155,7 @@ impl PathHold {
         let mut m = n.min(last);
         for _ in 0..2 {
             let s = &self.path[m];
-            if s.step == 0.0 {
+            if s.tangent == Vector3::zeros() {
                 break;
             }
             // The sample whose arc length is nearest to this one's plus the projection.
