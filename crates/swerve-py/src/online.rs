@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use swerve::action::dmp::Dmp;
 use swerve::decision::regressor_chain::RegressorChain;
-use swerve::planner::{OnlineAvoidance, Planner};
+use swerve::planner::{OnlineAvoidance, Planner, REFINE_STEPS};
 
 use crate::arrays::{vector_out, vector3};
 use crate::chain::PyRegressorChain;
@@ -45,9 +45,10 @@ self_cell::self_cell!(
 
 /// Obstacle avoidance one control tick at a time (a Python control loop).
 ///
-/// The decisions (route, section, parameters) are made at the start and again whenever
-/// :meth:`update_obstacles` gets obstacles that moved by more than ``tolerance``; the time
-/// scaling is decided once, at the start. :meth:`step` integrates one tick of ``dt``.
+/// The decisions (route, section, parameters, duration) are made at the start and again
+/// whenever :meth:`update_obstacles` gets obstacles that moved by more than ``tolerance``;
+/// a re-decision's refinement is advanced by :meth:`refine` in the time a tick leaves.
+/// :meth:`step` integrates one tick of ``dt``.
 ///
 /// Args:
 ///     start, goal: ``[x, y, z]`` (m, world frame).
@@ -116,6 +117,22 @@ impl PyOnlineAvoidance {
         self.cell
             .with_dependent_mut(|_, online| online.update_obstacles(&obstacles))
             .py_err()
+    }
+
+    /// Advances the last re-decision's refinement by at most ``steps`` integration steps of
+    /// its check rollouts (the default fits beside a 1 kHz tick). Returns whether better
+    /// decisions were installed.
+    #[pyo3(signature = (steps = REFINE_STEPS))]
+    fn refine(&mut self, steps: usize) -> PyResult<bool> {
+        self.cell
+            .with_dependent_mut(|_, online| online.refine(steps))
+            .py_err()
+    }
+
+    /// Whether the last re-decision's refinement is still in progress.
+    #[getter]
+    fn refining(&self) -> bool {
+        self.cell.borrow_dependent().refining()
     }
 
     /// One control tick: returns the commanded ``(position, velocity)`` (world frame, two

@@ -85,11 +85,17 @@ fn an_obstacle_appearing_on_the_path_mid_motion_is_avoided_and_the_motion_arrive
         "left the primitive {apart} m before the obstacle appeared"
     );
     // It was decided for once at the start (nothing) and once when it appeared.
-    assert_eq!(run.redecisions.len(), 2, "{:?}", run.redecisions);
-    let t = run.redecisions[1].time;
+    let (refined, responses): (Vec<_>, Vec<_>) = run.redecisions.iter().partition(|r| r.refined);
+    assert_eq!(responses.len(), 2, "{:?}", run.redecisions);
+    let t = responses[1].time;
     assert!(
         (0.8 + 1.0 / 30.0 - 0.005..0.8 + 2.0 / 30.0 + 0.005).contains(&t),
         "decided at {t}"
+    );
+    // Its refinement, in slices beside the ticks, installed better decisions soon after.
+    assert!(
+        refined.iter().all(|r| r.time > t && r.time < t + 0.05),
+        "{refined:?}"
     );
     // The detour got more time: the motion is scaled beyond its nominal 2.5 s.
     assert!(

@@ -301,9 +301,10 @@ pub fn outcome_json(outcome: &Outcome, trajectory: Option<&Path>) -> serde_json:
 pub fn outcome_text(name: &str, outcome: &Outcome, trajectory: Option<&Path>) -> String {
     let mut s = format_plan(name, &outcome.plan);
     if let Some((redecisions, frames)) = &outcome.closed_loop {
+        let refined = redecisions.iter().filter(|r| r.refined).count();
         s.push_str(&format!(
-            "  closed loop: {frames} perception frames, decisions taken {} times\n",
-            redecisions.len()
+            "  closed loop: {frames} perception frames, decisions taken {} times, refined {refined} times\n",
+            redecisions.len() - refined
         ));
     }
     let v = &outcome.verdict;

@@ -48,8 +48,8 @@ use swerve::action::dmp::{Dmp, Motion};
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::geometry::moving::{MovingEllipsoid, ObstacleMotion};
 use swerve::planner::{
-    ClosedLoopOptions, PlanRequest, Planner, PlannerOptions, SimulatedSensor, moving_path_metrics,
-    simulate,
+    ClosedLoopOptions, PlanRequest, Planner, PlannerOptions, Redecision, SimulatedSensor,
+    moving_path_metrics, simulate,
 };
 
 use super::{Context, Experiment, Outcome, mean, median, min};
@@ -540,8 +540,13 @@ fn closed_loop(
         options,
     )?;
     let seconds = started.elapsed().as_secs_f64();
-    let m = measured(&run.executed, scene, demo, run.redecisions.len() - 1);
+    let m = measured(&run.executed, scene, demo, responses(&run.redecisions));
     Ok((m, seconds, run.executed))
+}
+
+/// The re-decisions after the first that answered perception (not a refinement's).
+fn responses(redecisions: &[Redecision]) -> usize {
+    redecisions.iter().filter(|r| !r.refined).count() - 1
 }
 
 /// The paper's open loop: one plan for the obstacles present at `t = 0`.
@@ -852,7 +857,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         "Curved demonstration: LASA {CURVED_SHAPE} scaled to a {CURVED_LENGTH} m path, flat. The decided-once method plans for the obstacles present at t = 0 where they are then; an obstacle that appears later is not in its plan."
     ));
     outcome.notes.push(
-        "Online, each re-decision is the regressor chain's prediction for the section, from the current state, without the plan-time refinement of the requested clearance that `Planner::plan` adds (a rollout per correction); on the curved demonstration, whose bends the chain (trained on one straight 1 m motion) does not know, the raw predictions fall short of Delta, as the static plans of the demonstrations experiment do before their refinement.".into(),
+        "Online, each re-decision installs the regressor chain's prediction for the section, from the current state, at once; its refinement (check rollouts of the rest of the motion, the requested clearances corrected by the misses, at most two rounds) then runs in slices, 500 integration steps per 5 ms tick (`OnlineAvoidance::refine`), and better decisions replace the chain's when a round ends. The chain, trained on one straight 1 m motion, falls short of Delta on the curved demonstration's bends without it.".into(),
     );
     outcome.notes.push(
         "Times are wall-clock on a shared machine, scenes run in parallel: they vary from run to run. The time per decision is the loop's whole simulation (every control tick included) over its decisions, so it bounds a re-decision's cost from above.".into(),

@@ -448,6 +448,10 @@ class OnlineAvoidance:
     ) -> None: ...
     def update_obstacles(self, obstacles: Iterable[Ellipsoid]) -> bool:
         """Gives the current obstacles; returns whether the decisions were made again."""
+    def refine(self, steps: int = 100) -> bool:
+        """Advances the last re-decision's refinement; returns whether it installed better decisions."""
+    @property
+    def refining(self) -> bool: ...
     def step(self, measured: Optional[Tuple[Vector, Vector]] = None) -> Tuple[F64, F64]:
         """One tick: the commanded ``(position, velocity)``."""
     @property

@@ -12,7 +12,7 @@
 use nalgebra::Vector3;
 
 use super::metrics::moving_path_metrics;
-use super::online::{OnlineAvoidance, OnlineDecision, Tracked};
+use super::online::{OnlineAvoidance, OnlineDecision, Tracked, refine_steps_for};
 use super::{ObstacleDecision, ParameterPredictor, Plan, PlanRequest, Planner};
 use crate::action::coupling::NoCoupling;
 use crate::action::dmp::Motion;
@@ -115,6 +115,10 @@ pub struct ClosedLoopOptions {
     /// Decide for moving obstacles where they will be (default on); off: where they were
     /// seen, as a loop without prediction would.
     pub predict: bool,
+    /// Integration steps of a re-decision's refinement per tick
+    /// ([`OnlineAvoidance::refine`]); default (`None`): [`refine_steps_for`] the DMP's `dt`,
+    /// the share of each tick that [`super::REFINE_STEPS`] takes of a 1 kHz tick.
+    pub refine_steps: Option<usize>,
 }
 
 impl Default for ClosedLoopOptions {
@@ -123,6 +127,7 @@ impl Default for ClosedLoopOptions {
             latency: 1.0 / 30.0,
             tolerance: 0.005,
             predict: true,
+            refine_steps: None,
         }
     }
 }
@@ -135,6 +140,9 @@ pub struct Redecision {
     pub time: f64,
     /// The engaged obstacles' decisions, `obstacle` being the perception identity.
     pub decisions: Vec<OnlineDecision>,
+    /// Whether these are the refinement of the re-decision before (better decisions its
+    /// check rollouts found), not a response to what perception reported.
+    pub refined: bool,
 }
 
 /// The executed motion of a simulated loop and its decisions.
@@ -178,16 +186,20 @@ pub fn simulate<P: ParameterPredictor + ?Sized>(
     };
     let dt = planner.dmp.params().dt;
     let arrival = planner.options.arrival;
+    let slice = options.refine_steps.unwrap_or_else(|| refine_steps_for(dt));
     let mut online = OnlineAvoidance::new(planner, start, capacity, options.tolerance)?;
     let mut redecisions = vec![Redecision {
         time: 0.0,
         decisions: named(online.decided(), &first.obstacles),
+        refined: false,
     }];
     let mut frames = 1;
     let mut pending = sensor.next_frame();
     let mut trajectory = Trajectory::with_capacity(online.controller().movement().steps() + 1);
     trajectory.push(0.0, request.start, Vector3::zeros());
     let mut tracks: Vec<Tracked> = Vec::with_capacity(capacity);
+    // The identities of the last frame's obstacles, for a refinement's decisions.
+    let mut seen = first.obstacles.clone();
     loop {
         let now = online.controller().time();
         // The newest frame that has reached the controller by now.
@@ -207,10 +219,19 @@ pub fn simulate<P: ParameterPredictor + ?Sized>(
                 redecisions.push(Redecision {
                     time: now,
                     decisions: named(online.decided(), &frame.obstacles),
+                    refined: false,
                 });
             }
+            seen = frame.obstacles;
         }
         let state = online.step(None)?;
+        if online.refine(slice)? {
+            redecisions.push(Redecision {
+                time: state.time,
+                decisions: named(online.decided(), &seen),
+                refined: true,
+            });
+        }
         trajectory.push(state.time, state.position, state.velocity);
         if state.done {
             let arrived = arrival.reached(

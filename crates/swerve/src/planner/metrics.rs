@@ -49,7 +49,7 @@ pub fn min_signed_distance(points: &[Vector3<f64>], e: &Ellipsoid) -> f64 {
 
 /// [`min_signed_distance`], given that the minimum is at most `best` (or `best` itself if no
 /// sample beats it).
-fn min_signed_distance_from(points: &[Vector3<f64>], e: &Ellipsoid, best: f64) -> f64 {
+pub(super) fn min_signed_distance_from(points: &[Vector3<f64>], e: &Ellipsoid, best: f64) -> f64 {
     let reach = e.semi_axes.max();
     points.iter().fold(best, |best, p| {
         if (p - e.center).norm() - reach >= best {

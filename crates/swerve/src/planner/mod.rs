@@ -53,6 +53,7 @@
 //! [`crate::action::coupling::PathHold`]).
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
+mod anytime;
 mod closed_loop;
 mod decide;
 mod guard;
@@ -72,7 +73,7 @@ pub use guard::BarrierOptions;
 pub use metrics::{
     NEAR_GOAL, PathBounds, PathMetrics, min_signed_distance, moving_path_metrics, path_metrics,
 };
-pub use online::{OnlineAvoidance, OnlineDecision, Tracked};
+pub use online::{OnlineAvoidance, OnlineDecision, REFINE_STEPS, Tracked, refine_steps_for};
 pub use refine::Tuning;
 
 use nalgebra::Vector3;

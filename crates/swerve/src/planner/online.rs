@@ -14,7 +14,10 @@
 //!   terms up to where it has passed the engaged obstacles, and each engaged obstacle whose
 //!   clearance missed `Delta` gets its requested clearance corrected by the miss and is
 //!   decided for again, at most [`ONLINE_REFINEMENT`] times; the best decisions are kept (the
-//!   chain, trained on a straight line, predicts weak terms on curved paths without it);
+//!   chain, trained on a straight line, predicts weak terms on curved paths without it).
+//!   Anytime ([`super::anytime`]): a re-decision installs the chain's decisions at once and
+//!   [`OnlineAvoidance::refine`] advances their refinement a bounded slice per call, so that
+//!   neither waits for the whole of it beside a 1 kHz tick;
 //! - the duration is decided again with the decisions: the remaining nominal duration is
 //!   scaled by the time scaling (Sec. IV-E) of the rest of the path through the new detour
 //!   points. The primitive runs at its own pace (the duration, not the pace, is scaled:
@@ -23,8 +26,8 @@
 
 use nalgebra::Vector3;
 
+use super::anytime::{Asked, Candidate, Refinement, correct, horizon, kept, online_score};
 use super::decide::{Asks, Engaged};
-use super::metrics::min_signed_distance;
 use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
 use crate::action::coupling::{Composition, NoCoupling};
@@ -40,9 +43,18 @@ use crate::geometry::moving::swept;
 /// [`super::PlannerOptions::refinement`] is lower, none for the paper's open loop).
 const ONLINE_REFINEMENT: usize = 2;
 
-/// Samples the refinement's check rollout runs past the last engaged obstacle's passing (and
-/// a quarter more): its clearance is made there.
-const PAST_PASSING: usize = 40;
+/// Integration steps of the refinement's check rollouts per [`OnlineAvoidance::refine`] call
+/// that fit beside a 1 kHz tick (`swerve bench --filter online`: `online_refine_slice_3obs`).
+pub const REFINE_STEPS: usize = 100;
+
+/// The refinement slice for ticks of `dt` seconds: the share of the tick that
+/// [`REFINE_STEPS`] takes of a 1 kHz one (at least [`REFINE_STEPS`]; 500 steps at the
+/// default 200 Hz). A step's cost does not depend on `dt`, and neither, so, does the
+/// refinement's duration in seconds.
+pub fn refine_steps_for(dt: f64) -> usize {
+    let ticks = (dt / 1e-3).max(1.0);
+    (REFINE_STEPS as f64 * ticks).round().min(1e9) as usize
+}
 
 /// The slowest speed (m/s) the sweep window of a moving obstacle divides by.
 const MIN_PASSING_SPEED: f64 = 0.05;
@@ -112,6 +124,9 @@ pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     decided: Vec<OnlineDecision>,
     /// The index in the last update of each obstacle decided for.
     ids: Vec<usize>,
+    /// The last re-decision's refinement, while in progress.
+    refinement: Option<Refinement>,
+    refinements: usize,
 }
 
 impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
@@ -152,6 +167,8 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             duration_ticks: 0,
             decided: Vec::with_capacity(capacity),
             ids: Vec::with_capacity(capacity),
+            refinement: None,
+            refinements: 0,
         };
         online.ids.extend(0..online.request.obstacles.len());
         let ahead = online.ahead();
@@ -179,6 +196,10 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         online.guard(obstacles.iter().map(|e| (e, &still)))?;
         online.request.obstacles = obstacles;
         online.redecide(&ahead)?;
+        // Before the motion starts there is time for the whole refinement.
+        while online.refining() {
+            online.refine(usize::MAX)?;
+        }
         Ok(online)
     }
 
@@ -195,6 +216,11 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     /// How many times the decisions were made (1 at the start, +1 per accepted change).
     pub fn decisions(&self) -> usize {
         self.decisions
+    }
+
+    /// How many times a refinement installed better decisions than its re-decision's.
+    pub fn refinements(&self) -> usize {
+        self.refinements
     }
 
     /// The engaged obstacles' decisions as last taken.
@@ -380,109 +406,139 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     }
 
     /// Decides for the current obstacles from the current state and installs the coupling
-    /// and the duration. Obstacles engaged: those within the clearance of the rest of the
-    /// pre-planned motion, where the decisions are taken ([`Passing`]).
+    /// and the duration at once; their refinement is left in progress
+    /// ([`OnlineAvoidance::refine`]). Obstacles engaged: those within the clearance of the
+    /// rest of the pre-planned motion, where the decisions are taken ([`Passing`]).
     fn redecide(&mut self, ahead: &[Vector3<f64>]) -> Result<()> {
         let frame = *self.controller.frame();
-        let here = self.controller.local_state().y;
         let local: Vec<Ellipsoid> = self
             .request
             .obstacles
             .iter()
             .map(|e| ellipsoid_to_local(&frame, e))
             .collect();
-        let goal = frame.to_local_point(&self.request.goal);
-        let engaged_set: Vec<bool> = local
-            .iter()
-            .map(|e| passes_within(ahead, e, self.request.requested_clearance))
-            .collect();
-        let passings: Vec<Passing> = local
-            .iter()
-            .map(|e| match self.planner.options.path_relative {
-                true => Passing::along(ahead, &e.center),
-                false => Passing::baseline(&e.center),
-            })
-            .collect();
         let delta = self.request.requested_clearance;
-        let mut requested = vec![delta; local.len()];
-        let routes = vec![None; local.len()];
-        // The refinement of the plan, online: the rest of the motion under the decided terms,
-        // up to where it has passed the engaged obstacles, and each engaged obstacle's
-        // request corrected by its miss, a few times; the best decisions are kept.
-        let rounds = self.planner.options.refinement.min(ONLINE_REFINEMENT);
-        let mut best: Option<(f64, Vec<Engaged>, f64, Composition)> = None;
-        for round in 0..=rounds {
-            let asks = Asks {
-                engaged: &engaged_set,
-                passings: &passings,
-                requested: &requested,
-                routes: &routes,
-                // An obstacle that appears or moves gets the terms' whole range at once.
-                confined: false,
-            };
-            let engaged = self
-                .planner
-                .decide(&frame, &self.request, &local, asks, &here)?;
-            let (time_scale, coupling) = self.planner.couple(&here, &goal, &engaged)?;
-            if engaged.is_empty() || rounds == 0 {
-                best = Some((0.0, engaged, time_scale, coupling));
-                break;
-            }
-            let per = self.check(ahead.len(), &engaged, &coupling, &local);
-            let score = online_score(&per, delta);
-            let kept = per
+        let asked = Asked {
+            frame,
+            engaged: local
                 .iter()
-                .all(|&c| c >= 0.98 * delta && c <= 1.2 * delta + 0.005);
-            for (e, c) in engaged.iter().zip(&per) {
-                requested[e.index] = (requested[e.index] + delta - c).clamp(
-                    0.5 * delta,
-                    delta + self.planner.options.tuning.max_correction,
-                );
-            }
-            if best.as_ref().is_none_or(|b| score > b.0) {
-                best = Some((score, engaged, time_scale, coupling));
-            }
-            if kept || round == rounds {
-                break;
-            }
-        }
-        let Some((_, engaged, time_scale, coupling)) = best else {
-            return Ok(());
+                .map(|e| passes_within(ahead, e, delta))
+                .collect(),
+            passings: local
+                .iter()
+                .map(|e| match self.planner.options.path_relative {
+                    true => Passing::along(ahead, &e.center),
+                    false => Passing::baseline(&e.center),
+                })
+                .collect(),
+            requested: vec![delta; local.len()],
+            local,
         };
-        self.install(&frame, &engaged, time_scale, &coupling)
-    }
-
-    /// The clearances of the engaged obstacles (`local`, local frame) along the rest of the
-    /// motion under `coupling`, up to where it has passed them (of the `ahead` samples).
-    fn check(
-        &self,
-        ahead: usize,
-        engaged: &[Engaged],
-        coupling: &Composition,
-        local: &[Ellipsoid],
-    ) -> Vec<f64> {
-        let horizon = engaged
-            .iter()
-            .map(|e| e.passing.sample)
-            .max()
-            .map_or(ahead, |s| s + s / 4 + PAST_PASSING)
-            .min(ahead.saturating_sub(1))
-            .max(1);
-        let check = self.planner.dmp.continue_local(
-            self.controller.movement(),
+        let decided = self.decide_for(&asked)?;
+        self.install(&frame, &decided.0, decided.1, &decided.2)?;
+        self.decisions += 1;
+        self.refinement = None;
+        let rounds = self.planner.options.refinement.min(ONLINE_REFINEMENT);
+        if decided.0.is_empty() || rounds == 0 {
+            return Ok(());
+        }
+        let end = self.ticks + horizon(&decided.0, ahead.len());
+        let candidate = Candidate::new(
+            decided,
+            true,
             *self.controller.local_state(),
             self.ticks,
-            horizon,
-            coupling,
+            &asked.local,
         );
-        engaged
-            .iter()
-            .map(|e| min_signed_distance(&check, &local[e.index]))
-            .collect()
+        self.refinement = Some(Refinement {
+            asked,
+            rounds,
+            round: 0,
+            end,
+            best: f64::NEG_INFINITY,
+            candidate,
+        });
+        Ok(())
     }
 
-    /// Installs a re-decision: its terms and release, the remaining motion's duration
-    /// scaled by `time_scale`, and its summary.
+    /// Whether the last re-decision's refinement is still in progress.
+    pub fn refining(&self) -> bool {
+        self.refinement.is_some()
+    }
+
+    /// Advances the last re-decision's refinement ([`super::anytime`]) by at most `steps`
+    /// integration steps of its check rollouts, [`REFINE_STEPS`] being a slice that fits
+    /// beside a 1 kHz tick; a round that ends is scored, its requests corrected and the next
+    /// round decided. Returns whether better decisions were installed. Call it in the time a
+    /// tick leaves, while [`OnlineAvoidance::refining`]; allocates only when a round ends.
+    pub fn refine(&mut self, steps: usize) -> Result<bool> {
+        let Some(mut r) = self.refinement.take() else {
+            return Ok(false);
+        };
+        let movement = self.controller.movement();
+        if !r
+            .candidate
+            .advance(self.planner.dmp, movement, &r.asked.local, r.end, steps)
+        {
+            self.refinement = Some(r);
+            return Ok(false);
+        }
+        let delta = self.request.requested_clearance;
+        let per = r.candidate.clearances();
+        let score = online_score(per, delta);
+        let done = kept(per, delta) || r.round == r.rounds;
+        let max_correction = self.planner.options.tuning.max_correction;
+        correct(
+            &mut r.asked.requested,
+            &r.candidate.engaged,
+            per,
+            delta,
+            max_correction,
+        );
+        let better = score > r.best;
+        if better {
+            r.best = score;
+        }
+        let installed = better && !r.candidate.installed;
+        if installed {
+            let c = &r.candidate;
+            self.install(&r.asked.frame, &c.engaged, c.time_scale, &c.coupling)?;
+            self.refinements += 1;
+        }
+        if done || self.ticks + 1 >= r.end {
+            return Ok(installed);
+        }
+        r.round += 1;
+        let decided = self.decide_for(&r.asked)?;
+        let state = *self.controller.local_state();
+        r.candidate = Candidate::new(decided, false, state, self.ticks, &r.asked.local);
+        self.refinement = Some(r);
+        Ok(installed)
+    }
+
+    /// The decisions for `asked` from the current position, their duration's time scale and
+    /// their composition (no barrier: the check sees the learned terms alone).
+    fn decide_for(&self, asked: &Asked) -> Result<(Vec<Engaged>, f64, Composition)> {
+        let here = self.controller.local_state().y;
+        let goal = asked.frame.to_local_point(&self.request.goal);
+        let routes = vec![None; asked.local.len()];
+        let asks = Asks {
+            engaged: &asked.engaged,
+            passings: &asked.passings,
+            requested: &asked.requested,
+            routes: &routes,
+            // An obstacle that appears or moves gets the terms' whole range at once.
+            confined: false,
+        };
+        let engaged =
+            self.planner
+                .decide(&asked.frame, &self.request, &asked.local, asks, &here)?;
+        let (time_scale, coupling) = self.planner.couple(&here, &goal, &engaged)?;
+        Ok((engaged, time_scale, coupling))
+    }
+
+    /// Installs decisions: their terms and release, the remaining motion's duration
+    /// scaled by `time_scale`, and their summary.
     fn install(
         &mut self,
         frame: &LocalFrame,
@@ -503,25 +559,8 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             obstacle: self.ids[e.index],
             ..summary(frame, &self.request.obstacles, e)
         }));
-        self.decisions += 1;
         Ok(())
     }
-}
-
-/// How well the clearances `per` of the engaged obstacles keep `delta`: a collision is worst,
-/// then the shortfall of the smallest, then (a quarter as much) the mean excess.
-fn online_score(per: &[f64], delta: f64) -> f64 {
-    let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
-    let d = delta.max(1e-3);
-    if worst <= 0.0 {
-        return -1e3 + worst / d;
-    }
-    let excess = per
-        .iter()
-        .map(|&c| (c - delta).clamp(0.0, delta))
-        .sum::<f64>()
-        / per.len() as f64;
-    -(delta - worst).max(0.0) / d - 0.25 * excess / d
 }
 
 /// Whether the path `points` passes `e` closer than `threshold` (the exact distance only
