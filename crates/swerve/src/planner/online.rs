@@ -111,6 +111,12 @@ pub struct OnlineDecision {
 /// parameters, duration: the module docs, from the current state) only when the obstacles to
 /// decide for changed by more than a tolerance, never on every tick.
 /// [`OnlineAvoidance::step`] is one control tick and never allocates.
+///
+/// A re-decision acts at once with the chain's decisions; their refinement (check rollouts
+/// of the rest of the motion, the requested clearances corrected by the misses, at most two
+/// rounds) is advanced by [`OnlineAvoidance::refine`] in slices, in the time a tick leaves,
+/// and replaces them when it finds better ones. At the start ([`OnlineAvoidance::new`]) it
+/// is done whole.
 pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     planner: Planner<'a, P>,
     request: PlanRequest,
@@ -466,9 +472,9 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         self.refinement.is_some()
     }
 
-    /// Advances the last re-decision's refinement ([`super::anytime`]) by at most `steps`
-    /// integration steps of its check rollouts, [`REFINE_STEPS`] being a slice that fits
-    /// beside a 1 kHz tick; a round that ends is scored, its requests corrected and the next
+    /// Advances the last re-decision's refinement (see [`OnlineAvoidance`]) by at most
+    /// `steps` integration steps of its check rollouts, [`REFINE_STEPS`] being a slice that
+    /// fits beside a 1 kHz tick; a round that ends is scored, its requests corrected and the next
     /// round decided. Returns whether better decisions were installed. Call it in the time a
     /// tick leaves, while [`OnlineAvoidance::refining`]; allocates only when a round ends.
     pub fn refine(&mut self, steps: usize) -> Result<bool> {

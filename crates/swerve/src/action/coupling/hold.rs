@@ -25,8 +25,9 @@
 //! the term is weighed by `prod_i (1 - w_i)` over the obstacles' reaches: full away from every
 //! obstacle, none where one's terms act fully, but a confined pair yields only while its
 //! obstacle is ahead ([`super::ObstacleCoupling::ahead`]): once passed, the motion is pulled
-//! back at once, the barrier keeping the clearance. It fades out over the last tenth of the
-//! path (none over its last 5 %), where the primitive's attractor ends the motion at the goal.
+//! back at once, the barrier keeping the clearance. It fades out over the last 5 % of the
+//! path's length (none over its last 2.5 %, [`END`]), where the primitive's attractor ends the
+//! motion at the goal.
 //!
 //! Scale: `K` and `D` are in the units of eq (1) (phase time), so the stiffened return takes
 //! the same share of any motion, fast or slow, long or short.
