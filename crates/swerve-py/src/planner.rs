@@ -15,7 +15,9 @@ use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::cost_rings::{TableConstraint, Workspace};
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::geometry::ellipsoid::Ellipsoid;
-use swerve::planner::{PlanRequest, Planner, PlannerOptions};
+use swerve::planner::{
+    BarrierOptions, HOLD_FACTOR, PlanRequest, Planner, PlannerOptions, ReachBand,
+};
 
 use crate::arrays::vector3;
 use crate::chain::PyRegressorChain;
@@ -27,7 +29,9 @@ use crate::plan::{PyPlan, PyTable};
 
 /// The planner's options from keyword arguments (`paper`, `directions`, `time_scaling`,
 /// `refinement`, `route_retries`, `engage_only_needed`, `guide_only_needed`,
-/// `equivalent_section`); an unknown key is an error naming it.
+/// `equivalent_section`, `path_relative`, `goal_release`, `barrier`, `reach`, `hold`: the
+/// fields of `PlannerOptions`, the last three on or off with their defaults, `hold` also
+/// a factor); an unknown key is an error naming it.
 pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
     let Some(kwargs) = kwargs else {
         return Ok(PlannerOptions::default());
@@ -62,16 +66,39 @@ pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
             "engage_only_needed" => o.engage_only_needed = flag(&value)?,
             "guide_only_needed" => o.guide_only_needed = flag(&value)?,
             "equivalent_section" => o.equivalent_section = flag(&value)?,
+            "path_relative" => o.path_relative = flag(&value)?,
+            "goal_release" => o.goal_release = flag(&value)?,
+            "barrier" => o.barrier = flag(&value)?.then(BarrierOptions::default),
+            "reach" => o.reach = flag(&value)?.then(ReachBand::default),
+            "hold" => o.hold = hold(&value)?,
             other => {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                     "unknown planner option {other:?} (expected paper, directions, time_scaling, \
-                     refinement, route_retries, engage_only_needed, guide_only_needed or \
-                     equivalent_section)"
+                     refinement, route_retries, engage_only_needed, guide_only_needed, \
+                     equivalent_section, path_relative, goal_release, barrier, reach or hold)"
                 )));
             }
         }
     }
     Ok(o)
+}
+
+/// The `hold` option: `None` or `False` for none, `True` for the default factor, or the
+/// factor (a number >= 1).
+fn hold(v: &Bound<'_, PyAny>) -> PyResult<Option<f64>> {
+    if v.is_none() {
+        return Ok(None);
+    }
+    if let Ok(on) = v.extract::<bool>() {
+        return Ok(on.then_some(HOLD_FACTOR));
+    }
+    match v.extract::<f64>() {
+        Ok(f) if f.is_finite() && f >= 1.0 => Ok(Some(f)),
+        _ => Err(invalid(
+            "hold",
+            format!("expected None, a bool or a factor >= 1, got {v}"),
+        )),
+    }
 }
 
 /// The obstacles of a Python iterable of `Ellipsoid`s.

@@ -89,6 +89,27 @@ def test_a_plan_avoids_an_obstacle_on_the_baseline_and_keeps_the_clearance():
     assert paper.rollouts == 1
 
 
+def test_the_terms_confined_to_the_obstacle_and_the_hold_can_be_turned_off():
+    e = swerve.Ellipsoid.sphere([0.5, 0.02, 0.0], 0.05)
+    plans = {
+        "confined": swerve.Planner().plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+        "free": swerve.Planner(reach=False, hold=None).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+        "held harder": swerve.Planner(hold=8.0).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+    }
+    def stray(plan):  # how far the path is from the pre-planned one beyond 2 Delta of the ball
+        pre = plan.preplanned.positions
+        far = [p for p in plan.modulated.positions if e.signed_distance(np.array([p]))[0] > 0.1]
+        return max(np.linalg.norm(pre - p, axis=1).min() for p in far)
+    for name, plan in plans.items():
+        assert plan.metrics.collisions == 0 and plan.metrics.arrived, name
+    assert stray(plans["confined"]) < 0.5 * stray(plans["free"])
+    assert stray(plans["held harder"]) <= stray(plans["confined"]) + 1e-3
+    with pytest.raises(ValueError, match="hold"):
+        swerve.Planner(hold=0.5)
+    with pytest.raises(ValueError, match="barrier"):
+        swerve.Planner(barrier="yes")
+
+
 def test_the_library_messages_are_value_errors():
     planner = swerve.Planner()
     with pytest.raises(ValueError, match="encloses the start"):

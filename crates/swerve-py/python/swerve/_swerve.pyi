@@ -394,6 +394,11 @@ class Planner:
         engage_only_needed: bool = True,
         guide_only_needed: bool = True,
         equivalent_section: bool = True,
+        path_relative: bool = True,
+        goal_release: bool = True,
+        barrier: bool = True,
+        reach: bool = True,
+        hold: Union[bool, float, None] = 5.0,
     ) -> None: ...
     def plan(
         self,
@@ -418,6 +423,11 @@ def plan(
     engage_only_needed: bool = True,
     guide_only_needed: bool = True,
     equivalent_section: bool = True,
+    path_relative: bool = True,
+    goal_release: bool = True,
+    barrier: bool = True,
+    reach: bool = True,
+    hold: Union[bool, float, None] = 5.0,
 ) -> Plan:
     """Plans a scene: a dict with the scene file's keys, or a TOML/JSON scene file."""
 
@@ -445,6 +455,11 @@ class OnlineAvoidance:
         engage_only_needed: bool = True,
         guide_only_needed: bool = True,
         equivalent_section: bool = True,
+        path_relative: bool = True,
+        goal_release: bool = True,
+        barrier: bool = True,
+        reach: bool = True,
+        hold: Union[bool, float, None] = 5.0,
     ) -> None: ...
     def update_obstacles(self, obstacles: Iterable[Ellipsoid]) -> bool:
         """Gives the current obstacles; returns whether the decisions were made again."""

@@ -159,7 +159,9 @@ pub struct ClosedLoop {
 }
 
 /// Simulates the loop for `request` (its obstacles are ignored: the sensor's frames replace
-/// them) with room for `capacity` obstacles at once.
+/// them) with room for `capacity` obstacles at once. Each tick: the newest frame that has
+/// reached the controller goes to [`OnlineAvoidance::update_tracks`], the controller steps,
+/// and the last re-decision's refinement advances by [`ClosedLoopOptions::refine_steps`].
 ///
 /// Errors: those of [`OnlineAvoidance`] (a frame with more obstacles than `capacity`), an
 /// invalid latency or tolerance.
