@@ -93,3 +93,33 @@ fn the_stray_target_needs_turns_of_radius_about_delta() {
     assert!((bound - 0.0341).abs() < 1e-4, "{bound}");
     assert!((0.6f64.powi(2) / bound - 10.56).abs() < 0.05);
 }
+
+/// A motion that cut a bend runs ahead of its phase; held back along the path, it reaches the
+/// goal in step with the demonstration. The Zshape's pre-planned path comes within 5 mm of
+/// the goal, leaves it by 12 mm and comes back; met early and from another direction, that
+/// hook was an overshoot of 6-19 mm in the Zshape scenes of `swerve reproduce
+/// demonstrations` before the hold held back (every one is within 5 mm now).
+#[test]
+fn a_motion_ahead_of_its_time_meets_the_goal_in_step() {
+    let lasa = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/lasa"));
+    let chain = RegressorChain::embedded_default().unwrap();
+    let shapes = placed_shapes(&lasa, DmpParams::default()).unwrap();
+    let all = scenes(&shapes, 2019).unwrap();
+    let zshape: Vec<&Scene> = all
+        .iter()
+        .filter(|s| shapes[s.shape].name == "Zshape")
+        .collect();
+    assert!(zshape.len() >= 30, "{} scenes", zshape.len());
+    let worst = zshape
+        .iter()
+        .map(|s| {
+            let shape = &shapes[s.shape];
+            let plan = Planner::new(&shape.dmp, &chain).plan(&s.request).unwrap();
+            let m = measure_plan(&plan, s, shape.dmp.duration());
+            assert!(m.arrived && !m.collided);
+            m.overshoot
+        })
+        .fold(0.0, f64::max);
+    eprintln!("Zshape: overshoot beyond the pre-planned path's at most {worst:.4} m");
+    assert!(worst <= 5e-3, "{worst}");
+}

@@ -8,7 +8,7 @@
 //! a second later. With the obstacles' terms confined but no hold, `swerve reproduce
 //! demonstrations` measured the path a median 3.6 cm from the obstacle-free rollout after its
 //! obstacles (at more than `2 Delta` from them); with the hold (`m = 5`), the median stray
-//! per row is 0.25-2.5 cm.
+//! per row is 0.18-2.5 cm.
 //!
 //! [`PathHold`] stiffens that return across the path, by a factor `m` in frequency:
 //!
@@ -16,10 +16,15 @@
 //!
 //! with `e_perp` the part across the path's tangent `t` of `p - y` (`p` the pre-planned point
 //! the system is abreast of) and `z_perp` that of the velocity `z`: across the path, the
-//! deviation is then critically damped at `m omega`. Nothing acts along the path (the system
-//! that fell behind on its detour catches up at the primitive's own rate, not with a jolt),
-//! and nothing where the pre-planned motion is at rest (at the goal, the primitive's attractor
-//! holds it). The point abreast is found from the step index `n` (the pre-planned sample of
+//! deviation is then critically damped at `m omega`. Along the path it acts only on a motion
+//! ahead of its time (the point abreast later than the pre-planned sample of the same step, as
+//! after cutting a bend): `HELD_BACK K` times the distance to that sample along the tangent,
+//! one-sided, so it stops once the motion is back in step. The forcing term is indexed by the
+//! phase: a motion that runs ahead of its phase meets the demonstration's late shape (its
+//! hook at the goal, say) where the demonstration did not make it, and overshoots the goal. A
+//! motion that fell behind on its detour catches up at the primitive's own rate (no pull
+//! forward: no jolt). Nothing acts where the pre-planned motion is at rest (at the goal, the
+//! primitive's attractor holds it). The point abreast is found from the step index `n` (the pre-planned sample of
 //! the same time) by two projections on the tangent, each a move of `(y - p) . t` along the
 //! path's arc length (a bisection of the samples' arc lengths: no allocation, `O(log N)`). In a [`super::Composition`]
 //! the term is weighed by `prod_i (1 - w_i)` over the obstacles' reaches: full away from every
@@ -54,6 +59,13 @@ struct Sample {
 /// its end: there the primitive's attractor brings the motion to the goal by itself (a
 /// stiffness across a tangent that turns as the motion slows would hold it off the goal).
 const END: f64 = 0.025;
+
+/// The stiffness along the path that holds back a motion ahead of its time, as a share of
+/// the stiffness `K` across it (module docs). `swerve reproduce demonstrations` measured the
+/// overshoot beyond the pre-planned path's: 12 of the 1,075 scenes over 5 mm (18.7 mm at
+/// most) without it, 2 with it (5.8 mm at most). Two-sided (pulling forward too), 0.15-0.25
+/// gave the same 2, 0.1 and 0.3 gave 4 (one of 19.7 mm at 0.3), 0.5 and more gave more.
+const HELD_BACK: f64 = 0.2;
 
 /// The pre-planned path the motion is held to across its tangent, in the frame the DMP runs
 /// in, one sample per integration step (shared, so copies of a composition are cheap).
@@ -174,7 +186,8 @@ impl PathHold {
     /// `C_H` at step `n` for the position `y` and phase-time velocity `z` (module docs).
     #[inline]
     pub fn acceleration_at(&self, n: usize, y: &Vector3<f64>, z: &Vector3<f64>) -> Vector3<f64> {
-        let s = &self.path[self.abreast(n, y)];
+        let m = self.abreast(n, y);
+        let s = &self.path[m];
         if s.weight == 0.0 {
             return Vector3::zeros();
         }
@@ -182,7 +195,14 @@ impl PathHold {
         let e = s.point - y;
         let across = e - t * e.dot(t);
         let drift = z - t * z.dot(t);
-        (across * self.stiffness - drift * self.damping) * s.weight
+        let mut c = across * self.stiffness - drift * self.damping;
+        let now = &self.path[n.min(self.path.len() - 1)];
+        if m > n && now.tangent != Vector3::zeros() {
+            // Ahead of its time: held back along the path towards the sample of this step.
+            let behind = (now.point - y).dot(t).min(0.0);
+            c += t * (behind * self.stiffness * HELD_BACK);
+        }
+        c * s.weight
     }
 }
 
@@ -209,6 +229,12 @@ mod tests {
             (c - Vector3::new(0.0, -0.02 * k, 0.0)).norm() < 1e-12,
             "{c:?}"
         );
+        // Ahead of its time by 100 samples: held back along the path too.
+        let y = Vector3::new(0.6, 0.02, 0.0);
+        assert_eq!(hold.abreast(500, &y), 600);
+        let c = hold.acceleration_at(500, &y, &Vector3::new(0.5, 0.0, 0.0));
+        let back = Vector3::new(-0.1 * k * HELD_BACK, -0.02 * k, 0.0);
+        assert!((c - back).norm() < 1e-9, "{c:?}");
         // A drift across the path is damped.
         let c = hold.acceleration_at(
             400,
