@@ -8,17 +8,39 @@ use std::path::PathBuf;
 use swerve::action::dmp::DmpParams;
 use swerve::decision::regressor_chain::RegressorChain;
 use swerve::planner::{HOLD_FACTOR, Planner, PlannerOptions, ReachBand};
-use swerve_eval::experiment::demonstrations::{Layout, Scene, measure_plan, placed_shapes, scenes};
+use swerve_eval::experiment::demonstrations::{
+    Layout, Measured, PlacedShape, Scene, measure_plan, placed_shapes, scenes,
+};
 
 /// Curved shapes whose obstacles sit on the arc.
 const SHAPES: [&str; 3] = ["BendedLine", "NShape", "Leaf_2"];
 
+/// The demonstrations experiment's shapes and scenes, and the chain.
+fn lasa() -> (Vec<PlacedShape>, Vec<Scene>, RegressorChain) {
+    let dir = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/lasa"));
+    let shapes = placed_shapes(&dir, DmpParams::default()).unwrap();
+    let all = scenes(&shapes, 2019).unwrap();
+    (shapes, all, RegressorChain::embedded_default().unwrap())
+}
+
+/// `s` planned with `options` and measured as the experiment measures it.
+fn planned(
+    shapes: &[PlacedShape],
+    chain: &RegressorChain,
+    s: &Scene,
+    options: &PlannerOptions,
+) -> Measured {
+    let shape = &shapes[s.shape];
+    let plan = Planner::new(&shape.dmp, chain)
+        .options(*options)
+        .plan(&s.request)
+        .unwrap();
+    measure_plan(&plan, s, shape.dmp.duration())
+}
+
 /// Per on-path scene of [`SHAPES`]: (stray in m, clearance over Delta, arrived, collided).
 fn outcomes(options: &PlannerOptions) -> Vec<(f64, f64, bool, bool)> {
-    let lasa = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/lasa"));
-    let chain = RegressorChain::embedded_default().unwrap();
-    let shapes = placed_shapes(&lasa, DmpParams::default()).unwrap();
-    let all = scenes(&shapes, 2019).unwrap();
+    let (shapes, all, chain) = lasa();
     let picked: Vec<&Scene> = all
         .iter()
         .filter(|s| SHAPES.contains(&shapes[s.shape].name.as_str()) && s.layout == Layout::OnPath)
@@ -27,12 +49,7 @@ fn outcomes(options: &PlannerOptions) -> Vec<(f64, f64, bool, bool)> {
     picked
         .iter()
         .map(|s| {
-            let shape = &shapes[s.shape];
-            let plan = Planner::new(&shape.dmp, &chain)
-                .options(*options)
-                .plan(&s.request)
-                .unwrap();
-            let m = measure_plan(&plan, s, shape.dmp.duration());
+            let m = planned(&shapes, &chain, s, options);
             (
                 m.stray,
                 m.clearance / s.request.requested_clearance,
@@ -63,6 +80,7 @@ fn the_held_motion_strays_less_and_keeps_its_clearance() {
         median(held.iter().map(|o| o.0).collect()),
         median(free.iter().map(|o| o.0).collect()),
     );
+    eprintln!("median stray {h:.4} m held, {f:.4} m not");
     // Measured: 2.0 cm held, 6.3 cm not.
     assert!(h < 0.4 * f && h < 0.025, "median stray {h} held, {f} not");
 }
@@ -101,10 +119,7 @@ fn the_stray_target_needs_turns_of_radius_about_delta() {
 /// demonstrations` before the hold held back (every one is within 5 mm now).
 #[test]
 fn a_motion_ahead_of_its_time_meets_the_goal_in_step() {
-    let lasa = PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/lasa"));
-    let chain = RegressorChain::embedded_default().unwrap();
-    let shapes = placed_shapes(&lasa, DmpParams::default()).unwrap();
-    let all = scenes(&shapes, 2019).unwrap();
+    let (shapes, all, chain) = lasa();
     let zshape: Vec<&Scene> = all
         .iter()
         .filter(|s| shapes[s.shape].name == "Zshape")
@@ -113,9 +128,7 @@ fn a_motion_ahead_of_its_time_meets_the_goal_in_step() {
     let worst = zshape
         .iter()
         .map(|s| {
-            let shape = &shapes[s.shape];
-            let plan = Planner::new(&shape.dmp, &chain).plan(&s.request).unwrap();
-            let m = measure_plan(&plan, s, shape.dmp.duration());
+            let m = planned(&shapes, &chain, s, &PlannerOptions::default());
             assert!(m.arrived && !m.collided);
             m.overshoot
         })
