@@ -31,7 +31,9 @@
 //! Beyond the paper, [`PlannerOptions::refinement`] closes the loop at plan time: the rollout
 //! is cheap (tens of microseconds), so after it each engaged obstacle whose clearance missed
 //! `Delta` (by falling short, or by exceeding it by more than a fifth) gets its requested
-//! clearance corrected by the miss and its parameters predicted again, a few times; a
+//! clearance corrected by the miss and its parameters predicted again, a few times (fewer
+//! when a round's corrections moved no missed clearance: the clearance barrier, not the
+//! learned terms, holds the path there); a
 //! collision-free rollout that does not reach the goal (an obstacle near the start
 //! or the goal leaves no room for `Delta` there) lowers the requests instead, and gives the
 //! later rollouts more time (a detour near the goal is made at the primitive's slow end,

@@ -109,6 +109,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         // inner loop: refinement of the requested clearances.
         for _ in 0..=local.len() {
             let mut newly_engaged = false;
+            let mut previous: Option<(Vec<f64>, f64)> = None;
             for _ in 0..=self.options.refinement {
                 if !budget.take() {
                     break;
@@ -130,7 +131,11 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 let better = best.as_ref().is_none_or(|b| score > b.score);
                 let satisfied = kept(&per, &engaged, metrics.convergence, clearance, tuning);
                 newly_engaged |= engage_too_close(&per, engaged_set, clearance);
-                let stop = satisfied || newly_engaged;
+                let is_engaged = |i: usize| engaged.iter().any(|e| e.index == i);
+                let stalled = previous.as_ref().is_some_and(|p| {
+                    stalled(p, (&per, tau), |i| missed(per[i], is_engaged(i), clearance))
+                });
+                let stop = satisfied || newly_engaged || stalled;
                 if !stop {
                     if self.options.time_scaling
                         && metrics.convergence > tuning.convergence_tolerance
@@ -142,6 +147,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                     }
                     self.correct(&mut requested, &engaged, &per, &metrics, clearance);
                 }
+                previous = Some((per.clone(), tau));
                 if better {
                     best = Some(Candidate {
                         tau,
@@ -230,8 +236,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     }
 }
 
-/// Whether a rollout is kept as the search's answer: every clearance `per` at least (about)
-/// `Delta`, the engaged ones not much more (a wide detour costs length and convergence), and
+/// Whether a rollout is kept as the search's answer: no clearance of `per` [`missed`], and
 /// the goal reached.
 fn kept(
     per: &[f64],
@@ -240,11 +245,31 @@ fn kept(
     clearance: f64,
     tuning: &Tuning,
 ) -> bool {
-    per.iter().all(|&c| c >= clearance * 0.98)
-        && engaged
-            .iter()
-            .all(|e| per[e.index] <= clearance * 1.2 + 0.005)
+    let is_engaged = |i: usize| engaged.iter().any(|e| e.index == i);
+    (0..per.len()).all(|i| !missed(per[i], is_engaged(i), clearance))
         && convergence <= tuning.convergence_tolerance
+}
+
+/// How little (m) the clearance of an obstacle that missed may move between two rollouts for
+/// the correction of its request to count as having had no effect.
+const STALL: f64 = 1e-5;
+
+/// Whether the corrections before a rollout (clearances `now`, at its `tau`) had no effect:
+/// at the same `tau` as the rollout `before` it, no obstacle that `missed` its band moved
+/// by [`STALL`] (the clearance barrier, not the learned terms, holds the path where it is;
+/// further corrections would not move it either).
+fn stalled(before: &(Vec<f64>, f64), now: (&[f64], f64), missed: impl Fn(usize) -> bool) -> bool {
+    let (per, tau) = now;
+    before.1 == tau
+        && (0..per.len()).any(&missed)
+        && (0..per.len()).all(|i| !missed(i) || (before.0[i] - per[i]).abs() < STALL)
+}
+
+/// Whether an obstacle passed at clearance `c` missed what [`kept`] accepts: at least (about)
+/// `Delta`, and not much more if it is `engaged` (a wide detour costs length and
+/// convergence).
+fn missed(c: f64, engaged: bool, clearance: f64) -> bool {
+    c.is_nan() || c < clearance * 0.98 || (engaged && c > clearance * 1.2 + 0.005)
 }
 
 /// Engages the obstacles a rollout passed closer than `Delta` (clearances `per`); whether
@@ -288,3 +313,35 @@ fn score(per: &[f64], clearance: f64, convergence: f64, tuning: &Tuning) -> f64 
 
 /// The weight of the clearances' excess over `Delta` in [`score`], relative to a shortfall.
 const EXCESS_WEIGHT: f64 = 0.25;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_search_stalls_when_no_missed_clearance_moves() {
+        let delta = 0.05;
+        // Obstacle 0 held at 0.95 Delta by the barrier, obstacle 1 within its band.
+        let before = (vec![0.0475, 0.0501], 1.0);
+        let missed_of = |per: &[f64]| {
+            let per = per.to_vec();
+            move |i: usize| missed(per[i], true, delta)
+        };
+        let now = [0.0475 + 5e-6, 0.0503];
+        assert!(stalled(&before, (&now, 1.0), missed_of(&now)));
+        // The missed one moved: the corrections work.
+        let now = [0.0476, 0.0501];
+        assert!(!stalled(&before, (&now, 1.0), missed_of(&now)));
+        // More time changes the rollout: not a stall.
+        let now = [0.0475, 0.0501];
+        assert!(!stalled(&before, (&now, 1.1), missed_of(&now)));
+        // Nothing missed: nothing to stall on (the rollout is kept or fails elsewhere).
+        let before = (vec![0.0495, 0.0501], 1.0);
+        let now = [0.0495, 0.0501];
+        assert!(!stalled(&before, (&now, 1.0), missed_of(&now)));
+        // Too wide a detour of an engaged obstacle is a miss too; not of one that is not.
+        assert!(missed(1.2 * delta + 0.006, true, delta));
+        assert!(!missed(1.2 * delta + 0.006, false, delta));
+        assert!(missed(0.97 * delta, false, delta));
+    }
+}
