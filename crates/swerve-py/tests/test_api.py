@@ -202,8 +202,11 @@ def test_an_online_loop_avoids_an_obstacle_that_moves_into_the_path():
         redecided += online.update_obstacles([swerve.Ellipsoid.sphere(off + s * (on - off) + [0, jitter, 0], 0.1)])
         position, velocity = online.step()
         assert position.shape == velocity.shape == (3,)
-        while online.refining:  # in small slices: each call is bounded, the refinement ends
-            assert online.refine(5) in (True, False)
+        for _ in range(1000):  # in small slices: each call is bounded, the refinement ends
+            if not online.refining:
+                break
+            online.refine(5)
+        assert not online.refining
         path.append(position)
     assert 0 < redecided < 60 and online.decisions == redecided + 1
     assert swerve.Ellipsoid.sphere(on, 0.1).signed_distance(np.array(path)).min() > 0.1

@@ -12,13 +12,14 @@
 //!
 //! Each round's check starts from the state the system is in when the round begins, under
 //! the terms then in force, and runs to the tick the first round's horizon ends at; a round
-//! whose check keeps the clearances better (`online_score`) than the decisions in force
+//! whose check keeps the clearances better (`refine::clearance_score`) than the decisions in force
 //! replaces them. Refined all at once (at the start of a motion, or by a caller with time),
 //! every round starts from the same state and the best of the rounds is in force at the end;
 //! where the slices end changes nothing (`crates/swerve/tests/online_refinement.rs`).
 
 use super::decide::Engaged;
 use super::metrics::min_signed_distance_from;
+use super::refine::{corrected, missed};
 use crate::action::coupling::Composition;
 use crate::action::dmp::{Dmp, LocalState, Movement};
 use crate::action::frame::LocalFrame;
@@ -136,30 +137,12 @@ pub(super) fn horizon(engaged: &[Engaged], ahead: usize) -> usize {
         .max(1)
 }
 
-/// How well the clearances `per` of the engaged obstacles keep `delta`: a collision is worst,
-/// then the shortfall of the smallest, then (a quarter as much) the mean excess.
-pub(super) fn online_score(per: &[f64], delta: f64) -> f64 {
-    let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
-    let d = delta.max(1e-3);
-    if worst <= 0.0 {
-        return -1e3 + worst / d;
-    }
-    let excess = per
-        .iter()
-        .map(|&c| (c - delta).clamp(0.0, delta))
-        .sum::<f64>()
-        / per.len() as f64;
-    -(delta - worst).max(0.0) / d - 0.25 * excess / d
-}
-
-/// Whether every clearance of `per` is within what the refinement accepts of `delta`.
+/// Whether no clearance of `per` (of engaged obstacles) [`missed`] its band.
 pub(super) fn kept(per: &[f64], delta: f64) -> bool {
-    per.iter()
-        .all(|&c| c >= 0.98 * delta && c <= 1.2 * delta + 0.005)
+    per.iter().all(|&c| !missed(c, true, delta))
 }
 
-/// The refinement's correction: each engaged obstacle's request moved by its miss, within
-/// `[Delta/2, Delta + max_correction]`.
+/// The refinement's correction: each engaged obstacle's request [`corrected`] by its miss.
 pub(super) fn correct(
     requested: &mut [f64],
     engaged: &[Engaged],
@@ -167,8 +150,7 @@ pub(super) fn correct(
     delta: f64,
     max_correction: f64,
 ) {
-    for (e, c) in engaged.iter().zip(per) {
-        requested[e.index] =
-            (requested[e.index] + delta - c).clamp(0.5 * delta, delta + max_correction);
+    for (e, &c) in engaged.iter().zip(per) {
+        requested[e.index] = corrected(requested[e.index], c, delta, max_correction);
     }
 }

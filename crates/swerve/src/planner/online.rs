@@ -26,8 +26,9 @@
 
 use nalgebra::Vector3;
 
-use super::anytime::{Asked, Candidate, Refinement, correct, horizon, kept, online_score};
+use super::anytime::{Asked, Candidate, Refinement, correct, horizon, kept};
 use super::decide::{Asks, Engaged};
+use super::refine::clearance_score;
 use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
 use crate::action::coupling::{Composition, NoCoupling};
@@ -491,7 +492,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         }
         let delta = self.request.requested_clearance;
         let per = r.candidate.clearances();
-        let score = online_score(per, delta);
+        let score = clearance_score(per, delta);
         let done = kept(per, delta) || r.round == r.rounds;
         let max_correction = self.planner.options.tuning.max_correction;
         correct(

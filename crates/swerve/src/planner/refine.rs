@@ -129,12 +129,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 let metrics = metrics_of(&modulated, &per, goal, clearance);
                 let score = score(&per, clearance, metrics.convergence, tuning);
                 let better = best.as_ref().is_none_or(|b| score > b.score);
-                let satisfied = kept(&per, &engaged, metrics.convergence, clearance, tuning);
+                let misses = misses(&per, &engaged, clearance);
+                let satisfied =
+                    !misses.contains(&true) && metrics.convergence <= tuning.convergence_tolerance;
                 newly_engaged |= engage_too_close(&per, engaged_set, clearance);
-                let is_engaged = |i: usize| engaged.iter().any(|e| e.index == i);
-                let stalled = previous.as_ref().is_some_and(|p| {
-                    stalled(p, (&per, tau), |i| missed(per[i], is_engaged(i), clearance))
-                });
+                let stalled = previous
+                    .as_ref()
+                    .is_some_and(|p| stalled(p, (&per, tau), &misses));
                 let stop = satisfied || newly_engaged || stalled;
                 if !stop {
                     if self.options.time_scaling
@@ -227,27 +228,35 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
                 // the shortfall against arriving).
                 (requested[e.index] * tuning.back_off).max(tuning.min_request * clearance)
             } else {
-                // Correct each engaged obstacle's request by its miss.
-                let miss = clearance - per[e.index];
-                (requested[e.index] + miss)
-                    .clamp(0.5 * clearance, clearance + tuning.max_correction)
+                corrected(
+                    requested[e.index],
+                    per[e.index],
+                    clearance,
+                    tuning.max_correction,
+                )
             };
         }
     }
 }
 
-/// Whether a rollout is kept as the search's answer: no clearance of `per` [`missed`], and
-/// the goal reached.
-fn kept(
-    per: &[f64],
-    engaged: &[Engaged],
-    convergence: f64,
-    clearance: f64,
-    tuning: &Tuning,
-) -> bool {
-    let is_engaged = |i: usize| engaged.iter().any(|e| e.index == i);
-    (0..per.len()).all(|i| !missed(per[i], is_engaged(i), clearance))
-        && convergence <= tuning.convergence_tolerance
+/// A request corrected by its obstacle's miss: moved by `Delta - c` for the clearance `c`
+/// a rollout kept, within `[Delta / 2, Delta + max_correction]`.
+pub(super) fn corrected(requested: f64, c: f64, clearance: f64, max_correction: f64) -> f64 {
+    let miss = clearance - c;
+    (requested + miss).clamp(0.5 * clearance, clearance + max_correction)
+}
+
+/// Per obstacle of `per`, whether its clearance [`missed`] (a rollout is kept as the search's
+/// answer when none did and the goal is reached).
+fn misses(per: &[f64], engaged: &[Engaged], clearance: f64) -> Vec<bool> {
+    let mut engaged_mask = vec![false; per.len()];
+    for e in engaged {
+        engaged_mask[e.index] = true;
+    }
+    per.iter()
+        .zip(engaged_mask)
+        .map(|(&c, engaged)| missed(c, engaged, clearance))
+        .collect()
 }
 
 /// How little (m) the clearance of an obstacle that missed may move between two rollouts for
@@ -258,17 +267,17 @@ const STALL: f64 = 1e-5;
 /// at the same `tau` as the rollout `before` it, no obstacle that `missed` its band moved
 /// by [`STALL`] (the clearance barrier, not the learned terms, holds the path where it is;
 /// further corrections would not move it either).
-fn stalled(before: &(Vec<f64>, f64), now: (&[f64], f64), missed: impl Fn(usize) -> bool) -> bool {
+fn stalled(before: &(Vec<f64>, f64), now: (&[f64], f64), missed: &[bool]) -> bool {
     let (per, tau) = now;
     before.1 == tau
-        && (0..per.len()).any(&missed)
-        && (0..per.len()).all(|i| !missed(i) || (before.0[i] - per[i]).abs() < STALL)
+        && missed.contains(&true)
+        && (0..per.len()).all(|i| !missed[i] || (before.0[i] - per[i]).abs() < STALL)
 }
 
-/// Whether an obstacle passed at clearance `c` missed what [`kept`] accepts: at least (about)
-/// `Delta`, and not much more if it is `engaged` (a wide detour costs length and
+/// Whether an obstacle passed at clearance `c` missed what a kept rollout needs: at least
+/// (about) `Delta`, and not much more if it is `engaged` (a wide detour costs length and
 /// convergence).
-fn missed(c: f64, engaged: bool, clearance: f64) -> bool {
+pub(super) fn missed(c: f64, engaged: bool, clearance: f64) -> bool {
     c.is_nan() || c < clearance * 0.98 || (engaged && c > clearance * 1.2 + 0.005)
 }
 
@@ -292,15 +301,26 @@ fn engage_too_close(per: &[f64], engaged_set: &mut [bool], clearance: f64) -> bo
 /// and arrives), and, with a quarter of that weight, the clearances' mean excess over
 /// `Delta` (a wide detour costs length). Continuous in all three.
 fn score(per: &[f64], clearance: f64, convergence: f64, tuning: &Tuning) -> f64 {
+    let collided = per.iter().any(|&c| c <= 0.0);
+    let tolerance = tuning.convergence_tolerance;
+    let late = match collided {
+        true => 0.0,
+        false => (convergence - tolerance).max(0.0) / tolerance,
+    };
+    clearance_score(per, clearance) - late
+}
+
+/// The part of [`score`] the clearances `per` make: a collision is worst, then the shortfall
+/// of the smallest below `Delta`, then (a quarter as much) the mean excess over it (0 for no
+/// clearance at all). Also what the online refinement scores its check rollouts by.
+pub(super) fn clearance_score(per: &[f64], clearance: f64) -> f64 {
     let worst = per.iter().copied().fold(f64::INFINITY, f64::min);
     let delta = clearance.max(1e-3);
     if worst <= 0.0 {
         return -1e3 + worst / delta;
     }
-    let tolerance = tuning.convergence_tolerance;
-    let late = (convergence - tolerance).max(0.0) / tolerance;
     if !worst.is_finite() {
-        return -late;
+        return 0.0;
     }
     let shortfall = (clearance - worst).max(0.0) / delta;
     let excess = per
@@ -308,7 +328,7 @@ fn score(per: &[f64], clearance: f64, convergence: f64, tuning: &Tuning) -> f64 
         .map(|&c| (c - clearance).clamp(0.0, clearance))
         .sum::<f64>()
         / (per.len() as f64 * delta);
-    -shortfall - EXCESS_WEIGHT * excess - late
+    -shortfall - EXCESS_WEIGHT * excess
 }
 
 /// The weight of the clearances' excess over `Delta` in [`score`], relative to a shortfall.
@@ -323,22 +343,20 @@ mod tests {
         let delta = 0.05;
         // Obstacle 0 held at 0.95 Delta by the barrier, obstacle 1 within its band.
         let before = (vec![0.0475, 0.0501], 1.0);
-        let missed_of = |per: &[f64]| {
-            let per = per.to_vec();
-            move |i: usize| missed(per[i], true, delta)
-        };
+        let missed_of =
+            |per: &[f64]| -> Vec<bool> { per.iter().map(|&c| missed(c, true, delta)).collect() };
         let now = [0.0475 + 5e-6, 0.0503];
-        assert!(stalled(&before, (&now, 1.0), missed_of(&now)));
+        assert!(stalled(&before, (&now, 1.0), &missed_of(&now)));
         // The missed one moved: the corrections work.
         let now = [0.0476, 0.0501];
-        assert!(!stalled(&before, (&now, 1.0), missed_of(&now)));
+        assert!(!stalled(&before, (&now, 1.0), &missed_of(&now)));
         // More time changes the rollout: not a stall.
         let now = [0.0475, 0.0501];
-        assert!(!stalled(&before, (&now, 1.1), missed_of(&now)));
+        assert!(!stalled(&before, (&now, 1.1), &missed_of(&now)));
         // Nothing missed: nothing to stall on (the rollout is kept or fails elsewhere).
         let before = (vec![0.0495, 0.0501], 1.0);
         let now = [0.0495, 0.0501];
-        assert!(!stalled(&before, (&now, 1.0), missed_of(&now)));
+        assert!(!stalled(&before, (&now, 1.0), &missed_of(&now)));
         // Too wide a detour of an engaged obstacle is a miss too; not of one that is not.
         assert!(missed(1.2 * delta + 0.006, true, delta));
         assert!(!missed(1.2 * delta + 0.006, false, delta));
