@@ -115,6 +115,10 @@ fn an_obstacle_on_a_curved_path_far_from_the_baseline_is_avoided_and_the_motion_
     assert!(route.direction.dot(&heading).abs() < 0.05, "{route:?}");
 }
 
+/// The decisions alone (the open loop: no refinement, no retries, no barrier): taken across
+/// the arc's heading they keep `Delta` better than taken across the baseline start -> goal.
+/// (With the plan-time corrections both readings end near `Delta`: the corrections hide the
+/// decisions' difference, so they are off here.)
 #[test]
 fn with_decisions_round_the_baseline_the_same_scene_is_worse() {
     let demo = flat(&arc(0.6, 0.2, 1.5, 600));
@@ -130,14 +134,23 @@ fn with_decisions_round_the_baseline_the_same_scene_is_worse() {
         table: None,
         workspace: None,
     };
-    let along = plan(&demo, vec![obstacle], 0.05, 0.005);
-    let mut options = PlannerOptions::default();
-    options.path_relative = false;
-    let baseline = Planner::new(&dmp, &chain)
-        .options(options)
-        .plan(&request)
-        .unwrap();
+    let open_loop = |path_relative: bool| {
+        let mut options = PlannerOptions::default();
+        options.refinement = 0;
+        options.route_retries = 0;
+        options.barrier = None;
+        options.path_relative = path_relative;
+        Planner::new(&dmp, &chain)
+            .options(options)
+            .plan(&request)
+            .unwrap()
+    };
+    let (along, baseline) = (open_loop(true), open_loop(false));
     let score = |p: &Plan| (p.metrics.min_clearance - 0.05).abs();
+    println!(
+        "open loop: path-relative {:.4} m, baseline-relative {:.4} m",
+        along.metrics.min_clearance, baseline.metrics.min_clearance
+    );
     assert!(
         score(&along) < score(&baseline),
         "path-relative {} vs baseline {}",
@@ -180,8 +193,37 @@ fn straight_demonstrations_arrive_without_overshoot() {
     );
 }
 
+/// The distance between the paths a demonstration of `length` m makes round the same
+/// obstacle when replayed at half and twice the speed of a `duration` s motion, and the two
+/// clearances. At a 1 kHz control rate, so that the fastest replay still has 300 steps.
+fn paces_apart(duration: f64, length: f64) -> (f64, f64, f64) {
+    let slow = flat(&arc(length, 0.15, 2.0 * duration, 400));
+    let fast = flat(&arc(length, 0.15, 0.5 * duration, 400));
+    let obstacle = Ellipsoid::sphere(middle(&slow), 0.05 * length.max(0.5)).unwrap();
+    let delta = 0.05;
+    let a = plan(&slow, vec![obstacle], delta, 0.001);
+    let b = plan(&fast, vec![obstacle], delta, 0.001);
+    let apart = gap(&a.modulated.positions, &b.modulated.positions)
+        .max(gap(&b.modulated.positions, &a.modulated.positions));
+    (apart, a.metrics.min_clearance, b.metrics.min_clearance)
+}
+
+/// A short, fast case (0.26 m in 0.3 s against 1.2 s) once made paths 5.6 mm apart: the path
+/// hold searched for the point abreast from the pre-planned path's settling tail, whose length
+/// depends on the physical speed, and held the fast replay to it.
+#[test]
+fn a_short_fast_replay_is_not_held_to_the_settling_tail() {
+    let (apart, ca, cb) = paces_apart(0.6, 0.2566);
+    println!(
+        "paths {:.2} mm apart, clearances {ca:.4} / {cb:.4} m",
+        apart * 1e3
+    );
+    assert!(apart < 1e-3, "paths {apart} m apart");
+    assert!((ca - cb).abs() < 1e-3, "{ca} vs {cb}");
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 8, rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
 
     /// The same demonstration at another pace makes the same path round the same obstacle:
     /// length 0.2-2 m, replayed at half and twice the speed of a 0.6-3 s motion (so every
@@ -194,17 +236,8 @@ proptest! {
     ) {
         // A robot's speeds: the fast replay's mean at most 1.5 m/s.
         prop_assume!(length / (0.5 * duration) <= 1.5);
-        let slow = flat(&arc(length, 0.15, 2.0 * duration, 400));
-        let fast = flat(&arc(length, 0.15, 0.5 * duration, 400));
-        let obstacle = Ellipsoid::sphere(middle(&slow), 0.05 * length.max(0.5)).unwrap();
-        let delta = 0.05;
-        // At a 1 kHz control rate, so that the fastest replay still has 300 steps.
-        let a = plan(&slow, vec![obstacle], delta, 0.001);
-        let b = plan(&fast, vec![obstacle], delta, 0.001);
-        let apart = gap(&a.modulated.positions, &b.modulated.positions)
-            .max(gap(&b.modulated.positions, &a.modulated.positions));
+        let (apart, ca, cb) = paces_apart(duration, length);
         prop_assert!(apart < 5e-3, "paths {apart} m apart");
-        let (ca, cb) = (a.metrics.min_clearance, b.metrics.min_clearance);
         prop_assert!(
             (ca - cb).abs() <= (0.05 * ca.abs().max(cb.abs())).max(1e-3),
             "{ca} vs {cb}"

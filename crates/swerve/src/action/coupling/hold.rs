@@ -24,9 +24,19 @@
 //! hook at the goal, say) where the demonstration did not make it, and overshoots the goal. A
 //! motion that fell behind on its detour catches up at the primitive's own rate (no pull
 //! forward: no jolt). Nothing acts where the pre-planned motion is at rest (at the goal, the
-//! primitive's attractor holds it). The point abreast is found from the step index `n` (the pre-planned sample of
-//! the same time) by two projections on the tangent, each a move of `(y - p) . t` along the
-//! path's arc length (a bisection of the samples' arc lengths: no allocation, `O(log N)`). In a [`super::Composition`]
+//! primitive's attractor holds it). The point abreast is found from the pre-planned sample of
+//! the same step `n`, or from the last sample the hold acts at if that one is earlier, by two
+//! projections on the tangent, each a move of `(y - p) . t` along the path's arc length (a
+//! bisection of the samples' arc lengths: no allocation, `O(log N)`). The end of a pre-planned
+//! path is the primitive settling at the goal, its samples at rest or creeping in any
+//! direction by turns, for a time that depends on the motion's physical speed, not on its
+//! shape: a search started there held a motion still short of the goal to the settling tail,
+//! and a 0.26 m arc replayed in 0.3 s and in 1.2 s made paths 5.6 mm apart; from the last
+//! sample held, 0.3 mm (`planner_demonstrations::a_short_fast_replay_is_not_held_to_the_settling_tail`).
+//! The step, not the phase `n / tau` of a time-scaled rollout: by the phase, the hold-back
+//! acts along a time-scaled detour too, and `swerve reproduce demonstrations` measured it
+//! worse (overshoot beyond the pre-planned path up to 15 mm, not 4.2; a scene's clearance
+//! 1.3 mm at `Delta` = 0.03, not 29 mm). In a [`super::Composition`]
 //! the term is weighed by `prod_i (1 - w_i)` over the obstacles' reaches: full away from every
 //! obstacle, none where one's terms act fully, but a confined pair yields only while its
 //! obstacle is ahead ([`super::ObstacleCoupling::ahead`]): once passed, the motion is pulled
@@ -72,6 +82,9 @@ const HELD_BACK: f64 = 0.2;
 #[derive(Clone, PartialEq)]
 pub struct PathHold {
     path: Arc<[Sample]>,
+    /// The last sample the hold acts at (with a weight and a tangent): where the search for
+    /// the point abreast starts at the latest.
+    last_held: usize,
     stiffness: f64,
     damping: f64,
 }
@@ -120,7 +133,7 @@ impl PathHold {
             arc[n] = arc[n - 1] + (positions[n] - positions[n - 1]).norm();
         }
         let length = arc[last].max(f64::MIN_POSITIVE);
-        let path = (0..=last)
+        let path: Arc<[Sample]> = (0..=last)
             .map(|n| {
                 let chord = positions[(n + 1).min(last)] - positions[n.saturating_sub(1)];
                 let span = ((n + 1).min(last) - n.saturating_sub(1)) as f64;
@@ -139,8 +152,13 @@ impl PathHold {
                 }
             })
             .collect();
+        let last_held = path
+            .iter()
+            .rposition(|s| s.weight > 0.0 && s.tangent != Vector3::zeros())
+            .unwrap_or(0);
         Ok(Self {
             path,
+            last_held,
             stiffness: (factor * factor - 1.0) * alpha_z * beta_z,
             damping: (factor - 1.0) * alpha_z,
         })
@@ -161,11 +179,14 @@ impl PathHold {
         (self.stiffness, self.damping)
     }
 
-    /// The index of the pre-planned sample abreast of `y` at step `n`.
+    /// The index of the pre-planned sample abreast of `y` at step `n`: found from the sample
+    /// of the same step, or from the last one the hold acts at if that one is earlier (a
+    /// motion that fell behind its pre-planned one, which has arrived and settles: module
+    /// docs).
     #[inline]
     pub fn abreast(&self, n: usize, y: &Vector3<f64>) -> usize {
         let last = self.path.len() - 1;
-        let mut m = n.min(last);
+        let mut m = n.min(self.last_held);
         for _ in 0..2 {
             let s = &self.path[m];
             if s.tangent == Vector3::zeros() {
@@ -251,6 +272,25 @@ mod tests {
         let hold = PathHold::new(&rest, 10.0, 2.5, 3.0).unwrap();
         let c = hold.acceleration_at(1049, &Vector3::new(0.999, 0.01, 0.0), &Vector3::zeros());
         assert_eq!(c, Vector3::zeros());
+    }
+
+    /// A motion that fell behind a pre-planned path which has arrived and settles (creeping
+    /// back and forth at the goal) is held to the point abreast, not to the goal.
+    #[test]
+    fn searches_from_before_the_settling() {
+        let z = Vector3::new(0.5, 0.0, 0.0);
+        // The path settles after sample 999: 300 samples at the goal, creeping by turns.
+        let mut settling = line(1000);
+        let end = settling[999];
+        settling.extend((0..300).map(|i| end + Vector3::new(0.0, 1e-7 * (i % 3) as f64, 0.0)));
+        let hold = PathHold::new(&settling, 10.0, 2.5, 3.0).unwrap();
+        let y = Vector3::new(0.6, 0.02, 0.0);
+        for n in [1000, 1100, 1200, 1299, 5000] {
+            assert_eq!(hold.abreast(n, &y), 600, "from step {n}");
+            let c = hold.acceleration_at(n, &y, &z);
+            let (k, _) = hold.gains();
+            assert!((c.y + 0.02 * k).abs() < 1e-9, "{c:?}");
+        }
     }
 
     /// On a circle the point abreast is the one at the same angle, found from a sample far
