@@ -81,7 +81,7 @@ fn the_held_motion_strays_less_and_keeps_its_clearance() {
         median(free.iter().map(|o| o.0).collect()),
     );
     eprintln!("median stray {h:.4} m held, {f:.4} m not");
-    // Measured: 2.0 cm held, 6.3 cm not.
+    // Measured: 2.0 cm held, 6.1 cm not.
     assert!(h < 0.4 * f && h < 0.025, "median stray {h} held, {f} not");
 }
 
@@ -112,6 +112,25 @@ fn the_stray_target_needs_turns_of_radius_about_delta() {
     assert!((0.6f64.powi(2) / bound - 10.56).abs() < 0.05);
 }
 
+/// The largest overshoot beyond the pre-planned path's over every scene of the shapes
+/// `names`, each of which must arrive without collision.
+fn worst_overshoot(names: &[&str]) -> f64 {
+    let (shapes, all, chain) = lasa();
+    let picked: Vec<&Scene> = all
+        .iter()
+        .filter(|s| names.contains(&shapes[s.shape].name.as_str()))
+        .collect();
+    assert!(picked.len() >= 30 * names.len(), "{} scenes", picked.len());
+    picked
+        .iter()
+        .map(|s| {
+            let m = planned(&shapes, &chain, s, &PlannerOptions::default());
+            assert!(m.arrived && !m.collided);
+            m.overshoot
+        })
+        .fold(0.0, f64::max)
+}
+
 /// A motion that cut a bend runs ahead of its phase; held back along the path, it reaches the
 /// goal in step with the demonstration. The Zshape's pre-planned path comes within 5 mm of
 /// the goal, leaves it by 12 mm and comes back; met early and from another direction, that
@@ -119,20 +138,20 @@ fn the_stray_target_needs_turns_of_radius_about_delta() {
 /// demonstrations` before the hold held back (every one is within 5 mm now).
 #[test]
 fn a_motion_ahead_of_its_time_meets_the_goal_in_step() {
-    let (shapes, all, chain) = lasa();
-    let zshape: Vec<&Scene> = all
-        .iter()
-        .filter(|s| shapes[s.shape].name == "Zshape")
-        .collect();
-    assert!(zshape.len() >= 30, "{} scenes", zshape.len());
-    let worst = zshape
-        .iter()
-        .map(|s| {
-            let m = planned(&shapes, &chain, s, &PlannerOptions::default());
-            assert!(m.arrived && !m.collided);
-            m.overshoot
-        })
-        .fold(0.0, f64::max);
+    let worst = worst_overshoot(&["Zshape"]);
     eprintln!("Zshape: overshoot beyond the pre-planned path's at most {worst:.4} m");
+    assert!(worst <= 5e-3, "{worst}");
+}
+
+/// Angle's and Multi_Models_2's demonstrations reach the goal, leave it by 3-5 cm and come
+/// back. Held at that first pass (the hold faded by the length along the path alone), a motion
+/// skipped the excursion and settled from another direction: 5.8 and 5.5 mm past the goal.
+/// Released where the path passes its end point: at most 4.2 mm.
+#[test]
+fn a_demonstration_that_leaves_its_goal_and_comes_back_is_released_there() {
+    let worst = worst_overshoot(&["Angle", "Multi_Models_2"]);
+    eprintln!(
+        "Angle, Multi_Models_2: overshoot beyond the pre-planned path's at most {worst:.4} m"
+    );
     assert!(worst <= 5e-3, "{worst}");
 }

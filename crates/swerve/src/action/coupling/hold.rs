@@ -8,7 +8,7 @@
 //! a second later. With the obstacles' terms confined but no hold, `swerve reproduce
 //! demonstrations` measured the path a median 3.6 cm from the obstacle-free rollout after its
 //! obstacles (at more than `2 Delta` from them); with the hold (`m = 5`), the median stray
-//! per row is 0.18-2.5 cm.
+//! per row is 0.22-2.5 cm.
 //!
 //! [`PathHold`] stiffens that return across the path, by a factor `m` in frequency:
 //!
@@ -35,14 +35,20 @@
 //! sample held, 0.3 mm (`planner_demonstrations::a_short_fast_replay_is_not_held_to_the_settling_tail`).
 //! The step, not the phase `n / tau` of a time-scaled rollout: by the phase, the hold-back
 //! acts along a time-scaled detour too, and `swerve reproduce demonstrations` measured it
-//! worse (overshoot beyond the pre-planned path up to 15 mm, not 4.2; a scene's clearance
+//! worse (overshoot beyond the pre-planned path up to 15.2 mm, not 5.8; a scene's clearance
 //! 1.3 mm at `Delta` = 0.03, not 29 mm). In a [`super::Composition`]
 //! the term is weighed by `prod_i (1 - w_i)` over the obstacles' reaches: full away from every
 //! obstacle, none where one's terms act fully, but a confined pair yields only while its
 //! obstacle is ahead ([`super::ObstacleCoupling::ahead`]): once passed, the motion is pulled
-//! back at once, the barrier keeping the clearance. It fades out over the last 5 % of the
-//! path's length (none over its last 2.5 %, [`END`]), where the primitive's attractor ends the
-//! motion at the goal.
+//! back at once, the barrier keeping the clearance. It fades out where the path is within 5 %
+//! of its length of its end point, along the path or straight, whichever is nearer (none
+//! within 2.5 %, [`END`]): there the primitive's attractor ends the motion at the goal. By the
+//! length along the path alone, a demonstration that reaches its goal, leaves it and comes
+//! back (LASA's Angle: within 5 mm of it at 54 % of its samples, then out by 5 cm) held the
+//! motion at its first pass at the goal; the motion skipped the demonstration's excursion
+//! and settled from another direction, 5.8 mm past the goal. Released there too, the
+//! overshoot beyond the pre-planned path's is 4.2 mm at most over the 1,075 scenes of
+//! `swerve reproduce demonstrations` (`hold::tests::releases_where_the_path_passes_its_end`).
 //!
 //! Scale: `K` and `D` are in the units of eq (1) (phase time), so the stiffened return takes
 //! the same share of any motion, fast or slow, long or short.
@@ -65,15 +71,16 @@ struct Sample {
     arc: f64,
 }
 
-/// The hold fades out over the end of the path, from `2 END` to `END` of its length before
-/// its end: there the primitive's attractor brings the motion to the goal by itself (a
+/// The hold fades out near the end of the path, from `2 END` to `END` of its length from its
+/// end point (along the path or straight, whichever is nearer): there the primitive's attractor brings the motion to the goal by itself (a
 /// stiffness across a tangent that turns as the motion slows would hold it off the goal).
 const END: f64 = 0.025;
 
 /// The stiffness along the path that holds back a motion ahead of its time, as a share of
 /// the stiffness `K` across it (module docs). `swerve reproduce demonstrations` measured the
 /// overshoot beyond the pre-planned path's: 12 of the 1,075 scenes over 5 mm (18.7 mm at
-/// most) without it, 2 with it (5.8 mm at most). Two-sided (pulling forward too), 0.15-0.25
+/// most) without it, 2 with it (5.8 mm at most; none, 4.2 mm at most, once the hold also
+/// releases where the path passes its end point, [`END`]). Two-sided (pulling forward too), 0.15-0.25
 /// gave the same 2, 0.1 and 0.3 gave 4 (one of 19.7 mm at 0.3), 0.5 and more gave more.
 const HELD_BACK: f64 = 0.2;
 
@@ -133,6 +140,10 @@ impl PathHold {
             arc[n] = arc[n - 1] + (positions[n] - positions[n - 1]).norm();
         }
         let length = arc[last].max(f64::MIN_POSITIVE);
+        // How near the end a sample is: along the path, or straight to the end point where
+        // that is nearer (a curved last approach, or a demonstration that reaches its goal,
+        // leaves it and comes back: the hold releases there, as at the end).
+        let to_end = |n: usize| (length - arc[n]).min((positions[last] - positions[n]).norm());
         let path: Arc<[Sample]> = (0..=last)
             .map(|n| {
                 let chord = positions[(n + 1).min(last)] - positions[n.saturating_sub(1)];
@@ -147,7 +158,7 @@ impl PathHold {
                     } else {
                         Vector3::zeros()
                     },
-                    weight: smoothstep(((length - arc[n]) / length - END) / END),
+                    weight: smoothstep((to_end(n) / length - END) / END),
                     arc: arc[n],
                 }
             })
@@ -291,6 +302,30 @@ mod tests {
             let (k, _) = hold.gains();
             assert!((c.y + 0.02 * k).abs() < 1e-9, "{c:?}");
         }
+    }
+
+    /// A path that reaches its end point, leaves it by 5 cm and comes back: the hold releases
+    /// at the first pass as at the end, and holds on the way out, away from the end point.
+    #[test]
+    fn releases_where_the_path_passes_its_end() {
+        let mut path = line(1000);
+        let end = path[999];
+        path.extend((1..=200).map(|i| end + Vector3::new(0.0, 0.05 * (i as f64 / 200.0), 0.0)));
+        path.extend(
+            (0..200)
+                .rev()
+                .map(|i| end + Vector3::new(0.0, 0.05 * (i as f64 / 200.0), 0.0)),
+        );
+        let hold = PathHold::new(&path, 10.0, 2.5, 3.0).unwrap();
+        let z = Vector3::new(0.5, 0.0, 0.0);
+        // At the first pass (sample 999) the hold is released.
+        let y = end + Vector3::new(0.0, 0.0, 0.002);
+        assert_eq!(hold.acceleration_at(999, &y, &z), Vector3::zeros());
+        // Halfway along the line it holds, and on the excursion 5 cm out too.
+        let y = path[500] + Vector3::new(0.0, 0.0, 0.002);
+        assert!(hold.acceleration_at(500, &y, &z).z < 0.0);
+        let y = path[1199] + Vector3::new(0.0, 0.0, 0.002);
+        assert!(hold.acceleration_at(1199, &y, &z).z < 0.0);
     }
 
     /// On a circle the point abreast is the one at the same angle, found from a sample far
