@@ -114,7 +114,10 @@ fn a_seed_gives_the_same_scenarios_and_another_seed_others() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
     #[test]
     fn any_seed_and_index_keep_the_protocol(seed in any::<u64>(), index in any::<u64>(), b in 0usize..4) {
         for variant in [Variant::Paper, Variant::Rotated, Variant::Multi] {

@@ -228,7 +228,10 @@ fn non_finite_queries_do_not_panic() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
     /// The closest point is on the surface, `p - x` is along the normal at `x`, and the sign
     /// is the side.
     #[test]

@@ -306,7 +306,11 @@ fn planar_and_tiny_clouds_give_a_valid_result_or_an_error() {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..proptest::prelude::ProptestConfig::default() })]
+    #![proptest_config(proptest::prelude::ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..proptest::prelude::ProptestConfig::default()
+    })]
     /// Arbitrary small clouds: a valid fit or an error, never a panic or a non-finite shape.
     #[test]
     fn arbitrary_small_clouds_never_panic(

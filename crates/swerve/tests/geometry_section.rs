@@ -125,7 +125,10 @@ fn orthographic_projection_of_axis_aligned_ellipsoid() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
     /// Every point of the section ellipse, mapped to 3-D, is on the ellipsoid (F = 1), and
     /// its bounding half-extents are lambda'.
     #[test]
@@ -222,7 +225,10 @@ fn superquadric_support_of_a_box_limit_is_the_corner() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
     /// `v` is the side the avoidance term turns to: eq. (8) accelerates along `R xdot`, the
     /// heading rotated by pi/2 about `r = (o - x) x xdot`, i.e. `r_hat x xdot`; its component
     /// along `v` is positive, and the system itself lies on that side (`v >= 0`).

@@ -295,7 +295,11 @@ fn read_any(bytes: &[u8]) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 400, rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 400,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn corrupted_files_never_panic(file in 0usize..7, edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..8)) {

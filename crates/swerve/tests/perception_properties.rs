@@ -14,7 +14,11 @@ fn cloud(max: usize) -> impl Strategy<Value = Vec<Vector3<f64>>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn voxels_partition_the_points(points in cloud(400), size in 0.01f64..0.3, nan_every in 2usize..9) {

@@ -223,7 +223,11 @@ fn a_short_fast_replay_is_not_held_to_the_settling_tail() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 8, rng_seed: proptest::test_runner::RngSeed::Fixed(2019), ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 8,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(2019),
+        ..ProptestConfig::default()
+    })]
 
     /// The same demonstration at another pace makes the same path round the same obstacle:
     /// length 0.2-2 m, replayed at half and twice the speed of a 0.6-3 s motion (so every

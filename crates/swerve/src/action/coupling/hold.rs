@@ -32,7 +32,8 @@
 //! direction by turns, for a time that depends on the motion's physical speed, not on its
 //! shape: a search started there held a motion still short of the goal to the settling tail,
 //! and a 0.26 m arc replayed in 0.3 s and in 1.2 s made paths 5.6 mm apart; from the last
-//! sample held, 0.3 mm (`planner_demonstrations::a_short_fast_replay_is_not_held_to_the_settling_tail`).
+//! sample held, 0.3 mm
+//! (`planner_demonstrations::a_short_fast_replay_is_not_held_to_the_settling_tail`).
 //! The step, not the phase `n / tau` of a time-scaled rollout: by the phase, the hold-back
 //! acts along a time-scaled detour too, and `swerve reproduce demonstrations` measured it
 //! worse (overshoot beyond the pre-planned path up to 15.2 mm, not 5.8; a scene's clearance
@@ -72,16 +73,18 @@ struct Sample {
 }
 
 /// The hold fades out near the end of the path, from `2 END` to `END` of its length from its
-/// end point (along the path or straight, whichever is nearer): there the primitive's attractor brings the motion to the goal by itself (a
-/// stiffness across a tangent that turns as the motion slows would hold it off the goal).
+/// end point (along the path or straight, whichever is nearer): there the primitive's
+/// attractor brings the motion to the goal by itself (a stiffness across a tangent that turns
+/// as the motion slows would hold it off the goal).
 const END: f64 = 0.025;
 
 /// The stiffness along the path that holds back a motion ahead of its time, as a share of
 /// the stiffness `K` across it (module docs). `swerve reproduce demonstrations` measured the
 /// overshoot beyond the pre-planned path's: 12 of the 1,075 scenes over 5 mm (18.7 mm at
 /// most) without it, 2 with it (5.8 mm at most; none, 4.2 mm at most, once the hold also
-/// releases where the path passes its end point, [`END`]). Two-sided (pulling forward too), 0.15-0.25
-/// gave the same 2, 0.1 and 0.3 gave 4 (one of 19.7 mm at 0.3), 0.5 and more gave more.
+/// releases where the path passes its end point, [`END`]). Two-sided (pulling forward too),
+/// 0.15-0.25 gave the same 2, 0.1 and 0.3 gave 4 (one of 19.7 mm at 0.3), 0.5 and more gave
+/// more.
 const HELD_BACK: f64 = 0.2;
 
 /// The pre-planned path the motion is held to across its tangent, in the frame the DMP runs
