@@ -241,7 +241,9 @@ pub struct PlannerOptions {
 /// The default [`PlannerOptions::hold`]: across the path, the motion returns 5 times as fast
 /// as the primitive's own (on the LASA scenes of `swerve reproduce demonstrations`, the
 /// median stray from the obstacle-free rollout is 1.4 cm with 3 and 0.9 cm with 5; a stiffer
-/// return follows the demonstration more closely, wiggles at its end included).
+/// return follows the demonstration more closely, wiggles at its end included: with 7 the
+/// medians per row fell by up to 0.6 cm in 7 rows and rose in 2, the overshoot rose to
+/// 5.7 mm and the largest stray to 45 cm).
 pub const HOLD_FACTOR: f64 = 5.0;
 
 /// Where an obstacle's terms act, in multiples of the requested clearance `Delta`
