@@ -243,7 +243,13 @@ pub struct PlannerOptions {
 /// median stray from the obstacle-free rollout is 1.4 cm with 3 and 0.9 cm with 5; a stiffer
 /// return follows the demonstration more closely, wiggles at its end included: with 7 the
 /// medians per row fell by up to 0.6 cm in 7 rows and rose in 2, the overshoot rose to
-/// 5.7 mm and the largest stray to 45 cm).
+/// 5.7 mm and the largest stray to 45 cm; 8 everywhere: per-scene median stray 9.3 -> 7.4 mm,
+/// overshoot 18.5 mm, largest stray 47 cm). In 7 of 10 scenes the largest stray is just where
+/// the path leaves `2 Delta` of its last obstacle, the tail of the return. Stiffer only there
+/// (near an obstacle already passed, blended by `reach (1 - ahead)`): 8 gave a per-scene
+/// median of 8.4 mm and a largest stray of 32 cm; 12 gave 7.3 mm, 45 cm and a 14.5 mm
+/// overshoot. A stiffer hold shortens the tail but snaps more motions round the far side of a
+/// bend; no factor tried meets the 5 mm stray target.
 pub const HOLD_FACTOR: f64 = 5.0;
 
 /// Where an obstacle's terms act, in multiples of the requested clearance `Delta`

@@ -52,6 +52,11 @@ impl ObstacleCoupling {
     /// it is ahead or abreast (`cos theta >= 0`), 0 once it lies more than 60 degrees behind
     /// (`cos theta <= -1/2`), the smoothstep between. The hold yields to the pair only while
     /// the obstacle is ahead: once passed, the motion is pulled back to its path at once.
+    /// Yielding only until the obstacle is abreast (0 at `cos theta <= 0`, 1 at `>= 1/2`)
+    /// measured worse on `swerve reproduce demonstrations`: the hold then pulls the motion
+    /// into the obstacle before it is round it, the barrier holds it there, and the per-scene
+    /// median stray rose from 9.3 to 14.9 mm, arrivals fell from 1,075 to 1,035 and the scenes
+    /// keeping `0.8 Delta` from 1,074 to 1,047.
     #[inline]
     pub fn ahead(&self, y: &Vector3<f64>, ydot: &Vector3<f64>) -> f64 {
         let a = self.avoidance.obstacle() - y;
