@@ -6,11 +6,10 @@
 //! **Capsule to ellipsoid.** The capsule is the points within `r` of the segment
 //! `p(s) = a + s (b - a)`, `s` in `[0, 1]`, so its signed distance to the ellipsoid is
 //! `min_s f(s) - r` with `f` the exact signed point-ellipsoid distance (Eberly's root finding,
-//! as in [`Ellipsoid::closest_point_and_signed_distance`], here run in the ellipsoid's own
-//! frame: the segment is moved there and the axes sorted once per query, and the root found
-//! at the last query's minimum warm-starts the next query's first evaluation, see
-//! [`WarmStart`]; the general routine answers the queries on the plane of the two longest
-//! axes). The signed
+//! [`Ellipsoid::closest_in_own_frame`], the search of
+//! [`Ellipsoid::closest_point_and_signed_distance`] run in the ellipsoid's own frame: the
+//! segment is moved there once per query, and the root found at the last query's minimum
+//! warm-starts the next query's first evaluation, see [`WarmStart`]). The signed
 //! distance to a convex body is a convex function, so `f` is convex along the segment and its
 //! derivative is `f'(s) = n(s) . (b - a)`, `n` the outward unit normal at the closest surface
 //! point. The minimum is found on the bracket where `f'` changes sign by safeguarded secant
@@ -104,24 +103,13 @@ struct Sample {
     root: f64,
 }
 
-/// Newton/bisection steps of the point-ellipsoid root at most (a few suffice; the cap bounds
-/// the loop for non-finite inputs).
-const ROOT_ITERATIONS: usize = 128;
-
-/// An ellipsoid made ready for capsule queries ([`capsule_ellipsoid_warm`]): its axes sorted
-/// and the ratios of the point-ellipsoid search computed once, for all the capsules of a
+/// An ellipsoid made ready for capsule queries ([`capsule_ellipsoid_warm`]): its shape
+/// matrix's diagonal and its map to the unit ball formed once, for all the capsules of a
 /// tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PreparedEllipsoid {
     /// The ellipsoid.
     pub ellipsoid: Ellipsoid,
-    /// `order[k]`: the frame axis of the `k`-th longest semi-axis.
-    order: [usize; 3],
-    /// The semi-axes, longest first.
-    sorted: [f64; 3],
-    /// `(e_k / e_2)^2 - 1` and `(e_k / e_2)^2` of the sorted axes.
-    r_minus_1: [f64; 3],
-    r: [f64; 3],
     /// `1 / lambda_i^2`, the diagonal of the shape matrix in the ellipsoid's frame.
     inverse_squares: Vector3<f64>,
     /// `diag(1 / lambda) R^T`: the map to the frame where the ellipsoid is the unit ball.
@@ -135,25 +123,8 @@ impl PreparedEllipsoid {
     /// `e` made ready.
     pub fn new(e: &Ellipsoid) -> Self {
         let l = e.semi_axes;
-        let mut order = [0usize, 1, 2];
-        if l[order[0]] < l[order[1]] {
-            order.swap(0, 1);
-        }
-        if l[order[1]] < l[order[2]] {
-            order.swap(1, 2);
-        }
-        if l[order[0]] < l[order[1]] {
-            order.swap(0, 1);
-        }
-        let sorted = order.map(|i| l[i]);
-        let inverse_last = 1.0 / sorted[2];
-        let ratio = sorted.map(|x| x * inverse_last);
         Self {
             ellipsoid: *e,
-            order,
-            sorted,
-            r_minus_1: ratio.map(|x| (x - 1.0) * (x + 1.0)),
-            r: ratio.map(|x| x * x),
             inverse_squares: l.map(|x| 1.0 / (x * x)),
             to_unit: {
                 let mut m = e.rotation.transpose();
@@ -213,24 +184,8 @@ impl<'a> Segment<'a> {
     fn sample(&self, s: f64, root: f64) -> Sample {
         let point = self.a + self.ab * s;
         let q = self.local_a + self.local_ab * s;
-        let e = &self.p.sorted;
-        let y = self.p.order.map(|i| q[i].abs());
-        let z = [y[0] / e[0], y[1] / e[1], y[2] / e[2]];
-        let g = z[0] * z[0] + z[1] * z[1] + z[2] * z[2] - 1.0;
-        let (local, f, root) = if y[2] > 0.0 && g != 0.0 {
-            let (x, root) = self.lagrange(&z, g, root);
-            let d = ((x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2)).sqrt();
-            let mut local = Vector3::zeros();
-            for k in 0..3 {
-                local[self.p.order[k]] = x[k].copysign(q[self.p.order[k]]);
-            }
-            (local, if g < 0.0 { -d } else { d }, root)
-        } else {
-            // On the plane of the two longest axes (or on the surface): the general routine's
-            // own cases.
-            let (closest, f) = self.e.closest_point_and_signed_distance(&point);
-            (self.e.to_local(&closest), f, f64::NAN)
-        };
+        let mut root = root;
+        let (local, f) = self.e.closest_in_own_frame(&q, &mut root);
         let gradient = self.e.rotation * local.component_mul(&self.p.inverse_squares);
         let normal = gradient.try_normalize(1e-300).unwrap_or_else(|| {
             (point - self.e.center)
@@ -245,77 +200,6 @@ impl<'a> Segment<'a> {
             normal,
             root,
         }
-    }
-
-    /// The closest point to `y = e z` (`z >= 0`, `z_2 > 0`, `g = |z|^2 - 1 != 0`) on the
-    /// sorted axis-aligned ellipsoid, and its root: Eberly's multiplier `t` shifted and scaled,
-    /// `w = t / e_2^2 + 1`, the root in `w > 0` of `S(w) = sum (r_k z_k / (w + r_k - 1))^2 = 1`
-    /// (convex, decreasing), by Newton on `S^(-1/2) = 1` safeguarded by bisection on
-    /// `[max(z_2, max_k r_k z_k - r_k + 1), 1]` inside or `[.., |r z|]` outside, started from
-    /// `root` when it lies in that bracket, else from the root of the tangent at `w = 1`. The
-    /// same search as [`Ellipsoid::closest_point_and_signed_distance`]'s, here with the axes
-    /// sorted once per query and a root carried from the last tick.
-    #[inline]
-    fn lagrange(&self, z: &[f64; 3], g: f64, root: f64) -> ([f64; 3], f64) {
-        let (r, r_minus_1, e) = (&self.p.r, &self.p.r_minus_1, &self.p.sorted);
-        let rz = [r[0] * z[0], r[1] * z[1], r[2] * z[2]];
-        let mut lo = z[2];
-        for k in 0..3 {
-            lo = lo.max(rz[k] - r_minus_1[k]);
-        }
-        let mut hi = if g < 0.0 {
-            1.0
-        } else {
-            (rz[0] * rz[0] + rz[1] * rz[1] + rz[2] * rz[2]).sqrt()
-        };
-        let mut w = if root > lo && root <= hi {
-            root
-        } else {
-            let curvature = z[0] * z[0] / r[0] + z[1] * z[1] / r[1] + z[2] * z[2] / r[2];
-            let tangent = 1.0 + 0.5 * g / curvature;
-            if tangent > lo && tangent < hi {
-                tangent
-            } else {
-                lo
-            }
-        };
-        for _ in 0..ROOT_ITERATIONS {
-            let (mut sum, mut slope) = (0.0, 0.0);
-            for k in 0..3 {
-                let inverse = 1.0 / (w + r_minus_1[k]);
-                let term = rz[k] * inverse;
-                let sq = term * term;
-                sum += sq;
-                slope -= 2.0 * sq * inverse;
-            }
-            if sum > 1.0 {
-                lo = w;
-            } else if sum < 1.0 {
-                hi = w;
-            } else {
-                break;
-            }
-            let newton = w + 2.0 * sum * (1.0 - sum.sqrt()) / slope;
-            if (newton - w).abs() <= 1e-8 * w {
-                w = newton.max(lo).min(hi);
-                break;
-            }
-            // (Up to hi included: a sphere's root is hi itself.)
-            w = if newton > lo && newton <= hi {
-                newton
-            } else {
-                0.5 * (lo + hi)
-            };
-            if hi - lo <= 4.0 * f64::EPSILON * hi {
-                break;
-            }
-        }
-        let x = [
-            e[0] * rz[0] / (w + r_minus_1[0]),
-            e[1] * rz[1] / (w + r_minus_1[1]),
-            e[2] * rz[2] / (w + r_minus_1[2]),
-        ];
-        (x, w)
     }
 }
 

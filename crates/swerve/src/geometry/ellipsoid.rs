@@ -84,13 +84,10 @@ impl Ellipsoid {
 
     /// [`Ellipsoid::closest_point_and_signed_distance`] for a query `q` in the ellipsoid's
     /// own frame, the closest point also in that frame; `root` warm-starts the root finding
-    /// with the multiplier of a nearby query (NaN for none) and receives this one's.
+    /// with the multiplier of a nearby query (NaN for none) and receives this one's (NaN
+    /// where the answer needs none).
     #[inline]
-    pub(crate) fn closest_in_own_frame(
-        &self,
-        q: &Vector3<f64>,
-        root: &mut f64,
-    ) -> (Vector3<f64>, f64) {
+    pub fn closest_in_own_frame(&self, q: &Vector3<f64>, root: &mut f64) -> (Vector3<f64>, f64) {
         // Sort the axes by decreasing length: order[k] is the local axis of sorted slot k.
         let a = self.semi_axes;
         let mut order = [0usize, 1, 2];
