@@ -51,7 +51,7 @@ fn outcomes(options: &PlannerOptions) -> Vec<(f64, f64, bool, bool)> {
         .map(|s| {
             let m = planned(&shapes, &chain, s, options);
             (
-                m.stray,
+                m.stray.distance,
                 m.clearance / s.request.requested_clearance,
                 m.arrived,
                 m.collided,

@@ -19,6 +19,8 @@
 //! demonstration's `T`), the overshoot past the goal along the approach, and how far the path
 //! strays from the obstacle-free rollout where it is more than `2 Delta` from every obstacle.
 
+pub mod stray;
+
 use nalgebra::{Rotation3, Unit, Vector2, Vector3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -31,6 +33,7 @@ use swerve::planner::{Plan, PlanRequest, Planner, PlannerOptions};
 use super::{Context, Experiment, Outcome, max, mean, median, min};
 use crate::error::{Error, Result};
 use crate::report::{Table, metres};
+pub use stray::Stray;
 
 /// The requested clearances `Delta` (m).
 pub const CLEARANCES: [f64; 3] = [0.03, 0.05, 0.10];
@@ -153,9 +156,9 @@ pub struct Measured {
     /// Overshoot past the goal along the final approach (m), beyond the pre-planned path's
     /// own (a human demonstration may hook round its end point, and the primitive with it).
     pub overshoot: f64,
-    /// The largest distance (m) from the obstacle-free rollout of the path's samples more
-    /// than `2 Delta` from every obstacle.
-    pub stray: f64,
+    /// The largest distance from the obstacle-free rollout of the path's samples more than
+    /// `2 Delta` from every obstacle, and where it lies ([`stray`]).
+    pub stray: Stray,
 }
 
 /// The LASA shapes of `dir` (`*.csv`, sorted by name), each put on both planes and learned.
@@ -314,36 +317,16 @@ pub fn scenes(shapes: &[PlacedShape], seed: u64) -> Result<Vec<Scene>> {
     Ok(all)
 }
 
-/// The distance from `p` to the polyline `path`.
-fn distance_to_polyline(p: &Vector3<f64>, path: &[Vector3<f64>]) -> f64 {
-    path.windows(2)
-        .map(|w| {
-            let d = w[1] - w[0];
-            let t = ((p - w[0]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-            (w[0] + d * t - p).norm()
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// What `plan` made of `scene` (the path's samples are thinned 5:1 for the stray).
+/// What `plan` made of `scene`.
 pub fn measure_plan(plan: &Plan, scene: &Scene, duration: f64) -> Measured {
     let m = &plan.metrics;
     let delta = scene.request.requested_clearance;
-    let free = &plan.preplanned.positions;
-    let stray = plan
-        .modulated
-        .positions
-        .iter()
-        .step_by(5)
-        .filter(|p| {
-            scene
-                .request
-                .obstacles
-                .iter()
-                .all(|e| e.signed_distance(p) > 2.0 * delta)
-        })
-        .map(|p| distance_to_polyline(p, free))
-        .fold(0.0, f64::max);
+    let stray = stray::measure(
+        &plan.modulated.positions,
+        &plan.preplanned.positions,
+        &scene.request.obstacles,
+        delta,
+    );
     Measured {
         clearance: m.min_clearance,
         collided: m.collisions > 0,
@@ -408,8 +391,13 @@ fn summary(label: Vec<String>, rows: &[Measured], delta: f64) -> Vec<String> {
         metres(max(&rows.iter().map(|r| r.convergence).collect::<Vec<_>>())),
         format!("{:.2}", median(&arrivals)),
         metres(max(&rows.iter().map(|r| r.overshoot).collect::<Vec<_>>())),
-        metres(median(&rows.iter().map(|r| r.stray).collect::<Vec<_>>())),
-        metres(max(&rows.iter().map(|r| r.stray).collect::<Vec<_>>())),
+        metres(median(
+            &rows.iter().map(|r| r.stray.distance).collect::<Vec<_>>(),
+        )),
+        metres(max(&rows
+            .iter()
+            .map(|r| r.stray.distance)
+            .collect::<Vec<_>>())),
     ]);
     row
 }
@@ -496,7 +484,10 @@ pub fn totals(scenes: &[Scene], measured: &[[Measured; 3]], m: usize) -> Totals 
         ),
         arrived: rows.iter().filter(|(_, r)| r.arrived).count(),
         overshoot: max(&rows.iter().map(|(_, r)| r.overshoot).collect::<Vec<_>>()),
-        stray: max(&rows.iter().map(|(_, r)| r.stray).collect::<Vec<_>>()),
+        stray: max(&rows
+            .iter()
+            .map(|(_, r)| r.stray.distance)
+            .collect::<Vec<_>>()),
     }
 }
 
@@ -513,6 +504,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     let scenes = scenes(&shapes, ctx.seed)?;
     let measured = measure(ctx, &shapes, &scenes)?;
     outcome.table(ctx, "lasa", table(&scenes, &measured))?;
+    outcome.table(ctx, "stray", stray::table(&scenes, &measured))?;
     let swerve = totals(&scenes, &measured, 2);
     outcome.check(
         "0 collisions (swerve)",
