@@ -19,6 +19,7 @@
 //! demonstration's `T`), the overshoot past the goal along the approach, and how far the path
 //! strays from the obstacle-free rollout where it is more than `2 Delta` from every obstacle.
 
+pub mod settling;
 pub mod stray;
 
 use nalgebra::{Rotation3, Unit, Vector2, Vector3};
@@ -505,6 +506,8 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
     let measured = measure(ctx, &shapes, &scenes)?;
     outcome.table(ctx, "lasa", table(&scenes, &measured))?;
     outcome.table(ctx, "stray", stray::table(&scenes, &measured))?;
+    let settling = settling::measure(&shapes)?;
+    outcome.table(ctx, "settling", settling::table(&settling))?;
     let swerve = totals(&scenes, &measured, 2);
     outcome.check(
         "0 collisions (swerve)",
@@ -536,6 +539,22 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         format!("{:.1} mm at most", swerve.stray * 1e3),
         swerve.stray <= 5e-3,
     );
+    let worst = settling
+        .iter()
+        .max_by(|a, b| a.run_through().total_cmp(&b.run_through()));
+    if let Some(worst) = worst {
+        outcome.check(
+            "every primitive settles at its goal after T, no obstacle (run-through <= 5 mm)",
+            format!(
+                "{:.1} mm at most ({}); {} of {} shapes over 5 mm",
+                worst.run_through() * 1e3,
+                worst.name,
+                settling.iter().filter(|s| s.run_through() > 5e-3).count(),
+                settling.len()
+            ),
+            worst.run_through() <= 5e-3,
+        );
+    }
     for (m, method) in Method::ALL.into_iter().enumerate().take(2) {
         let t = totals(&scenes, &measured, m);
         outcome.notes.push(format!(
