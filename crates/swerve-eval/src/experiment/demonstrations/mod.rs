@@ -17,7 +17,9 @@
 //! the clearance (exact, against the ellipsoids), collisions, arrival (1 mm, at rest, within 3
 //! `tau T`), the convergence at `tau T`, the time to arrive (as a multiple of the
 //! demonstration's `T`), the overshoot past the goal along the approach, and how far the path
-//! strays from the obstacle-free rollout where it is more than `2 Delta` from every obstacle.
+//! strays from the obstacle-free rollout where it is more than `2 Delta` from every obstacle
+//! ([`stray`], which also says where along the path). Per shape, with no obstacle: whether
+//! the learned primitive settles at its goal once `T` is over ([`settling`]).
 
 pub mod settling;
 pub mod stray;
