@@ -7,6 +7,7 @@ use proptest::prelude::*;
 use swerve::action::demonstration::{Demonstration, DemonstrationPlane};
 use swerve::action::dmp::{Dmp, DmpParams};
 use swerve::decision::regressor_chain::RegressorChain;
+use swerve::geometry::distance_to_polyline;
 use swerve::geometry::ellipsoid::Ellipsoid;
 use swerve::planner::{Plan, PlanRequest, Planner, PlannerOptions};
 use swerve::scene::{Scene, SceneWorld};
@@ -76,15 +77,7 @@ fn middle(demo: &Demonstration) -> Vector3<f64> {
 /// The largest distance from a sample of `a` to the polyline `b`.
 fn gap(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
     a.iter()
-        .map(|p| {
-            b.windows(2)
-                .map(|w| {
-                    let d = w[1] - w[0];
-                    let t = ((p - w[0]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-                    (w[0] + d * t - p).norm()
-                })
-                .fold(f64::INFINITY, f64::min)
-        })
+        .map(|p| distance_to_polyline(p, b))
         .fold(0.0, f64::max)
 }
 

@@ -43,6 +43,17 @@ pub fn fibonacci_direction(i: usize, n: usize) -> Vector3<f64> {
     Vector3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+/// The distance from `p` to the polyline through `path` (infinite for fewer than two points).
+pub fn distance_to_polyline(p: &Vector3<f64>, path: &[Vector3<f64>]) -> f64 {
+    path.windows(2)
+        .map(|w| {
+            let d = w[1] - w[0];
+            let t = ((p - w[0]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+            (w[0] + d * t - p).norm()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Checks that `r` is a proper rotation: finite, orthonormal columns (to 1e-6) and
 /// determinant +1. `what` names the input in the error.
 pub fn ensure_rotation(what: &str, r: &Matrix3<f64>) -> Result<()> {
@@ -54,4 +65,27 @@ pub fn ensure_rotation(what: &str, r: &Matrix3<f64>) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Across a segment, past its end, at a repeated point, and with no segment.
+    #[test]
+    fn distance_to_a_polyline() {
+        let path = [
+            Vector3::zeros(),
+            Vector3::x(),
+            Vector3::x(),
+            Vector3::new(1.0, 1.0, 0.0),
+        ];
+        assert!((distance_to_polyline(&Vector3::new(0.5, -0.2, 0.0), &path) - 0.2).abs() < 1e-15);
+        assert!((distance_to_polyline(&Vector3::new(-3.0, 4.0, 0.0), &path) - 5.0).abs() < 1e-15);
+        assert!((distance_to_polyline(&Vector3::new(1.5, 0.5, 0.0), &path) - 0.5).abs() < 1e-15);
+        assert_eq!(
+            distance_to_polyline(&Vector3::zeros(), &path[..1]),
+            f64::INFINITY
+        );
+    }
 }

@@ -588,14 +588,8 @@ fn grid_panels(ctx: &Context, shapes: &[PlacedShape]) -> Result<Vec<crate::plot:
                 Vector3::new(0.04, 0.03, 0.03),
                 nalgebra::Matrix3::identity(),
             )?;
-            let request = PlanRequest {
-                start: points[0],
-                goal: points[points.len() - 1],
-                requested_clearance: 0.05,
-                obstacles: vec![obstacle],
-                table: None,
-                workspace: None,
-            };
+            let request = PlanRequest::new(points[0], points[points.len() - 1], 0.05)
+                .obstacles(vec![obstacle]);
             let plan = Planner {
                 dmp: &shape.dmp,
                 predictor: ctx.section_clearance,

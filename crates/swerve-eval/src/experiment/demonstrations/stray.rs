@@ -11,6 +11,7 @@
 //! per-scene quantiles and how many scenes' largest stray lies in each place.
 
 use nalgebra::Vector3;
+use swerve::geometry::distance_to_polyline;
 use swerve::geometry::ellipsoid::Ellipsoid;
 
 use super::{Measured, Method, Scene};
@@ -86,17 +87,6 @@ pub fn measure(
         _ => Place::Nowhere,
     };
     Stray { distance, place }
-}
-
-/// The distance from `p` to the polyline `path`.
-fn distance_to_polyline(p: &Vector3<f64>, path: &[Vector3<f64>]) -> f64 {
-    path.windows(2)
-        .map(|w| {
-            let d = w[1] - w[0];
-            let t = ((p - w[0]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-            (w[0] + d * t - p).norm()
-        })
-        .fold(f64::INFINITY, f64::min)
 }
 
 /// Per method: the per-scene strays' quantiles, the scenes within 5 mm, and where the
