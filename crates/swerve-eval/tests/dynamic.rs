@@ -9,7 +9,7 @@ use swerve::decision::regressor_chain::RegressorChain;
 use swerve::planner::SectionOnly;
 use swerve_eval::experiment::Context;
 use swerve_eval::experiment::dynamic::{
-    DELTA, Family, Measured, SceneResult, demonstrations, measure, scenes, summarise, table,
+    DELTA, Family, Measured, RATE, SceneResult, demonstrations, measure, scenes, summarise, table,
 };
 use swerve_eval::progress::Silent;
 
@@ -117,9 +117,21 @@ fn the_measure_is_what_the_table_prints_and_is_the_same_on_any_thread_count() {
                 assert!(r.measured[1].collided, "{:?}", r.measured[1]);
             }
             assert_eq!(r.measured[1].redecisions, 0);
-            // Every frame re-decides at least as often as the online loop.
-            assert!(r.measured[2].redecisions >= r.measured[0].redecisions);
+            // A re-decision answers a frame: at most one per frame of the executed motion.
+            for m in [&r.measured[0], &r.measured[2]] {
+                let frames = m.arrival_time.map_or(f64::INFINITY, |t| t * RATE);
+                assert!((m.redecisions as f64) <= frames + 1.0, "{m:?}");
+            }
         }
+        // Over all scenes, every frame re-decides more often than the online loop (scene by
+        // scene their motions, and so their frames, differ).
+        let total = |m: usize| {
+            results
+                .iter()
+                .map(|r| r.measured[m].redecisions)
+                .sum::<usize>()
+        };
+        assert!(total(2) > total(0), "{} {}", total(2), total(0));
         // The table's first row is the summary of the first group's online measures.
         let t = table(&demos, &scenes, &results);
         let md = t.to_markdown();

@@ -112,9 +112,9 @@ fn the_stray_target_needs_turns_of_radius_about_delta() {
     assert!((0.6f64.powi(2) / bound - 10.56).abs() < 0.05);
 }
 
-/// The largest overshoot beyond the pre-planned path's over every scene of the shapes
-/// `names`, each of which must arrive without collision.
-fn worst_overshoot(names: &[&str]) -> f64 {
+/// The largest overshoot past the goal over every scene of the shapes `names` planned with
+/// `options`, each of which must arrive without collision.
+fn worst_overshoot(names: &[&str], options: &PlannerOptions) -> f64 {
     let (shapes, all, chain) = lasa();
     let picked: Vec<&Scene> = all
         .iter()
@@ -124,7 +124,7 @@ fn worst_overshoot(names: &[&str]) -> f64 {
     picked
         .iter()
         .map(|s| {
-            let m = planned(&shapes, &chain, s, &PlannerOptions::default());
+            let m = planned(&shapes, &chain, s, options);
             assert!(m.arrived && !m.collided);
             m.overshoot
         })
@@ -138,20 +138,38 @@ fn worst_overshoot(names: &[&str]) -> f64 {
 /// demonstrations` before the hold held back (every one is within 5 mm now).
 #[test]
 fn a_motion_ahead_of_its_time_meets_the_goal_in_step() {
-    let worst = worst_overshoot(&["Zshape"]);
-    eprintln!("Zshape: overshoot beyond the pre-planned path's at most {worst:.4} m");
+    let worst = worst_overshoot(&["Zshape"], &PlannerOptions::default());
+    eprintln!("Zshape: overshoot past the goal at most {worst:.4} m");
     assert!(worst <= 5e-3, "{worst}");
 }
 
 /// Angle's and Multi_Models_2's demonstrations reach the goal, leave it by 3-5 cm and come
 /// back. Held at that first pass (the hold faded by the length along the path alone), a motion
-/// skipped the excursion and settled from another direction: 5.8 and 5.5 mm past the goal.
-/// Released where the path passes its end point: at most 4.2 mm.
+/// skipped the excursion and settled from another direction: 5.8 and 5.5 mm past the goal
+/// beyond the pre-planned path's. Released where the path passes its end point: within 5 mm.
 #[test]
 fn a_demonstration_that_leaves_its_goal_and_comes_back_is_released_there() {
-    let worst = worst_overshoot(&["Angle", "Multi_Models_2"]);
-    eprintln!(
-        "Angle, Multi_Models_2: overshoot beyond the pre-planned path's at most {worst:.4} m"
-    );
+    let worst = worst_overshoot(&["Angle", "Multi_Models_2"], &PlannerOptions::default());
+    eprintln!("Angle, Multi_Models_2: overshoot past the goal at most {worst:.4} m");
     assert!(worst <= 5e-3, "{worst}");
+}
+
+/// LShape's motions that cut the L's corner round two obstacles reach the goal ahead of
+/// their phase, the forcing term still driving them at the pre-planned speed: without the
+/// goal plane (`swerve::action::coupling::GoalPlane`) they run past it by more than 5 mm
+/// (12 mm at `Delta` = 0.10 m); rolled out again under a plane across their own approach, by
+/// at most 5 mm.
+#[test]
+fn the_goal_plane_stops_a_motion_that_arrives_early() {
+    let mut without = PlannerOptions::default();
+    without.goal_plane = false;
+    let (off, on) = (
+        worst_overshoot(&["LShape"], &without),
+        worst_overshoot(&["LShape"], &PlannerOptions::default()),
+    );
+    eprintln!(
+        "LShape: overshoot past the goal at most {off:.4} m without the plane, {on:.4} m with it"
+    );
+    assert!(off > 8e-3, "{off}");
+    assert!(on <= 5e-3, "{on}");
 }

@@ -121,6 +121,32 @@ fn learns_a_curved_demonstration_from_csv_with_finite_differences() {
     assert!((lateral - 0.2).abs() < 6e-3, "scaled bump {lateral}");
 }
 
+/// A recording cut at its target at 0.4 m/s (a line at constant speed) is learned with its
+/// end braked (`Demonstration::ending_at_rest`): the primitive comes to rest at its goal,
+/// not 3 cm past it, in about 13 % more time than recorded.
+#[test]
+fn a_recording_cut_at_speed_is_learned_to_stop_at_its_goal() {
+    use swerve::action::dmp::Arrival;
+    let t: Vec<f64> = (0..401).map(|i| i as f64 * 0.005).collect();
+    let p: Vec<Vector3<f64>> = t.iter().map(|&t| Vector3::new(0.4 * t, 0.0, 0.0)).collect();
+    let goal = p[400];
+    let cut = Demonstration::new(t, p.clone(), None, None).unwrap();
+    let dmp = Dmp::learn(&cut, DmpParams::default()).unwrap();
+    let added = dmp.duration() / cut.duration() - 1.0;
+    assert!(added > 0.05 && added < 0.15, "{added}");
+    let motion = dmp
+        .rollout_arriving(&p[0], &goal, 1.0, &NoCoupling, &Arrival::default())
+        .unwrap();
+    assert!(motion.arrived);
+    let past = motion
+        .trajectory
+        .positions
+        .iter()
+        .map(|q| q.x - goal.x)
+        .fold(f64::MIN, f64::max);
+    assert!(past < 3e-3, "{past} m past the goal");
+}
+
 #[test]
 fn vertical_baseline_moves_straight_up() {
     let dmp = Dmp::straight_line(DmpParams::default()).unwrap();

@@ -420,7 +420,7 @@ impl<const D: usize> CsvSamples<D> {
 /// Second-order finite-difference derivative of `values` sampled at strictly increasing `t`
 /// (at least three samples): three-point central differences on the non-uniform grid inside,
 /// three-point one-sided differences at the ends.
-fn finite_difference<const D: usize>(
+pub(crate) fn finite_difference<const D: usize>(
     t: &[f64],
     values: &[SVector<f64, D>],
 ) -> Vec<SVector<f64, D>> {

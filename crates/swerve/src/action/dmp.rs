@@ -22,6 +22,11 @@
 //!   are learned at `t / p` (velocities times `p`, accelerations times `p^2`), and it is
 //!   replayed with the temporal factor `tau p` of eqs (1), (2) and (5), so that a rollout with
 //!   `tau = 1` takes the demonstration's own `T_d`. The reference demonstration has `p = 1`.
+//! - **A demonstration that ends moving** (beyond the paper) is learned with its end braked
+//!   to rest along the same path ([`Demonstration::ending_at_rest`],
+//!   [`crate::action::braking`]), so that the primitive stops at its goal instead of running
+//!   through it; `T` is then the braked demonstration's duration. One that ends at rest (the
+//!   minimum-jerk default) is learned as it is.
 //! - **Past the demonstration** (beyond the paper): the forcing term is learned on the
 //!   demonstration's duration only; past it (a time-scaled rollout, or one that runs on until
 //!   it arrives) it fades as `exp(-((u - D) / (FORCING_FADE D))^2)` in phase time `u`, so the
@@ -38,7 +43,7 @@
 //!   pace: a slower motion turns harder.) For the reference pace and `tau = 1`, `z = ydot`.
 //! - **Integration**: semi-implicit Euler with step `dt`: `z += dt zdot`, then
 //!   `y += dt z / tau` with the new `z`. A rollout starts at rest on the start.
-//! - **Duration**: the demonstration's `T = t_last - t_first` (500 samples at `dt`:
+//! - **Duration**: the (braked) demonstration's `T = t_last - t_first` (500 samples at `dt`:
 //!   `T = 499 dt`; several demonstrations: their mean); a rollout lasts `tau T`, i.e.
 //!   `round(tau T / dt)` steps, and its convergence is `|y(end) - g|`.
 //! - **Several demonstrations** of one motion ([`Dmp::learn_all`]): each in its own local
@@ -317,6 +322,11 @@ impl Dmp {
                 "need at least one demonstration",
             ));
         }
+        // A recording cut at its target would teach a primitive that runs through its goal.
+        let demos = demos
+            .iter()
+            .map(Demonstration::ending_at_rest)
+            .collect::<Result<Vec<_>>>()?;
         let (a, b) = (params.alpha_z, params.beta_z);
         let mut times = Vec::with_capacity(demos.iter().map(Demonstration::len).sum());
         let mut targets = Vec::with_capacity(times.capacity());

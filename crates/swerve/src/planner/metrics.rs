@@ -30,8 +30,12 @@ pub struct PathMetrics {
     pub arrived: bool,
     /// When it arrived (s), if it did.
     pub arrival_time: Option<f64>,
-    /// How far (m) the path goes past the goal along the direction it comes in from where it
-    /// enters [`NEAR_GOAL`] of it for the last time (0 if it never does).
+    /// How far (m) the path goes past the goal, along the direction it comes in from where it
+    /// enters [`NEAR_GOAL`] of it on the approach that brings it there by the nominal
+    /// duration `tau T` (the first one after it if it is late), at any time after that entry:
+    /// a motion that runs through its goal and comes back counts (0 if it never comes near).
+    /// One that has run through and come back within `NEAR_GOAL` already by `tau T` is read
+    /// as approaching from the far side.
     pub overshoot: f64,
     /// Number of obstacles the path enters (clearance <= 0).
     pub collisions: usize,
@@ -217,7 +221,7 @@ pub(crate) fn metrics_of(
             .arrived
             .then(|| motion.trajectory.t.last().copied())
             .flatten(),
-        overshoot: overshoot(positions, goal),
+        overshoot: overshoot(positions, goal, motion.nominal),
         collisions: per.iter().filter(|&&c| c <= 0.0).count(),
         below_clearance: per.iter().filter(|&&c| c < clearance).count(),
         length,
@@ -227,21 +231,77 @@ pub(crate) fn metrics_of(
 /// How near the goal (m) a path must come before [`PathMetrics::overshoot`] counts.
 pub const NEAR_GOAL: f64 = 0.02;
 
-/// The overshoot of `positions` past `goal` (see [`PathMetrics::overshoot`]).
-fn overshoot(positions: &[Vector3<f64>], goal: &Vector3<f64>) -> f64 {
-    // The final approach: from the last sample outside NEAR_GOAL (a path may pass near the
-    // goal earlier, e.g. round a loop).
-    let Some(near) = positions
-        .iter()
-        .rposition(|p| (p - goal).norm() >= NEAR_GOAL)
+/// The overshoot of `positions` past `goal` (see [`PathMetrics::overshoot`]), the approach
+/// being the one that brings the path within [`NEAR_GOAL`] by its sample `nominal` (the
+/// nominal duration `tau T`), or the first one after it if the path is not there yet.
+fn overshoot(positions: &[Vector3<f64>], goal: &Vector3<f64>, nominal: usize) -> f64 {
+    let near = |p: &Vector3<f64>| (p - goal).norm() < NEAR_GOAL;
+    let nominal = nominal.min(positions.len().saturating_sub(1));
+    // Where the approach enters NEAR_GOAL: back from `nominal` while near, else forward.
+    let entry = if positions.get(nominal).is_some_and(near) {
+        positions[..nominal]
+            .iter()
+            .rposition(|p| !near(p))
+            .map_or(0, |k| k + 1)
+    } else {
+        match positions[nominal..].iter().position(near) {
+            Some(k) => nominal + k,
+            None => return 0.0,
+        }
+    };
+    let Some(approach) = entry
+        .checked_sub(1)
+        .and_then(|k| (goal - positions[k]).try_normalize(1e-12))
     else {
         return 0.0;
     };
-    let Some(approach) = (goal - positions[near]).try_normalize(1e-12) else {
-        return 0.0;
-    };
-    positions[near..]
+    positions[entry..]
         .iter()
         .map(|p| (p - goal).dot(&approach))
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Samples every millimetre along `x` from `from` to `to`.
+    fn along_x(from: f64, to: f64) -> Vec<Vector3<f64>> {
+        let n = ((to - from).abs() * 1e3).round() as usize;
+        (0..=n)
+            .map(|k| Vector3::new(from + (to - from) * k as f64 / n as f64, 0.0, 0.0))
+            .collect()
+    }
+
+    /// A path that runs 3 cm through its goal and comes back overshoots by 3 cm, whether its
+    /// nominal end is on the way through or before it arrives. (Back at the goal by then, the
+    /// return counts as the approach: the limit the docs of [`PathMetrics::overshoot`] name.)
+    #[test]
+    fn a_run_through_and_back_counts() {
+        let goal = Vector3::x();
+        let mut path = along_x(0.0, 1.03);
+        path.extend(along_x(1.03, 1.0));
+        assert_eq!(overshoot(&path, &goal, path.len() - 1), 0.0);
+        let through = 1015;
+        assert!((overshoot(&path, &goal, through) - 0.03).abs() < 1e-9);
+        // Nominal end before it arrives: the first approach after it.
+        assert!((overshoot(&path, &goal, 500) - 0.03).abs() < 1e-9);
+        // Straight in and stopped: nothing.
+        assert_eq!(overshoot(&along_x(0.0, 1.0), &goal, 1000), 0.0);
+    }
+
+    /// A path that passes its goal early (a loop the demonstration made) and comes back to it
+    /// from the other side by its nominal end: only the last approach counts.
+    #[test]
+    fn an_earlier_pass_by_the_goal_does_not_count() {
+        let goal = Vector3::x();
+        let mut path = along_x(0.0, 1.10);
+        path.extend(along_x(1.10, 0.998));
+        path.extend(along_x(0.998, 1.0));
+        let end = path.len() - 1;
+        // Coming in along -x from 1.10, it stops 2 mm past the goal on that approach.
+        assert!((overshoot(&path, &goal, end) - 0.002).abs() < 1e-9);
+        // A path that never comes near: nothing.
+        assert_eq!(overshoot(&along_x(0.0, 0.5), &goal, 500), 0.0);
+    }
 }

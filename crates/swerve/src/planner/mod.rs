@@ -52,7 +52,9 @@
 //! obstacle's terms reach no farther than `2 Delta` from it ([`PlannerOptions::reach`],
 //! [`crate::action::coupling::Reach`]), and once an obstacle is passed the motion is held to
 //! its pre-planned path across the path's tangent ([`PlannerOptions::hold`],
-//! [`crate::action::coupling::PathHold`]).
+//! [`crate::action::coupling::PathHold`]). A rollout that runs past its goal by more than
+//! [`GOAL_LIMIT`] is made again under a plane across its own approach
+//! ([`PlannerOptions::goal_plane`], [`crate::action::coupling::GoalPlane`]).
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
 mod anytime;
@@ -81,7 +83,7 @@ pub use refine::Tuning;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use crate::action::coupling::{ClearanceBarrier, NoCoupling, PathHold};
+use crate::action::coupling::{ClearanceBarrier, GoalPlane, NoCoupling, PathHold};
 use crate::action::dmp::{Arrival, Dmp};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
@@ -236,7 +238,25 @@ pub struct PlannerOptions {
     /// [`crate::action::coupling::PathHold`]). Without [`PlannerOptions::reach`] it never
     /// acts: terms that act everywhere leave it no room.
     pub hold: Option<f64>,
+    /// Keep a modulated motion from running past its goal: a plane across the pre-planned
+    /// path's approach, [`GOAL_MARGIN`] past the goal, within [`GOAL_ZONE`] of the path's
+    /// length of it (beyond the paper; plan time; default on, off in
+    /// [`PlannerOptions::paper`]; [`crate::action::coupling::GoalPlane`]).
+    pub goal_plane: bool,
 }
+
+/// How far past the goal (m) a modulated motion may go along the pre-planned path's approach
+/// ([`PlannerOptions::goal_plane`]).
+pub const GOAL_MARGIN: f64 = 0.002;
+
+/// How far past the goal (m) along its own approach a modulated motion may go before it is
+/// rolled out again under the goal plane ([`PlannerOptions::goal_plane`]).
+pub const GOAL_LIMIT: f64 = 0.004;
+
+/// Within what share of the pre-planned path's length of the goal the goal plane acts
+/// ([`PlannerOptions::goal_plane`]); the approach is the path's, from where it enters that
+/// distance for the last time.
+pub const GOAL_ZONE: f64 = 0.05;
 
 /// The default [`PlannerOptions::hold`]: across the path, the motion returns 5 times as fast
 /// as the primitive's own (on the LASA scenes of `swerve reproduce demonstrations`, the
@@ -288,6 +308,7 @@ impl Default for PlannerOptions {
             goal_release: true,
             reach: Some(ReachBand::default()),
             hold: Some(HOLD_FACTOR),
+            goal_plane: true,
         }
     }
 }
@@ -308,6 +329,7 @@ impl PlannerOptions {
             goal_release: false,
             reach: None,
             hold: None,
+            goal_plane: false,
             ..Self::default()
         }
     }
@@ -397,6 +419,8 @@ pub(crate) struct Setting<'a> {
     near: Vec<bool>,
     /// The pre-planned path every rollout with an engaged obstacle is held to, if on.
     hold: Option<PathHold>,
+    /// The plane every rollout with an engaged obstacle does not pass at its goal, if on.
+    goal_plane: Option<GoalPlane>,
 }
 
 /// The planner: a DMP and a parameter predictor.
@@ -519,6 +543,11 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             path_metrics(&preplanned, &request.obstacles, &goal, clearance);
         let near = guard::near(&local_path, &local, clearance);
         let hold = self.hold_for(&local_path)?;
+        let goal_plane = self.goal_plane_for(
+            &local_path,
+            &frame.to_local_point(&goal),
+            &preplanned.trajectory.velocities,
+        )?;
         let passings = Passings::new(local_path, &local, self.options.path_relative);
         let barrier = self.barrier_for(request, &frame, &preplanned.trajectory.velocities)?;
         let setting = Setting {
@@ -529,6 +558,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             barrier,
             near,
             hold,
+            goal_plane,
         };
         let mut engaged_set: Vec<bool> = pre_per
             .iter()
@@ -621,6 +651,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             barrier: None,
             near: setting.near.clone(),
             hold: setting.hold.clone(),
+            goal_plane: setting.goal_plane,
         };
         let routes = vec![None; setting.local.len()];
         let (candidate, made) = self.search(&unguarded, engaged_set, &routes, budget)?;
@@ -638,6 +669,38 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let p = self.dmp.params();
         Ok(Some(PathHold::new(
             local_path, p.alpha_z, p.beta_z, factor,
+        )?))
+    }
+
+    /// The plane at the end of the pre-planned `local_path` (local frame, ending at
+    /// `local_goal`, with the pre-planned `velocities`), if the options want one and the path
+    /// comes from farther than the zone.
+    fn goal_plane_for(
+        &self,
+        local_path: &[Vector3<f64>],
+        local_goal: &Vector3<f64>,
+        velocities: &[Vector3<f64>],
+    ) -> Result<Option<GoalPlane>> {
+        if !self.options.goal_plane {
+            return Ok(None);
+        }
+        let length: f64 = local_path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+        let radius = GOAL_ZONE * length;
+        let Some(entry) = local_path
+            .iter()
+            .rposition(|p| (p - local_goal).norm() > radius)
+        else {
+            return Ok(None);
+        };
+        let speed = guard::peak_speed(velocities);
+        let rate = ClearanceBarrier::rate_for(speed, radius, self.dmp.params().dt)?;
+        let approach = local_goal - local_path[entry];
+        Ok(Some(GoalPlane::new(
+            *local_goal,
+            approach,
+            GOAL_MARGIN,
+            radius,
+            rate,
         )?))
     }
 

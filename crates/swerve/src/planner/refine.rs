@@ -10,6 +10,7 @@ use super::decide::{Asks, Engaged};
 use super::metrics::{PathBounds, PathMetrics, metrics_of};
 use super::scale::{Budget, rollout_clearances};
 use super::{ParameterPredictor, PlanRequest, Planner, Setting};
+use crate::action::coupling::Composition;
 use crate::action::dmp::Motion;
 use crate::error::Result;
 use nalgebra::Vector3;
@@ -185,6 +186,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             barrier,
             near,
             hold,
+            goal_plane,
             ..
         } = setting;
         let from = Vector3::zeros();
@@ -199,13 +201,34 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             coupling.set_hold(hold.clone());
         }
         let tau = tau.max(tau_floor);
-        let modulated = self.dmp.rollout_arriving(
-            &request.start,
-            &request.goal,
-            tau,
-            &coupling,
-            &self.options.arrival,
-        )?;
+        let roll = |coupling: &Composition| {
+            self.dmp.rollout_arriving(
+                &request.start,
+                &request.goal,
+                tau,
+                coupling,
+                &self.options.arrival,
+            )
+        };
+        let mut modulated = roll(&coupling)?;
+        // A motion that runs past its goal by more than the limit is rolled out again under a
+        // plane across its own approach; the plane acts only within its radius, so the motion
+        // comes in the same way.
+        if let (Some(plane), false) = (goal_plane, engaged.is_empty()) {
+            let local: Vec<Vector3<f64>> = modulated
+                .trajectory
+                .positions
+                .iter()
+                .map(|p| frame.to_local_point(p))
+                .collect();
+            if let Some(own) = plane.approach_of(&local) {
+                let plane = plane.across(own)?;
+                if plane.passed_by(&local, super::GOAL_LIMIT) {
+                    coupling.set_goal_plane(Some(plane));
+                    modulated = roll(&coupling)?;
+                }
+            }
+        }
         Ok((tau, engaged, modulated))
     }
 

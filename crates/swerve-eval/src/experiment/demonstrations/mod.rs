@@ -156,8 +156,8 @@ pub struct Measured {
     pub convergence: f64,
     /// Arrival time over the demonstration's duration, if it arrived.
     pub arrival: Option<f64>,
-    /// Overshoot past the goal along the final approach (m), beyond the pre-planned path's
-    /// own (a human demonstration may hook round its end point, and the primitive with it).
+    /// Overshoot past the goal along the approach (m; [`swerve::planner::PathMetrics::overshoot`],
+    /// a run through the goal and back included).
     pub overshoot: f64,
     /// The largest distance from the obstacle-free rollout of the path's samples more than
     /// `2 Delta` from every obstacle, and where it lies ([`stray`]).
@@ -336,7 +336,7 @@ pub fn measure_plan(plan: &Plan, scene: &Scene, duration: f64) -> Measured {
         arrived: m.arrived,
         convergence: m.convergence,
         arrival: m.arrival_time.map(|t| t / duration),
-        overshoot: (m.overshoot - plan.preplanned_metrics.overshoot).max(0.0),
+        overshoot: m.overshoot,
         stray,
     }
 }
@@ -421,7 +421,7 @@ pub fn table(scenes: &[Scene], measured: &[[Measured; 3]]) -> Table {
             "arrived",
             "convergence at tau T, max [m]",
             "arrival / T, median",
-            "overshoot beyond pre-planned, max [m]",
+            "overshoot past the goal, max [m]",
             "stray median [m]",
             "stray max [m]",
         ],
@@ -532,7 +532,7 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         swerve.arrived == swerve.scenes,
     );
     outcome.check(
-        "no overshoot past the goal > 5 mm beyond the pre-planned path's (swerve)",
+        "no overshoot past the goal > 5 mm (swerve)",
         format!("{:.1} mm at most", swerve.overshoot * 1e3),
         swerve.overshoot <= 5e-3,
     );

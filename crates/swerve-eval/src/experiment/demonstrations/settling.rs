@@ -1,14 +1,14 @@
 //! Whether each learned LASA primitive, with no obstacle, settles at its goal once its
 //! demonstrated time `T` is over, or runs through the goal and comes back (beyond the paper).
 //!
-//! The demonstrations table measures the overshoot of a modulated path beyond its pre-planned
-//! path's: a primitive that itself runs through its goal is invisible there. The recordings
-//! of the LASA shapes end where the pen crossed the target, many of them still moving (up to
-//! 0.43 m/s for `Sharpc`) or stopping with a jolt in their last samples; the primitive reaches
-//! the goal at `T` with that speed, or with the forcing term's last push, and the attractor
-//! brings it back. Measured here per shape (flat placement; the tilted one is the same motion):
-//! the distance to the goal at `T` and the largest one after it, the run-through being their
-//! difference.
+//! The recordings of the LASA shapes end where the pen crossed the target, many of them still
+//! moving (up to 0.43 m/s for `Sharpc`) or stopping with a jolt in their last samples. Learned
+//! as recorded, the primitive reached the goal at `T` with that speed, or with the forcing
+//! term's last push, and the attractor brought it back: 29 of the 30 ran through by more than
+//! 5 mm, `Leaf_1` by 33 cm. Learning now brakes each demonstration's end
+//! ([`swerve::action::braking`]); this table is the measure that it works. Per shape (flat
+//! placement; the tilted one is the same motion): the distance to the goal at `T` and the
+//! largest one after it, the run-through being their difference.
 
 use swerve::action::coupling::NoCoupling;
 use swerve::action::dmp::Arrival;
@@ -106,10 +106,11 @@ mod tests {
         }
     }
 
-    /// A primitive taught a motion that ends at rest settles; one taught a motion cut at
-    /// 0.4 m/s (a line at constant speed) runs on through its goal by centimetres.
+    /// A primitive taught a motion that ends at rest settles, and so does one taught a motion
+    /// cut at 0.4 m/s (a line at constant speed), its end braked when it is learned (learned
+    /// as recorded it ran on through its goal by centimetres); the table lists the worst first.
     #[test]
-    fn a_motion_cut_at_speed_runs_through_its_goal() {
+    fn a_motion_cut_at_speed_settles_once_braked() {
         let at_rest =
             Demonstration::minimum_jerk(&Vector3::zeros(), &Vector3::new(0.4, 0.0, 0.0), 1.0, 201)
                 .unwrap();
@@ -118,9 +119,14 @@ mod tests {
         let cut = Demonstration::new(t, p, None, None).unwrap();
         let s = measure(&[placed("rest", at_rest), placed("cut", cut)]).unwrap();
         assert!(s[0].run_through() < 1e-3, "{:?}", s[0]);
-        assert!(s[1].run_through() > 0.01, "{:?}", s[1]);
-        let t = table(&s);
-        assert!(t.to_markdown().find("| cut |") < t.to_markdown().find("| rest |"));
+        assert!(s[1].run_through() < 3e-3, "{:?}", s[1]);
+        let worse = Settling {
+            name: "worse".into(),
+            at_duration: 0.0,
+            after: 0.02,
+        };
+        let t = table(&[s[0].clone(), worse]).to_markdown();
+        assert!(t.find("| worse |") < t.find("| rest |"));
     }
 
     #[test]

@@ -237,7 +237,7 @@ impl CouplingTerm for ClearanceBarrier {
 /// `-2 omega n . v - omega^2 h` for the value `h` and the relative velocity `v` (positive:
 /// a correction is needed).
 #[inline]
-fn constraint(
+pub(super) fn constraint(
     omega: f64,
     n: &Vector3<f64>,
     h: f64,

@@ -7,8 +7,8 @@
 use nalgebra::Vector3;
 
 use super::{
-    ClearanceBarrier, CouplingTerm, DeadZoneFree, GoalRelease, HeadingGuidance, PathHold, Reach,
-    smoothstep,
+    ClearanceBarrier, CouplingTerm, DeadZoneFree, GoalPlane, GoalRelease, HeadingGuidance,
+    PathHold, Reach, smoothstep,
 };
 use crate::error::{Error, Result};
 
@@ -77,7 +77,7 @@ impl CouplingTerm for ObstacleCoupling {
 
 /// `C = sum_i C_OA^i + C_HG^i` over a set of obstacles, in storage preallocated for a fixed
 /// number of them: replacing or updating the obstacles between control ticks never allocates.
-/// Its [`CouplingTerm::correction`] is the barrier's; the sum is weighed by the release, and
+/// Its [`CouplingTerm::correction`] is the goal plane's, if set, then the barrier's; the sum is weighed by the release, and
 /// the hold, if set, acts where the obstacles' reaches leave room
 /// ([`CouplingTerm::acceleration_at`]: `sum * release + hold * prod_i (1 - reach_i ahead_i)`,
 /// [`ObstacleCoupling::ahead`] taken as 1 for a pair without a reach).
@@ -87,6 +87,7 @@ pub struct Composition {
     barrier: ClearanceBarrier,
     release: GoalRelease,
     hold: Option<PathHold>,
+    goal_plane: Option<GoalPlane>,
 }
 
 impl Composition {
@@ -97,6 +98,7 @@ impl Composition {
             barrier: ClearanceBarrier::default(),
             release: GoalRelease::default(),
             hold: None,
+            goal_plane: None,
         }
     }
 
@@ -108,6 +110,16 @@ impl Composition {
     /// Sets (or clears) the path the motion is held to.
     pub fn set_hold(&mut self, hold: Option<PathHold>) {
         self.hold = hold;
+    }
+
+    /// The plane the motion does not pass at its goal, if set.
+    pub fn goal_plane(&self) -> Option<&GoalPlane> {
+        self.goal_plane.as_ref()
+    }
+
+    /// Sets (or clears) the plane the motion does not pass at its goal.
+    pub fn set_goal_plane(&mut self, plane: Option<GoalPlane>) {
+        self.goal_plane = plane;
     }
 
     /// Where the obstacle terms are released (never unless set).
@@ -249,7 +261,12 @@ impl CouplingTerm for Composition {
         ydot: &Vector3<f64>,
         yddot: &Vector3<f64>,
     ) -> Vector3<f64> {
-        self.barrier.correction(y, ydot, yddot)
+        // The goal plane first, the clearance barrier (safety) on what it leaves.
+        let at_goal = match &self.goal_plane {
+            Some(plane) => plane.correction(y, ydot, yddot),
+            None => Vector3::zeros(),
+        };
+        at_goal + self.barrier.correction(y, ydot, &(yddot + at_goal))
     }
 }
 

@@ -17,6 +17,8 @@
 //! - [`ObstacleCoupling`] and [`Composition`] (Sec. III-C): `sum_i C_OA^i + C_HG^i`.
 //! - [`ClearanceBarrier`] (beyond the paper): no acceleration of its own, a correction of
 //!   the whole acceleration that keeps a clearance ([`CouplingTerm::correction`]).
+//! - [`GoalPlane`] (beyond the paper): a correction that keeps a modulated motion from
+//!   running past its goal.
 //! - [`GoalRelease`] (beyond the paper): the obstacle terms of a [`Composition`] released
 //!   near the goal, where no obstacle needs them.
 //! - [`PathHold`] (beyond the paper): the motion held to its pre-planned path away from the
@@ -30,6 +32,7 @@
 mod barrier;
 mod composition;
 mod dead_zone_free;
+mod goal_plane;
 mod heading_guidance;
 mod hoffmann;
 mod hold;
@@ -39,6 +42,7 @@ mod release;
 pub use barrier::{ClearanceBarrier, Floor, Guard};
 pub use composition::{Composition, ObstacleCoupling};
 pub use dead_zone_free::DeadZoneFree;
+pub use goal_plane::GoalPlane;
 pub use heading_guidance::{HeadingGuidance, Plane, Window};
 pub use hoffmann::Hoffmann;
 pub use hold::PathHold;
