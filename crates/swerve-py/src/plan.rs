@@ -140,12 +140,20 @@ pub struct PyPathMetrics {
     /// The smallest signed distance to any obstacle (m; inf without obstacles).
     #[pyo3(get)]
     pub min_clearance: f64,
-    /// Distance from the final position to the goal (m).
+    /// Distance from the position at the nominal duration `tau T` to the goal (m; the paper's
+    /// convergence).
     #[pyo3(get)]
     pub convergence: f64,
-    /// Whether the path ends within the planner's convergence tolerance (2 cm) of the goal.
+    /// Whether the motion arrived (at the goal and at rest) before its time limit.
     #[pyo3(get)]
     pub arrived: bool,
+    /// When it arrived (s), or None.
+    #[pyo3(get)]
+    pub arrival_time: Option<f64>,
+    /// How far (m) the path goes past the goal along its approach (a run through the goal
+    /// and back included).
+    #[pyo3(get)]
+    pub overshoot: f64,
     /// Obstacles the path enters.
     #[pyo3(get)]
     pub collisions: usize,
@@ -163,6 +171,8 @@ impl From<&PathMetrics> for PyPathMetrics {
             min_clearance: m.min_clearance,
             convergence: m.convergence,
             arrived: m.arrived,
+            arrival_time: m.arrival_time,
+            overshoot: m.overshoot,
             collisions: m.collisions,
             below_clearance: m.below_clearance,
             length: m.length,
@@ -174,11 +184,12 @@ impl From<&PathMetrics> for PyPathMetrics {
 impl PyPathMetrics {
     fn __repr__(&self) -> String {
         format!(
-            "PathMetrics(min_clearance={:.6}, convergence={:.6}, arrived={}, collisions={}, \
-             below_clearance={}, length={:.6})",
+            "PathMetrics(min_clearance={:.6}, convergence={:.6}, arrived={}, overshoot={:.6}, \
+             collisions={}, below_clearance={}, length={:.6})",
             self.min_clearance,
             self.convergence,
             py_bool(self.arrived),
+            self.overshoot,
             self.collisions,
             self.below_clearance,
             self.length

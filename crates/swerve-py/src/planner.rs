@@ -29,9 +29,9 @@ use crate::plan::{PyPlan, PyTable};
 
 /// The planner's options from keyword arguments (`paper`, `directions`, `time_scaling`,
 /// `refinement`, `route_retries`, `engage_only_needed`, `guide_only_needed`,
-/// `equivalent_section`, `path_relative`, `goal_release`, `barrier`, `reach`, `hold`: the
-/// fields of `PlannerOptions`, the last three on or off with their defaults, `hold` also
-/// a factor); an unknown key is an error naming it.
+/// `equivalent_section`, `path_relative`, `goal_release`, `goal_plane`, `barrier`, `reach`,
+/// `hold`: the fields of `PlannerOptions`, the last three on or off with their defaults,
+/// `hold` also a factor); an unknown key is an error naming it.
 pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
     let Some(kwargs) = kwargs else {
         return Ok(PlannerOptions::default());
@@ -68,6 +68,7 @@ pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
             "equivalent_section" => o.equivalent_section = flag(&value)?,
             "path_relative" => o.path_relative = flag(&value)?,
             "goal_release" => o.goal_release = flag(&value)?,
+            "goal_plane" => o.goal_plane = flag(&value)?,
             "barrier" => o.barrier = flag(&value)?.then(BarrierOptions::default),
             "reach" => o.reach = flag(&value)?.then(ReachBand::default),
             "hold" => o.hold = hold(&value)?,
@@ -75,7 +76,8 @@ pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                     "unknown planner option {other:?} (expected paper, directions, time_scaling, \
                      refinement, route_retries, engage_only_needed, guide_only_needed, \
-                     equivalent_section, path_relative, goal_release, barrier, reach or hold)"
+                     equivalent_section, path_relative, goal_release, goal_plane, barrier, reach \
+                     or hold)"
                 )));
             }
         }

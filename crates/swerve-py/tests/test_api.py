@@ -106,6 +106,11 @@ def test_the_terms_confined_to_the_obstacle_and_the_hold_can_be_turned_off():
     assert stray(plans["held harder"]) <= stray(plans["confined"]) + 1e-3
     with pytest.raises(ValueError, match="hold"):
         swerve.Planner(hold=0.5)
+    unplaned = swerve.Planner(goal_plane=False).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05)
+    assert unplaned.metrics.arrived and unplaned.metrics.arrival_time > 0.0
+    assert 0.0 <= plans["confined"].metrics.overshoot < 0.005
+    with pytest.raises(ValueError, match="goal_plane"):
+        swerve.Planner(goal_plane="no")
     with pytest.raises(ValueError, match="barrier"):
         swerve.Planner(barrier="yes")
 

@@ -279,6 +279,10 @@ class PathMetrics:
     @property
     def arrived(self) -> bool: ...
     @property
+    def arrival_time(self) -> Optional[float]: ...
+    @property
+    def overshoot(self) -> float: ...
+    @property
     def collisions(self) -> int: ...
     @property
     def below_clearance(self) -> int: ...
@@ -396,6 +400,7 @@ class Planner:
         equivalent_section: bool = True,
         path_relative: bool = True,
         goal_release: bool = True,
+        goal_plane: bool = True,
         barrier: bool = True,
         reach: bool = True,
         hold: Union[bool, float, None] = 5.0,
@@ -425,6 +430,7 @@ def plan(
     equivalent_section: bool = True,
     path_relative: bool = True,
     goal_release: bool = True,
+    goal_plane: bool = True,
     barrier: bool = True,
     reach: bool = True,
     hold: Union[bool, float, None] = 5.0,
@@ -457,6 +463,7 @@ class OnlineAvoidance:
         equivalent_section: bool = True,
         path_relative: bool = True,
         goal_release: bool = True,
+        goal_plane: bool = True,
         barrier: bool = True,
         reach: bool = True,
         hold: Union[bool, float, None] = 5.0,

@@ -74,12 +74,14 @@ impl<const D: usize> Demonstration<D> {
         }
         let speed = |i: usize| steps[i] / (t[i + 1] - t[i]);
         let reach = 0.5 * BRAKE * duration;
-        // Walking back from the end: the stretch's first sample and its distance to the end.
+        // Walking back from the end: the stretch's first sample (one that moves) and its
+        // distance to the end.
         let (mut start, mut stretch) = (n - 1, 0.0);
         while start > 0 {
             start -= 1;
             stretch += steps[start];
-            if stretch >= reach * speed(start) || stretch >= 0.5 * length {
+            let moving = steps[start] > 0.0;
+            if (moving && stretch >= reach * speed(start)) || stretch >= 0.5 * length {
                 break;
             }
         }
@@ -89,9 +91,13 @@ impl<const D: usize> Demonstration<D> {
         }
         let mut times = t[..=start].to_vec();
         let mut ahead = stretch;
-        for step in &steps[start..] {
+        for (i, step) in steps.iter().enumerate().skip(start) {
             let after = (ahead - step).max(0.0);
-            let dt = stretch / entry * (slowness(ahead / stretch) - slowness(after / stretch));
+            let dt = match *step > 0.0 {
+                true => stretch / entry * (slowness(ahead / stretch) - slowness(after / stretch)),
+                // A repeated sample (the pen at a standstill) keeps its pause.
+                false => t[i + 1] - t[i],
+            };
             times.push(times[times.len() - 1] + dt);
             ahead = after;
         }
@@ -186,6 +192,21 @@ mod tests {
         let added = braked.duration() - demo.duration();
         assert!(added > 0.0 && added < 1.31 * BRAKE * 4.0, "{added} s");
         assert_eq!(braked.velocities()[400], Vector3::zeros());
+    }
+
+    /// A repeated sample inside the stretch (a pause) keeps its pause: the time stamps still
+    /// increase, and the braking is that of the line without it.
+    #[test]
+    fn a_pause_in_the_stretch_is_kept() {
+        let (mut t, mut p) = cut_line(401, 0.01, 0.2);
+        p.insert(395, p[394]);
+        t.push(4.01);
+        let demo = Demonstration::new(t, p, None, None).unwrap();
+        let braked = demo.ending_at_rest().unwrap();
+        let stamps = braked.t();
+        assert!((stamps[395] - stamps[394] - 0.01).abs() < 1e-12);
+        assert!(stamps.windows(2).all(|w| w[1] > w[0]));
+        assert_eq!(braked.velocities()[401], Vector3::zeros());
     }
 
     /// `slowness` is the integral of `1 / w`: its difference quotient matches `1 / w`.

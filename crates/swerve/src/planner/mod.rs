@@ -238,14 +238,15 @@ pub struct PlannerOptions {
     /// [`crate::action::coupling::PathHold`]). Without [`PlannerOptions::reach`] it never
     /// acts: terms that act everywhere leave it no room.
     pub hold: Option<f64>,
-    /// Keep a modulated motion from running past its goal: a plane across the pre-planned
-    /// path's approach, [`GOAL_MARGIN`] past the goal, within [`GOAL_ZONE`] of the path's
-    /// length of it (beyond the paper; plan time; default on, off in
+    /// Keep a modulated motion from running past its goal: a rollout that passes it by more
+    /// than [`GOAL_LIMIT`] along its own approach is made again under a plane across that
+    /// approach, [`GOAL_MARGIN`] past the goal, acting within [`GOAL_ZONE`] of the pre-planned
+    /// path's length of it (beyond the paper; plan time; default on, off in
     /// [`PlannerOptions::paper`]; [`crate::action::coupling::GoalPlane`]).
     pub goal_plane: bool,
 }
 
-/// How far past the goal (m) a modulated motion may go along the pre-planned path's approach
+/// How far past the goal (m) the goal plane lies along the motion's approach
 /// ([`PlannerOptions::goal_plane`]).
 pub const GOAL_MARGIN: f64 = 0.002;
 
@@ -254,7 +255,7 @@ pub const GOAL_MARGIN: f64 = 0.002;
 pub const GOAL_LIMIT: f64 = 0.004;
 
 /// Within what share of the pre-planned path's length of the goal the goal plane acts
-/// ([`PlannerOptions::goal_plane`]); the approach is the path's, from where it enters that
+/// ([`PlannerOptions::goal_plane`]); the approach is the rollout's, from where it enters that
 /// distance for the last time.
 pub const GOAL_ZONE: f64 = 0.05;
 
@@ -672,9 +673,9 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         )?))
     }
 
-    /// The plane at the end of the pre-planned `local_path` (local frame, ending at
-    /// `local_goal`, with the pre-planned `velocities`), if the options want one and the path
-    /// comes from farther than the zone.
+    /// The goal plane for the pre-planned `local_path` (local frame, ending at `local_goal`,
+    /// with the pre-planned `velocities`), across its approach until a rollout gives its own,
+    /// if the options want one and the path comes from farther than the zone.
     fn goal_plane_for(
         &self,
         local_path: &[Vector3<f64>],
