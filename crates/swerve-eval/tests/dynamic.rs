@@ -162,3 +162,21 @@ fn the_measure_is_what_the_table_prints_and_is_the_same_on_any_thread_count() {
         assert!((s.clearance_mean - mean).abs() < 1e-15);
     });
 }
+
+/// Online, a modulated motion does not run past its goal: the goal plane is set across its
+/// own approach where it enters the plane's radius (`swerve reproduce dynamic` measured
+/// 6.6 mm at most on the feasible scenes and 12 mm on the others without it, 0.9 mm with it).
+#[test]
+fn online_motions_do_not_run_past_their_goal() {
+    with_context(|ctx| {
+        let demos = demonstrations(ctx, &data().join("lasa")).unwrap();
+        let scenes = scenes(&demos, 25, ctx.seed).unwrap();
+        let results = measure(ctx, &demos, &scenes).unwrap();
+        let worst = results
+            .iter()
+            .map(|r| r.measured[0].overshoot)
+            .fold(0.0, f64::max);
+        assert!(worst <= 5e-3, "{worst}");
+        assert!(results.iter().all(|r| r.measured[0].arrived));
+    });
+}

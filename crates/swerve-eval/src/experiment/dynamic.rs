@@ -52,7 +52,7 @@ use swerve::planner::{
     moving_path_metrics, simulate,
 };
 
-use super::{Context, Experiment, Outcome, mean, median, min};
+use super::{Context, Experiment, Outcome, max, mean, median, min};
 use crate::error::{Error, Result};
 use crate::plot::dynamic::{DynamicFigure, Instant as Snapshot, Panel};
 use crate::report::{Table, metres};
@@ -472,6 +472,9 @@ pub struct Measured {
     pub arrived: bool,
     /// When it arrived (s), if it did.
     pub arrival_time: Option<f64>,
+    /// How far it went past the goal along its approach (m;
+    /// [`swerve::planner::PathMetrics::overshoot`]).
+    pub overshoot: f64,
     /// Decisions taken after the start's.
     pub redecisions: usize,
 }
@@ -519,6 +522,7 @@ fn measured(motion: &Motion, scene: &Scene, demo: &Demonstrated, redecisions: us
         collided: m.collisions > 0,
         arrived: m.arrived,
         arrival_time: m.arrival_time,
+        overshoot: m.overshoot,
         redecisions,
     }
 }
@@ -658,6 +662,8 @@ pub struct Summary {
     pub arrived: f64,
     /// Mean arrival time over those that arrived (s).
     pub arrival_time: f64,
+    /// Largest overshoot past the goal (m).
+    pub overshoot: f64,
     /// Mean re-decisions per scene.
     pub redecisions: f64,
     /// Median over scenes of the wall-clock time per decision (s): the loop's or plan's
@@ -685,6 +691,7 @@ pub fn summarise(rows: &[&SceneResult], m: usize) -> Summary {
         kept: share(count(&|r| r.clearance >= 0.8 * DELTA)),
         arrived: share(count(&|r| r.arrived)),
         arrival_time: mean(&arrivals),
+        overshoot: max(&rows.iter().map(|r| of(r).overshoot).collect::<Vec<_>>()),
         redecisions: mean(
             &rows
                 .iter()
@@ -729,6 +736,7 @@ pub fn table(demos: &[Demonstrated], scenes: &[Scene], results: &[SceneResult]) 
             "clearance >= 0.8 Delta",
             "arrived",
             "arrival time, mean [s]",
+            "overshoot past the goal, max [m]",
             "re-decisions per scene",
             "time per decision, median [ms]",
         ],
@@ -754,6 +762,7 @@ pub fn table(demos: &[Demonstrated], scenes: &[Scene], results: &[SceneResult]) 
                         format!("{:.1} %", 100.0 * s.kept),
                         format!("{:.1} %", 100.0 * s.arrived),
                         format!("{:.2}", s.arrival_time),
+                        metres(s.overshoot),
                         format!("{:.1}", s.redecisions),
                         format!("{:.3}", s.per_decision * 1e3),
                     ]);
@@ -847,6 +856,13 @@ pub fn run(ctx: &Context) -> Result<Outcome> {
         "feasible scenes: every motion arrives (swerve online)",
         format!("{:.1} %", 100.0 * t.arrived),
         t.arrived == 1.0,
+    );
+    let all: Vec<&SceneResult> = results.iter().collect();
+    let every = summarise(&all, 0);
+    outcome.check(
+        "every scene: no overshoot past the goal > 5 mm (swerve online)",
+        format!("{:.1} mm at most", 1e3 * every.overshoot),
+        every.overshoot <= 5e-3,
     );
     let feasible = scenes.iter().filter(|s| s.feasible()).count();
     outcome.notes.push(format!(

@@ -544,11 +544,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             path_metrics(&preplanned, &request.obstacles, &goal, clearance);
         let near = guard::near(&local_path, &local, clearance);
         let hold = self.hold_for(&local_path)?;
-        let goal_plane = self.goal_plane_for(
-            &local_path,
-            &frame.to_local_point(&goal),
-            &preplanned.trajectory.velocities,
-        )?;
+        let goal_plane = self
+            .goal_plane_for(
+                &local_path,
+                &frame.to_local_point(&goal),
+                guard::peak_speed(&preplanned.trajectory.velocities),
+            )?
+            .map(|(plane, _)| plane);
         let passings = Passings::new(local_path, &local, self.options.path_relative);
         let barrier = self.barrier_for(request, &frame, &preplanned.trajectory.velocities)?;
         let setting = Setting {
@@ -674,35 +676,30 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
     }
 
     /// The goal plane for the pre-planned `local_path` (local frame, ending at `local_goal`,
-    /// with the pre-planned `velocities`), across its approach until a rollout gives its own,
-    /// if the options want one and the path comes from farther than the zone.
-    fn goal_plane_for(
+    /// of peak speed `speed`), across its approach until the motion gives its own, and the
+    /// path's sample where it enters the plane's radius for the last time, if the options
+    /// want one and the path comes from farther than the zone.
+    pub(crate) fn goal_plane_for(
         &self,
         local_path: &[Vector3<f64>],
         local_goal: &Vector3<f64>,
-        velocities: &[Vector3<f64>],
-    ) -> Result<Option<GoalPlane>> {
+        speed: f64,
+    ) -> Result<Option<(GoalPlane, usize)>> {
         if !self.options.goal_plane {
             return Ok(None);
         }
         let length: f64 = local_path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
         let radius = GOAL_ZONE * length;
-        let Some(entry) = local_path
+        let Some(outside) = local_path
             .iter()
             .rposition(|p| (p - local_goal).norm() > radius)
         else {
             return Ok(None);
         };
-        let speed = guard::peak_speed(velocities);
         let rate = ClearanceBarrier::rate_for(speed, radius, self.dmp.params().dt)?;
-        let approach = local_goal - local_path[entry];
-        Ok(Some(GoalPlane::new(
-            *local_goal,
-            approach,
-            GOAL_MARGIN,
-            radius,
-            rate,
-        )?))
+        let approach = local_goal - local_path[outside];
+        let plane = GoalPlane::new(*local_goal, approach, GOAL_MARGIN, radius, rate)?;
+        Ok(Some((plane, outside + 1)))
     }
 
     /// The barrier guarding every still obstacle of `request` for a motion with the

@@ -31,7 +31,7 @@ use super::decide::{Asks, Engaged};
 use super::refine::clearance_score;
 use super::{ParameterPredictor, PlanRequest, Planner, ellipsoid_to_local};
 use crate::action::controller::{Controller, State};
-use crate::action::coupling::{Composition, NoCoupling};
+use crate::action::coupling::{Composition, GoalPlane, NoCoupling};
 use crate::action::frame::LocalFrame;
 use crate::decision::Section;
 use crate::decision::passing::Passing;
@@ -134,7 +134,17 @@ pub struct OnlineAvoidance<'a, P: ParameterPredictor + ?Sized> {
     /// The last re-decision's refinement, while in progress.
     refinement: Option<Refinement>,
     refinements: usize,
+    /// The goal plane ([`super::PlannerOptions::goal_plane`]) to set across the motion's
+    /// approach where a modulated motion enters its radius, and the tick from which it may.
+    goal_plane: Option<(GoalPlane, usize)>,
+    /// Whether any obstacle has been engaged.
+    modulated: bool,
 }
+
+/// The share of the pre-planned path's last entry into the goal plane's radius from which an
+/// online motion may set the plane: a motion that cut a bend arrives early, and a
+/// demonstration may pass near its goal earlier (LASA's Angle at 54 % of its samples).
+pub const GOAL_PLANE_FROM: f64 = 0.75;
 
 impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     /// Starts a motion for `request` with room for `capacity` obstacles (updates beyond it are
@@ -176,15 +186,22 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             ids: Vec::with_capacity(capacity),
             refinement: None,
             refinements: 0,
+            goal_plane: None,
+            modulated: false,
         };
         online.ids.extend(0..online.request.obstacles.len());
         let ahead = online.ahead();
+        let dt = online.planner.dmp.params().dt;
+        let speed = ahead
+            .windows(2)
+            .map(|w| (w[1] - w[0]).norm() / dt)
+            .fold(0.0, f64::max);
+        let local_goal = *online.controller.movement().goal();
+        online.goal_plane = online
+            .planner
+            .goal_plane_for(&ahead, &local_goal, speed)?
+            .map(|(plane, entry)| (plane, (GOAL_PLANE_FROM * entry as f64) as usize));
         if let Some(options) = &online.planner.options.barrier {
-            let dt = online.planner.dmp.params().dt;
-            let speed = ahead
-                .windows(2)
-                .map(|w| (w[1] - w[0]).norm() / dt)
-                .fold(0.0, f64::max);
             let delta = online.request.requested_clearance;
             let mut barrier = options.barrier(capacity, speed, delta, dt)?;
             let request = &online.request;
@@ -384,6 +401,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
             .barrier_mut()
             .advance(self.planner.dmp.params().dt);
         self.ticks += 1;
+        self.set_goal_plane();
         let arrival = &self.planner.options.arrival;
         let arrived = arrival.reached(
             (state.position - self.request.goal).norm(),
@@ -392,6 +410,22 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
         let limit = (arrival.limit * self.duration_ticks as f64).ceil() as usize;
         state.done = (self.ticks >= self.duration_ticks && arrived) || self.ticks >= limit.max(1);
         Ok(state)
+    }
+
+    /// Sets the goal plane across the motion's approach once a modulated motion enters its
+    /// radius (from [`GOAL_PLANE_FROM`] of the pre-planned path's entry on), once.
+    fn set_goal_plane(&mut self) {
+        let Some((plane, from)) = self.goal_plane else {
+            return;
+        };
+        let y = self.controller.local_state().y;
+        if !self.modulated || self.ticks < from || !plane.within(&y) {
+            return;
+        }
+        if let Ok(across) = plane.across(plane.goal() - y) {
+            self.coupling.set_goal_plane(Some(across));
+            self.goal_plane = None;
+        }
     }
 
     /// The rest of the pre-planned motion from the current state (local frame), one sample
@@ -555,6 +589,7 @@ impl<'a, P: ParameterPredictor + ?Sized> OnlineAvoidance<'a, P> {
     ) -> Result<()> {
         self.coupling.replace(coupling.terms().iter().copied())?;
         self.coupling.set_release(*coupling.release());
+        self.modulated |= !engaged.is_empty();
         let remaining = self
             .controller
             .movement()

@@ -81,6 +81,16 @@ impl GoalPlane {
         -self.normal
     }
 
+    /// The goal.
+    pub fn goal(&self) -> Vector3<f64> {
+        self.goal
+    }
+
+    /// Whether `y` is within the plane's radius of the goal (where it acts).
+    pub fn within(&self, y: &Vector3<f64>) -> bool {
+        (y - self.goal).norm_squared() <= self.radius * self.radius
+    }
+
     /// The same plane across another `approach`. Errors on a zero or non-finite one.
     pub fn across(&self, approach: Vector3<f64>) -> Result<Self> {
         Self::new(self.goal, approach, self.margin, self.radius, self.rate)
@@ -123,12 +133,11 @@ impl CouplingTerm for GoalPlane {
         ydot: &Vector3<f64>,
         yddot: &Vector3<f64>,
     ) -> Vector3<f64> {
-        let offset = y - self.goal;
         // Only a brake: nothing while the system heads back from the plane, or away.
-        if offset.norm_squared() > self.radius * self.radius || self.normal.dot(ydot) >= 0.0 {
+        if !self.within(y) || self.normal.dot(ydot) >= 0.0 {
             return Vector3::zeros();
         }
-        let h = self.margin + self.normal.dot(&offset);
+        let h = self.margin + self.normal.dot(&(y - self.goal));
         let shortfall = constraint(self.rate, &self.normal, h, ydot, yddot);
         if shortfall > 0.0 {
             self.normal * shortfall
