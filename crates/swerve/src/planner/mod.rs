@@ -77,7 +77,9 @@ pub use guard::BarrierOptions;
 pub use metrics::{
     NEAR_GOAL, PathBounds, PathMetrics, min_signed_distance, moving_path_metrics, path_metrics,
 };
-pub use online::{OnlineAvoidance, OnlineDecision, REFINE_STEPS, Tracked, refine_steps_for};
+pub use online::{
+    GOAL_PLANE_FROM, OnlineAvoidance, OnlineDecision, REFINE_STEPS, Tracked, refine_steps_for,
+};
 pub use refine::Tuning;
 
 use nalgebra::Vector3;
