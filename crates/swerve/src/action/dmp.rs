@@ -64,6 +64,7 @@ use crate::action::forcing::{ForcingTerm, MAX_BASIS};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
 use crate::error::{Error, Result, ensure_finite};
+use crate::geometry::polyline_length;
 
 /// The most integration steps one rollout may ask for (its trajectory is allocated up front).
 pub const MAX_STEPS: usize = 10_000_000;
@@ -333,7 +334,7 @@ impl Dmp {
         let reference = reference_path_length()?;
         let spans: Vec<f64> = demos
             .iter()
-            .map(|d| REFERENCE_DURATION * path_length(d.positions()) / reference)
+            .map(|d| REFERENCE_DURATION * polyline_length(d.positions()) / reference)
             .collect();
         let learned = spans.iter().sum::<f64>() / spans.len() as f64;
         let mut first_length = None;
@@ -741,11 +742,6 @@ impl Dmp {
     }
 }
 
-/// The length of the polyline through `points`.
-fn path_length(points: &[Vector3<f64>]) -> f64 {
-    points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
-}
-
 /// The path length of the reference demonstration (a minimum-jerk 1 m line of
 /// [`DEFAULT_SAMPLES`] samples over [`REFERENCE_DURATION`]), computed as every
 /// demonstration's is, so that the reference demonstration's pace is exactly 1.
@@ -760,7 +756,7 @@ fn reference_path_length() -> Result<f64> {
         REFERENCE_DURATION,
         DEFAULT_SAMPLES,
     )?;
-    Ok(*LENGTH.get_or_init(|| path_length(demo.positions())))
+    Ok(*LENGTH.get_or_init(|| polyline_length(demo.positions())))
 }
 
 /// An error if a rollout's final state is not finite (a coupling term blew it up).

@@ -43,6 +43,11 @@ pub fn fibonacci_direction(i: usize, n: usize) -> Vector3<f64> {
     Vector3::new(r * phi.cos(), r * phi.sin(), z)
 }
 
+/// The length of the polyline through `path` (0 for fewer than two points).
+pub fn polyline_length(path: &[Vector3<f64>]) -> f64 {
+    path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
 /// The distance from `p` to the polyline through `path` (infinite for fewer than two points).
 pub fn distance_to_polyline(p: &Vector3<f64>, path: &[Vector3<f64>]) -> f64 {
     path.windows(2)
@@ -73,7 +78,7 @@ mod tests {
 
     /// Across a segment, past its end, at a repeated point, and with no segment.
     #[test]
-    fn distance_to_a_polyline() {
+    fn length_of_and_distance_to_a_polyline() {
         let path = [
             Vector3::zeros(),
             Vector3::x(),
@@ -83,6 +88,8 @@ mod tests {
         assert!((distance_to_polyline(&Vector3::new(0.5, -0.2, 0.0), &path) - 0.2).abs() < 1e-15);
         assert!((distance_to_polyline(&Vector3::new(-3.0, 4.0, 0.0), &path) - 5.0).abs() < 1e-15);
         assert!((distance_to_polyline(&Vector3::new(1.5, 0.5, 0.0), &path) - 0.5).abs() < 1e-15);
+        assert!((polyline_length(&path) - 2.0).abs() < 1e-15);
+        assert_eq!(polyline_length(&path[..1]), 0.0);
         assert_eq!(
             distance_to_polyline(&Vector3::zeros(), &path[..1]),
             f64::INFINITY

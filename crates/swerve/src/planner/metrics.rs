@@ -210,7 +210,7 @@ pub(crate) fn metrics_of(
     clearance: f64,
 ) -> PathMetrics {
     let positions = &motion.trajectory.positions;
-    let length = positions.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let length = crate::geometry::polyline_length(positions);
     PathMetrics {
         min_clearance: per.iter().copied().fold(f64::INFINITY, f64::min),
         convergence: positions

@@ -690,8 +690,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         if !self.options.goal_plane {
             return Ok(None);
         }
-        let length: f64 = local_path.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
-        let radius = GOAL_ZONE * length;
+        let radius = GOAL_ZONE * crate::geometry::polyline_length(local_path);
         let Some(outside) = local_path
             .iter()
             .rposition(|p| (p - local_goal).norm() > radius)

@@ -215,18 +215,10 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         // plane across its own approach; the plane acts only within its radius, so the motion
         // comes in the same way.
         if let (Some(plane), false) = (goal_plane, engaged.is_empty()) {
-            let local: Vec<Vector3<f64>> = modulated
-                .trajectory
-                .positions
-                .iter()
-                .map(|p| frame.to_local_point(p))
-                .collect();
-            if let Some(own) = plane.approach_of(&local) {
-                let plane = plane.across(own)?;
-                if plane.passed_by(&local, super::GOAL_LIMIT) {
-                    coupling.set_goal_plane(Some(plane));
-                    modulated = roll(&coupling)?;
-                }
+            let positions = &modulated.trajectory.positions;
+            if let Some(own) = plane.passing_approach(positions, &request.goal, super::GOAL_LIMIT) {
+                coupling.set_goal_plane(Some(plane.across(frame.to_local_vector(&own))?));
+                modulated = roll(&coupling)?;
             }
         }
         Ok((tau, engaged, modulated))

@@ -96,26 +96,22 @@ impl GoalPlane {
         Self::new(self.goal, approach, self.margin, self.radius, self.rate)
     }
 
-    /// The direction `path` (in the frame the DMP runs in) comes in from where it enters
-    /// the plane's radius for the last time, if it ever leaves it.
-    pub fn approach_of(&self, path: &[Vector3<f64>]) -> Option<Vector3<f64>> {
-        let outside = path
+    /// The direction `path` comes in from where it enters the plane's radius of `goal` (the
+    /// goal in the path's frame: the test is the same in any frame) for the last time, if it
+    /// then goes farther than `limit` past the goal along it; `None` if it does not, or never
+    /// leaves the radius.
+    pub fn passing_approach(
+        &self,
+        path: &[Vector3<f64>],
+        goal: &Vector3<f64>,
+        limit: f64,
+    ) -> Option<Vector3<f64>> {
+        let outside = path.iter().rposition(|p| (p - goal).norm() > self.radius)?;
+        let approach = (goal - path[outside]).try_normalize(1e-12)?;
+        path[outside + 1..]
             .iter()
-            .rev()
-            .find(|p| (*p - self.goal).norm() > self.radius)?;
-        (self.goal - outside).try_normalize(1e-12)
-    }
-
-    /// Whether `path` (same frame) goes farther than `limit` past the goal along the
-    /// approach once it has entered the radius for the last time.
-    pub fn passed_by(&self, path: &[Vector3<f64>], limit: f64) -> bool {
-        let entry = path
-            .iter()
-            .rposition(|p| (p - self.goal).norm() > self.radius)
-            .map_or(0, |k| k + 1);
-        path[entry..]
-            .iter()
-            .any(|p| -self.normal.dot(&(p - self.goal)) > limit)
+            .any(|p| approach.dot(&(p - goal)) > limit)
+            .then_some(approach)
     }
 }
 
@@ -178,6 +174,28 @@ mod tests {
             p.correction(&far, &ydot, &Vector3::zeros()),
             Vector3::zeros()
         );
+    }
+
+    /// A path coming in along `x` that ends 6 mm past the goal passes it beyond a 4 mm limit
+    /// (its approach is `x`), one that ends 3 mm past does not, in a frame moved and turned
+    /// alike; one that never leaves the radius has no approach.
+    #[test]
+    fn a_path_passing_its_goal_gives_its_approach() {
+        let p = plane();
+        let goal = Vector3::new(0.3, 0.2, 0.1);
+        let turn = nalgebra::Rotation3::from_euler_angles(0.3, -0.2, 1.1);
+        let line = |past: f64| -> Vec<Vector3<f64>> {
+            (0..=100)
+                .map(|k| {
+                    goal + turn * Vector3::new(-0.1 + (0.1 + past) * k as f64 / 100.0, 0.0, 0.0)
+                })
+                .collect()
+        };
+        let approach = p.passing_approach(&line(0.006), &goal, 0.004).unwrap();
+        assert!((approach - turn * Vector3::x()).norm() < 1e-9, "{approach}");
+        assert_eq!(p.passing_approach(&line(0.003), &goal, 0.004), None);
+        let near = vec![goal, goal + Vector3::new(0.01, 0.0, 0.0)];
+        assert_eq!(p.passing_approach(&near, &goal, 0.004), None);
     }
 
     /// Integrated, a system thrown at the goal at 0.3 m/s and pushed on stops before the
