@@ -29,7 +29,7 @@ use crate::plan::{PyPlan, PyTable};
 
 /// The planner's options from keyword arguments (`paper`, `directions`, `time_scaling`,
 /// `refinement`, `route_retries`, `engage_only_needed`, `guide_only_needed`,
-/// `equivalent_section`, `path_relative`, `goal_release`, `goal_plane`, `barrier`, `reach`,
+/// `equivalent_section`, `path_relative`, `goal_release`, `goal_plane`, `rejoin`, `barrier`, `reach`,
 /// `hold`: the fields of `PlannerOptions`, the last three on or off with their defaults,
 /// `hold` also a factor); an unknown key is an error naming it.
 pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
@@ -69,6 +69,7 @@ pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
             "path_relative" => o.path_relative = flag(&value)?,
             "goal_release" => o.goal_release = flag(&value)?,
             "goal_plane" => o.goal_plane = flag(&value)?,
+            "rejoin" => o.rejoin = flag(&value)?,
             "barrier" => o.barrier = flag(&value)?.then(BarrierOptions::default),
             "reach" => o.reach = flag(&value)?.then(ReachBand::default),
             "hold" => o.hold = hold(&value)?,
@@ -76,8 +77,8 @@ pub fn options(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<PlannerOptions> {
                 return Err(pyo3::exceptions::PyTypeError::new_err(format!(
                     "unknown planner option {other:?} (expected paper, directions, time_scaling, \
                      refinement, route_retries, engage_only_needed, guide_only_needed, \
-                     equivalent_section, path_relative, goal_release, goal_plane, barrier, reach \
-                     or hold)"
+                     equivalent_section, path_relative, goal_release, goal_plane, rejoin, barrier, \
+                     reach or hold)"
                 )));
             }
         }

@@ -92,9 +92,12 @@ def test_a_plan_avoids_an_obstacle_on_the_baseline_and_keeps_the_clearance():
 def test_the_terms_confined_to_the_obstacle_and_the_hold_can_be_turned_off():
     e = swerve.Ellipsoid.sphere([0.5, 0.02, 0.0], 0.05)
     plans = {
-        "confined": swerve.Planner().plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
-        "free": swerve.Planner(reach=False, hold=None).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
-        "held harder": swerve.Planner(hold=8.0).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+        "confined": swerve.Planner(rejoin=False).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+        "free": swerve.Planner(reach=False, hold=None, rejoin=False).plan(
+            [0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+        "held harder": swerve.Planner(hold=8.0, rejoin=False).plan(
+            [0, 0, 0], [1, 0, 0], [e], clearance=0.05),
+        "rejoined": swerve.Planner(rejoin=True).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05),
     }
     def stray(plan):  # how far the path is from the pre-planned one beyond 2 Delta of the ball
         pre = plan.preplanned.positions
@@ -104,6 +107,11 @@ def test_the_terms_confined_to_the_obstacle_and_the_hold_can_be_turned_off():
         assert plan.metrics.collisions == 0 and plan.metrics.arrived, name
     assert stray(plans["confined"]) < 0.5 * stray(plans["free"])
     assert stray(plans["held harder"]) <= stray(plans["confined"]) + 1e-3
+    # Rejoined, the path beyond the band is the pre-planned one's (REJOIN_STRAY: 1 mm).
+    assert stray(plans["rejoined"]) <= max(1e-3, stray(plans["confined"]))
+    assert plans["rejoined"].metrics.min_clearance >= 0.95 * 0.05
+    with pytest.raises(ValueError, match="rejoin"):
+        swerve.Planner(rejoin="no")
     with pytest.raises(ValueError, match="hold"):
         swerve.Planner(hold=0.5)
     unplaned = swerve.Planner(goal_plane=False).plan([0, 0, 0], [1, 0, 0], [e], clearance=0.05)

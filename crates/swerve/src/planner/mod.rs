@@ -54,7 +54,10 @@
 //! its pre-planned path across the path's tangent ([`PlannerOptions::hold`],
 //! [`crate::action::coupling::PathHold`]). A rollout that runs past its goal by more than
 //! [`GOAL_LIMIT`] is made again under a plane across its own approach
-//! ([`PlannerOptions::goal_plane`], [`crate::action::coupling::GoalPlane`]).
+//! ([`PlannerOptions::goal_plane`], [`crate::action::coupling::GoalPlane`]). Last, every
+//! stretch where the pre-planned path is more than `2 Delta` from every obstacle and the
+//! rollout strays from it is made the pre-planned motion itself, joined to the rollout
+//! inside the band ([`PlannerOptions::rejoin`]).
 //! [`PlannerOptions::paper`] is the paper's open-loop method.
 
 mod anytime;
@@ -64,6 +67,7 @@ mod guard;
 mod metrics;
 mod online;
 mod refine;
+mod rejoin;
 mod retries;
 mod scale;
 #[cfg(test)]
@@ -246,7 +250,17 @@ pub struct PlannerOptions {
     /// path's length of it (beyond the paper; plan time; default on, off in
     /// [`PlannerOptions::paper`]; [`crate::action::coupling::GoalPlane`]).
     pub goal_plane: bool,
+    /// Away from the obstacles, make the plan the pre-planned motion itself: every stretch
+    /// where the pre-planned path is more than `2 Delta` from every obstacle and the rollout
+    /// strays from it by more than [`REJOIN_STRAY`] is replaced by the pre-planned motion at
+    /// the plan's time scale, joined to the rollout inside the band by quintics that keep
+    /// the clearance, the table, the workspace and the rollout's peak acceleration (beyond
+    /// the paper; plan time; off by default and in [`PlannerOptions::paper`]: it does not
+    /// yet keep the avoidance independent of the pace, module `planner::rejoin`).
+    pub rejoin: bool,
 }
+
+pub use rejoin::STRAY as REJOIN_STRAY;
 
 /// How far past the goal (m) the goal plane lies along the motion's approach
 /// ([`PlannerOptions::goal_plane`]).
@@ -312,6 +326,7 @@ impl Default for PlannerOptions {
             reach: Some(ReachBand::default()),
             hold: Some(HOLD_FACTOR),
             goal_plane: true,
+            rejoin: false,
         }
     }
 }
@@ -333,6 +348,7 @@ impl PlannerOptions {
             reach: None,
             hold: None,
             goal_plane: false,
+            rejoin: false,
             ..Self::default()
         }
     }
@@ -576,6 +592,34 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let (best, retried) = self.retry_routes(&setting, &mut engaged_set, first, &mut budget)?;
         let (mut best, unguarded) =
             self.without_barrier(&setting, &mut engaged_set, best, &mut budget)?;
+        if self.options.rejoin {
+            let limits = rejoin::Limits {
+                obstacles: &request.obstacles,
+                clearance,
+                table: request.table.as_ref(),
+                workspace: request.workspace.as_ref(),
+            };
+            // A pre-planned motion that runs past its goal does not end the plan: the
+            // rollout's end, kept by the goal plane, does.
+            let tail = !(self.options.goal_plane && preplanned_metrics.overshoot > GOAL_LIMIT);
+            let timing = rejoin::Timing {
+                tau: best.tau,
+                nominal: best.tau * self.dmp.duration(),
+                arrival: &self.options.arrival,
+            };
+            if let Some(motion) = rejoin::rejoin(&best.modulated, &preplanned, tail, timing, limits)
+            {
+                // Kept only if it ends as well as the rollout: arrived if that did, and
+                // within 1 mm of its distance to the goal at `tau T`.
+                let (rejoined, _) = path_metrics(&motion, &request.obstacles, &goal, clearance);
+                let (own, _) = path_metrics(&best.modulated, &request.obstacles, &goal, clearance);
+                if rejoined.arrived >= own.arrived
+                    && rejoined.convergence <= own.convergence + rejoin::STRAY
+                {
+                    best.modulated = motion;
+                }
+            }
+        }
         // The rollouts measured the obstacles far from them by a bound: the plan kept is
         // measured exactly.
         (best.metrics, best.per) =
