@@ -54,6 +54,9 @@ fn with_the_goal_release_every_scene_arrives_and_keeps_its_clearance() {
     assert!(on.iter().all(|o| !o.2 && o.1 >= 0.8), "{on:?}");
     let mut off = PlannerOptions::default();
     off.goal_release = false;
+    // Rejoined, a motion ends as the pre-planned one does and arrives with or without the
+    // release: the rollout's own end is what the release is for.
+    off.rejoin = false;
     let off = outcomes(&off);
     let missed = off.iter().filter(|o| !o.0).count();
     assert!(

@@ -67,13 +67,17 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 #[test]
 fn the_held_motion_strays_less_and_keeps_its_clearance() {
-    let held = PlannerOptions::default();
+    // The hold alone: rejoined (`planner::rejoin`), both paths are the pre-planned one's
+    // away from the obstacles.
+    let mut held = PlannerOptions::default();
     assert_eq!(held.reach, Some(ReachBand::default()));
     assert_eq!(held.hold, Some(HOLD_FACTOR));
+    held.rejoin = false;
     let held = outcomes(&held);
     let mut free = PlannerOptions::default();
     free.reach = None;
     free.hold = None;
+    free.rejoin = false;
     let free = outcomes(&free);
     assert!(held.iter().all(|o| o.2 && !o.3 && o.1 >= 0.8), "{held:?}");
     let (h, f) = (
@@ -83,6 +87,31 @@ fn the_held_motion_strays_less_and_keeps_its_clearance() {
     eprintln!("median stray {h:.4} m held, {f:.4} m not");
     // Measured: 2.0 cm held, 6.1 cm not.
     assert!(h < 0.4 * f && h < 0.025, "median stray {h} held, {f} not");
+}
+
+/// Rejoined (`planner::rejoin`, the default), away from the obstacles the path is the
+/// pre-planned one's: the held paths of the same scenes stray a median 2 cm.
+#[test]
+fn the_rejoined_motion_is_the_demonstrated_one_away_from_the_obstacles() {
+    let rejoined = outcomes(&PlannerOptions::default());
+    assert!(
+        rejoined.iter().all(|o| o.2 && !o.3 && o.1 >= 0.8),
+        "{rejoined:?}"
+    );
+    let strays: Vec<f64> = rejoined.iter().map(|o| o.0).collect();
+    let within = strays.iter().filter(|&&d| d <= 5e-3).count();
+    let m = median(strays.clone());
+    eprintln!(
+        "rejoined: median stray {m:.5} m, {within} of {} within 5 mm",
+        strays.len()
+    );
+    assert!(m < 1e-3, "median stray {m}");
+    // Measured: a median of 0.4 mm, 32 of 36 within 5 mm.
+    assert!(
+        within * 10 >= strays.len() * 8,
+        "{within} of {}",
+        strays.len()
+    );
 }
 
 /// Why the 5 mm stray at `2 Delta` is out of reach for a smooth avoidance of an

@@ -90,7 +90,16 @@ fn copies_of_an_obstacle_are_avoided_as_one() {
         ..one.clone()
     };
     let (single, many) = (plan(&one), plan(&copies));
-    assert_eq!(single.modulated.positions, many.modulated.positions);
+    // The same path, to rounding (the rejoined stretches sum their terms in another order:
+    // 1e-31 m apart).
+    let (a, b) = (&single.modulated.positions, &many.modulated.positions);
+    assert_eq!(a.len(), b.len());
+    let apart = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm())
+        .fold(0.0, f64::max);
+    assert!(apart < 1e-12, "{apart}");
     assert_eq!(many.obstacles.iter().filter(|o| o.engaged).count(), 1);
     assert!(judge(&many, &copies, &VerdictOptions::default()).passed());
 }

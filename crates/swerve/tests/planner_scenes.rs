@@ -150,6 +150,9 @@ fn with_and_without_route_retries(file: &str) -> (Plan, Plan) {
         let mut o = PlannerOptions::default();
         o.route_retries = route_retries;
         o.barrier = None;
+        // The routes alone: rejoined, the zigzag's end would be the pre-planned motion's
+        // (convergence 1 mm, `planner::rejoin`).
+        o.rejoin = false;
         o
     })
 }

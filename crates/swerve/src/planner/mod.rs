@@ -90,7 +90,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::action::coupling::{ClearanceBarrier, GoalPlane, NoCoupling, PathHold};
-use crate::action::dmp::{Arrival, Dmp};
+use crate::action::dmp::{Arrival, Dmp, Motion};
 use crate::action::frame::LocalFrame;
 use crate::action::trajectory::Trajectory;
 use crate::decision::Section;
@@ -255,8 +255,8 @@ pub struct PlannerOptions {
     /// strays from it by more than [`REJOIN_STRAY`] is replaced by the pre-planned motion at
     /// the plan's time scale, joined to the rollout inside the band by quintics that keep
     /// the clearance, the table, the workspace and the rollout's peak acceleration (beyond
-    /// the paper; plan time; off by default and in [`PlannerOptions::paper`]: it does not
-    /// yet keep the avoidance independent of the pace, module `planner::rejoin`).
+    /// the paper; plan time; default on, off in [`PlannerOptions::paper`]; module
+    /// `planner::rejoin`).
     pub rejoin: bool,
 }
 
@@ -326,7 +326,7 @@ impl Default for PlannerOptions {
             reach: Some(ReachBand::default()),
             hold: Some(HOLD_FACTOR),
             goal_plane: true,
-            rejoin: false,
+            rejoin: true,
         }
     }
 }
@@ -592,38 +592,13 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
         let (best, retried) = self.retry_routes(&setting, &mut engaged_set, first, &mut budget)?;
         let (mut best, unguarded) =
             self.without_barrier(&setting, &mut engaged_set, best, &mut budget)?;
-        if self.options.rejoin {
-            let limits = rejoin::Limits {
-                obstacles: &request.obstacles,
-                clearance,
-                table: request.table.as_ref(),
-                workspace: request.workspace.as_ref(),
-            };
-            // A pre-planned motion that runs past its goal does not end the plan: the
-            // rollout's end, kept by the goal plane, does.
-            let tail = !(self.options.goal_plane && preplanned_metrics.overshoot > GOAL_LIMIT);
-            let timing = rejoin::Timing {
-                tau: best.tau,
-                nominal: best.tau * self.dmp.duration(),
-                arrival: &self.options.arrival,
-            };
-            if let Some(motion) = rejoin::rejoin(&best.modulated, &preplanned, tail, timing, limits)
-            {
-                // Kept only if it ends as well as the rollout: arrived if that did, and
-                // within 1 mm of its distance to the goal at `tau T`.
-                let (rejoined, _) = path_metrics(&motion, &request.obstacles, &goal, clearance);
-                let (own, _) = path_metrics(&best.modulated, &request.obstacles, &goal, clearance);
-                if rejoined.arrived >= own.arrived
-                    && rejoined.convergence <= own.convergence + rejoin::STRAY
-                {
-                    best.modulated = motion;
-                }
-            }
-        }
         // The rollouts measured the obstacles far from them by a bound: the plan kept is
         // measured exactly.
         (best.metrics, best.per) =
             path_metrics(&best.modulated, &request.obstacles, &goal, clearance);
+        if self.options.rejoin {
+            self.rejoin(&mut best, &preplanned, &preplanned_metrics, request);
+        }
         Ok(assemble(
             &frame,
             request,
@@ -637,6 +612,48 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
 }
 
 impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
+    /// `best` (measured exactly) with its stretches away from the obstacles made the
+    /// pre-planned motion ([`PlannerOptions::rejoin`]), if that ends as well: arrived if the
+    /// rollout did, and within [`REJOIN_STRAY`] of the rollout's or the pre-planned motion's
+    /// distance to the goal at `tau T`, whichever is larger.
+    fn rejoin(
+        &self,
+        best: &mut Candidate,
+        preplanned: &Motion,
+        preplanned_metrics: &PathMetrics,
+        request: &PlanRequest,
+    ) {
+        let limits = rejoin::Limits {
+            obstacles: &request.obstacles,
+            clearance: request.requested_clearance,
+            table: request.table.as_ref(),
+            workspace: request.workspace.as_ref(),
+        };
+        // A pre-planned motion that runs past its goal does not end the plan: the rollout's
+        // end, kept by the goal plane, does.
+        let tail = !(self.options.goal_plane && preplanned_metrics.overshoot > GOAL_LIMIT);
+        let timing = rejoin::Timing {
+            tau: best.tau,
+            nominal: best.tau * self.dmp.duration(),
+            arrival: &self.options.arrival,
+            own_clearance: best.metrics.min_clearance,
+        };
+        let Some(motion) = rejoin::rejoin(&best.modulated, preplanned, tail, timing, limits) else {
+            return;
+        };
+        let (metrics, per) = path_metrics(
+            &motion,
+            &request.obstacles,
+            &request.goal,
+            request.requested_clearance,
+        );
+        let own = &best.metrics;
+        let kept = own.convergence.max(preplanned_metrics.convergence);
+        if metrics.arrived >= own.arrived && metrics.convergence <= kept + REJOIN_STRAY {
+            (best.modulated, best.metrics, best.per) = (motion, metrics, per);
+        }
+    }
+
     /// The request's values, the planning budget, and the start and goal outside every
     /// obstacle; the local frame of start and goal.
     fn check(&self, request: &PlanRequest) -> Result<LocalFrame> {

@@ -18,36 +18,40 @@
 //! keeps the stretch near each obstacle, where the learned terms and the barrier act; after
 //! the last obstacle the plan ends as the pre-planned motion does (at rest on the goal).
 //!
-//! Each join is searched over where it leaves (after the modulated motion's closest approach
-//! in the band, latest first), where it meets the pre-planned motion (its first samples
-//! past the band, nearest first) and its duration (the distance over the mean of the two
-//! speeds, times 1, 1.4 or 0.7), and is kept only if it
+//! Each join is searched over where it leaves the rollout (21 points between its band's edge
+//! and its closest approach there), where it meets the pre-planned motion (0 to `Delta`
+//! along its path past the band, [`MEET`]) and its duration (the distance over the mean of
+//! the two speeds, times 0.7 to 1.4). It is kept only if it
 //! - keeps every obstacle at least `min(Delta, the rollout's own clearance)` away,
 //! - keeps off the table and within the workspace,
 //! - accelerates no harder than the harder of the rollout and the pre-planned motion
-//!   (finite differences of their velocities): no harsher than what it replaces,
+//!   (finite differences of their velocities): no harsher than what it replaces.
 //!
-//! the first candidate whose samples beyond the band lie within [`STRAY`] of the pre-planned
-//! path winning, else the one that strays least. A stretch with no such join stays as rolled
-//! out. Between two obstacles the stretch is replaced only where the rollout passes as many
-//! separate bands as the pre-planned path (matched in order); before the first and after the
-//! last, always (but for a pre-planned motion that runs past its goal: nothing within
-//! `NEAR_GOAL` of the goal is replayed, the goal plane's rollout ends the plan there).
+//! Of those, the gentlest (smallest peak acceleration) whose samples beyond the band lie
+//! within [`STRAY`] of the pre-planned path is taken, else the one that strays least. By
+//! the gentlest, not the first in a fixed order: every acceleration scales with the square
+//! of the pace, so the order, and the join taken, is the same at any pace; taken latest leave
+//! first, a limit that one pace just met and the other just missed made the same
+//! demonstration at half and twice its speed 14 mm apart (`planner_demonstrations`'
+//! proptest, 5 mm allowed). A stretch with no such join stays as rolled out. Between two
+//! obstacles the stretch is replaced only where the rollout passes as many separate bands as
+//! the pre-planned path (matched in order); before the first and after the last, always (but
+//! for a pre-planned motion that runs past its goal: nothing within `NEAR_GOAL` of the goal
+//! is replayed, the goal plane's rollout ends the plan there).
 //!
 //! Time: the replay's pace is warped (a cubic in time, on the same path) so that the
 //! rollout's samples after a splice keep their times, and after the last obstacle so that
-//! the pre-planned sample at `T` falls at the plan's `tau T`. Replayed at the plan's pace
-//! alone, the rollout's later samples were delayed by its lag on the detour, and Table II's
-//! mean convergences rose from 2-6 mm to up to 13 mm. The planner keeps a rejoined plan only
-//! if it arrives when the rollout does and converges within [`STRAY`] of it.
+//! the pre-planned sample at `T` falls at the plan's `tau T`; a join back into the rollout
+//! ends by `tau T`, and one after the last obstacle ends before it if the pre-planned sample
+//! at `T` is still ahead. Replayed at the plan's pace alone, the rollout's later samples were
+//! delayed by its lag on the detour, and Table II's mean convergences rose from 2-6 mm to up
+//! to 13 mm. The planner keeps a rejoined plan only if it arrives when the rollout does and
+//! ends within [`STRAY`] of the rollout's or the pre-planned motion's convergence, whichever
+//! is larger.
 //!
-//! Off by default: the joins' meeting points ([`MEET`]) are counted in samples, so the same
-//! demonstration at two paces is spliced differently (the pace-invariance proptest of
-//! `planner_demonstrations` finds paths 14 mm apart with it on).
-//!
-//! Measured (`swerve reproduce demonstrations` with it on): per-scene stray median 7.9 -> 0.09 mm, 90 %
-//! 48 -> 14 mm, 939 of 1,075 scenes within 5 mm (455 before); clearances, collisions,
-//! arrivals and overshoots unchanged; Table II's mean convergences lower in all 12 rows.
+//! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.32 mm, 90 %
+//! 48 -> 11 mm, 944 of 1,075 scenes within 5 mm (455 before); clearances, collisions,
+//! arrivals and overshoots unchanged. `docs/design.md` has the rest.
 
 use nalgebra::Vector3;
 
@@ -62,16 +66,27 @@ use crate::geometry::ellipsoid::Ellipsoid;
 /// the band may lie from it for the join to be taken at once.
 pub const STRAY: f64 = 1e-3;
 
-/// Where the joins meet the pre-planned motion: this many samples past its band (or before
-/// it, for a join back into the rollout), nearest first.
-const MEET: [usize; 5] = [1, 4, 10, 20, 35];
+/// Where the joins meet the pre-planned motion: this far along its path past its band (or
+/// before it, for a join back into the rollout), in multiples of `Delta`, nearest first. A
+/// length, not a count of samples: the same motion at another pace is spliced alike.
+const MEET: [f64; 5] = [0.0, 0.1, 0.3, 0.6, 1.0];
+
+/// How far along the pre-planned path (in multiples of `Delta`) a join's stray is looked for
+/// round the sample it meets.
+const WINDOW: f64 = 1.0;
 
 /// The durations tried for a join, as multiples of its distance over its mean speed.
-const DURATIONS: [f64; 3] = [1.0, 1.4, 0.7];
+const DURATIONS: [f64; 5] = [0.7, 0.85, 1.0, 1.2, 1.4];
+
+/// How many segments either side of the last nearest one the stray test looks at first.
+const CURSOR: usize = 40;
+
+/// At how many points of its time a join's peak acceleration is taken.
+const PEAK_POINTS: usize = 32;
 
 /// Where the joins may leave (or rejoin) the rollout: this many points between its closest
 /// approach in the band and the band's edge.
-const LEAVE: usize = 10;
+const LEAVE: usize = 20;
 
 /// What a rejoined plan must keep.
 #[derive(Debug, Clone, Copy)]
@@ -118,6 +133,8 @@ pub(super) struct Timing<'a> {
     pub nominal: f64,
     /// When it counts as arrived.
     pub arrival: &'a Arrival,
+    /// Its smallest clearance to the obstacles (m).
+    pub own_clearance: f64,
 }
 
 /// A state of a motion: position, velocity, acceleration.
@@ -211,6 +228,20 @@ impl Quintic {
         }
     }
 
+    /// The largest acceleration at [`PEAK_POINTS`] points evenly spread in its time (the
+    /// same points at any step: a join's rank does not depend on the control rate).
+    fn peak(&self) -> f64 {
+        let c = &self.c;
+        let (a0, a1, a2, a3) = (c[2] * 2.0, c[3] * 6.0, c[4] * 12.0, c[5] * 20.0);
+        let peak = (0..=PEAK_POINTS)
+            .map(|k| {
+                let s = k as f64 / PEAK_POINTS as f64;
+                (a0 + (a1 + (a2 + a3 * s) * s) * s).norm_squared()
+            })
+            .fold(0.0, f64::max);
+        peak.sqrt() / (self.duration * self.duration)
+    }
+
     fn at(&self, s: f64) -> State {
         let c = &self.c;
         let t = self.duration;
@@ -230,6 +261,12 @@ fn distance_to(x: &Vector3<f64>, path: &[Vector3<f64>], lo: usize, hi: usize) ->
         return (x - path[lo.min(hi)]).norm();
     }
     crate::geometry::distance_to_polyline(x, &path[lo..=hi])
+}
+
+/// The smallest box round `points`.
+fn bounds<'a>(points: impl Iterator<Item = &'a Vector3<f64>>) -> (Vector3<f64>, Vector3<f64>) {
+    let inf = Vector3::repeat(f64::INFINITY);
+    points.fold((inf, -inf), |(lo, hi), p| (lo.inf(p), hi.sup(p)))
 }
 
 /// Index runs `(first, last)` where `flags` is set.
@@ -263,6 +300,8 @@ struct Join {
 struct Search<'a> {
     limits: Limits<'a>,
     pre: Sampled<'a>,
+    /// The pre-planned path's length up to each sample.
+    arc: Vec<f64>,
     /// The plan's time scale: the pre-planned motion is replayed `1 / tau` times as fast.
     rate: f64,
     floor: f64,
@@ -270,45 +309,76 @@ struct Search<'a> {
 }
 
 impl Search<'_> {
-    /// The join from `from` to `to` of `steps` steps, if it keeps the limits; its stray
-    /// measured against the pre-planned path around sample `near`.
-    fn join(&self, from: &State, to: &State, steps: usize, near: usize) -> Option<Join> {
+    /// The join from `from` to `to` of `steps` steps, if it keeps the limits and strays no
+    /// farther than `give_up`; its stray measured against the pre-planned path around sample
+    /// `near`.
+    fn join(
+        &self,
+        (from, to): (&State, &State),
+        steps: usize,
+        near: usize,
+        give_up: f64,
+    ) -> Option<Join> {
         let q = Quintic::new(from, to, steps, self.pre.dt);
         let band = 2.0 * self.limits.clearance;
+        // A coarse pass first: most joins that cut into the clearance do it at one of these.
+        let coarse = (1..PEAK_POINTS).map(|k| q.at(k as f64 / PEAK_POINTS as f64).x);
+        if coarse
+            .map(|x| self.limits.distance(&x, band))
+            .any(|d| d < self.floor)
+        {
+            return None;
+        }
         let mut stray: f64 = 0.0;
         let mut samples = Vec::with_capacity(steps);
         for k in 1..steps {
             let s = q.at(k as f64 / steps as f64);
             let d = self.limits.distance(&s.x, band);
-            if d < self.floor || s.a.norm() > self.peak || !self.limits.allowed(&s.x) {
+            if d < self.floor || !self.limits.allowed(&s.x) {
                 return None;
             }
             if d > band {
-                let (lo, hi) = (near.saturating_sub(60), near + 60);
-                stray = stray.max(distance_to(&s.x, self.pre.x, lo, hi));
+                let reach = WINDOW * self.limits.clearance;
+                let lo = self.arc.partition_point(|&a| a < self.arc[near] - reach);
+                let hi = self.arc.partition_point(|&a| a <= self.arc[near] + reach);
+                stray = stray.max(distance_to(&s.x, self.pre.x, lo.saturating_sub(1), hi));
+                if stray > give_up {
+                    return None;
+                }
             }
             samples.push(s);
         }
         Some(Join { samples, stray })
     }
 
-    /// The best join over the candidates `(from, to, near, tag)`, tried in order (each with
-    /// every duration of [`DURATIONS`]): the first that strays within [`STRAY`], else the
-    /// least straying; with its candidate's tag.
-    fn best<T: Copy>(
-        &self,
-        candidates: impl Iterator<Item = (State, State, usize, T)>,
-    ) -> Option<(T, Join)> {
-        self.best_kept(candidates, |_, _| true)
+    /// The first sample at least `MEET[k] Delta` along the path after sample `from`, or the
+    /// last one at least that far before it (`after` false).
+    fn meeting(&self, from: usize, k: usize, after: bool) -> usize {
+        let d = MEET[k] * self.limits.clearance;
+        if after {
+            self.arc
+                .partition_point(|&a| a < self.arc[from] + d)
+                .clamp(from, self.arc.len() - 1)
+        } else {
+            self.arc
+                .partition_point(|&a| a <= self.arc[from] - d)
+                .saturating_sub(1)
+                .min(from)
+        }
     }
 
-    /// [`Self::best`] over the joins that `keep` accepts.
+    /// The join over the candidates `(from, to, near, tag)` (each with every duration of
+    /// [`DURATIONS`]) that `keep` accepts: of those within the peak acceleration, the
+    /// gentlest whose samples beyond the band stray within [`STRAY`], else the least
+    /// straying; with its candidate's tag.
     fn best_kept<T: Copy>(
         &self,
         candidates: impl Iterator<Item = (State, State, usize, T)>,
         keep: impl Fn(T, &Join) -> bool,
     ) -> Option<(T, Join)> {
-        let mut best: Option<(T, Join)> = None;
+        // Every candidate with every duration, gentlest first: accelerations scale with the
+        // square of the pace, so the order (and the join taken) does not depend on it.
+        let mut tried: Vec<(f64, State, State, usize, usize, T)> = Vec::new();
         for (from, to, near, tag) in candidates {
             let speed = 0.5 * (from.v.norm() + to.v.norm());
             if speed <= 0.0 {
@@ -317,15 +387,27 @@ impl Search<'_> {
             let distance = (to.x - from.x).norm();
             for f in DURATIONS {
                 let steps = ((f * distance / speed / self.pre.dt).round() as usize).clamp(3, 4000);
-                let Some(j) = self.join(&from, &to, steps, near).filter(|j| keep(tag, j)) else {
-                    continue;
-                };
-                if j.stray <= STRAY {
-                    return Some((tag, j));
+                let peak = Quintic::new(&from, &to, steps, self.pre.dt).peak();
+                if peak <= self.peak {
+                    tried.push((peak, from, to, steps, near, tag));
                 }
-                if best.as_ref().is_none_or(|b| j.stray < b.1.stray) {
-                    best = Some((tag, j));
-                }
+            }
+        }
+        tried.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut best: Option<(T, Join)> = None;
+        for (_, from, to, steps, near, tag) in tried {
+            let give_up = best.as_ref().map_or(f64::INFINITY, |b| b.1.stray);
+            let Some(j) = self
+                .join((&from, &to), steps, near, give_up)
+                .filter(|j| keep(tag, j))
+            else {
+                continue;
+            };
+            if j.stray <= STRAY {
+                return Some((tag, j));
+            }
+            if best.as_ref().is_none_or(|b| j.stray < b.1.stray) {
+                best = Some((tag, j));
             }
         }
         best
@@ -366,21 +448,34 @@ impl Replay {
     /// Its states, if its pace stays positive and its acceleration within `peak`.
     fn states(&self, pre: &Sampled, peak: f64) -> Option<Vec<State>> {
         let mut out: Vec<State> = Vec::with_capacity(self.samples + 1);
+        self.walk(pre, peak, |s| out.push(s)).then_some(out)
+    }
+
+    /// Whether its pace stays positive and its acceleration within `peak` (no allocation).
+    fn fits(&self, pre: &Sampled, peak: f64) -> bool {
+        self.walk(pre, peak, |_| {})
+    }
+
+    /// Its states in order, each given to `each`, while they keep the limits of
+    /// [`Self::states`]; whether all did.
+    fn walk(&self, pre: &Sampled, peak: f64, mut each: impl FnMut(State)) -> bool {
+        let mut last: Option<Vector3<f64>> = None;
         for j in 0..=self.samples {
             let (u, du) = self.at(j);
             if du <= 0.0 {
-                return None;
+                return false;
             }
             let mut s = pre.state_at(u, du);
-            if let Some(prev) = out.last() {
-                s.a = (s.v - prev.v) / pre.dt;
+            if let Some(v) = last {
+                s.a = (s.v - v) / pre.dt;
                 if s.a.norm() > peak {
-                    return None;
+                    return false;
                 }
             }
-            out.push(s);
+            last = Some(s.v);
+            each(s);
         }
-        Some(out)
+        true
     }
 }
 
@@ -412,7 +507,26 @@ pub(super) fn rejoin(
     if (m.dt - pre.dt).abs() > 1e-9 * m.dt || !(tau.is_finite() && tau > 0.0) {
         return None;
     }
-    let m_bands = runs(&m.x.iter().map(|x| limits.in_band(x)).collect::<Vec<_>>());
+    // Only the obstacles near the two motions' box matter (a join stays between them).
+    let (lo, hi) = bounds(m.x.iter().chain(pre.x));
+    let margin = 4.0 * limits.clearance;
+    let near: Vec<Ellipsoid> = limits
+        .obstacles
+        .iter()
+        .filter(|e| {
+            let r = e.semi_axes.max() + margin;
+            (0..3).all(|i| e.center[i] >= lo[i] - r && e.center[i] <= hi[i] + r)
+        })
+        .copied()
+        .collect();
+    let limits = Limits {
+        obstacles: &near,
+        ..limits
+    };
+    // The rollout's distances to the obstacles, exact within the band.
+    let band = 2.0 * limits.clearance;
+    let m_distance: Vec<f64> = m.x.iter().map(|x| limits.distance(x, band)).collect();
+    let m_bands = runs(&m_distance.iter().map(|&d| d <= band).collect::<Vec<_>>());
     let p_bands = runs(&pre.x.iter().map(|x| limits.in_band(x)).collect::<Vec<_>>());
     let (Some(&first), Some(&last)) = (p_bands.first(), p_bands.last()) else {
         return None;
@@ -420,11 +534,18 @@ pub(super) fn rejoin(
     if m_bands.is_empty() {
         return None;
     }
-    let own = (0..m.len())
-        .map(|n| limits.distance(&m.x[n], f64::INFINITY))
-        .fold(f64::INFINITY, f64::min);
+    let own = timing.own_clearance;
+    let mut arc = Vec::with_capacity(pre.len());
+    let mut length = 0.0;
+    for n in 0..pre.len() {
+        if n > 0 {
+            length += (pre.x[n] - pre.x[n - 1]).norm();
+        }
+        arc.push(length);
+    }
     let search = Search {
         limits,
+        arc,
         floor: own.min(limits.clearance),
         peak: m.peak_acceleration().max(pre.peak_acceleration()),
         rate: 1.0 / tau,
@@ -435,10 +556,7 @@ pub(super) fn rejoin(
         .iter()
         .map(|&(s, e)| {
             (s..=e)
-                .min_by(|&a, &b| {
-                    let d = |n: usize| limits.distance(&m.x[n], f64::INFINITY);
-                    d(a).total_cmp(&d(b))
-                })
+                .min_by(|&a, &b| m_distance[a].total_cmp(&m_distance[b]))
                 .unwrap_or(s)
         })
         .collect();
@@ -490,17 +608,32 @@ pub(super) fn rejoin(
 }
 
 /// Whether the rollout's samples `m_range` stray farther than [`STRAY`] from the pre-planned
-/// path's samples `p_range` (every fifth sample, each against the path from where the last
-/// one was nearest).
+/// path's samples `p_range`: every fifth sample, each against the path near where the last
+/// one was nearest, and against the whole stretch only if it seems to.
 fn strays(
     m: &Sampled,
     path: &[Vector3<f64>],
     (m_lo, m_hi): (usize, usize),
     (lo, hi): (usize, usize),
 ) -> bool {
-    (m_lo..=m_hi.min(m.len() - 1))
-        .step_by(5)
-        .any(|n| distance_to(&m.x[n], path, lo.saturating_sub(1), hi + 1) > STRAY)
+    let (lo, hi) = (lo.saturating_sub(1), (hi + 1).min(path.len() - 1));
+    let mut cursor = lo;
+    for n in (m_lo..=m_hi.min(m.len() - 1)).step_by(5) {
+        let x = &m.x[n];
+        let (a, b) = (
+            cursor.saturating_sub(CURSOR).max(lo),
+            (cursor + CURSOR).min(hi),
+        );
+        let (k, d) = (a..b.max(a + 1))
+            .map(|k| (k, distance_to(x, path, k, k + 1)))
+            .min_by(|p, q| p.1.total_cmp(&q.1))
+            .unwrap_or((a, f64::INFINITY));
+        cursor = k;
+        if d > STRAY && distance_to(x, path, lo, hi) > STRAY {
+            return true;
+        }
+    }
+    false
 }
 
 /// The splice of the stretch `lo..=hi` of the pre-planned path, between the rollout's bands
@@ -528,17 +661,53 @@ fn splice(
     // Leave the rollout between its band's edge and its closest approach there (latest
     // first) for the pre-planned motion just past its band (nearest first); between two
     // obstacles, in the first half of the stretch.
+    // After the last obstacle, the replay from the pre-planned sample `from` at the plan's
+    // step `start`: the pre-planned sample at `T` at the plan's `tau T` if it is still ahead
+    // (none if that step is already past), the rest at the plan's pace.
+    let warp = |from: usize, start: usize| -> Option<Option<Replay>> {
+        if pre_nominal <= from {
+            return Some(None);
+        }
+        // A join that ends after `tau T` leaves the pre-planned motion late there.
+        Some(Some(Replay {
+            from: from as f64,
+            to: pre_nominal as f64,
+            samples: nominal_step.checked_sub(start).filter(|&k| k > 0)?,
+            pace: (pace, pace),
+        }))
+    };
+    let tail = |from: usize, start: usize| -> Option<Vec<State>> {
+        let last = search.pre.len() - 1;
+        let mut u = from as f64;
+        let mut states = Vec::new();
+        if let Some(w) = warp(from, start)? {
+            states = w.states(&search.pre, search.peak)?;
+            states.pop();
+            u = pre_nominal as f64;
+        }
+        while u < last as f64 {
+            states.push(search.pre.state_at(u, pace));
+            u += pace;
+        }
+        states.push(search.pre.state(last, pace));
+        Some(states)
+    };
     let leave = match after {
         None => None,
         Some(k) => {
             let limit = if before.is_some() { (lo + hi) / 2 } else { hi };
-            let candidates = MEET
-                .iter()
-                .map(|&d| lo + d - 1)
+            let candidates = (0..MEET.len())
+                .map(|i| search.meeting(lo, i, true))
                 .filter(|&sg| sg <= limit)
                 .flat_map(|sg| between(m_bands[k].1, closest[k]).map(move |n| (n, sg)))
                 .map(|(n, sg)| (m.state(n, 1.0), search.pre.state(sg, pace), sg, (n, sg)));
-            Some(search.best(candidates)?)
+            // After the last obstacle the join must leave room for the tail's warp.
+            let fits = |(n, sg): (usize, usize), j: &Join| {
+                before.is_some()
+                    || warp(sg, n + j.samples.len() + 1)
+                        .is_some_and(|w| w.is_none_or(|w| w.fits(&search.pre, search.peak)))
+            };
+            Some(search.best_kept(candidates, fits)?)
         }
     };
     // Where the replay starts: its pre-planned sample and its step in the plan.
@@ -549,50 +718,30 @@ fn splice(
         // Back from the pre-planned motion just before its next band (nearest first) into
         // the rollout between its band's edge and its closest approach (earliest first).
         Some(k) => {
-            let candidates = MEET
-                .iter()
-                .filter_map(|&d| (hi + 1).checked_sub(d))
+            let candidates = (0..MEET.len())
+                .map(|i| search.meeting(hi, i, false))
                 .filter(|&sg| sg > from)
                 .flat_map(|sg| between(m_bands[k].0, closest[k]).map(move |n| (n, sg)))
+                // Back by `tau T`: a splice that runs past it would leave the plan on the
+                // pre-planned path's middle there, where the rollout is near its goal.
+                .filter(|&(n, _)| n <= nominal_step)
                 .map(|(n, sg)| (search.pre.state(sg, pace), m.state(n, 1.0), sg, (n, sg)));
             let replay = |(n, sg): (usize, usize), join: &Join| {
                 let end_step = n.checked_sub(join.samples.len() + 1)?;
-                Replay {
+                Some(Replay {
                     from: from as f64,
                     to: sg as f64,
                     samples: end_step.checked_sub(start_step).filter(|&k| k > 0)?,
                     pace: (pace, pace),
-                }
-                .states(&search.pre, search.peak)
+                })
             };
-            let ((n, sg), join) =
-                search.best_kept(candidates, |tag, j| replay(tag, j).is_some())?;
-            (replay((n, sg), &join)?, Some((n, join)))
+            let fits =
+                |tag, j: &Join| replay(tag, j).is_some_and(|r| r.fits(&search.pre, search.peak));
+            let ((n, sg), join) = search.best_kept(candidates, fits)?;
+            let states = replay((n, sg), &join)?.states(&search.pre, search.peak)?;
+            (states, Some((n, join)))
         }
-        // After the last obstacle: the pre-planned sample at `T` at the plan's `tau T`, if
-        // it is still ahead; the rest at the plan's pace.
-        None => {
-            let last = search.pre.len() - 1;
-            let mut states = Vec::new();
-            let mut u = from as f64;
-            if pre_nominal > from && nominal_step > start_step {
-                let warp = Replay {
-                    from: from as f64,
-                    to: pre_nominal as f64,
-                    samples: nominal_step - start_step,
-                    pace: (pace, pace),
-                };
-                states = warp.states(&search.pre, search.peak)?;
-                states.pop();
-                u = pre_nominal as f64;
-            }
-            while u < last as f64 {
-                states.push(search.pre.state_at(u, pace));
-                u += pace;
-            }
-            states.push(search.pre.state(last, pace));
-            (states, None)
-        }
+        None => (tail(from, start_step)?, None),
     };
     if !(lo..=hi).all(|n| search.limits.allowed(&search.pre.x[n])) {
         return None;
@@ -750,10 +899,17 @@ mod tests {
             workspace: None,
         };
         let arrival = Arrival::default();
+        let own = modulated
+            .trajectory
+            .positions
+            .iter()
+            .map(|x| ball[0].signed_distance(x))
+            .fold(f64::INFINITY, f64::min);
         let timing = Timing {
             tau: 1.0,
             nominal: (n - 1) as f64 * dt,
             arrival: &arrival,
+            own_clearance: own,
         };
         let before = modulated
             .trajectory
@@ -764,12 +920,6 @@ mod tests {
         assert!(before > 0.06);
         let out = rejoin(&modulated, &pre, true, timing, limits).expect("rejoined");
         let p = &out.trajectory.positions;
-        let own = modulated
-            .trajectory
-            .positions
-            .iter()
-            .map(|x| ball[0].signed_distance(x))
-            .fold(f64::INFINITY, f64::min);
         let mut away = 0;
         for x in p {
             let d = ball[0].signed_distance(x);
