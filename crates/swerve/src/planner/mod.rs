@@ -628,6 +628,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             clearance: request.requested_clearance,
             table: request.table.as_ref(),
             workspace: request.workspace.as_ref(),
+            own_clearance: best.metrics.min_clearance,
         };
         // A pre-planned motion that runs past its goal does not end the plan: the rollout's
         // end, kept by the goal plane, does.
@@ -636,7 +637,6 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             tau: best.tau,
             nominal: best.tau * self.dmp.duration(),
             arrival: &self.options.arrival,
-            own_clearance: best.metrics.min_clearance,
         };
         let Some(motion) = rejoin::rejoin(&best.modulated, preplanned, tail, timing, limits) else {
             return;

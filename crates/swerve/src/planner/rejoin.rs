@@ -63,7 +63,7 @@ use crate::geometry::ellipsoid::Ellipsoid;
 
 /// How far (m) the modulated motion may stray from the pre-planned path on a stretch away
 /// from the obstacles before the stretch is replaced; also how far a join's samples beyond
-/// the band may lie from it for the join to be taken at once.
+/// the band may lie from it for the gentlest such join to be taken.
 pub const STRAY: f64 = 1e-3;
 
 /// Where the joins meet the pre-planned motion: this far along its path past its band (or
@@ -99,6 +99,8 @@ pub(super) struct Limits<'a> {
     pub table: Option<&'a TableConstraint>,
     /// The workspace, if any.
     pub workspace: Option<&'a Workspace>,
+    /// The rollout's own smallest clearance (m): a join keeps `min(Delta, this)`.
+    pub own_clearance: f64,
 }
 
 impl Limits<'_> {
@@ -133,8 +135,6 @@ pub(super) struct Timing<'a> {
     pub nominal: f64,
     /// When it counts as arrived.
     pub arrival: &'a Arrival,
-    /// Its smallest clearance to the obstacles (m).
-    pub own_clearance: f64,
 }
 
 /// A state of a motion: position, velocity, acceleration.
@@ -304,7 +304,9 @@ struct Search<'a> {
     arc: Vec<f64>,
     /// The plan's time scale: the pre-planned motion is replayed `1 / tau` times as fast.
     rate: f64,
+    /// The smallest clearance a join may keep (m).
     floor: f64,
+    /// The hardest acceleration a join or a replay may make (m/s^2).
     peak: f64,
 }
 
@@ -534,7 +536,6 @@ pub(super) fn rejoin(
     if m_bands.is_empty() {
         return None;
     }
-    let own = timing.own_clearance;
     let mut arc = Vec::with_capacity(pre.len());
     let mut length = 0.0;
     for n in 0..pre.len() {
@@ -546,7 +547,7 @@ pub(super) fn rejoin(
     let search = Search {
         limits,
         arc,
-        floor: own.min(limits.clearance),
+        floor: limits.own_clearance.min(limits.clearance),
         peak: m.peak_acceleration().max(pre.peak_acceleration()),
         rate: 1.0 / tau,
         pre,
@@ -892,24 +893,24 @@ mod tests {
         };
         let ball = [Ellipsoid::sphere(Vector3::new(0.5, 0.0, 0.0), 0.02).unwrap()];
         let delta = 0.03;
-        let limits = Limits {
-            obstacles: &ball,
-            clearance: delta,
-            table: None,
-            workspace: None,
-        };
-        let arrival = Arrival::default();
         let own = modulated
             .trajectory
             .positions
             .iter()
             .map(|x| ball[0].signed_distance(x))
             .fold(f64::INFINITY, f64::min);
+        let limits = Limits {
+            obstacles: &ball,
+            clearance: delta,
+            table: None,
+            workspace: None,
+            own_clearance: own,
+        };
+        let arrival = Arrival::default();
         let timing = Timing {
             tau: 1.0,
             nominal: (n - 1) as f64 * dt,
             arrival: &arrival,
-            own_clearance: own,
         };
         let before = modulated
             .trajectory
