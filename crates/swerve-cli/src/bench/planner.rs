@@ -1,6 +1,7 @@
 //! Speed figures of the whole framework: `plan_5obs` (decisions and rollouts of the default
 //! planner for five ellipsoids, refinement included), `plan_5obs_one_rollout` (the same
-//! decisions and a single rollout, no refinement) and `plan_depth_frame_640x480` (the
+//! decisions and a single rollout, no refinement; `_without_rejoin`, the same without
+//! `PlannerOptions::rejoin`, its baseline in the same run) and `plan_depth_frame_640x480` (the
 //! perception of a synthetic 640 x 480 table-top frame, then the plan) and
 //! `plan_curved_demo_3obs` (a 1,000-sample curved human demonstration, LASA's `Sshape`, with
 //! three obstacles on its path, refinement included); and the cost in the number of
@@ -53,6 +54,12 @@ pub fn run(report: &mut Report) -> crate::CliResult {
         open_loop.plan(&five).map(|p| p.rollouts)
     });
 
+    let mut without = PlannerOptions::default();
+    without.rejoin = false;
+    let unjoined = Planner::new(&dmp, &chain).options(without).refinement(0);
+    report.time("plan_5obs_one_rollout_without_rejoin", "ms", 5, 11, || {
+        unjoined.plan(&five).map(|p| p.rollouts)
+    });
     curved_demo(report, &chain)?;
     crowds(report, &planner, &five)?;
 

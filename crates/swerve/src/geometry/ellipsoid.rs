@@ -118,6 +118,23 @@ impl Ellipsoid {
         self.closest_point_and_signed_distance(p).1
     }
 
+    /// Bounds `(lower, upper)` of [`Self::signed_distance`] without its root finding, from
+    /// the scaled radius `r = sqrt(F(p))` (eq. 10): `(r - 1) lambda_min <= d <= (r - 1)
+    /// lambda_max` outside (`r >= 1`), the two factors swapped inside. Every point `y` of the
+    /// surface or the inside has `|(p - y) / lambda| >= |r - 1|`, so `|p - y| >= |r - 1|
+    /// lambda_min`; and `p / r` (in the ellipsoid's frame) is on the surface, `|r - 1| |p| / r
+    /// <= |r - 1| lambda_max` from `p`.
+    #[inline]
+    pub fn distance_bounds(&self, p: &Vector3<f64>) -> (f64, f64) {
+        let r = self.inside_outside(p).sqrt();
+        let (small, large) = (self.semi_axes.min(), self.semi_axes.max());
+        if r >= 1.0 {
+            ((r - 1.0) * small, (r - 1.0) * large)
+        } else {
+            ((r - 1.0) * large, (r - 1.0) * small)
+        }
+    }
+
     /// The exact closest surface point to `p`.
     #[inline]
     pub fn closest_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
@@ -186,6 +203,30 @@ pub(crate) fn may_lie_within(q: &Vector3<f64>, a: &Vector3<f64>, m: f64) -> bool
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(11), ..ProptestConfig::default() })]
+
+        /// The cheap bounds hold the exact signed distance, inside and out, for elongated,
+        /// flat and turned ellipsoids.
+        #[test]
+        fn the_distance_bounds_hold_the_exact_distance(
+            a in prop::array::uniform3(0.005f64..1.0),
+            angles in prop::array::uniform3(-3.2f64..3.2),
+            p in prop::array::uniform3(-2.0f64..2.0),
+            scale in 0.0f64..1.5,
+        ) {
+            let rotation = *nalgebra::Rotation3::from_euler_angles(angles[0], angles[1], angles[2]).matrix();
+            let e = Ellipsoid::new(Vector3::new(0.1, -0.2, 0.3), Vector3::from(a), rotation).unwrap();
+            // Points near the shape too: `scale` pulls `p` towards the centre.
+            let x = e.center + Vector3::from(p) * scale;
+            let (lo, hi) = e.distance_bounds(&x);
+            let d = e.signed_distance(&x);
+            let tol = 1e-9 * (1.0 + d.abs());
+            prop_assert!(lo <= d + tol && d <= hi + tol, "{lo} <= {d} <= {hi}");
+        }
+    }
 
     /// The gate never leaves out a point within `m` of the surface, however elongated.
     #[test]

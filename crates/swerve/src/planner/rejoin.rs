@@ -39,6 +39,15 @@
 //! for a pre-planned motion that runs past its goal: nothing within `NEAR_GOAL` of the goal
 //! is replayed, the goal plane's rollout ends the plan there).
 //!
+//! Between two obstacles the splice must keep the rollout's own time across the stretch:
+//! the replay is tried at the plan's pace, then at the pace that crosses the stretch as fast
+//! as the rollout does (and halfway), and when the gentlest join leaves too little time for a
+//! join back, up to [`BACK_SEARCHES`] other joins are tried. Where the rollout leaves the
+//! bands and comes back with no replay between (the pre-planned path stays within `2 Delta`
+//! there, or no splice keeps the limits), a bridge joins its two bands directly, in its own
+//! time, if all of the bridge stays within `2 Delta` of the obstacles and keeps the limits:
+//! a motion that bulges out between two close obstacles is held to them instead.
+//!
 //! Time: the replay's pace is warped (a cubic in time, on the same path) so that the
 //! rollout's samples after a splice keep their times, and after the last obstacle so that
 //! the pre-planned sample at `T` falls at the plan's `tau T`; a join back into the rollout
@@ -49,9 +58,10 @@
 //! ends within [`STRAY`] of the rollout's or the pre-planned motion's convergence, whichever
 //! is larger.
 //!
-//! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.32 mm, 90 %
-//! 48 -> 11 mm, 944 of 1,075 scenes within 5 mm (455 before); clearances, collisions,
-//! arrivals and overshoots unchanged. `docs/design.md` has the rest.
+//! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.29 mm, 90 %
+//! 48 -> 0.99 mm, 1,000 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
+//! back searches and bridges); clearances, collisions, arrivals and overshoots unchanged.
+//! `docs/design.md` has the rest.
 
 use nalgebra::Vector3;
 
@@ -84,6 +94,10 @@ const CURSOR: usize = 40;
 /// At how many points of its time a join's peak acceleration is taken.
 const PEAK_POINTS: usize = 32;
 
+/// How many joins leaving the rollout before a stretch between two obstacles are tried for
+/// a join back after it.
+const BACK_SEARCHES: usize = 6;
+
 /// Where the joins may leave (or rejoin) the rollout: this many points between its closest
 /// approach in the band and the band's edge.
 const LEAVE: usize = 20;
@@ -103,20 +117,73 @@ pub(super) struct Limits<'a> {
     pub own_clearance: f64,
 }
 
+/// Where a point lies against a join's limits: closer to an obstacle than its floor, within
+/// the band `2 Delta` of one, or beyond the band of every one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Zone {
+    Below,
+    Within,
+    Beyond,
+}
+
 impl Limits<'_> {
-    /// The smallest signed distance from `x` to the obstacles, `INFINITY` beyond `bound`
-    /// of every one (a bounding sphere decides most of them).
-    fn distance(&self, x: &Vector3<f64>, bound: f64) -> f64 {
+    /// The obstacles that may lie within `bound` of `x` (their bounding spheres), with the
+    /// cheap bounds of their signed distances ([`Ellipsoid::distance_bounds`]).
+    fn near<'s>(
+        &'s self,
+        x: &'s Vector3<f64>,
+        bound: f64,
+    ) -> impl Iterator<Item = (&'s Ellipsoid, (f64, f64))> + 's {
         self.obstacles
             .iter()
-            .filter(|e| (x - e.center).norm() - e.semi_axes.max() <= bound)
-            .map(|e| e.signed_distance(x))
-            .fold(f64::INFINITY, f64::min)
+            .filter(move |e| (x - e.center).norm() - e.semi_axes.max() <= bound)
+            .map(move |e| (e, e.distance_bounds(x)))
+    }
+
+    /// The smallest signed distance from `x` to the obstacles where it is at most `bound`,
+    /// else a value above `bound` (`INFINITY` when a bounding sphere or the cheap bounds
+    /// decide it): exact where it matters, the root finding only where the bounds leave it
+    /// open.
+    fn distance(&self, x: &Vector3<f64>, bound: f64) -> f64 {
+        self.near(x, bound)
+            .fold(f64::INFINITY, |best, (e, (lo, _))| {
+                if lo > bound || lo >= best {
+                    best
+                } else {
+                    best.min(e.signed_distance(x))
+                }
+            })
     }
 
     /// Whether `x` is within the band `2 Delta` of an obstacle.
     fn in_band(&self, x: &Vector3<f64>) -> bool {
-        self.distance(x, 2.0 * self.clearance) <= 2.0 * self.clearance
+        let band = 2.0 * self.clearance;
+        self.near(x, band)
+            .any(|(e, (lo, hi))| hi <= band || (lo <= band && e.signed_distance(x) <= band))
+    }
+
+    /// Where `x` lies against `floor` and the band: the exact distance only to the obstacles
+    /// whose cheap bounds leave it open.
+    fn zone(&self, x: &Vector3<f64>, floor: f64) -> Zone {
+        let band = 2.0 * self.clearance;
+        let mut zone = Zone::Beyond;
+        for (e, (lo, hi)) in self.near(x, band) {
+            if lo > band || (zone == Zone::Within && lo >= floor) {
+                continue;
+            }
+            let d = if hi < floor || (lo >= floor && hi <= band) {
+                hi
+            } else {
+                e.signed_distance(x)
+            };
+            if d < floor {
+                return Zone::Below;
+            }
+            if d <= band {
+                zone = Zone::Within;
+            }
+        }
+        zone
     }
 
     /// Whether `x` keeps off the table and within the workspace.
@@ -263,6 +330,43 @@ fn distance_to(x: &Vector3<f64>, path: &[Vector3<f64>], lo: usize, hi: usize) ->
     crate::geometry::distance_to_polyline(x, &path[lo..=hi])
 }
 
+/// The distance from `x` to the polyline `path[lo..=hi]` where it is more than `floor`, else
+/// some distance at most `floor`; with the segment it was found at. The segments are tried
+/// outward from `start` (the last sample's nearest): the first within `floor` ends the
+/// search, which is all a running maximum needs.
+fn beyond(
+    x: &Vector3<f64>,
+    path: &[Vector3<f64>],
+    (lo, hi): (usize, usize),
+    start: usize,
+    floor: f64,
+) -> (f64, usize) {
+    if lo >= hi {
+        return ((x - path[lo.min(hi)]).norm(), lo);
+    }
+    let segment = |k: usize| {
+        let d = path[k + 1] - path[k];
+        let t = ((x - path[k]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+        (path[k] + d * t - x).norm()
+    };
+    let start = start.clamp(lo, hi - 1);
+    let mut best = (f64::INFINITY, start);
+    for r in 0..(hi - lo) {
+        let up = start + r;
+        let down = start.checked_sub(r).filter(|&k| k >= lo && r > 0);
+        for k in [Some(up).filter(|&k| k < hi), down].into_iter().flatten() {
+            let d = segment(k);
+            if d < best.0 {
+                best = (d, k);
+            }
+            if d <= floor {
+                return best;
+            }
+        }
+    }
+    best
+}
+
 /// The smallest box round `points`.
 fn bounds<'a>(points: impl Iterator<Item = &'a Vector3<f64>>) -> (Vector3<f64>, Vector3<f64>) {
     let inf = Vector3::repeat(f64::INFINITY);
@@ -287,6 +391,15 @@ fn runs(flags: &[bool]) -> Vec<(usize, usize)> {
         out.push((s, flags.len() - 1));
     }
     out
+}
+
+/// `LEAVE + 1` samples from `a` to `b` (either way round).
+fn spread(a: usize, b: usize) -> impl Iterator<Item = usize> {
+    let n = a.abs_diff(b);
+    let step = (n / LEAVE).max(1);
+    (0..=n)
+        .step_by(step)
+        .map(move |k| if b >= a { a + k } else { a - k })
 }
 
 /// A join found: its samples (the end states excluded) and how far its samples beyond the
@@ -322,28 +435,28 @@ impl Search<'_> {
         give_up: f64,
     ) -> Option<Join> {
         let q = Quintic::new(from, to, steps, self.pre.dt);
-        let band = 2.0 * self.limits.clearance;
         // A coarse pass first: most joins that cut into the clearance do it at one of these.
-        let coarse = (1..PEAK_POINTS).map(|k| q.at(k as f64 / PEAK_POINTS as f64).x);
-        if coarse
-            .map(|x| self.limits.distance(&x, band))
-            .any(|d| d < self.floor)
-        {
+        let mut coarse = (1..PEAK_POINTS).map(|k| q.at(k as f64 / PEAK_POINTS as f64).x);
+        if coarse.any(|x| self.limits.zone(&x, self.floor) == Zone::Below) {
             return None;
         }
+        let reach = WINDOW * self.limits.clearance;
+        let lo = self.arc.partition_point(|&a| a < self.arc[near] - reach);
+        let hi = self.arc.partition_point(|&a| a <= self.arc[near] + reach);
+        let window = (lo.saturating_sub(1), hi.min(self.pre.len() - 1));
+        let mut cursor = near.clamp(window.0, window.1);
         let mut stray: f64 = 0.0;
         let mut samples = Vec::with_capacity(steps);
         for k in 1..steps {
             let s = q.at(k as f64 / steps as f64);
-            let d = self.limits.distance(&s.x, band);
-            if d < self.floor || !self.limits.allowed(&s.x) {
+            let zone = self.limits.zone(&s.x, self.floor);
+            if zone == Zone::Below || !self.limits.allowed(&s.x) {
                 return None;
             }
-            if d > band {
-                let reach = WINDOW * self.limits.clearance;
-                let lo = self.arc.partition_point(|&a| a < self.arc[near] - reach);
-                let hi = self.arc.partition_point(|&a| a <= self.arc[near] + reach);
-                stray = stray.max(distance_to(&s.x, self.pre.x, lo.saturating_sub(1), hi));
+            if zone == Zone::Beyond {
+                let (d, nearest) = beyond(&s.x, self.pre.x, window, cursor, stray);
+                cursor = nearest;
+                stray = stray.max(d);
                 if stray > give_up {
                     return None;
                 }
@@ -584,6 +697,7 @@ pub(super) fn rejoin(
     stretches.retain(|s| tail || !near_goal(s));
     let nominal_step = (timing.nominal / m.dt).round() as usize;
     let mut splices = Vec::new();
+    let mut replayed = vec![false; m_bands.len()];
     for (after, before, lo, hi) in stretches {
         let m_lo = after.map_or(0, |k| m_bands[k].1 + 1);
         let m_hi = before.map_or(m.len() - 1, |k| m_bands[k].0.saturating_sub(1));
@@ -592,10 +706,60 @@ pub(super) fn rejoin(
         }
         let bands = (m_bands.as_slice(), closest.as_slice());
         let nominals = (nominal_step, preplanned.nominal);
-        if let Some(s) = splice(&search, &m, bands, (after, before), (lo, hi), nominals) {
+        // Between two obstacles the replay keeps the rollout's own time across the stretch
+        // (its later samples keep theirs): at the plan's pace, else at the pace that crosses
+        // the stretch as fast as the rollout does, else halfway.
+        let paces = match (after, before) {
+            (Some(a), Some(b)) => {
+                let own = (m_bands[b].0 - m_bands[a].1) as f64;
+                let f = ((hi - lo) as f64 / search.rate / own).clamp(0.5, 2.0);
+                [1.0, f, 0.5 * (1.0 + f)]
+            }
+            _ => [1.0; 3],
+        };
+        let mut got = None;
+        for (i, f) in paces.iter().enumerate() {
+            if i > 0 && (f - paces[i - 1]).abs() < 0.05 {
+                continue;
+            }
+            got = splice(
+                &search,
+                &m,
+                bands,
+                (after, before),
+                (lo, hi),
+                nominals,
+                search.rate * f,
+            );
+            if got.is_some() {
+                break;
+            }
+        }
+        if let Some(s) = got {
+            if let (Some(k), Some(_)) = (after, before) {
+                replayed[k] = true;
+            }
             splices.push(s);
         }
     }
+    // Between two of the rollout's bands that no replay joins, a bridge within the bands.
+    for k in 0..m_bands.len().saturating_sub(1) {
+        let gap = (m_bands[k].1 + 1, m_bands[k + 1].0 - 1);
+        if replayed[k] || !strays(&m, search.pre.x, gap, (0, p_last)) {
+            continue;
+        }
+        let got = bridge(
+            &search,
+            &m,
+            (m_bands[k].1, closest[k]),
+            (m_bands[k + 1].0, closest[k + 1]),
+            nominal_step,
+        );
+        if let Some(s) = got {
+            splices.push(s);
+        }
+    }
+    splices.sort_by_key(|s| s.leave.as_ref().map_or(0, |l| l.0));
     if splices.is_empty() {
         return None;
     }
@@ -648,17 +812,9 @@ fn splice(
     (after, before): (Option<usize>, Option<usize>),
     (lo, hi): (usize, usize),
     (nominal_step, pre_nominal): (usize, usize),
+    pace: f64,
 ) -> Option<Splice> {
     let (m_bands, closest) = bands;
-    let pace = search.rate;
-    // `LEAVE + 1` samples from `a` to `b` (either way round).
-    let between = |a: usize, b: usize| {
-        let n = a.abs_diff(b);
-        let step = (n / LEAVE).max(1);
-        (0..=n)
-            .step_by(step)
-            .map(move |k| if b >= a { a + k } else { a - k })
-    };
     // Leave the rollout between its band's edge and its closest approach there (latest
     // first) for the pre-planned motion just past its band (nearest first); between two
     // obstacles, in the first half of the stretch.
@@ -693,22 +849,71 @@ fn splice(
         states.push(search.pre.state(last, pace));
         Some(states)
     };
+    // Back from the pre-planned motion just before its next band `k` (nearest first) into
+    // the rollout between its band's edge and its closest approach (earliest first), the
+    // replay starting at the pre-planned sample `from` at the plan's step `start_step`.
+    let back_from = |k: usize, from: usize, start_step: usize| {
+        let candidates = (0..MEET.len())
+            .map(|i| search.meeting(hi, i, false))
+            .filter(|&sg| sg > from)
+            .flat_map(|sg| spread(m_bands[k].0, closest[k]).map(move |n| (n, sg)))
+            // Back by `tau T`: a splice that runs past it would leave the plan on the
+            // pre-planned path's middle there, where the rollout is near its goal.
+            .filter(|&(n, _)| n <= nominal_step)
+            .map(|(n, sg)| (search.pre.state(sg, pace), m.state(n, 1.0), sg, (n, sg)));
+        let replay = |(n, sg): (usize, usize), join: &Join| {
+            let end_step = n.checked_sub(join.samples.len() + 1)?;
+            Some(Replay {
+                from: from as f64,
+                to: sg as f64,
+                samples: end_step.checked_sub(start_step).filter(|&k| k > 0)?,
+                pace: (pace, pace),
+            })
+        };
+        let fits = |tag, j: &Join| replay(tag, j).is_some_and(|r| r.fits(&search.pre, search.peak));
+        let ((n, sg), join) = search.best_kept(candidates, fits)?;
+        let states = replay((n, sg), &join)?.states(&search.pre, search.peak)?;
+        Some((states, Some((n, join))))
+    };
     let leave = match after {
         None => None,
         Some(k) => {
             let limit = if before.is_some() { (lo + hi) / 2 } else { hi };
-            let candidates = (0..MEET.len())
-                .map(|i| search.meeting(lo, i, true))
-                .filter(|&sg| sg <= limit)
-                .flat_map(|sg| between(m_bands[k].1, closest[k]).map(move |n| (n, sg)))
-                .map(|(n, sg)| (m.state(n, 1.0), search.pre.state(sg, pace), sg, (n, sg)));
-            // After the last obstacle the join must leave room for the tail's warp.
-            let fits = |(n, sg): (usize, usize), j: &Join| {
-                before.is_some()
-                    || warp(sg, n + j.samples.len() + 1)
-                        .is_some_and(|w| w.is_none_or(|w| w.fits(&search.pre, search.peak)))
+            let candidates = || {
+                (0..MEET.len())
+                    .map(|i| search.meeting(lo, i, true))
+                    .filter(|&sg| sg <= limit)
+                    .flat_map(|sg| spread(m_bands[k].1, closest[k]).map(move |n| (n, sg)))
+                    .map(|(n, sg)| (m.state(n, 1.0), search.pre.state(sg, pace), sg, (n, sg)))
             };
-            Some(search.best_kept(candidates, fits)?)
+            let start = |(n, _): (usize, usize), j: &Join| n + j.samples.len() + 1;
+            match before {
+                // Between two obstacles the join must leave time for a join back: the
+                // gentlest leave first, else up to `BACK_SEARCHES` leaves that may.
+                Some(b) => {
+                    let gentlest = search.best_kept(candidates(), |_, _| true)?;
+                    let (tag, j) = &gentlest;
+                    if back_from(b, tag.1, start(*tag, j)).is_some() {
+                        Some(gentlest)
+                    } else {
+                        let searches = std::cell::Cell::new(0);
+                        let fits = |tag: (usize, usize), j: &Join| {
+                            searches.set(searches.get() + 1);
+                            searches.get() <= BACK_SEARCHES
+                                && back_from(b, tag.1, start(tag, j)).is_some()
+                        };
+                        Some(search.best_kept(candidates(), fits)?)
+                    }
+                }
+                // After the last obstacle the join must leave room for the tail's warp.
+                None => {
+                    let fits = |tag: (usize, usize), j: &Join| {
+                        warp(tag.1, start(tag, j))
+                            .is_some_and(|w| w.is_none_or(|w| w.fits(&search.pre, search.peak)))
+                    };
+                    Some(search.best_kept(candidates(), fits)?)
+                }
+            }
         }
     };
     // Where the replay starts: its pre-planned sample and its step in the plan.
@@ -716,32 +921,7 @@ fn splice(
         .as_ref()
         .map_or((0, 0), |((n, sg), j)| (*sg, n + j.samples.len() + 1));
     let (replay, back) = match before {
-        // Back from the pre-planned motion just before its next band (nearest first) into
-        // the rollout between its band's edge and its closest approach (earliest first).
-        Some(k) => {
-            let candidates = (0..MEET.len())
-                .map(|i| search.meeting(hi, i, false))
-                .filter(|&sg| sg > from)
-                .flat_map(|sg| between(m_bands[k].0, closest[k]).map(move |n| (n, sg)))
-                // Back by `tau T`: a splice that runs past it would leave the plan on the
-                // pre-planned path's middle there, where the rollout is near its goal.
-                .filter(|&(n, _)| n <= nominal_step)
-                .map(|(n, sg)| (search.pre.state(sg, pace), m.state(n, 1.0), sg, (n, sg)));
-            let replay = |(n, sg): (usize, usize), join: &Join| {
-                let end_step = n.checked_sub(join.samples.len() + 1)?;
-                Some(Replay {
-                    from: from as f64,
-                    to: sg as f64,
-                    samples: end_step.checked_sub(start_step).filter(|&k| k > 0)?,
-                    pace: (pace, pace),
-                })
-            };
-            let fits =
-                |tag, j: &Join| replay(tag, j).is_some_and(|r| r.fits(&search.pre, search.peak));
-            let ((n, sg), join) = search.best_kept(candidates, fits)?;
-            let states = replay((n, sg), &join)?.states(&search.pre, search.peak)?;
-            (states, Some((n, join)))
-        }
+        Some(k) => back_from(k, from, start_step)?,
         None => (tail(from, start_step)?, None),
     };
     if !(lo..=hi).all(|n| search.limits.allowed(&search.pre.x[n])) {
@@ -751,6 +931,44 @@ fn splice(
         leave: leave.map(|((n, _), j)| (n, j)),
         replay,
         back,
+    })
+}
+
+/// The bridge between two of the rollout's bands: a join from between the closest approach
+/// and the edge of the first (`(edge, closest)`) to between the edge and the closest approach
+/// of the second, in the rollout's own time (its later samples keep their times) and over by
+/// `tau T` (`nominal_step`), all of it within `2 Delta` of the obstacles and keeping the
+/// limits; the gentlest such.
+fn bridge(
+    search: &Search,
+    m: &Sampled,
+    (first_edge, first_closest): (usize, usize),
+    (second_edge, second_closest): (usize, usize),
+    nominal_step: usize,
+) -> Option<Splice> {
+    let mut tried: Vec<(f64, usize, usize)> = spread(first_edge, first_closest)
+        .flat_map(|n| spread(second_edge, second_closest).map(move |e| (n, e)))
+        // Over by `tau T`, where the plan's convergence is measured.
+        .filter(|&(n, e)| e > n + 2 && e <= nominal_step)
+        .map(|(n, e)| {
+            let q = Quintic::new(&m.state(n, 1.0), &m.state(e, 1.0), e - n, m.dt);
+            (q.peak(), n, e)
+        })
+        .filter(|&(peak, _, _)| peak <= search.peak)
+        .collect();
+    tried.sort_by(|a, b| a.0.total_cmp(&b.0));
+    tried.into_iter().find_map(|(_, n, e)| {
+        // Nothing beyond the band: a join there would stray from the pre-planned path.
+        let join = search.join((&m.state(n, 1.0), &m.state(e, 1.0)), e - n, 0, 0.0)?;
+        let back = Join {
+            samples: Vec::new(),
+            stray: 0.0,
+        };
+        Some(Splice {
+            leave: Some((n, join)),
+            replay: Vec::new(),
+            back: Some((e, back)),
+        })
     })
 }
 
@@ -854,6 +1072,79 @@ mod tests {
         let f = [true, true, false, false, true, false, true];
         assert_eq!(runs(&f), vec![(0, 1), (4, 4), (6, 6)]);
         assert!(runs(&[false; 4]).is_empty());
+    }
+
+    /// Two balls 10 cm apart on a line, the rollout 5 cm off it past both and bulging to
+    /// 9 cm between them, out of both bands: the pre-planned line is within `2 Delta` of one
+    /// or the other throughout, so nothing is replayed there, and the bulge is bridged
+    /// within the bands in the rollout's own time.
+    #[test]
+    fn a_bulge_between_two_obstacles_is_bridged_within_their_bands() {
+        let dt = 0.005;
+        let sigmoid = |x: f64| 1.0 / (1.0 + (-x).exp());
+        let lateral = |x: f64| {
+            0.05 * (sigmoid((x - 0.40) / 0.01) - sigmoid((x - 0.56) / 0.01))
+                + 0.04 * (-((x - 0.48) / 0.02).powi(2)).exp()
+        };
+        let motion = |lateral: &dyn Fn(f64) -> f64| {
+            let n = 400;
+            let mut tr = Trajectory::with_capacity(n);
+            for k in 0..n {
+                let (t, x) = (k as f64 * dt, 0.3 * k as f64 * dt);
+                let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
+                tr.t.push(t);
+                tr.positions.push(Vector3::new(x, lateral(x), 0.0));
+                tr.velocities.push(Vector3::new(0.3, dy, 0.0));
+            }
+            Motion {
+                trajectory: tr,
+                nominal: n - 1,
+                arrived: true,
+            }
+        };
+        let (pre, modulated) = (motion(&|_| 0.0), motion(&lateral));
+        let balls = [
+            Ellipsoid::sphere(Vector3::new(0.43, 0.0, 0.0), 0.015).unwrap(),
+            Ellipsoid::sphere(Vector3::new(0.53, 0.0, 0.0), 0.015).unwrap(),
+        ];
+        let distance = |x: &Vector3<f64>| {
+            balls
+                .iter()
+                .map(|b| b.signed_distance(x))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (delta, m) = (0.03, &modulated.trajectory.positions);
+        let own = m.iter().map(distance).fold(f64::INFINITY, f64::min);
+        assert!(m.iter().any(|x| distance(x) > 2.0 * delta && x.y > 0.08));
+        let arrival = Arrival::default();
+        let timing = Timing {
+            tau: 1.0,
+            nominal: 399.0 * dt,
+            arrival: &arrival,
+        };
+        let limits = Limits {
+            obstacles: &balls,
+            clearance: delta,
+            table: None,
+            workspace: None,
+            own_clearance: own,
+        };
+        let out = rejoin(&modulated, &pre, true, timing, limits).expect("bridged");
+        let p = &out.trajectory.positions;
+        assert_eq!(p.len(), m.len(), "the rollout's own time");
+        // The bulge is gone (the stretches before and after the balls are replayed).
+        let between = p.iter().filter(|x| (0.45..0.51).contains(&x.x));
+        assert!(between.clone().count() > 30);
+        assert!(
+            between.clone().all(|x| x.y < 0.07),
+            "{:?}",
+            between.collect::<Vec<_>>()
+        );
+        for x in p {
+            let d = distance(x);
+            assert!(d >= own.min(delta) - 1e-9, "{d}");
+            assert!(d <= 2.0 * delta || x.y.abs() <= STRAY, "{x:?} {d}");
+        }
     }
 
     /// A motion along x at 0.3 m/s, its rollout pushed 6 cm sideways round a ball and left
