@@ -114,6 +114,32 @@ fn the_rejoined_motion_is_the_demonstrated_one_away_from_the_obstacles() {
     );
 }
 
+/// Between two obstacles the rollout's own time is all a splice has, and a motion that bulges
+/// out between two close obstacles has nothing to replay: with the replay's pace fitted to the
+/// rollout's, the back searches and the bridges (`planner::rejoin`), the two-obstacle scenes
+/// of three shapes whose paths pass both obstacles close together.
+#[test]
+fn between_two_obstacles_the_rejoined_motion_is_the_demonstrated_one() {
+    let (shapes, all, chain) = lasa();
+    let picked: Vec<&Scene> = all
+        .iter()
+        .filter(|s| {
+            ["CShape", "GShape", "JShape_2"].contains(&shapes[s.shape].name.as_str())
+                && s.layout == Layout::Two
+        })
+        .collect();
+    assert!(picked.len() >= 30, "{} scenes", picked.len());
+    let measured: Vec<Measured> = picked
+        .iter()
+        .map(|s| planned(&shapes, &chain, s, &PlannerOptions::default()))
+        .collect();
+    assert!(measured.iter().all(|m| m.arrived && !m.collided));
+    let within = measured.iter().filter(|m| m.stray.distance <= 5e-3).count();
+    eprintln!("{within} of {} within 5 mm", measured.len());
+    // Measured: 29 of 36 (21 before the paces, back searches and bridges).
+    assert!(within >= 27, "{within} of {}", measured.len());
+}
+
 /// Why the 5 mm stray at `2 Delta` is out of reach for a smooth avoidance of an
 /// obstacle centred on the path (the README's number): a path that leaves the straight free
 /// path where it is `2 Delta` from a ball of radius `a` and turns on a circle of radius `rho`
