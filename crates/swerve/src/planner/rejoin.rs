@@ -37,8 +37,7 @@
 //! obstacles the stretch is replaced only where the rollout passes as many separate bands as
 //! the pre-planned path (matched in order); before the first and after the last, always (but
 //! for a pre-planned motion that runs past its goal: nothing within `NEAR_GOAL` of the goal
-//! is replayed, the goal plane's rollout ends the plan there; the stretch after the last
-//! obstacle is replayed up to `NEAR_GOAL` and joined back into the rollout's own end).
+//! is replayed, the goal plane's rollout ends the plan there).
 //!
 //! Between two obstacles the splice must keep the rollout's own time across the stretch:
 //! the replay is tried at the plan's pace, then at the pace that crosses the stretch as fast
@@ -60,9 +59,8 @@
 //! is larger.
 //!
 //! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.29 mm, 90 %
-//! 48 -> 0.99 mm, 1,017 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
-//! back searches, bridges and the replay up to the goal's `NEAR_GOAL`); clearances,
-//! collisions, arrivals and overshoots unchanged.
+//! 48 -> 0.99 mm, 1,000 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
+//! back searches and bridges); clearances, collisions, arrivals and overshoots unchanged.
 //! `docs/design.md` has the rest.
 
 use nalgebra::Vector3;
@@ -698,49 +696,22 @@ pub(super) fn rejoin(
     };
     stretches.retain(|s| tail || !near_goal(s));
     let nominal_step = (timing.nominal / m.dt).round() as usize;
-    // Without the tail, the stretch after the last obstacle is replayed up to where the
-    // pre-planned path first comes within `NEAR_GOAL` of the goal, and joined back into the
-    // rollout's own end there (where it comes within `NEAR_GOAL`, by `tau T`): the goal
-    // plane's rollout still ends the plan.
-    let (mut ends, mut nearest) = (m_bands.clone(), closest.clone());
-    if !tail && last.1 < p_last {
-        let within = |x: &Vector3<f64>| (x - goal).norm() < NEAR_GOAL;
-        let pre_near = (last.1 + 1..=p_last).find(|&n| within(&search.pre.x[n]));
-        let m_after = m_bands[m_bands.len() - 1].1 + 1;
-        let m_near = (m_after..m.len()).find(|&n| within(&m.x[n]));
-        if let (Some(p_near), Some(m_near)) = (pre_near, m_near) {
-            let to = nominal_step.min(m.len() - 1);
-            if p_near > last.1 + 1 && m_near <= to {
-                let end = (m_near..=to)
-                    .min_by(|&a, &b| (m.x[a] - goal).norm().total_cmp(&(m.x[b] - goal).norm()))
-                    .unwrap_or(m_near);
-                ends.push((m_near, m.len() - 1));
-                nearest.push(end);
-                stretches.push((
-                    Some(m_bands.len() - 1),
-                    Some(m_bands.len()),
-                    last.1 + 1,
-                    p_near - 1,
-                ));
-            }
-        }
-    }
     let mut splices = Vec::new();
-    let mut replayed = vec![false; ends.len()];
+    let mut replayed = vec![false; m_bands.len()];
     for (after, before, lo, hi) in stretches {
-        let m_lo = after.map_or(0, |k| ends[k].1 + 1);
-        let m_hi = before.map_or(m.len() - 1, |k| ends[k].0.saturating_sub(1));
+        let m_lo = after.map_or(0, |k| m_bands[k].1 + 1);
+        let m_hi = before.map_or(m.len() - 1, |k| m_bands[k].0.saturating_sub(1));
         if !strays(&m, search.pre.x, (m_lo, m_hi), (lo, hi)) {
             continue;
         }
-        let bands = (ends.as_slice(), nearest.as_slice());
+        let bands = (m_bands.as_slice(), closest.as_slice());
         let nominals = (nominal_step, preplanned.nominal);
         // Between two obstacles the replay keeps the rollout's own time across the stretch
         // (its later samples keep theirs): at the plan's pace, else at the pace that crosses
         // the stretch as fast as the rollout does, else halfway.
         let paces = match (after, before) {
             (Some(a), Some(b)) => {
-                let own = (ends[b].0 - ends[a].1) as f64;
+                let own = (m_bands[b].0 - m_bands[a].1) as f64;
                 let f = ((hi - lo) as f64 / search.rate / own).clamp(0.5, 2.0);
                 [1.0, f, 0.5 * (1.0 + f)]
             }
@@ -1066,67 +1037,6 @@ mod tests {
         }
     }
 
-    /// The step of the test motions (s).
-    const DT: f64 = 0.005;
-
-    /// A motion along x at 0.3 m/s for `n` steps of [`DT`], `lateral(x)` off it in y.
-    fn along_x(n: usize, lateral: &dyn Fn(f64) -> f64) -> Motion {
-        let mut tr = Trajectory::with_capacity(n);
-        for k in 0..n {
-            let (t, x) = (k as f64 * DT, 0.3 * k as f64 * DT);
-            let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
-            tr.t.push(t);
-            tr.positions.push(Vector3::new(x, lateral(x), 0.0));
-            tr.velocities.push(Vector3::new(0.3, dy, 0.0));
-        }
-        Motion {
-            trajectory: tr,
-            nominal: n - 1,
-            arrived: true,
-        }
-    }
-
-    fn sigmoid(x: f64) -> f64 {
-        1.0 / (1.0 + (-x).exp())
-    }
-
-    /// The smallest signed distance from `x` to `obstacles`.
-    fn distance(obstacles: &[Ellipsoid], x: &Vector3<f64>) -> f64 {
-        obstacles
-            .iter()
-            .map(|e| e.signed_distance(x))
-            .fold(f64::INFINITY, f64::min)
-    }
-
-    /// `modulated` rejoined to `pre` round `obstacles` at `Delta` = 3 cm, at `tau` = 1 with
-    /// its last sample at `tau T`; and the rollout's own clearance.
-    fn rejoined(
-        modulated: &Motion,
-        pre: &Motion,
-        obstacles: &[Ellipsoid],
-        tail: bool,
-    ) -> (Option<Motion>, f64) {
-        let m = &modulated.trajectory.positions;
-        let own = m
-            .iter()
-            .map(|x| distance(obstacles, x))
-            .fold(f64::INFINITY, f64::min);
-        let arrival = Arrival::default();
-        let timing = Timing {
-            tau: 1.0,
-            nominal: (m.len() - 1) as f64 * DT,
-            arrival: &arrival,
-        };
-        let limits = Limits {
-            obstacles,
-            clearance: 0.03,
-            table: None,
-            workspace: None,
-            own_clearance: own,
-        };
-        (rejoin(modulated, pre, tail, timing, limits), own)
-    }
-
     #[test]
     fn a_join_matches_both_states() {
         let (from, to) = (
@@ -1170,22 +1080,56 @@ mod tests {
     /// within the bands in the rollout's own time.
     #[test]
     fn a_bulge_between_two_obstacles_is_bridged_within_their_bands() {
+        let dt = 0.005;
+        let sigmoid = |x: f64| 1.0 / (1.0 + (-x).exp());
         let lateral = |x: f64| {
             0.05 * (sigmoid((x - 0.40) / 0.01) - sigmoid((x - 0.56) / 0.01))
                 + 0.04 * (-((x - 0.48) / 0.02).powi(2)).exp()
         };
-        let (pre, modulated) = (along_x(400, &|_| 0.0), along_x(400, &lateral));
+        let motion = |lateral: &dyn Fn(f64) -> f64| {
+            let n = 400;
+            let mut tr = Trajectory::with_capacity(n);
+            for k in 0..n {
+                let (t, x) = (k as f64 * dt, 0.3 * k as f64 * dt);
+                let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
+                tr.t.push(t);
+                tr.positions.push(Vector3::new(x, lateral(x), 0.0));
+                tr.velocities.push(Vector3::new(0.3, dy, 0.0));
+            }
+            Motion {
+                trajectory: tr,
+                nominal: n - 1,
+                arrived: true,
+            }
+        };
+        let (pre, modulated) = (motion(&|_| 0.0), motion(&lateral));
         let balls = [
             Ellipsoid::sphere(Vector3::new(0.43, 0.0, 0.0), 0.015).unwrap(),
             Ellipsoid::sphere(Vector3::new(0.53, 0.0, 0.0), 0.015).unwrap(),
         ];
+        let distance = |x: &Vector3<f64>| {
+            balls
+                .iter()
+                .map(|b| b.signed_distance(x))
+                .fold(f64::INFINITY, f64::min)
+        };
         let (delta, m) = (0.03, &modulated.trajectory.positions);
-        assert!(
-            m.iter()
-                .any(|x| distance(&balls, x) > 2.0 * delta && x.y > 0.08)
-        );
-        let (out, own) = rejoined(&modulated, &pre, &balls, true);
-        let out = out.expect("bridged");
+        let own = m.iter().map(distance).fold(f64::INFINITY, f64::min);
+        assert!(m.iter().any(|x| distance(x) > 2.0 * delta && x.y > 0.08));
+        let arrival = Arrival::default();
+        let timing = Timing {
+            tau: 1.0,
+            nominal: 399.0 * dt,
+            arrival: &arrival,
+        };
+        let limits = Limits {
+            obstacles: &balls,
+            clearance: delta,
+            table: None,
+            workspace: None,
+            own_clearance: own,
+        };
+        let out = rejoin(&modulated, &pre, true, timing, limits).expect("bridged");
         let p = &out.trajectory.positions;
         assert_eq!(p.len(), m.len(), "the rollout's own time");
         // The bulge is gone (the stretches before and after the balls are replayed).
@@ -1197,36 +1141,9 @@ mod tests {
             between.collect::<Vec<_>>()
         );
         for x in p {
-            let d = distance(&balls, x);
+            let d = distance(x);
             assert!(d >= own.min(delta) - 1e-9, "{d}");
             assert!(d <= 2.0 * delta || x.y.abs() <= STRAY, "{x:?} {d}");
-        }
-    }
-
-    /// Without the tail (a pre-planned motion that runs past its goal), the stretch after the
-    /// last obstacle is still replayed, up to `NEAR_GOAL` of the goal, and joined back into
-    /// the rollout's own end, which is kept.
-    #[test]
-    fn without_the_tail_the_rollout_keeps_its_own_end() {
-        // Round a ball at x = 0.3, left 3 cm off, back on the line near the goal (0.5985).
-        let lateral = |x: f64| {
-            0.06 * (-((x - 0.3) / 0.03).powi(2)).exp()
-                + 0.03 * sigmoid((x - 0.3) / 0.02) * (1.0 - sigmoid((x - 0.55) / 0.01))
-        };
-        let (pre, modulated) = (along_x(400, &|_| 0.0), along_x(400, &lateral));
-        let ball = [Ellipsoid::sphere(Vector3::new(0.3, 0.0, 0.0), 0.02).unwrap()];
-        let (delta, m) = (0.03, &modulated.trajectory.positions);
-        assert!(m.iter().any(|x| x.x > 0.45 && x.x < 0.5 && x.y > 0.025));
-        let (out, own) = rejoined(&modulated, &pre, &ball, false);
-        let out = out.expect("rejoined");
-        let p = &out.trajectory.positions;
-        assert_eq!(p.len(), m.len());
-        assert_eq!(p[p.len() - 1], m[m.len() - 1], "the rollout's own end");
-        for x in p {
-            assert!(ball[0].signed_distance(x) >= own.min(delta) - 1e-9);
-            if ball[0].signed_distance(x) > 2.0 * delta && x.x < 0.57 {
-                assert!(x.y.abs() <= STRAY, "{x:?}");
-            }
         }
     }
 
@@ -1235,16 +1152,57 @@ mod tests {
     /// line, it keeps its clearance and ends where the pre-planned motion does.
     #[test]
     fn a_detour_left_off_the_path_rejoins_it() {
-        let dt = DT;
+        let dt = 0.005;
+        let line = |n: usize, lateral: &dyn Fn(f64) -> f64| {
+            let mut tr = Trajectory::with_capacity(n);
+            for k in 0..n {
+                let t = k as f64 * dt;
+                let x = 0.3 * t;
+                let y = lateral(x);
+                let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
+                tr.t.push(t);
+                tr.positions.push(Vector3::new(x, y, 0.0));
+                tr.velocities.push(Vector3::new(0.3, dy, 0.0));
+            }
+            tr
+        };
         let bump = |x: f64| {
             let up = 0.06 * (-((x - 0.5) / 0.03).powi(2)).exp();
             let rest = 0.03 / (1.0 + (-(x - 0.5) / 0.02).exp());
             up + rest
         };
         let n = 400; // 0.6 m
-        let (pre, modulated) = (along_x(n, &|_| 0.0), along_x(n, &bump));
+        let pre = Motion {
+            trajectory: line(n, &|_| 0.0),
+            nominal: n - 1,
+            arrived: true,
+        };
+        let modulated = Motion {
+            trajectory: line(n, &bump),
+            nominal: n - 1,
+            arrived: true,
+        };
         let ball = [Ellipsoid::sphere(Vector3::new(0.5, 0.0, 0.0), 0.02).unwrap()];
         let delta = 0.03;
+        let own = modulated
+            .trajectory
+            .positions
+            .iter()
+            .map(|x| ball[0].signed_distance(x))
+            .fold(f64::INFINITY, f64::min);
+        let limits = Limits {
+            obstacles: &ball,
+            clearance: delta,
+            table: None,
+            workspace: None,
+            own_clearance: own,
+        };
+        let arrival = Arrival::default();
+        let timing = Timing {
+            tau: 1.0,
+            nominal: (n - 1) as f64 * dt,
+            arrival: &arrival,
+        };
         let before = modulated
             .trajectory
             .positions
@@ -1252,8 +1210,7 @@ mod tests {
             .map(|p| p.y)
             .fold(0.0, f64::max);
         assert!(before > 0.06);
-        let (out, own) = rejoined(&modulated, &pre, &ball, true);
-        let out = out.expect("rejoined");
+        let out = rejoin(&modulated, &pre, true, timing, limits).expect("rejoined");
         let p = &out.trajectory.positions;
         let mut away = 0;
         for x in p {
