@@ -48,14 +48,18 @@ pub fn polyline_length(path: &[Vector3<f64>]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
 
+/// The distance from `p` to the segment from `a` to `b` (to `a` if they coincide).
+#[inline]
+pub fn distance_to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let d = b - a;
+    let t = ((p - a).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
+    (a + d * t - p).norm()
+}
+
 /// The distance from `p` to the polyline through `path` (infinite for fewer than two points).
 pub fn distance_to_polyline(p: &Vector3<f64>, path: &[Vector3<f64>]) -> f64 {
     path.windows(2)
-        .map(|w| {
-            let d = w[1] - w[0];
-            let t = ((p - w[0]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-            (w[0] + d * t - p).norm()
-        })
+        .map(|w| distance_to_segment(p, &w[0], &w[1]))
         .fold(f64::INFINITY, f64::min)
 }
 

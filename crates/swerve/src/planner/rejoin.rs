@@ -69,6 +69,7 @@ use super::metrics::NEAR_GOAL;
 use crate::action::dmp::{Arrival, Motion};
 use crate::action::trajectory::Trajectory;
 use crate::decision::cost_rings::{TableConstraint, Workspace};
+use crate::geometry::distance_to_segment;
 use crate::geometry::ellipsoid::Ellipsoid;
 
 /// How far (m) the modulated motion may stray from the pre-planned path on a stretch away
@@ -344,11 +345,7 @@ fn beyond(
     if lo >= hi {
         return ((x - path[lo.min(hi)]).norm(), lo);
     }
-    let segment = |k: usize| {
-        let d = path[k + 1] - path[k];
-        let t = ((x - path[k]).dot(&d) / d.norm_squared().max(1e-300)).clamp(0.0, 1.0);
-        (path[k] + d * t - x).norm()
-    };
+    let segment = |k: usize| distance_to_segment(x, &path[k], &path[k + 1]);
     let start = start.clamp(lo, hi - 1);
     let mut best = (f64::INFINITY, start);
     for r in 0..(hi - lo) {
