@@ -37,7 +37,10 @@
 //! obstacles the stretch is replaced only where the rollout passes as many separate bands as
 //! the pre-planned path (matched in order); before the first and after the last, always (but
 //! for a pre-planned motion that runs past its goal: nothing within `NEAR_GOAL` of the goal
-//! is replayed, the goal plane's rollout ends the plan there).
+//! is replayed, the goal plane's rollout ends the plan there; the stretch after the last
+//! obstacle is replayed up to `NEAR_GOAL` and joined back into the rollout's own end, by
+//! the first join that strays no farther than that end lies from the pre-planned path: no
+//! join into it strays less).
 //!
 //! Between two obstacles the splice must keep the rollout's own time across the stretch:
 //! the replay is tried at the plan's pace, then at the pace that crosses the stretch as fast
@@ -59,8 +62,9 @@
 //! is larger.
 //!
 //! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.29 mm, 90 %
-//! 48 -> 0.99 mm, 1,000 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
-//! back searches and bridges); clearances, collisions, arrivals and overshoots unchanged.
+//! 48 -> 0.99 mm, 1,017 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
+//! back searches, bridges and the replay up to the goal's `NEAR_GOAL`); clearances,
+//! collisions, arrivals and overshoots unchanged.
 //! `docs/design.md` has the rest.
 
 use nalgebra::Vector3;
@@ -299,9 +303,21 @@ impl Quintic {
     /// The largest acceleration at [`PEAK_POINTS`] points evenly spread in its time (the
     /// same points at any step: a join's rank does not depend on the control rate).
     fn peak(&self) -> f64 {
+        self.peak_at(0..=PEAK_POINTS)
+    }
+
+    /// A lower bound of [`Self::peak`], a tenth of its cost: the largest acceleration at its
+    /// ends and its middle (three of the same points).
+    fn peak_bound(&self) -> f64 {
+        self.peak_at([0, PEAK_POINTS / 2, PEAK_POINTS])
+    }
+
+    /// The largest acceleration at the points `k / PEAK_POINTS` of its time.
+    fn peak_at(&self, points: impl IntoIterator<Item = usize>) -> f64 {
         let c = &self.c;
         let (a0, a1, a2, a3) = (c[2] * 2.0, c[3] * 6.0, c[4] * 12.0, c[5] * 20.0);
-        let peak = (0..=PEAK_POINTS)
+        let peak = points
+            .into_iter()
             .map(|k| {
                 let s = k as f64 / PEAK_POINTS as f64;
                 (a0 + (a1 + (a2 + a3 * s) * s) * s).norm_squared()
@@ -322,6 +338,46 @@ impl Quintic {
     }
 }
 
+/// The indices of `quintics` whose peak acceleration is within `limit`, gentlest first (equal
+/// peaks in their order): a peak is taken in full only when its cheap lower bound
+/// ([`Quintic::peak_bound`]) comes first, so a search that takes one of the first few
+/// candidates ranks only those.
+fn gentlest_first(quintics: &[Quintic], limit: f64) -> impl Iterator<Item = usize> + '_ {
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
+    /// A rank: the peak (or its bound, `exact` false), then the index.
+    #[derive(PartialEq)]
+    struct Rank(f64, usize, bool);
+    impl Eq for Rank {}
+    impl PartialOrd for Rank {
+        fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+            Some(self.cmp(other))
+        }
+    }
+    impl Ord for Rank {
+        fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+            self.0.total_cmp(&other.0).then(self.1.cmp(&other.1))
+        }
+    }
+    let mut heap: BinaryHeap<Reverse<Rank>> = quintics
+        .iter()
+        .enumerate()
+        .map(|(i, q)| Reverse(Rank(q.peak_bound(), i, false)))
+        .collect();
+    std::iter::from_fn(move || {
+        while let Some(Reverse(Rank(peak, i, exact))) = heap.pop() {
+            if peak > limit {
+                return None;
+            }
+            if exact {
+                return Some(i);
+            }
+            heap.push(Reverse(Rank(quintics[i].peak(), i, true)));
+        }
+        None
+    })
+}
+
 /// The distance from `x` to the polyline `path[lo..=hi]`.
 fn distance_to(x: &Vector3<f64>, path: &[Vector3<f64>], lo: usize, hi: usize) -> f64 {
     let hi = hi.min(path.len() - 1);
@@ -334,10 +390,13 @@ fn distance_to(x: &Vector3<f64>, path: &[Vector3<f64>], lo: usize, hi: usize) ->
 /// The distance from `x` to the polyline `path[lo..=hi]` where it is more than `floor`, else
 /// some distance at most `floor`; with the segment it was found at. The segments are tried
 /// outward from `start` (the last sample's nearest): the first within `floor` ends the
-/// search, which is all a running maximum needs.
+/// search, which is all a running maximum needs. `arc` is the path's length up to each
+/// point: a point `D` from `x` puts every point within `s` along the path from it at least
+/// `D - s` from `x`, so the segments that cannot come nearer than the nearest so far are
+/// stepped over (a slow motion's crowded end, in one step).
 fn beyond(
     x: &Vector3<f64>,
-    path: &[Vector3<f64>],
+    (path, arc): (&[Vector3<f64>], &[f64]),
     (lo, hi): (usize, usize),
     start: usize,
     floor: f64,
@@ -345,23 +404,59 @@ fn beyond(
     if lo >= hi {
         return ((x - path[lo.min(hi)]).norm(), lo);
     }
+    // Rounding of the summed lengths: a step over stops this short.
+    const SLACK: f64 = 1e-12;
     let segment = |k: usize| distance_to_segment(x, &path[k], &path[k + 1]);
     let start = start.clamp(lo, hi - 1);
-    let mut best = (f64::INFINITY, start);
-    for r in 0..(hi - lo) {
-        let up = start + r;
-        let down = start.checked_sub(r).filter(|&k| k >= lo && r > 0);
-        for k in [Some(up).filter(|&k| k < hi), down].into_iter().flatten() {
+    let mut best = (segment(start), start);
+    // The next segment up (`< hi`) and one past the next one down (`> lo`).
+    let (mut up, mut down) = (start + 1, start);
+    while best.0 > floor && (up < hi || down > lo) {
+        if up < hi {
+            let d = segment(up);
+            if d < best.0 {
+                best = (d, up);
+            }
+            // Every point of segment `j > up` is within `arc[j + 1] - arc[up + 1]` of its end.
+            let reach = (x - path[up + 1]).norm() - best.0 - SLACK;
+            let target = arc[up + 1] + reach;
+            let next = up + 1;
+            up = next + leading(hi.saturating_sub(next), |i| arc[next + 1 + i] < target);
+        }
+        if best.0 > floor && down > lo {
+            let k = down - 1;
             let d = segment(k);
             if d < best.0 {
                 best = (d, k);
             }
-            if d <= floor {
-                return best;
-            }
+            // Every point of segment `j < k` is within `arc[k] - arc[j]` of its start.
+            let reach = (x - path[k]).norm() - best.0 - SLACK;
+            let target = arc[k] - reach;
+            down = k - leading(k - lo, |i| arc[k - 1 - i] > target);
         }
     }
     best
+}
+
+/// How many of `0..n` lead with `holds` true (`holds` true, then false): an exponential
+/// search from 0, cheap where the answer is small.
+fn leading(n: usize, holds: impl Fn(usize) -> bool) -> usize {
+    let (mut lo, mut step) = (0, 1);
+    while lo + step <= n && holds(lo + step - 1) {
+        lo += step;
+        step *= 2;
+    }
+    // `holds(lo - 1)`, and the answer is at most `lo + step - 1` (or `n`).
+    let mut hi = (lo + step - 1).min(n);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if holds(mid) {
+            lo = mid + 1;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
 }
 
 /// The smallest box round `points`.
@@ -437,10 +532,7 @@ impl Search<'_> {
         if coarse.any(|x| self.limits.zone(&x, self.floor) == Zone::Below) {
             return None;
         }
-        let reach = WINDOW * self.limits.clearance;
-        let lo = self.arc.partition_point(|&a| a < self.arc[near] - reach);
-        let hi = self.arc.partition_point(|&a| a <= self.arc[near] + reach);
-        let window = (lo.saturating_sub(1), hi.min(self.pre.len() - 1));
+        let window = self.window(near);
         let mut cursor = near.clamp(window.0, window.1);
         let mut stray: f64 = 0.0;
         let mut samples = Vec::with_capacity(steps);
@@ -451,7 +543,7 @@ impl Search<'_> {
                 return None;
             }
             if zone == Zone::Beyond {
-                let (d, nearest) = beyond(&s.x, self.pre.x, window, cursor, stray);
+                let (d, nearest) = beyond(&s.x, (self.pre.x, &self.arc), window, cursor, stray);
                 cursor = nearest;
                 stray = stray.max(d);
                 if stray > give_up {
@@ -461,6 +553,26 @@ impl Search<'_> {
             samples.push(s);
         }
         Some(Join { samples, stray })
+    }
+
+    /// The pre-planned samples within [`WINDOW`] `Delta` along the path of sample `near`.
+    fn window(&self, near: usize) -> (usize, usize) {
+        let reach = WINDOW * self.limits.clearance;
+        let lo = self.arc.partition_point(|&a| a < self.arc[near] - reach);
+        let hi = self.arc.partition_point(|&a| a <= self.arc[near] + reach);
+        (lo.saturating_sub(1), hi.min(self.pre.len() - 1))
+    }
+
+    /// How far a join to `to` may stray and still be taken at once: [`STRAY`], or where `to`
+    /// itself lies beyond the band (a join back into the rollout's own end near the goal),
+    /// as far as `to` lies from the pre-planned path round sample `near`: no join to it
+    /// strays less.
+    fn enough(&self, to: &State, near: usize) -> f64 {
+        if self.limits.zone(&to.x, self.floor) != Zone::Beyond {
+            return STRAY;
+        }
+        let d = beyond(&to.x, (self.pre.x, &self.arc), self.window(near), near, 0.0).0;
+        STRAY.max(d)
     }
 
     /// The first sample at least `MEET[k] Delta` along the path after sample `from`, or the
@@ -490,7 +602,8 @@ impl Search<'_> {
     ) -> Option<(T, Join)> {
         // Every candidate with every duration, gentlest first: accelerations scale with the
         // square of the pace, so the order (and the join taken) does not depend on it.
-        let mut tried: Vec<(f64, State, State, usize, usize, T)> = Vec::new();
+        let mut tried: Vec<(State, State, usize, usize, T)> = Vec::new();
+        let mut quintics = Vec::new();
         for (from, to, near, tag) in candidates {
             let speed = 0.5 * (from.v.norm() + to.v.norm());
             if speed <= 0.0 {
@@ -499,15 +612,13 @@ impl Search<'_> {
             let distance = (to.x - from.x).norm();
             for f in DURATIONS {
                 let steps = ((f * distance / speed / self.pre.dt).round() as usize).clamp(3, 4000);
-                let peak = Quintic::new(&from, &to, steps, self.pre.dt).peak();
-                if peak <= self.peak {
-                    tried.push((peak, from, to, steps, near, tag));
-                }
+                quintics.push(Quintic::new(&from, &to, steps, self.pre.dt));
+                tried.push((from, to, steps, near, tag));
             }
         }
-        tried.sort_by(|a, b| a.0.total_cmp(&b.0));
         let mut best: Option<(T, Join)> = None;
-        for (_, from, to, steps, near, tag) in tried {
+        for i in gentlest_first(&quintics, self.peak) {
+            let (from, to, steps, near, tag) = tried[i];
             let give_up = best.as_ref().map_or(f64::INFINITY, |b| b.1.stray);
             let Some(j) = self
                 .join((&from, &to), steps, near, give_up)
@@ -515,7 +626,7 @@ impl Search<'_> {
             else {
                 continue;
             };
-            if j.stray <= STRAY {
+            if j.stray <= self.enough(&to, near) {
                 return Some((tag, j));
             }
             if best.as_ref().is_none_or(|b| j.stray < b.1.stray) {
@@ -693,22 +804,49 @@ pub(super) fn rejoin(
     };
     stretches.retain(|s| tail || !near_goal(s));
     let nominal_step = (timing.nominal / m.dt).round() as usize;
+    // Without the tail, the stretch after the last obstacle is replayed up to where the
+    // pre-planned path first comes within `NEAR_GOAL` of the goal, and joined back into the
+    // rollout's own end there (where it comes within `NEAR_GOAL`, by `tau T`): the goal
+    // plane's rollout still ends the plan.
+    let (mut ends, mut nearest) = (m_bands.clone(), closest.clone());
+    if !tail && last.1 < p_last {
+        let within = |x: &Vector3<f64>| (x - goal).norm() < NEAR_GOAL;
+        let pre_near = (last.1 + 1..=p_last).find(|&n| within(&search.pre.x[n]));
+        let m_after = m_bands[m_bands.len() - 1].1 + 1;
+        let m_near = (m_after..m.len()).find(|&n| within(&m.x[n]));
+        if let (Some(p_near), Some(m_near)) = (pre_near, m_near) {
+            let to = nominal_step.min(m.len() - 1);
+            if p_near > last.1 + 1 && m_near <= to {
+                let end = (m_near..=to)
+                    .min_by(|&a, &b| (m.x[a] - goal).norm().total_cmp(&(m.x[b] - goal).norm()))
+                    .unwrap_or(m_near);
+                ends.push((m_near, m.len() - 1));
+                nearest.push(end);
+                stretches.push((
+                    Some(m_bands.len() - 1),
+                    Some(m_bands.len()),
+                    last.1 + 1,
+                    p_near - 1,
+                ));
+            }
+        }
+    }
     let mut splices = Vec::new();
-    let mut replayed = vec![false; m_bands.len()];
+    let mut replayed = vec![false; ends.len()];
     for (after, before, lo, hi) in stretches {
-        let m_lo = after.map_or(0, |k| m_bands[k].1 + 1);
-        let m_hi = before.map_or(m.len() - 1, |k| m_bands[k].0.saturating_sub(1));
+        let m_lo = after.map_or(0, |k| ends[k].1 + 1);
+        let m_hi = before.map_or(m.len() - 1, |k| ends[k].0.saturating_sub(1));
         if !strays(&m, search.pre.x, (m_lo, m_hi), (lo, hi)) {
             continue;
         }
-        let bands = (m_bands.as_slice(), closest.as_slice());
+        let bands = (ends.as_slice(), nearest.as_slice());
         let nominals = (nominal_step, preplanned.nominal);
         // Between two obstacles the replay keeps the rollout's own time across the stretch
         // (its later samples keep theirs): at the plan's pace, else at the pace that crosses
         // the stretch as fast as the rollout does, else halfway.
         let paces = match (after, before) {
             (Some(a), Some(b)) => {
-                let own = (m_bands[b].0 - m_bands[a].1) as f64;
+                let own = (ends[b].0 - ends[a].1) as f64;
                 let f = ((hi - lo) as f64 / search.rate / own).clamp(0.5, 2.0);
                 [1.0, f, 0.5 * (1.0 + f)]
             }
@@ -943,18 +1081,17 @@ fn bridge(
     (second_edge, second_closest): (usize, usize),
     nominal_step: usize,
 ) -> Option<Splice> {
-    let mut tried: Vec<(f64, usize, usize)> = spread(first_edge, first_closest)
+    let tried: Vec<(usize, usize)> = spread(first_edge, first_closest)
         .flat_map(|n| spread(second_edge, second_closest).map(move |e| (n, e)))
         // Over by `tau T`, where the plan's convergence is measured.
         .filter(|&(n, e)| e > n + 2 && e <= nominal_step)
-        .map(|(n, e)| {
-            let q = Quintic::new(&m.state(n, 1.0), &m.state(e, 1.0), e - n, m.dt);
-            (q.peak(), n, e)
-        })
-        .filter(|&(peak, _, _)| peak <= search.peak)
         .collect();
-    tried.sort_by(|a, b| a.0.total_cmp(&b.0));
-    tried.into_iter().find_map(|(_, n, e)| {
+    let quintics: Vec<Quintic> = tried
+        .iter()
+        .map(|&(n, e)| Quintic::new(&m.state(n, 1.0), &m.state(e, 1.0), e - n, m.dt))
+        .collect();
+    gentlest_first(&quintics, search.peak).find_map(|i| {
+        let (n, e) = tried[i];
         // Nothing beyond the band: a join there would stray from the pre-planned path.
         let join = search.join((&m.state(n, 1.0), &m.state(e, 1.0)), e - n, 0, 0.0)?;
         let back = Join {
@@ -1025,6 +1162,50 @@ fn assemble(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The stray search steps over segments by the path's length, and must still find
+        /// the nearest of them (or one within `floor`): on a spiral that slows into a crowded
+        /// end, from any sample, against every segment of the window.
+        #[test]
+        fn the_stray_search_finds_the_nearest_segment(
+            x in prop::array::uniform3(-0.3..0.3f64),
+            slow in 0.5..8.0f64,
+            window in (0usize..400, 0usize..400),
+            start in 0usize..400,
+            floor in 0.0..0.05f64,
+        ) {
+            let path: Vec<Vector3<f64>> = (0..400)
+                .map(|k| {
+                    let s = 1.0 - (-slow * k as f64 / 400.0).exp();
+                    let r = 0.2 * (1.0 - 0.8 * s);
+                    Vector3::new(r * (9.0 * s).cos(), r * (9.0 * s).sin(), 0.02 * s)
+                })
+                .collect();
+            let mut arc = vec![0.0];
+            for w in path.windows(2) {
+                arc.push(arc.last().unwrap() + (w[1] - w[0]).norm());
+            }
+            let x = Vector3::from(x);
+            let (lo, hi) = (window.0.min(window.1), window.0.max(window.1));
+            let (d, k) = beyond(&x, (&path, &arc), (lo, hi), start, floor);
+            let exact = distance_to(&x, &path, lo, hi);
+            if exact > floor || d > floor {
+                prop_assert!((d - exact).abs() <= 1e-12, "{d} against {exact}");
+            }
+            if lo < hi {
+                prop_assert!(k >= lo && k < hi);
+                prop_assert_eq!(d, distance_to_segment(&x, &path[k], &path[k + 1]));
+            }
+        }
+
+        /// The exponential search counts what a scan counts.
+        #[test]
+        fn leading_counts_the_leading_trues(n in 0usize..300, t in 0usize..320) {
+            prop_assert_eq!(leading(n, |i| i < t), t.min(n));
+        }
+    }
 
     fn state(x: [f64; 3], v: [f64; 3], a: [f64; 3]) -> State {
         State {
@@ -1032,6 +1213,67 @@ mod tests {
             v: Vector3::from(v),
             a: Vector3::from(a),
         }
+    }
+
+    /// The step of the test motions (s).
+    const DT: f64 = 0.005;
+
+    /// A motion along x at 0.3 m/s for `n` steps of [`DT`], `lateral(x)` off it in y.
+    fn along_x(n: usize, lateral: &dyn Fn(f64) -> f64) -> Motion {
+        let mut tr = Trajectory::with_capacity(n);
+        for k in 0..n {
+            let (t, x) = (k as f64 * DT, 0.3 * k as f64 * DT);
+            let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
+            tr.t.push(t);
+            tr.positions.push(Vector3::new(x, lateral(x), 0.0));
+            tr.velocities.push(Vector3::new(0.3, dy, 0.0));
+        }
+        Motion {
+            trajectory: tr,
+            nominal: n - 1,
+            arrived: true,
+        }
+    }
+
+    fn sigmoid(x: f64) -> f64 {
+        1.0 / (1.0 + (-x).exp())
+    }
+
+    /// The smallest signed distance from `x` to `obstacles`.
+    fn distance(obstacles: &[Ellipsoid], x: &Vector3<f64>) -> f64 {
+        obstacles
+            .iter()
+            .map(|e| e.signed_distance(x))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// `modulated` rejoined to `pre` round `obstacles` at `Delta` = 3 cm, at `tau` = 1 with
+    /// its last sample at `tau T`; and the rollout's own clearance.
+    fn rejoined(
+        modulated: &Motion,
+        pre: &Motion,
+        obstacles: &[Ellipsoid],
+        tail: bool,
+    ) -> (Option<Motion>, f64) {
+        let m = &modulated.trajectory.positions;
+        let own = m
+            .iter()
+            .map(|x| distance(obstacles, x))
+            .fold(f64::INFINITY, f64::min);
+        let arrival = Arrival::default();
+        let timing = Timing {
+            tau: 1.0,
+            nominal: (m.len() - 1) as f64 * DT,
+            arrival: &arrival,
+        };
+        let limits = Limits {
+            obstacles,
+            clearance: 0.03,
+            table: None,
+            workspace: None,
+            own_clearance: own,
+        };
+        (rejoin(modulated, pre, tail, timing, limits), own)
     }
 
     #[test]
@@ -1077,56 +1319,22 @@ mod tests {
     /// within the bands in the rollout's own time.
     #[test]
     fn a_bulge_between_two_obstacles_is_bridged_within_their_bands() {
-        let dt = 0.005;
-        let sigmoid = |x: f64| 1.0 / (1.0 + (-x).exp());
         let lateral = |x: f64| {
             0.05 * (sigmoid((x - 0.40) / 0.01) - sigmoid((x - 0.56) / 0.01))
                 + 0.04 * (-((x - 0.48) / 0.02).powi(2)).exp()
         };
-        let motion = |lateral: &dyn Fn(f64) -> f64| {
-            let n = 400;
-            let mut tr = Trajectory::with_capacity(n);
-            for k in 0..n {
-                let (t, x) = (k as f64 * dt, 0.3 * k as f64 * dt);
-                let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
-                tr.t.push(t);
-                tr.positions.push(Vector3::new(x, lateral(x), 0.0));
-                tr.velocities.push(Vector3::new(0.3, dy, 0.0));
-            }
-            Motion {
-                trajectory: tr,
-                nominal: n - 1,
-                arrived: true,
-            }
-        };
-        let (pre, modulated) = (motion(&|_| 0.0), motion(&lateral));
+        let (pre, modulated) = (along_x(400, &|_| 0.0), along_x(400, &lateral));
         let balls = [
             Ellipsoid::sphere(Vector3::new(0.43, 0.0, 0.0), 0.015).unwrap(),
             Ellipsoid::sphere(Vector3::new(0.53, 0.0, 0.0), 0.015).unwrap(),
         ];
-        let distance = |x: &Vector3<f64>| {
-            balls
-                .iter()
-                .map(|b| b.signed_distance(x))
-                .fold(f64::INFINITY, f64::min)
-        };
         let (delta, m) = (0.03, &modulated.trajectory.positions);
-        let own = m.iter().map(distance).fold(f64::INFINITY, f64::min);
-        assert!(m.iter().any(|x| distance(x) > 2.0 * delta && x.y > 0.08));
-        let arrival = Arrival::default();
-        let timing = Timing {
-            tau: 1.0,
-            nominal: 399.0 * dt,
-            arrival: &arrival,
-        };
-        let limits = Limits {
-            obstacles: &balls,
-            clearance: delta,
-            table: None,
-            workspace: None,
-            own_clearance: own,
-        };
-        let out = rejoin(&modulated, &pre, true, timing, limits).expect("bridged");
+        assert!(
+            m.iter()
+                .any(|x| distance(&balls, x) > 2.0 * delta && x.y > 0.08)
+        );
+        let (out, own) = rejoined(&modulated, &pre, &balls, true);
+        let out = out.expect("bridged");
         let p = &out.trajectory.positions;
         assert_eq!(p.len(), m.len(), "the rollout's own time");
         // The bulge is gone (the stretches before and after the balls are replayed).
@@ -1138,9 +1346,36 @@ mod tests {
             between.collect::<Vec<_>>()
         );
         for x in p {
-            let d = distance(x);
+            let d = distance(&balls, x);
             assert!(d >= own.min(delta) - 1e-9, "{d}");
             assert!(d <= 2.0 * delta || x.y.abs() <= STRAY, "{x:?} {d}");
+        }
+    }
+
+    /// Without the tail (a pre-planned motion that runs past its goal), the stretch after the
+    /// last obstacle is still replayed, up to `NEAR_GOAL` of the goal, and joined back into
+    /// the rollout's own end, which is kept.
+    #[test]
+    fn without_the_tail_the_rollout_keeps_its_own_end() {
+        // Round a ball at x = 0.3, left 3 cm off, back on the line near the goal (0.5985).
+        let lateral = |x: f64| {
+            0.06 * (-((x - 0.3) / 0.03).powi(2)).exp()
+                + 0.03 * sigmoid((x - 0.3) / 0.02) * (1.0 - sigmoid((x - 0.55) / 0.01))
+        };
+        let (pre, modulated) = (along_x(400, &|_| 0.0), along_x(400, &lateral));
+        let ball = [Ellipsoid::sphere(Vector3::new(0.3, 0.0, 0.0), 0.02).unwrap()];
+        let (delta, m) = (0.03, &modulated.trajectory.positions);
+        assert!(m.iter().any(|x| x.x > 0.45 && x.x < 0.5 && x.y > 0.025));
+        let (out, own) = rejoined(&modulated, &pre, &ball, false);
+        let out = out.expect("rejoined");
+        let p = &out.trajectory.positions;
+        assert_eq!(p.len(), m.len());
+        assert_eq!(p[p.len() - 1], m[m.len() - 1], "the rollout's own end");
+        for x in p {
+            assert!(ball[0].signed_distance(x) >= own.min(delta) - 1e-9);
+            if ball[0].signed_distance(x) > 2.0 * delta && x.x < 0.57 {
+                assert!(x.y.abs() <= STRAY, "{x:?}");
+            }
         }
     }
 
@@ -1149,57 +1384,16 @@ mod tests {
     /// line, it keeps its clearance and ends where the pre-planned motion does.
     #[test]
     fn a_detour_left_off_the_path_rejoins_it() {
-        let dt = 0.005;
-        let line = |n: usize, lateral: &dyn Fn(f64) -> f64| {
-            let mut tr = Trajectory::with_capacity(n);
-            for k in 0..n {
-                let t = k as f64 * dt;
-                let x = 0.3 * t;
-                let y = lateral(x);
-                let dy = (lateral(x + 1e-6) - lateral(x - 1e-6)) / 2e-6 * 0.3;
-                tr.t.push(t);
-                tr.positions.push(Vector3::new(x, y, 0.0));
-                tr.velocities.push(Vector3::new(0.3, dy, 0.0));
-            }
-            tr
-        };
+        let dt = DT;
         let bump = |x: f64| {
             let up = 0.06 * (-((x - 0.5) / 0.03).powi(2)).exp();
             let rest = 0.03 / (1.0 + (-(x - 0.5) / 0.02).exp());
             up + rest
         };
         let n = 400; // 0.6 m
-        let pre = Motion {
-            trajectory: line(n, &|_| 0.0),
-            nominal: n - 1,
-            arrived: true,
-        };
-        let modulated = Motion {
-            trajectory: line(n, &bump),
-            nominal: n - 1,
-            arrived: true,
-        };
+        let (pre, modulated) = (along_x(n, &|_| 0.0), along_x(n, &bump));
         let ball = [Ellipsoid::sphere(Vector3::new(0.5, 0.0, 0.0), 0.02).unwrap()];
         let delta = 0.03;
-        let own = modulated
-            .trajectory
-            .positions
-            .iter()
-            .map(|x| ball[0].signed_distance(x))
-            .fold(f64::INFINITY, f64::min);
-        let limits = Limits {
-            obstacles: &ball,
-            clearance: delta,
-            table: None,
-            workspace: None,
-            own_clearance: own,
-        };
-        let arrival = Arrival::default();
-        let timing = Timing {
-            tau: 1.0,
-            nominal: (n - 1) as f64 * dt,
-            arrival: &arrival,
-        };
         let before = modulated
             .trajectory
             .positions
@@ -1207,7 +1401,8 @@ mod tests {
             .map(|p| p.y)
             .fold(0.0, f64::max);
         assert!(before > 0.06);
-        let out = rejoin(&modulated, &pre, true, timing, limits).expect("rejoined");
+        let (out, own) = rejoined(&modulated, &pre, &ball, true);
+        let out = out.expect("rejoined");
         let p = &out.trajectory.positions;
         let mut away = 0;
         for x in p {
