@@ -234,7 +234,7 @@ pub const NEAR_GOAL: f64 = 0.02;
 /// The overshoot of `positions` past `goal` (see [`PathMetrics::overshoot`]), the approach
 /// being the one that brings the path within [`NEAR_GOAL`] by its sample `nominal` (the
 /// nominal duration `tau T`), or the first one after it if the path is not there yet.
-fn overshoot(positions: &[Vector3<f64>], goal: &Vector3<f64>, nominal: usize) -> f64 {
+pub(super) fn overshoot(positions: &[Vector3<f64>], goal: &Vector3<f64>, nominal: usize) -> f64 {
     let near = |p: &Vector3<f64>| (p - goal).norm() < NEAR_GOAL;
     let nominal = nominal.min(positions.len().saturating_sub(1));
     // Where the approach enters NEAR_GOAL: back from `nominal` while near, else forward.

@@ -637,6 +637,7 @@ impl<P: ParameterPredictor + ?Sized> Planner<'_, P> {
             tau: best.tau,
             nominal: best.tau * self.dmp.duration(),
             arrival: &self.options.arrival,
+            goal: &request.goal,
         };
         let Some(motion) = rejoin::rejoin(&best.modulated, preplanned, tail, timing, limits) else {
             return;

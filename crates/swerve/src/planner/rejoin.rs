@@ -49,7 +49,10 @@
 //! bands and comes back with no replay between (the pre-planned path stays within `2 Delta`
 //! there, or no splice keeps the limits), a bridge joins its two bands directly, in its own
 //! time, if all of the bridge stays within `2 Delta` of the obstacles and keeps the limits:
-//! a motion that bulges out between two close obstacles is held to them instead.
+//! a motion that bulges out between two close obstacles is held to them instead. A bridge
+//! may run past `tau T` (a motion slower than planned): it passes it no farther from the goal
+//! than the rollout does, and the plan is made without such bridges if they take it farther
+//! past its goal than the rollout went or [`GOAL_LIMIT`] allows.
 //!
 //! Time: the replay's pace is warped (a cubic in time, on the same path) so that the
 //! rollout's samples after a splice keep their times, and after the last obstacle so that
@@ -61,15 +64,16 @@
 //! ends within [`STRAY`] of the rollout's or the pre-planned motion's convergence, whichever
 //! is larger.
 //!
-//! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.29 mm, 90 %
-//! 48 -> 0.99 mm, 1,017 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
-//! back searches, bridges and the replay up to the goal's `NEAR_GOAL`); clearances,
-//! collisions, arrivals and overshoots unchanged.
+//! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.28 mm, 90 %
+//! 48 -> 0.98 mm, 1,024 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
+//! back searches, bridges, the replay up to the goal's `NEAR_GOAL` and the bridges past
+//! `tau T`); clearances, collisions and arrivals unchanged, overshoots at most 4.4 mm.
 //! `docs/design.md` has the rest.
 
 use nalgebra::Vector3;
 
-use super::metrics::NEAR_GOAL;
+use super::GOAL_LIMIT;
+use super::metrics::{NEAR_GOAL, overshoot};
 use crate::action::dmp::{Arrival, Motion};
 use crate::action::trajectory::Trajectory;
 use crate::decision::cost_rings::{TableConstraint, Workspace};
@@ -207,6 +211,8 @@ pub(super) struct Timing<'a> {
     pub nominal: f64,
     /// When it counts as arrived.
     pub arrival: &'a Arrival,
+    /// The goal, where its convergence at `tau T` is measured.
+    pub goal: &'a Vector3<f64>,
 }
 
 /// A state of a motion: position, velocity, acceleration.
@@ -878,6 +884,7 @@ pub(super) fn rejoin(
         }
     }
     // Between two of the rollout's bands that no replay joins, a bridge within the bands.
+    let mut late = false;
     for k in 0..m_bands.len().saturating_sub(1) {
         let gap = (m_bands[k].1 + 1, m_bands[k + 1].0 - 1);
         if replayed[k] || !strays(&m, search.pre.x, gap, (0, p_last)) {
@@ -888,9 +895,10 @@ pub(super) fn rejoin(
             &m,
             (m_bands[k].1, closest[k]),
             (m_bands[k + 1].0, closest[k + 1]),
-            nominal_step,
+            (nominal_step, timing.goal),
         );
         if let Some(s) = got {
+            late |= s.back.as_ref().is_some_and(|b| b.0 > nominal_step);
             splices.push(s);
         }
     }
@@ -898,13 +906,26 @@ pub(super) fn rejoin(
     if splices.is_empty() {
         return None;
     }
-    Some(assemble(
-        &m,
-        &splices,
-        modulated,
-        preplanned.arrived,
-        timing,
-    ))
+    let motion = assemble(&m, &splices, modulated, preplanned.arrived, timing);
+    // A bridge past `tau T` must not take the plan farther past its goal than the rollout
+    // went, or than the goal plane allows: else the plan is made without such bridges.
+    let past = |t: &Motion| overshoot(&t.trajectory.positions, timing.goal, t.nominal);
+    if late && past(&motion) > past(modulated).max(GOAL_LIMIT) {
+        splices.retain(|s| {
+            !(s.replay.is_empty() && s.back.as_ref().is_some_and(|b| b.0 > nominal_step))
+        });
+        if splices.is_empty() {
+            return None;
+        }
+        return Some(assemble(
+            &m,
+            &splices,
+            modulated,
+            preplanned.arrived,
+            timing,
+        ));
+    }
+    Some(motion)
 }
 
 /// Whether the rollout's samples `m_range` stray farther than [`STRAY`] from the pre-planned
@@ -1071,20 +1092,21 @@ fn splice(
 
 /// The bridge between two of the rollout's bands: a join from between the closest approach
 /// and the edge of the first (`(edge, closest)`) to between the edge and the closest approach
-/// of the second, in the rollout's own time (its later samples keep their times) and over by
-/// `tau T` (`nominal_step`), all of it within `2 Delta` of the obstacles and keeping the
-/// limits; the gentlest such.
+/// of the second, in the rollout's own time (its later samples keep their times), all of it
+/// within `2 Delta` of the obstacles and keeping the limits; the gentlest such. One that is
+/// not over by `tau T` (`nominal_step`, where the plan's convergence is measured) passes it
+/// no farther from `goal` than the rollout does.
 fn bridge(
     search: &Search,
     m: &Sampled,
     (first_edge, first_closest): (usize, usize),
     (second_edge, second_closest): (usize, usize),
-    nominal_step: usize,
+    (nominal_step, goal): (usize, &Vector3<f64>),
 ) -> Option<Splice> {
     let tried: Vec<(usize, usize)> = spread(first_edge, first_closest)
         .flat_map(|n| spread(second_edge, second_closest).map(move |e| (n, e)))
         // Over by `tau T`, where the plan's convergence is measured.
-        .filter(|&(n, e)| e > n + 2 && e <= nominal_step)
+        .filter(|&(n, e)| e > n + 2)
         .collect();
     let quintics: Vec<Quintic> = tried
         .iter()
@@ -1094,6 +1116,13 @@ fn bridge(
         let (n, e) = tried[i];
         // Nothing beyond the band: a join there would stray from the pre-planned path.
         let join = search.join((&m.state(n, 1.0), &m.state(e, 1.0)), e - n, 0, 0.0)?;
+        // One over after `tau T` passes it no farther from the goal than the rollout does.
+        if n < nominal_step && nominal_step < e {
+            let at = |x: &Vector3<f64>| (x - goal).norm();
+            if at(&join.samples[nominal_step - n - 1].x) > at(&m.x[nominal_step]) {
+                return None;
+            }
+        }
         let back = Join {
             samples: Vec::new(),
             stray: 0.0,
@@ -1255,6 +1284,18 @@ mod tests {
         obstacles: &[Ellipsoid],
         tail: bool,
     ) -> (Option<Motion>, f64) {
+        let last = modulated.trajectory.positions.len() - 1;
+        rejoined_by(modulated, pre, obstacles, tail, last)
+    }
+
+    /// [`rejoined`], `tau T` at the rollout's step `nominal`.
+    fn rejoined_by(
+        modulated: &Motion,
+        pre: &Motion,
+        obstacles: &[Ellipsoid],
+        tail: bool,
+        nominal: usize,
+    ) -> (Option<Motion>, f64) {
         let m = &modulated.trajectory.positions;
         let own = m
             .iter()
@@ -1263,8 +1304,9 @@ mod tests {
         let arrival = Arrival::default();
         let timing = Timing {
             tau: 1.0,
-            nominal: (m.len() - 1) as f64 * DT,
+            nominal: nominal as f64 * DT,
             arrival: &arrival,
+            goal: pre.trajectory.positions.last().unwrap(),
         };
         let limits = Limits {
             obstacles,
@@ -1350,6 +1392,37 @@ mod tests {
             assert!(d >= own.min(delta) - 1e-9, "{d}");
             assert!(d <= 2.0 * delta || x.y.abs() <= STRAY, "{x:?} {d}");
         }
+    }
+
+    /// A motion slower than planned is still in the bulge at `tau T`: the bridge runs past it,
+    /// passing it nearer the goal than the bulge does.
+    #[test]
+    fn a_bulge_at_tau_t_is_bridged_past_it() {
+        let lateral = |x: f64| {
+            0.05 * (sigmoid((x - 0.40) / 0.01) - sigmoid((x - 0.56) / 0.01))
+                + 0.04 * (-((x - 0.48) / 0.02).powi(2)).exp()
+        };
+        let (pre, modulated) = (along_x(400, &|_| 0.0), along_x(400, &lateral));
+        let balls = [
+            Ellipsoid::sphere(Vector3::new(0.43, 0.0, 0.0), 0.015).unwrap(),
+            Ellipsoid::sphere(Vector3::new(0.53, 0.0, 0.0), 0.015).unwrap(),
+        ];
+        // `tau T` at x = 0.48, the bulge's top, before the second ball's band.
+        let nominal = 320;
+        let m = &modulated.trajectory.positions;
+        let second = (0..m.len())
+            .find(|&k| m[k].x > 0.5 && distance(&balls, &m[k]) <= 0.06)
+            .unwrap();
+        assert!(second > nominal, "{second}");
+        let (out, _) = rejoined_by(&modulated, &pre, &balls, true, nominal);
+        let p = out.expect("bridged").trajectory.positions;
+        let goal = pre.trajectory.positions.last().unwrap();
+        assert!((p[nominal] - goal).norm() <= (m[nominal] - goal).norm());
+        assert!(
+            p[nominal].y < 0.07 && m[nominal].y > 0.08,
+            "{:?}",
+            p[nominal]
+        );
     }
 
     /// Without the tail (a pre-planned motion that runs past its goal), the stretch after the
