@@ -35,7 +35,9 @@
 //! demonstration at half and twice its speed 14 mm apart (`planner_demonstrations`'
 //! proptest, 5 mm allowed). A stretch with no such join stays as rolled out. Between two
 //! obstacles the stretch is replaced only where the rollout passes as many separate bands as
-//! the pre-planned path (matched in order); before the first and after the last, always (but
+//! the pre-planned path (matched in order; where it has more, a gap whose middle is nearest
+//! the pre-planned path inside a band is a bulge out of that band, and its two bands pass as
+//! one, [`passes`]); before the first and after the last, always (but
 //! for a pre-planned motion that runs past its goal: nothing within `NEAR_GOAL` of the goal
 //! is replayed, the goal plane's rollout ends the plan there; the stretch after the last
 //! obstacle is replayed up to `NEAR_GOAL` and joined back into the rollout's own end, by
@@ -65,7 +67,7 @@
 //! is larger.
 //!
 //! Measured (`swerve reproduce demonstrations`): per-scene stray median 7.9 -> 0.28 mm, 90 %
-//! 48 -> 0.98 mm, 1,024 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
+//! 48 -> 0.98 mm, 1,025 of 1,075 scenes within 5 mm (455 held only; 944 before the paces,
 //! back searches, bridges, the replay up to the goal's `NEAR_GOAL` and the bridges past
 //! `tau T`); clearances, collisions and arrivals unchanged, overshoots at most 4.4 mm.
 //! `docs/design.md` has the rest.
@@ -789,19 +791,30 @@ pub(super) fn rejoin(
         })
         .collect();
     let p_last = search.pre.len() - 1;
+    // The rollout's bands as they pass the pre-planned path's (module docs): edges, and the
+    // closest approaches a join back into and out of each one starts from.
+    let groups = passes(&m_bands, &p_bands, m.x, search.pre.x);
+    let mut ends: Vec<(usize, usize)> = groups
+        .iter()
+        .map(|&(a, b)| (m_bands[a].0, m_bands[b].1))
+        .collect();
+    let mut nearest: Vec<(usize, usize)> = groups
+        .iter()
+        .map(|&(a, b)| (closest[a], closest[b]))
+        .collect();
     // Stretches of the pre-planned path away from the obstacles, each with the rollout's
     // bands it lies between.
     let mut stretches: Vec<(Option<usize>, Option<usize>, usize, usize)> = Vec::new();
     if first.0 > 0 {
         stretches.push((None, Some(0), 0, first.0 - 1));
     }
-    if m_bands.len() == p_bands.len() {
+    if ends.len() == p_bands.len() {
         for k in 0..p_bands.len() - 1 {
             stretches.push((Some(k), Some(k + 1), p_bands[k].1 + 1, p_bands[k + 1].0 - 1));
         }
     }
     if tail && last.1 < p_last {
-        stretches.push((Some(m_bands.len() - 1), None, last.1 + 1, p_last));
+        stretches.push((Some(ends.len() - 1), None, last.1 + 1, p_last));
     }
     // Without the tail, no stretch replays the pre-planned motion near its goal either.
     let goal = search.pre.x[p_last];
@@ -814,7 +827,6 @@ pub(super) fn rejoin(
     // pre-planned path first comes within `NEAR_GOAL` of the goal, and joined back into the
     // rollout's own end there (where it comes within `NEAR_GOAL`, by `tau T`): the goal
     // plane's rollout still ends the plan.
-    let (mut ends, mut nearest) = (m_bands.clone(), closest.clone());
     if !tail && last.1 < p_last {
         let within = |x: &Vector3<f64>| (x - goal).norm() < NEAR_GOAL;
         let pre_near = (last.1 + 1..=p_last).find(|&n| within(&search.pre.x[n]));
@@ -827,10 +839,10 @@ pub(super) fn rejoin(
                     .min_by(|&a, &b| (m.x[a] - goal).norm().total_cmp(&(m.x[b] - goal).norm()))
                     .unwrap_or(m_near);
                 ends.push((m_near, m.len() - 1));
-                nearest.push(end);
+                nearest.push((end, end));
                 stretches.push((
-                    Some(m_bands.len() - 1),
-                    Some(m_bands.len()),
+                    Some(groups.len() - 1),
+                    Some(groups.len()),
                     last.1 + 1,
                     p_near - 1,
                 ));
@@ -838,7 +850,8 @@ pub(super) fn rejoin(
         }
     }
     let mut splices = Vec::new();
-    let mut replayed = vec![false; ends.len()];
+    // Which of the rollout's gaps between two bands a splice replaced.
+    let mut replayed = vec![false; m_bands.len()];
     for (after, before, lo, hi) in stretches {
         let m_lo = after.map_or(0, |k| ends[k].1 + 1);
         let m_hi = before.map_or(m.len() - 1, |k| ends[k].0.saturating_sub(1));
@@ -878,7 +891,7 @@ pub(super) fn rejoin(
         }
         if let Some(s) = got {
             if let (Some(k), Some(_)) = (after, before) {
-                replayed[k] = true;
+                replayed[groups[k].1] = true;
             }
             splices.push(s);
         }
@@ -928,6 +941,47 @@ pub(super) fn rejoin(
     Some(motion)
 }
 
+/// The rollout's bands `m_bands` grouped by the pre-planned path's band `p_bands` each passes
+/// (first and last index of each group). Where the rollout has more bands than the
+/// pre-planned path, a gap whose middle sample's nearest pre-planned sample lies in a band
+/// (the rollout bulged out of a band the pre-planned path stays in) joins its two bands,
+/// if that leaves as many groups as the pre-planned path has bands; else each band is its
+/// own.
+fn passes(
+    m_bands: &[(usize, usize)],
+    p_bands: &[(usize, usize)],
+    m: &[Vector3<f64>],
+    pre: &[Vector3<f64>],
+) -> Vec<(usize, usize)> {
+    let own: Vec<(usize, usize)> = (0..m_bands.len()).map(|k| (k, k)).collect();
+    if m_bands.len() <= p_bands.len() {
+        return own;
+    }
+    let bulge = |k: usize| {
+        let x = m[(m_bands[k].1 + m_bands[k + 1].0) / 2];
+        let nearest = (0..pre.len())
+            .min_by(|&a, &b| {
+                (pre[a] - x)
+                    .norm_squared()
+                    .total_cmp(&(pre[b] - x).norm_squared())
+            })
+            .unwrap_or(0);
+        p_bands.iter().any(|&(s, e)| (s..=e).contains(&nearest))
+    };
+    let mut groups: Vec<(usize, usize)> = vec![(0, 0)];
+    for k in 0..m_bands.len() - 1 {
+        match groups.last_mut() {
+            Some(g) if bulge(k) => g.1 = k + 1,
+            _ => groups.push((k + 1, k + 1)),
+        }
+    }
+    if groups.len() == p_bands.len() {
+        groups
+    } else {
+        own
+    }
+}
+
 /// Whether the rollout's samples `m_range` stray farther than [`STRAY`] from the pre-planned
 /// path's samples `p_range`: every fifth sample, each against the path near where the last
 /// one was nearest, and against the whole stretch only if it seems to.
@@ -957,6 +1011,10 @@ fn strays(
     false
 }
 
+/// Two of the rollout's steps: a band's first and last, or the closest approaches in it that
+/// a join back into it and a join out of it start from.
+type Steps = (usize, usize);
+
 /// The splice of the stretch `lo..=hi` of the pre-planned path, between the rollout's bands
 /// `after` and `before` (module docs), if its joins are found. The rollout's samples after
 /// it keep their times: the replay's pace is warped to fit between the joins (and, after
@@ -964,7 +1022,7 @@ fn strays(
 fn splice(
     search: &Search,
     m: &Sampled,
-    bands: (&[(usize, usize)], &[usize]),
+    bands: (&[Steps], &[Steps]),
     (after, before): (Option<usize>, Option<usize>),
     (lo, hi): (usize, usize),
     (nominal_step, pre_nominal): (usize, usize),
@@ -1012,7 +1070,7 @@ fn splice(
         let candidates = (0..MEET.len())
             .map(|i| search.meeting(hi, i, false))
             .filter(|&sg| sg > from)
-            .flat_map(|sg| spread(m_bands[k].0, closest[k]).map(move |n| (n, sg)))
+            .flat_map(|sg| spread(m_bands[k].0, closest[k].0).map(move |n| (n, sg)))
             // Back by `tau T`: a splice that runs past it would leave the plan on the
             // pre-planned path's middle there, where the rollout is near its goal.
             .filter(|&(n, _)| n <= nominal_step)
@@ -1039,7 +1097,7 @@ fn splice(
                 (0..MEET.len())
                     .map(|i| search.meeting(lo, i, true))
                     .filter(|&sg| sg <= limit)
-                    .flat_map(|sg| spread(m_bands[k].1, closest[k]).map(move |n| (n, sg)))
+                    .flat_map(|sg| spread(m_bands[k].1, closest[k].1).map(move |n| (n, sg)))
                     .map(|(n, sg)| (m.state(n, 1.0), search.pre.state(sg, pace), sg, (n, sg)))
             };
             let start = |(n, _): (usize, usize), j: &Join| n + j.samples.len() + 1;
@@ -1392,6 +1450,41 @@ mod tests {
             assert!(d >= own.min(delta) - 1e-9, "{d}");
             assert!(d <= 2.0 * delta || x.y.abs() <= STRAY, "{x:?} {d}");
         }
+    }
+
+    /// A rollout that bulges out of the band of an obstacle the pre-planned path stays near
+    /// has a band more than the pre-planned path: its two bands there pass one, and the
+    /// stretch between the obstacles is still replayed.
+    #[test]
+    fn a_band_left_and_entered_again_passes_one_band() {
+        let gauss = |x: f64, c: f64, w: f64| (-((x - c) / w).powi(2)).exp();
+        let lateral = |x: f64| {
+            0.04 * gauss(x, 0.15, 0.04)
+                + 0.02 * (sigmoid((x - 0.24) / 0.01) - sigmoid((x - 0.36) / 0.01))
+                + 0.04 * gauss(x, 0.45, 0.04)
+                + 0.06 * gauss(x, 0.45, 0.012)
+        };
+        let (pre, modulated) = (along_x(400, &|_| 0.0), along_x(400, &lateral));
+        let balls = [
+            Ellipsoid::sphere(Vector3::new(0.15, 0.0, 0.0), 0.015).unwrap(),
+            Ellipsoid::sphere(Vector3::new(0.45, 0.0, 0.0), 0.015).unwrap(),
+        ];
+        let m = &modulated.trajectory.positions;
+        let flags: Vec<bool> = m.iter().map(|x| distance(&balls, x) <= 0.06).collect();
+        assert_eq!(
+            runs(&flags).len(),
+            3,
+            "the rollout leaves the second band once"
+        );
+        let (out, _) = rejoined(&modulated, &pre, &balls, true);
+        let p = out.expect("rejoined").trajectory.positions;
+        let between = p.iter().filter(|x| (0.27..0.33).contains(&x.x));
+        assert!(between.clone().count() > 30);
+        assert!(
+            between.clone().all(|x| x.y.abs() <= STRAY),
+            "{:?}",
+            between.collect::<Vec<_>>()
+        );
     }
 
     /// A motion slower than planned is still in the bulge at `tau T`: the bridge runs past it,
