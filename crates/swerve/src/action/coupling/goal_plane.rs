@@ -18,7 +18,7 @@
 //! as LASA's Angle does at half its length) and never while the system heads back.
 //! The planner uses it only on a plan that passes its goal by more than
 //! [`crate::planner::GOAL_LIMIT`], rolled out again under the plane across that rollout's own
-//! approach ([`GoalPlane::approach_of`]): the plane acts only within its radius, so the motion
+//! approach ([`GoalPlane::passing_approach`]): the plane acts only within its radius, so the motion
 //! comes in the same way (across the pre-planned path's approach, a motion that an obstacle
 //! near the goal had turned came in from elsewhere and still went 9.9 mm past). With it, at
 //! most 4.4 mm over the 1,075 scenes. Never allocates.
