@@ -220,30 +220,17 @@ pub(super) fn rejoin(
     };
     stretches.retain(|s| tail || !near_goal(s));
     let nominal_step = (timing.nominal / m.dt).round() as usize;
-    // Without the tail, the stretch after the last obstacle is replayed up to where the
-    // pre-planned path first comes within `NEAR_GOAL` of the goal, and joined back into the
-    // rollout's own end there (where it comes within `NEAR_GOAL`, by `tau T`): the goal
-    // plane's rollout still ends the plan.
     if !tail && last.1 < p_last {
-        let within = |x: &Vector3<f64>| (x - goal).norm() < NEAR_GOAL;
-        let pre_near = (last.1 + 1..=p_last).find(|&n| within(&search.pre.x[n]));
-        let m_after = m_bands[m_bands.len() - 1].1 + 1;
-        let m_near = (m_after..m.len()).find(|&n| within(&m.x[n]));
-        if let (Some(p_near), Some(m_near)) = (pre_near, m_near) {
-            let to = nominal_step.min(m.len() - 1);
-            if p_near > last.1 + 1 && m_near <= to {
-                let end = (m_near..=to)
-                    .min_by(|&a, &b| (m.x[a] - goal).norm().total_cmp(&(m.x[b] - goal).norm()))
-                    .unwrap_or(m_near);
-                ends.push((m_near, m.len() - 1));
-                nearest.push((end, end));
-                stretches.push((
-                    Some(groups.len() - 1),
-                    Some(groups.len()),
-                    last.1 + 1,
-                    p_near - 1,
-                ));
-            }
+        let after_bands = (m_bands[m_bands.len() - 1].1 + 1, last.1 + 1);
+        if let Some((band, end, p_near)) = goal_end(&m, search.pre.x, after_bands, nominal_step) {
+            ends.push(band);
+            nearest.push((end, end));
+            stretches.push((
+                Some(groups.len() - 1),
+                Some(groups.len()),
+                last.1 + 1,
+                p_near - 1,
+            ));
         }
     }
     let mut splices = Vec::new();
@@ -308,6 +295,33 @@ pub(super) fn rejoin(
         ));
     }
     Some(motion)
+}
+
+/// Without the tail, the stretch after the last obstacle is replayed up to where the
+/// pre-planned path first comes within [`NEAR_GOAL`] of its goal, and joined back into the
+/// rollout's own end there: the goal plane's rollout still ends the plan. That end as a band
+/// of the rollout (from where it comes within [`NEAR_GOAL`], by `tau T`, to its last sample),
+/// its sample nearest the goal by `tau T`, and the pre-planned path's first sample within
+/// [`NEAR_GOAL`]; searched after the rollout's and the pre-planned path's last bands
+/// (`after`).
+fn goal_end(
+    m: &Sampled,
+    pre: &[Vector3<f64>],
+    (m_after, p_after): (usize, usize),
+    nominal_step: usize,
+) -> Option<((usize, usize), usize, usize)> {
+    let goal = pre[pre.len() - 1];
+    let within = |x: &Vector3<f64>| (x - goal).norm() < NEAR_GOAL;
+    let p_near = (p_after..pre.len()).find(|&n| within(&pre[n]))?;
+    let m_near = (m_after..m.len()).find(|&n| within(&m.x[n]))?;
+    let to = nominal_step.min(m.len() - 1);
+    if p_near <= p_after || m_near > to {
+        return None;
+    }
+    let end = (m_near..=to)
+        .min_by(|&a, &b| (m.x[a] - goal).norm().total_cmp(&(m.x[b] - goal).norm()))
+        .unwrap_or(m_near);
+    Some(((m_near, m.len() - 1), end, p_near))
 }
 
 /// The rollout's bands `m_bands` grouped by the pre-planned path's band `p_bands` each passes
