@@ -172,14 +172,7 @@ impl Demonstrated {
         let arrival = PlannerOptions::default().arrival;
         let motion = dmp.rollout_arriving(&start, &goal, 1.0, &NoCoupling, &arrival)?;
         let path = motion.trajectory.positions;
-        let mut arc = Vec::with_capacity(path.len());
-        let mut run = 0.0;
-        for (i, p) in path.iter().enumerate() {
-            if i > 0 {
-                run += (p - path[i - 1]).norm();
-            }
-            arc.push(run);
-        }
+        let arc = swerve::geometry::arc_lengths(&path);
         Ok(Self {
             name,
             dmp,

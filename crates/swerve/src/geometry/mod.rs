@@ -48,6 +48,19 @@ pub fn polyline_length(path: &[Vector3<f64>]) -> f64 {
     path.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
 }
 
+/// The length of the polyline through `path` up to each of its points (0 at the first).
+pub fn arc_lengths(path: &[Vector3<f64>]) -> Vec<f64> {
+    let mut arc = Vec::with_capacity(path.len());
+    let mut length = 0.0;
+    for (n, p) in path.iter().enumerate() {
+        if n > 0 {
+            length += (p - path[n - 1]).norm();
+        }
+        arc.push(length);
+    }
+    arc
+}
+
 /// The distance from `p` to the segment from `a` to `b` (to `a` if they coincide).
 #[inline]
 pub fn distance_to_segment(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {

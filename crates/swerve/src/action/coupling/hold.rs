@@ -138,10 +138,7 @@ impl PathHold {
             .windows(2)
             .map(|w| (w[1] - w[0]).norm())
             .fold(0.0, f64::max);
-        let mut arc = vec![0.0; positions.len()];
-        for n in 1..=last {
-            arc[n] = arc[n - 1] + (positions[n] - positions[n - 1]).norm();
-        }
+        let arc = crate::geometry::arc_lengths(positions);
         let length = arc[last].max(f64::MIN_POSITIVE);
         // How near the end a sample is: along the path, or straight to the end point where
         // that is nearer (a curved last approach, or a demonstration that reaches its goal,

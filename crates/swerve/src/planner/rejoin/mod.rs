@@ -89,7 +89,7 @@ use nalgebra::Vector3;
 pub(super) use limits::Limits;
 use motion::Sampled;
 use search::{Search, distance_to};
-use splice::{assemble, bridge, splice_paced};
+use splice::{Splice, assemble, bridge, splice_paced};
 
 use super::GOAL_LIMIT;
 use super::metrics::{NEAR_GOAL, overshoot};
@@ -162,17 +162,9 @@ pub(super) fn rejoin(
     if m_bands.is_empty() {
         return None;
     }
-    let mut arc = Vec::with_capacity(pre.len());
-    let mut length = 0.0;
-    for n in 0..pre.len() {
-        if n > 0 {
-            length += (pre.x[n] - pre.x[n - 1]).norm();
-        }
-        arc.push(length);
-    }
     let search = Search {
         limits,
-        arc,
+        arc: crate::geometry::arc_lengths(pre.x),
         floor: limits.own_clearance.min(limits.clearance),
         peak: m.peak_acceleration().max(pre.peak_acceleration()),
         rate: 1.0 / tau,
@@ -253,46 +245,35 @@ pub(super) fn rejoin(
         }
     }
     // Between two of the rollout's bands that no replay joins, a bridge within the bands.
-    let mut late = false;
+    let mut bridges = Vec::new();
     for k in 0..m_bands.len().saturating_sub(1) {
         let gap = (m_bands[k].1 + 1, m_bands[k + 1].0 - 1);
         if replayed[k] || !strays(&m, search.pre.x, gap, (0, p_last)) {
             continue;
         }
-        let got = bridge(
+        bridges.extend(bridge(
             &search,
             &m,
             (m_bands[k].1, closest[k]),
             (m_bands[k + 1].0, closest[k + 1]),
             (nominal_step, timing.goal),
-        );
-        if let Some(s) = got {
-            late |= s.back.as_ref().is_some_and(|b| b.0 > nominal_step);
-            splices.push(s);
-        }
+        ));
     }
-    splices.sort_by_key(|s| s.leave.as_ref().map_or(0, |l| l.0));
-    if splices.is_empty() {
-        return None;
-    }
-    let motion = assemble(&m, &splices, modulated, preplanned.arrived, timing);
+    let late = |s: &Splice| s.back.as_ref().is_some_and(|b| b.0 > nominal_step);
+    let plan = |with_late: bool| {
+        let mut all: Vec<&Splice> = splices
+            .iter()
+            .chain(bridges.iter().filter(|&b| with_late || !late(b)))
+            .collect();
+        all.sort_by_key(|s| s.leave.as_ref().map_or(0, |l| l.0));
+        (!all.is_empty()).then(|| assemble(&m, &all, modulated, preplanned.arrived, timing))
+    };
+    let motion = plan(true)?;
     // A bridge past `tau T` must not take the plan farther past its goal than the rollout
     // went, or than the goal plane allows: else the plan is made without such bridges.
     let past = |t: &Motion| overshoot(&t.trajectory.positions, timing.goal, t.nominal);
-    if late && past(&motion) > past(modulated).max(GOAL_LIMIT) {
-        splices.retain(|s| {
-            !(s.replay.is_empty() && s.back.as_ref().is_some_and(|b| b.0 > nominal_step))
-        });
-        if splices.is_empty() {
-            return None;
-        }
-        return Some(assemble(
-            &m,
-            &splices,
-            modulated,
-            preplanned.arrived,
-            timing,
-        ));
+    if bridges.iter().any(late) && past(&motion) > past(modulated).max(GOAL_LIMIT) {
+        return plan(false);
     }
     Some(motion)
 }

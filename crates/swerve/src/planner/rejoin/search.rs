@@ -57,17 +57,15 @@ pub(super) struct Search<'a> {
 }
 
 impl Search<'_> {
-    /// The join from `from` to `to` of `steps` steps, if it keeps the limits and strays no
-    /// farther than `give_up`; its stray measured against the pre-planned path around sample
-    /// `near`.
+    /// The join `q` of `steps` steps, if it keeps the limits and strays no farther than
+    /// `give_up`; its stray measured against the pre-planned path around sample `near`.
     pub(super) fn join(
         &self,
-        (from, to): (&State, &State),
+        q: &Quintic,
         steps: usize,
         near: usize,
         give_up: f64,
     ) -> Option<Join> {
-        let q = Quintic::new(from, to, steps, self.pre.dt);
         // A coarse pass first: most joins that cut into the clearance do it at one of these.
         let mut coarse = (1..PEAK_POINTS).map(|k| q.at(k as f64 / PEAK_POINTS as f64).x);
         if coarse.any(|x| self.limits.zone(&x, self.floor) == Zone::Below) {
@@ -134,7 +132,7 @@ impl Search<'_> {
 
     /// The join over the candidates `(from, to, near, tag)` (each with every duration of
     /// [`DURATIONS`]) that `keep` accepts: of those within the peak acceleration, the
-    /// gentlest whose samples beyond the band stray within [`STRAY`], else the least
+    /// gentlest whose samples beyond the band stray within [`Self::enough`], else the least
     /// straying; with its candidate's tag.
     pub(super) fn best_kept<T: Copy>(
         &self,
@@ -143,7 +141,7 @@ impl Search<'_> {
     ) -> Option<(T, Join)> {
         // Every candidate with every duration, gentlest first: accelerations scale with the
         // square of the pace, so the order (and the join taken) does not depend on it.
-        let mut tried: Vec<(State, State, usize, usize, T)> = Vec::new();
+        let mut tried: Vec<(State, usize, usize, T)> = Vec::new();
         let mut quintics = Vec::new();
         for (from, to, near, tag) in candidates {
             let speed = 0.5 * (from.v.norm() + to.v.norm());
@@ -154,15 +152,15 @@ impl Search<'_> {
             for f in DURATIONS {
                 let steps = ((f * distance / speed / self.pre.dt).round() as usize).clamp(3, 4000);
                 quintics.push(Quintic::new(&from, &to, steps, self.pre.dt));
-                tried.push((from, to, steps, near, tag));
+                tried.push((to, steps, near, tag));
             }
         }
         let mut best: Option<(T, Join)> = None;
         for i in gentlest_first(&quintics, self.peak) {
-            let (from, to, steps, near, tag) = tried[i];
+            let (to, steps, near, tag) = tried[i];
             let give_up = best.as_ref().map_or(f64::INFINITY, |b| b.1.stray);
             let Some(j) = self
-                .join((&from, &to), steps, near, give_up)
+                .join(&quintics[i], steps, near, give_up)
                 .filter(|j| keep(tag, j))
             else {
                 continue;

@@ -205,7 +205,6 @@ pub(super) fn bridge(
 ) -> Option<Splice> {
     let tried: Vec<(usize, usize)> = spread(first_edge, first_closest)
         .flat_map(|n| spread(second_edge, second_closest).map(move |e| (n, e)))
-        // Over by `tau T`, where the plan's convergence is measured.
         .filter(|&(n, e)| e > n + 2)
         .collect();
     let quintics: Vec<Quintic> = tried
@@ -215,7 +214,7 @@ pub(super) fn bridge(
     gentlest_first(&quintics, search.peak).find_map(|i| {
         let (n, e) = tried[i];
         // Nothing beyond the band: a join there would stray from the pre-planned path.
-        let join = search.join((&m.state(n, 1.0), &m.state(e, 1.0)), e - n, 0, 0.0)?;
+        let join = search.join(&quintics[i], e - n, 0, 0.0)?;
         // One over after `tau T` passes it no farther from the goal than the rollout does.
         if n < nominal_step && nominal_step < e {
             let at = |x: &Vector3<f64>| (x - goal).norm();
@@ -238,7 +237,7 @@ pub(super) fn bridge(
 /// The rollout with its splices in place, as a motion.
 pub(super) fn assemble(
     m: &Sampled,
-    splices: &[Splice],
+    splices: &[&Splice],
     modulated: &Motion,
     preplanned_arrived: bool,
     timing: Timing,
